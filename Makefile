@@ -1,0 +1,36 @@
+# Set-up on a fresh machine: `make demo` or `make test`; both create .venv first.
+PYTHON ?= python3.11
+VENV   ?= .venv
+PY      = $(VENV)/bin/python
+STAMP   = $(VENV)/.installed
+
+.PHONY: demo test venv clean bench-mechanics help
+
+help:
+	@echo "make demo   - create $(VENV), install, run the demo on the embedded default"
+	@echo "make test   - create $(VENV), install, run the test suite"
+	@echo "make clean  - remove $(VENV) and build outputs"
+
+$(PY):
+	@command -v $(PYTHON) >/dev/null 2>&1 || { \
+	  echo "error: '$(PYTHON)' not found. This project needs Python 3.11 (the ROS 2 Jazzy wheels are built for it)." >&2; \
+	  echo "       Install it (e.g. pyenv install 3.11) or run: make PYTHON=/path/to/python3.11 ..." >&2; exit 2; }
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else 1)' || { \
+	  echo "error: '$(PYTHON)' is Python $$($(PYTHON) -c 'import platform; print(platform.python_version())'), need 3.11." >&2; exit 2; }
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+
+$(STAMP): $(PY) pyproject.toml
+	$(PY) -m pip install -q -e '.[test]'
+	@touch $(STAMP)
+
+venv: $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+demo: $(STAMP)
+	$(VENV)/bin/brush-sim demo
+
+clean:
+	rm -rf $(VENV) build *.egg-info

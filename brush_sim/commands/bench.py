@@ -1,0 +1,22 @@
+"""`brush-sim bench NAME`: benchmarks that print a table and write docs/benchmarks.md."""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+
+from brush_sim import bench
+
+
+def register(sub) -> None:
+    parser = sub.add_parser("bench", help="run a benchmark (prints a table, appends to docs/benchmarks.md)")
+    bsub = parser.add_subparsers(dest="bench", metavar="NAME")
+    for info in sorted(pkgutil.iter_modules(bench.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{bench.__name__}.{info.name}")
+        p = bsub.add_parser(module.NAME, help=module.HELP)
+        p.add_argument("--results", default=None, help="results file (default docs/benchmarks.md)")
+        module.add_arguments(p)
+        p.set_defaults(func=module.run)
+    parser.set_defaults(func=lambda args: parser.print_help() or 2)

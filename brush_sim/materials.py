@@ -1,0 +1,73 @@
+"""Material library (PHYSICS.md section 8), with sources and stated assumptions.
+
+All values SI: Young's modulus ``E`` [Pa], Poisson ratio ``nu`` [-], density
+``rho`` [kg/m^3]. A scene names a material by key or gives its own values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["Material", "MATERIALS", "get_material", "friction_coefficient", "FRICTION"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Material:
+    """An isotropic linear-elastic material."""
+
+    name: str
+    E: float  #: Young's modulus [Pa]
+    nu: float  #: Poisson ratio [-]
+    rho: float  #: density [kg/m^3]
+    source: str
+    assumed: tuple[str, ...] = ()  #: which of E, nu, rho are assumptions, not measurements
+
+    @property
+    def G(self) -> float:
+        """Shear modulus ``E / (2 (1 + nu))`` [Pa]."""
+        return self.E / (2.0 * (1.0 + self.nu))
+
+
+MATERIALS: dict[str, Material] = {
+    m.name: m
+    for m in (
+        Material(
+            name="pa612_sic", E=3.3e9, nu=0.38, rho=1250.0,
+            source=("seed 000 (Hoyer & Uhlmann 2024) measured its filament values but did not publish "
+                    "them; PA 6.12 filament tensile modulus ~480 kpsi (3.3 GPa), SiC-filled PA 6.12 "
+                    "filament 1.25 g/cm3 (manufacturer data sheets), nu of PA 6.12 ~0.38"),
+            assumed=("E", "nu", "rho"),
+        ),
+        Material(name="steel_16mncr5", E=210e9, nu=0.30, rho=7850.0,
+                 source="case-hardening steel 16MnCr5, handbook values (seed 000 workpiece)"),
+        Material(name="brass_c2600", E=110e9, nu=0.331, rho=8530.0,
+                 source="seed 001 (cup brush) Table 1, brass 70-30 C2600"),
+        Material(name="steel_seed2", E=200e9, nu=0.31, rho=7930.0,
+                 source="seed 001 (cup brush) Table 1, steel workpiece"),
+    )
+}
+
+#: Friction coefficients by unordered material pair. Seed 001 Table 1 gives brass-steel 0.44 and
+#: brass-brass 0.07; nylon (PA) on steel is 0.2-0.45 in the literature: 0.3 is an assumption, and so
+#: is PA on PA (0.3).
+FRICTION: dict[frozenset[str], float] = {
+    frozenset({"brass_c2600", "steel_seed2"}): 0.44,
+    frozenset({"brass_c2600", "steel_16mncr5"}): 0.44,
+    frozenset({"brass_c2600"}): 0.07,
+    frozenset({"pa612_sic", "steel_16mncr5"}): 0.3,
+    frozenset({"pa612_sic", "steel_seed2"}): 0.3,
+    frozenset({"pa612_sic"}): 0.3,
+}
+
+
+def get_material(name: str) -> Material:
+    """The library material ``name``; a KeyError lists the known names."""
+    try:
+        return MATERIALS[name]
+    except KeyError:
+        raise KeyError(f"unknown material {name!r}; known: {', '.join(sorted(MATERIALS))}") from None
+
+
+def friction_coefficient(a: str, b: str) -> float | None:
+    """Library friction coefficient of the pair (a, b), or None if the library has none."""
+    return FRICTION.get(frozenset({a, b}))
