@@ -48,13 +48,13 @@ class Strip:
         self.h = self.v_hi - self.v_lo
         self.d = float(min_distance)
         self.periodic_v = periodic_v
-        side = self.d / math.sqrt(2.0)
+        side = self.d / math.sqrt(2.0) if self.d > 0 else max(self.c, self.h, 1e-300)
         self.ncu = max(1, math.ceil(self.c / side))
         self.ncv = max(1, math.ceil(self.h / side)) if self.h > 0 else 1
         self.cu = self.c / self.ncu
         self.cv = self.h / self.ncv if self.h > 0 else side
-        self.reach_u = math.ceil(self.d / self.cu)
-        self.reach_v = math.ceil(self.d / self.cv)
+        self.reach_u = math.ceil(self.d / self.cu) if self.d > 0 else 0
+        self.reach_v = math.ceil(self.d / self.cv) if self.d > 0 else 0
         self.occ = np.full((self.ncu, self.ncv), -1, dtype=np.int64)
         self.pts = np.empty((0, 2))
         du, dv = np.meshgrid(np.arange(-self.reach_u, self.reach_u + 1),
@@ -204,27 +204,42 @@ def rsa(strip: Strip, rng: np.random.Generator, *, count: int | None,
     return strip.pts
 
 
-def bridson(strip: Strip, rng: np.random.Generator, *, tries: int = 30) -> np.ndarray:
-    """Bridson's Poisson disk sampling (2007) on ``strip``: each active point tries ``tries``
-    candidates in the annulus [d, 2d] (uniform by area) and retires when all fail."""
+def bridson(strip: Strip, rng: np.random.Generator, *, tries: int = 30, batch: int = 256) -> np.ndarray:
+    """Bridson's Poisson disk sampling (2007) on ``strip``.
+
+    Each active point draws ``tries`` candidates in the annulus [d, 2d]
+    (uniform by area) and keeps the first at least ``d`` from every point; a
+    point whose candidates all fail retires. Up to ``batch`` active points,
+    picked at random, take their turn together; their picks are then accepted
+    in order (a pick that collides with an earlier pick of the same round is
+    dropped and its point stays active), so the result is a valid Bridson
+    sampling with a different visiting order, not an approximation.
+    """
     d = strip.d
     first = np.array([[rng.uniform(0, strip.c), rng.uniform(strip.v_lo, strip.v_hi)]])
     strip.add(first)
-    active = [0]
-    while active:
-        k = int(rng.integers(len(active)))
-        base = strip.pts[active[k]]
-        rad = np.sqrt(rng.uniform(d * d, 4 * d * d, tries))
-        ang = rng.uniform(0.0, 2 * np.pi, tries)
-        cand = base[None, :] + np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])
+    active = np.array([0], dtype=np.int64)
+    while len(active):
+        take = rng.permutation(len(active))[:batch]
+        base = strip.pts[active[take]]
+        b = len(take)
+        rad = np.sqrt(rng.uniform(d * d, 4 * d * d, (b, tries)))
+        ang = rng.uniform(0.0, 2 * np.pi, (b, tries))
+        cand = base[:, None, :] + np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=-1)
+        cand = cand.reshape(-1, 2)
+        ok = np.ones(len(cand), dtype=bool)
         if not strip.periodic_v:
-            cand = cand[(cand[:, 1] >= strip.v_lo) & (cand[:, 1] <= strip.v_hi)]
+            ok = (cand[:, 1] >= strip.v_lo) & (cand[:, 1] <= strip.v_hi)
         cand = wrap_points(cand, strip)
-        ok = np.flatnonzero(strip.free(cand)) if len(cand) else np.empty(0, dtype=int)
-        if len(ok):
-            strip.add(cand[ok[:1]])
-            active.append(len(strip.pts) - 1)
-        else:
-            active[k] = active[-1]
-            active.pop()
+        ok[ok] = strip.free(cand[ok])
+        ok = ok.reshape(b, tries)
+        has = ok.any(axis=1)
+        first_ok = np.argmax(ok, axis=1)
+        picks = cand.reshape(b, tries, 2)[np.flatnonzero(has), first_ok[has]]
+        kept = strip.first_free_in_order(picks) if len(picks) else np.zeros(0, dtype=bool)
+        n_before = len(strip.pts)
+        strip.add(picks[kept])
+        retire = np.zeros(len(active), dtype=bool)
+        retire[take[~has]] = True
+        active = np.concatenate([active[~retire], n_before + np.arange(int(kept.sum()))])
     return strip.pts

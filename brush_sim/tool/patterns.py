@@ -54,7 +54,7 @@ MODEL_PARAMS: dict[str, dict[str, str]] = {
                "margin": "keep centres this far from v = 0 and v = width [m] (default 0)",
                "filament_diameter": "used only for the default min_distance [m]"},
     "poisson": {"min_distance": "Poisson disk radius r: minimum centre distance [m] "
-                                "(default: 0.95 x the distance at which Bridson gives the count)",
+                                "(default: 0.98 x the radius at which Bridson gives the count)",
                 "tries": "candidates per active point (Bridson's k, default 30)",
                 "margin": "keep centres this far from v = 0 and v = width [m] (default 0)",
                 "filament_diameter": "unused (accepted for a uniform interface)"},
@@ -64,7 +64,7 @@ MODEL_PARAMS: dict[str, dict[str, str]] = {
 
 # Mean count density of Bridson's sampler (k = 30) in units of 1/r^2, measured on periodic
 # strips by tests/brush_sim/tool (bridson density test); used only to pick a default radius.
-_BRIDSON_DENSITY = 0.66
+_BRIDSON_DENSITY = 0.615
 
 
 def generate(model: str, *, count: int | None, circumference: float, width: float, seed: int = 0,
@@ -210,7 +210,7 @@ def _poisson(*, count, c, w, rng, min_distance=None, tries=30, margin=0.0, filam
     if count == 0:
         return np.empty((0, 2))
     if min_distance is None:
-        d = 0.95 * math.sqrt(_BRIDSON_DENSITY * area / count)
+        d = 0.98 * math.sqrt(_BRIDSON_DENSITY * area / count)
     else:
         d = float(min_distance)
     strip = _strip(c, w, margin, d)
