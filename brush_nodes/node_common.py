@@ -1,0 +1,136 @@
+"""Pieces every brush node shares: contract publishers, rejected-input log, diagnostics, main().
+
+Topics are created with the contract's relative names (``TOPICS[key].name``) so
+the node namespace (default ``/brush_cell``) and ``--ros-args -r`` remaps apply;
+``/clock`` is absolute. QoS always comes from :func:`brush_msgs_py.contract.qos_profile`.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from brush_msgs_py.contract import NAMESPACE, TOPICS, message_class, qos_profile
+
+__all__ = ["node_kwargs", "make_publisher", "make_subscription", "RejectLog", "diagnostic_status",
+           "run_node", "sim_seconds"]
+
+
+def node_kwargs(*, context: Any = None, namespace: str | None = None,
+                parameter_overrides: list | None = None, cli_args: list[str] | None = None) -> dict:
+    """Keyword arguments for ``Node.__init__`` with the brush defaults (namespace /brush_cell)."""
+    kw: dict[str, Any] = {"namespace": NAMESPACE if namespace is None else namespace}
+    if context is not None:
+        kw["context"] = context
+    if parameter_overrides:
+        kw["parameter_overrides"] = list(parameter_overrides)
+    if cli_args:
+        kw["cli_args"] = list(cli_args)
+    return kw
+
+
+def make_publisher(node: Any, key: str, **kwargs: Any) -> Any:
+    """A publisher for contract topic ``key`` (type, relative name and QoS from the contract)."""
+    return node.create_publisher(message_class(key), TOPICS[key].name, qos_profile(key), **kwargs)
+
+
+def make_subscription(node: Any, key: str, callback: Callable, **kwargs: Any) -> Any:
+    """A subscription to contract topic ``key``."""
+    return node.create_subscription(message_class(key), TOPICS[key].name, callback,
+                                    qos_profile(key), **kwargs)
+
+
+def sim_seconds(stamp: Any) -> float:
+    """Seconds [s] of a ``builtin_interfaces/Time`` (or rclpy Time)."""
+    if hasattr(stamp, "nanoseconds"):
+        return stamp.nanoseconds * 1e-9
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+class RejectLog:
+    """Counts refused inputs per source and warns at most once per ``period`` wall seconds each.
+
+    ``reject(source, reason)`` logs a throttled warning; ``values()`` gives
+    ``(key, value)`` pairs for a diagnostic entry (count and last reason per source).
+    Thread-safe: the twin's worker and the executor both report here.
+    """
+
+    def __init__(self, logger: Any, *, period: float = 2.0):
+        self._logger = logger
+        self._period = period
+        self._lock = threading.Lock()
+        self.counts: dict[str, int] = {}
+        self.last: dict[str, str] = {}
+        self._warned: dict[str, float] = {}
+
+    def reject(self, source: str, reason: str) -> None:
+        now = time.monotonic()
+        with self._lock:
+            self.counts[source] = self.counts.get(source, 0) + 1
+            self.last[source] = reason
+            due = now - self._warned.get(source, -1e9) >= self._period
+            if due:
+                self._warned[source] = now
+            count = self.counts[source]
+        if due:
+            self._logger.warning(f"rejected {source} (#{count}): {reason}")
+
+    @property
+    def total(self) -> int:
+        with self._lock:
+            return sum(self.counts.values())
+
+    def values(self) -> list[tuple[str, str]]:
+        with self._lock:
+            out = [("rejected_total", str(sum(self.counts.values())))]
+            for source in sorted(self.counts):
+                out.append((f"rejected/{source}", str(self.counts[source])))
+                out.append((f"rejected/{source}/last_reason", self.last[source]))
+            return out
+
+
+def diagnostic_status(*, name: str, hardware_id: str, level: int, message: str,
+                      values: list[tuple[str, Any]]) -> Any:
+    """A ``diagnostic_msgs/DiagnosticStatus`` with string key/values."""
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    st = DiagnosticStatus(name=name, hardware_id=hardware_id, message=message)
+    st.level = bytes([level]) if isinstance(st.level, bytes) else level
+    st.values = [KeyValue(key=str(k), value=str(v)) for k, v in values]
+    return st
+
+
+def run_node(factory: Callable[..., Any], args: list[str] | None = None, *,
+             threads: int = 2) -> int:
+    """``main()`` of a node's console script: init, spin until SIGINT/SIGTERM, close, shutdown.
+
+    ``factory(cli_args=...)`` builds the node; ``--ros-args`` in ``args`` (default
+    sys.argv) reach rclpy. Returns the exit code (2 for a refused parameter).
+    """
+    from brush_nodes.launcher import spin_until_signal
+    from brush_sim.errors import UserError
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    argv = list(sys.argv if args is None else args)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    try:
+        node = factory()
+        spin_until_signal([node], threads=threads)
+        return 0
+    except UserError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close:
+                close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
