@@ -123,6 +123,10 @@ TOPICS: dict[str, Topic] = dict([
        "downscaled binarized scan with the detected circles drawn"),
     _t("clock", "/clock", "rosgraph_msgs/msg/Clock", "reliable",
        "sim time, published by the twin (or the player with --clock)"),
+    _t("diagnostics", "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable",
+       "node health (ROS convention): rejected inputs, vision clamp count and quality"),
+    _t("llts_joint_state", "llts/joint_state", "sensor_msgs/msg/JointState", "sensor",
+       "rotation angle of the scanned brush body [rad] (optional source of the scan's u axis)"),
 ])
 
 
