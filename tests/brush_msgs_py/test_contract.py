@@ -9,7 +9,8 @@ from brush_msgs_py import contract as c
 EXPECTED_KEYS = {"workpiece_pose", "workpiece_twist", "spindle_speed_cmd", "wrench", "contact_map",
                  "contact_map_info", "contact_map_preview", "contact_frequency",
                  "contact_frequency_info", "metrics", "filaments", "llts_profile",
-                 "llts_heightmap", "clamps", "clamp_cloud", "debug_image", "clock"}
+                 "llts_heightmap", "clamps", "clamp_cloud", "debug_image", "clock",
+                 "diagnostics", "llts_joint_state"}
 
 
 def test_keys_and_names():
