@@ -16,13 +16,14 @@ of ``AMENT_PREFIX_PATH`` and then ``sys.prefix`` (the venv, where the wheels put
 from __future__ import annotations
 
 import functools
+import json
 import os
 import re
 import sys
 from pathlib import Path
 
 __all__ = ["DELIMITER", "SchemaNotFoundError", "find_interface_file", "message_definition",
-           "ros2msg_schema"]
+           "ros2msg_schema", "type_hash"]
 
 DELIMITER = "=" * 80
 PRIMITIVE_TYPES = frozenset({"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16",
@@ -129,3 +130,22 @@ def ros2msg_schema(type_name: str) -> str:
     if encoding != "ros2msg":
         raise SchemaNotFoundError(f"{type_name!r} has no .msg definition (only {encoding})")
     return text
+
+
+@functools.lru_cache(maxsize=None)
+def type_hash(type_name: str) -> str:
+    """The ``RIHS01_...`` type hash of an installed type ('' if unknown).
+
+    Read from the type description ``<share>/<pkg>/msg/<Name>.json`` that rosidl
+    installs; it is the hash ``get_publishers_info_by_topic()`` reports.
+    """
+    pkg, sub, name = _split(type_name)
+    path = find_interface_file(type_name, ".json")
+    if path is None:
+        return ""
+    try:
+        hashes = json.loads(path.read_text())["type_hashes"]
+    except (OSError, ValueError, KeyError):
+        return ""
+    full = f"{pkg}/{sub}/{name}"
+    return next((h["hash_string"] for h in hashes if h.get("type_name") == full), "")

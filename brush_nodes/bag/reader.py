@@ -1,0 +1,373 @@
+"""Reading bags (a rosbag2 directory or a single .mcap), including damaged ones.
+
+A finished file is read through its summary (indexes, log-time order). A file
+without a usable summary (a recorder killed hard, a truncated copy, a corrupt
+chunk) is read record by record from the start until the first damage; every
+complete chunk before it is recovered, and the damage is reported as a
+:class:`Problem` naming the file, the byte offset and what was wrong.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+import yaml
+
+from brush_msgs_py.qos_yaml import parse_offered_qos_profiles
+from brush_sim.errors import UserError
+
+__all__ = ["Problem", "TopicInfo", "BagSummary", "BagMessage", "BagReader", "bag_files"]
+
+
+@dataclass
+class Problem:
+    """Something wrong with a file: where (file, byte offset) and what."""
+
+    file: str
+    offset: int
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.file} at byte {self.offset}: {self.message}"
+
+
+@dataclass
+class TopicInfo:
+    """A topic of a bag: type, schema, recorded QoS offers, type hash and statistics."""
+
+    name: str
+    type_name: str
+    message_encoding: str = "cdr"
+    schema_encoding: str = ""
+    schema_text: str = ""
+    offered_qos: list[dict[str, Any]] = field(default_factory=list)
+    type_hash: str = ""
+    message_count: int = 0
+    first_ns: int | None = None
+    last_ns: int | None = None
+    data_bytes: int = 0  # serialized message bytes
+
+    @property
+    def rate_hz(self) -> float | None:
+        """Mean message rate [Hz], None with fewer than two messages."""
+        if self.message_count < 2 or self.first_ns is None or self.last_ns == self.first_ns:
+            return None
+        return (self.message_count - 1) / ((self.last_ns - self.first_ns) * 1e-9)
+
+
+@dataclass
+class BagSummary:
+    """Topics, counts, times and problems of a whole bag."""
+
+    path: Path
+    files: list[Path]
+    topics: dict[str, TopicInfo]
+    size_bytes: int
+    problems: list[Problem]
+    indexed: bool  # every file had a usable summary
+    metadata: dict[str, Any] | None  # the rosbag2 record of the first file, if any
+    profile: str = ""
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.message_count for t in self.topics.values())
+
+    @property
+    def start_ns(self) -> int | None:
+        return min((t.first_ns for t in self.topics.values() if t.first_ns is not None),
+                   default=None)
+
+    @property
+    def end_ns(self) -> int | None:
+        return max((t.last_ns for t in self.topics.values() if t.last_ns is not None),
+                   default=None)
+
+    @property
+    def duration_s(self) -> float:
+        if self.start_ns is None:
+            return 0.0
+        return (self.end_ns - self.start_ns) * 1e-9
+
+
+@dataclass
+class BagMessage:
+    """One message: topic info, log time [ns], publish time [ns], CDR bytes."""
+
+    topic: TopicInfo
+    log_time: int
+    publish_time: int
+    data: bytes
+
+
+def bag_files(path: str | Path) -> list[Path]:
+    """The .mcap files of a bag: a file itself, or a directory's (metadata.yaml order if any)."""
+    p = Path(path)
+    if not p.exists():
+        raise UserError(f"bag {p}: no such file or directory")
+    if p.is_file():
+        if p.suffix != ".mcap":
+            raise UserError(f"bag {p}: expected a .mcap file or a rosbag2 directory")
+        return [p]
+    meta = p / "metadata.yaml"
+    files: list[Path] = []
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            files = [p / Path(x).name for x in info.get("relative_file_paths", [])]
+            files = [f for f in files if f.is_file()]
+        except (yaml.YAMLError, KeyError, TypeError):
+            files = []
+    if not files:
+        def index(f: Path) -> tuple[int, str]:
+            tail = f.stem.rsplit("_", 1)[-1]
+            return (int(tail) if tail.isdigit() else 0, f.name)
+        files = sorted(p.glob("*.mcap"), key=index)
+    if not files:
+        raise UserError(f"bag {p}: directory holds no .mcap file")
+    return files
+
+
+def _describe(exc: BaseException) -> str:
+    from mcap.exceptions import EndOfFile
+
+    if isinstance(exc, EndOfFile):
+        return "file ends inside a record (truncated, or the recorder was killed)"
+    text = str(exc) or type(exc).__name__
+    return f"{type(exc).__name__}: {text}"
+
+
+class BagReader:
+    """Reads a bag lazily. ``summary()`` scans it; ``messages()`` yields in log-time order."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.files = bag_files(self.path)
+        self._summary: BagSummary | None = None
+
+    # ---- per-file access ---------------------------------------------------------------
+    @staticmethod
+    def _indexed_summary(fh: Any) -> Any:
+        """mcap Summary of a finished file, or None (no footer/summary, or unreadable)."""
+        from mcap.reader import SeekingReader
+
+        try:
+            reader = SeekingReader(fh)
+            summary = reader.get_summary()
+        except Exception:  # noqa: BLE001 - any failure means: scan it instead
+            return None
+        if summary is None or summary.statistics is None:
+            return None
+        return summary
+
+    def _stream(self, file: Path, problems: list[Problem]) -> Iterator[Any]:
+        """Records of ``file`` from its start until the first damage (appended to problems)."""
+        from mcap.stream_reader import StreamReader
+
+        with open(file, "rb") as fh:
+            reader = StreamReader(fh, validate_crcs=True, record_size_limit=2**31)
+            try:
+                for record in reader.records:
+                    yield record
+            except GeneratorExit:
+                raise
+            except Exception as exc:  # noqa: BLE001 - damage of any kind ends the scan
+                problems.append(Problem(file.name, fh.tell(), _describe(exc)))
+
+    def _topic_from(self, channel: Any, schema: Any) -> TopicInfo:
+        qos: list[dict[str, Any]] = []
+        meta = dict(channel.metadata or {})
+        try:
+            qos = parse_offered_qos_profiles(meta.get("offered_qos_profiles", ""))
+        except (ValueError, yaml.YAMLError):
+            qos = []
+        return TopicInfo(
+            name=channel.topic, type_name=schema.name if schema else "",
+            message_encoding=channel.message_encoding,
+            schema_encoding=schema.encoding if schema else "",
+            schema_text=schema.data.decode("utf-8", "replace") if schema else "",
+            offered_qos=qos, type_hash=meta.get("topic_type_hash", ""))
+
+    # ---- summary -------------------------------------------------------------------------
+    def summary(self) -> BagSummary:
+        """Topics with counts, first/last log times and sizes; problems of every file."""
+        if self._summary is not None:
+            return self._summary
+        from mcap.records import Channel, Header, Message, Metadata, Schema
+
+        topics: dict[str, TopicInfo] = {}
+        problems: list[Problem] = []
+        indexed = True
+        first_meta: dict[str, Any] | None = None
+        profile = ""
+        for file in self.files:
+            with open(file, "rb") as fh:
+                summ = self._indexed_summary(fh)
+            if summ is not None:
+                for cid, ch in summ.channels.items():
+                    t = topics.setdefault(ch.topic, self._topic_from(ch, summ.schemas.get(ch.schema_id)))
+                    st = summ.statistics
+                    n = st.channel_message_counts.get(cid, 0)
+                    t.message_count += n
+                if first_meta is None:
+                    first_meta = self._metadata_record(file)
+                # per-topic times and sizes need the messages' index; read them cheaply
+                self._times_from_index(file, summ, topics)
+                profile = profile or self._profile(file)
+                continue
+            indexed = False
+            schemas: dict[int, Any] = {}
+            channels: dict[int, TopicInfo] = {}
+            for rec in self._stream(file, problems):
+                if isinstance(rec, Header):
+                    profile = profile or rec.profile
+                elif isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = topics.setdefault(
+                        rec.topic, self._topic_from(rec, schemas.get(rec.schema_id)))
+                elif isinstance(rec, Message):
+                    t = channels.get(rec.channel_id)
+                    if t is not None:
+                        self._count(t, rec.log_time, len(rec.data))
+                elif isinstance(rec, Metadata) and rec.name == "rosbag2" and first_meta is None:
+                    first_meta = self._parse_meta(rec.metadata)
+            if not problems or problems[-1].file != file.name:
+                problems.append(Problem(file.name, file.stat().st_size,
+                                        "no summary section; read sequentially"))
+        size = sum(f.stat().st_size for f in self.files)
+        self._summary = BagSummary(path=self.path, files=self.files, topics=topics,
+                                   size_bytes=size, problems=problems, indexed=indexed,
+                                   metadata=first_meta, profile=profile)
+        return self._summary
+
+    @staticmethod
+    def _count(t: TopicInfo, log_time: int, nbytes: int) -> None:
+        t.message_count += 1
+        t.data_bytes += nbytes
+        t.first_ns = log_time if t.first_ns is None else min(t.first_ns, log_time)
+        t.last_ns = log_time if t.last_ns is None else max(t.last_ns, log_time)
+
+    def _times_from_index(self, file: Path, summ: Any, topics: dict[str, TopicInfo]) -> None:
+        """First/last log time per topic from the chunk indexes (exact per chunk range)."""
+        for ci in summ.chunk_indexes:
+            for cid in ci.message_index_offsets:
+                ch = summ.channels.get(cid)
+                if ch is None:
+                    continue
+                t = topics[ch.topic]
+                t.first_ns = ci.message_start_time if t.first_ns is None else min(
+                    t.first_ns, ci.message_start_time)
+                t.last_ns = ci.message_end_time if t.last_ns is None else max(
+                    t.last_ns, ci.message_end_time)
+        # chunk ranges cover all channels in a chunk; refine with the messages themselves
+        # only when the file is small (info on big bags must stay fast)
+        if file.stat().st_size <= 64 * 2**20:
+            from mcap.reader import SeekingReader
+
+            seen: dict[str, list[int]] = {}
+            with open(file, "rb") as fh:
+                for _, ch, msg in SeekingReader(fh).iter_messages(log_time_order=False):
+                    s = seen.setdefault(ch.topic, [msg.log_time, msg.log_time, 0])
+                    s[0] = min(s[0], msg.log_time)
+                    s[1] = max(s[1], msg.log_time)
+                    s[2] += len(msg.data)
+            for name, (lo, hi, nbytes) in seen.items():
+                t = topics[name]
+                t.first_ns, t.last_ns, t.data_bytes = lo, hi, t.data_bytes + nbytes
+
+    @staticmethod
+    def _profile(file: Path) -> str:
+        from mcap.reader import SeekingReader
+
+        with open(file, "rb") as fh:
+            try:
+                return SeekingReader(fh).get_header().profile
+            except Exception:  # noqa: BLE001
+                return ""
+
+    def _metadata_record(self, file: Path) -> dict[str, Any] | None:
+        from mcap.reader import SeekingReader
+
+        with open(file, "rb") as fh:
+            try:
+                for m in SeekingReader(fh).iter_metadata():
+                    if m.name == "rosbag2":
+                        return self._parse_meta(m.metadata)
+            except Exception:  # noqa: BLE001
+                return None
+        return None
+
+    @staticmethod
+    def _parse_meta(meta: dict[str, str]) -> dict[str, Any] | None:
+        try:
+            return yaml.safe_load(meta.get("serialized_metadata", "")) or None
+        except yaml.YAMLError:
+            return None
+
+    # ---- messages ------------------------------------------------------------------------
+    def messages(self, *, topics: Iterable[str] | None = None, start_ns: int | None = None,
+                 end_ns: int | None = None, problems: list[Problem] | None = None,
+                 reorder_window: int = 4096) -> Iterator[BagMessage]:
+        """Messages of the selected topics with start_ns <= log time < end_ns, log-time order.
+
+        Damaged files are read up to the damage (appended to ``problems``); their
+        messages are put in order within a window of ``reorder_window`` messages.
+        """
+        wanted = set(topics) if topics is not None else None
+        problems = problems if problems is not None else []
+        for file in self.files:
+            with open(file, "rb") as fh:
+                summ = self._indexed_summary(fh)
+                if summ is not None and summ.chunk_indexes:
+                    yield from self._indexed_messages(fh, summ, wanted, start_ns, end_ns)
+                    continue
+            yield from self._ordered(self._scanned_messages(file, wanted, start_ns, end_ns,
+                                                            problems), reorder_window)
+
+    def _indexed_messages(self, fh: Any, summ: Any, wanted: set[str] | None,
+                          start_ns: int | None, end_ns: int | None) -> Iterator[BagMessage]:
+        from mcap.reader import SeekingReader
+
+        infos: dict[int, TopicInfo] = {}
+        reader = SeekingReader(fh, validate_crcs=True)
+        it = reader.iter_messages(topics=list(wanted) if wanted is not None else None,
+                                  start_time=start_ns, end_time=end_ns, log_time_order=True)
+        for schema, ch, msg in it:
+            t = infos.get(ch.id)
+            if t is None:
+                t = infos[ch.id] = self._topic_from(ch, schema)
+            yield BagMessage(t, msg.log_time, msg.publish_time, msg.data)
+
+    def _scanned_messages(self, file: Path, wanted: set[str] | None, start_ns: int | None,
+                          end_ns: int | None, problems: list[Problem]) -> Iterator[BagMessage]:
+        from mcap.records import Channel, Message, Schema
+
+        schemas: dict[int, Any] = {}
+        infos: dict[int, TopicInfo] = {}
+        for rec in self._stream(file, problems):
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                infos[rec.id] = self._topic_from(rec, schemas.get(rec.schema_id))
+            elif isinstance(rec, Message):
+                t = infos.get(rec.channel_id)
+                if t is None or (wanted is not None and t.name not in wanted):
+                    continue
+                if (start_ns is not None and rec.log_time < start_ns) or (
+                        end_ns is not None and rec.log_time >= end_ns):
+                    continue
+                yield BagMessage(t, rec.log_time, rec.publish_time, rec.data)
+
+    @staticmethod
+    def _ordered(it: Iterator[BagMessage], window: int) -> Iterator[BagMessage]:
+        heap: list[tuple[int, int, BagMessage]] = []
+        for i, m in enumerate(it):
+            heapq.heappush(heap, (m.log_time, i, m))
+            if len(heap) > window:
+                yield heapq.heappop(heap)[2]
+        while heap:
+            yield heapq.heappop(heap)[2]
+
