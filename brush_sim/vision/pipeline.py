@@ -1,0 +1,176 @@
+"""Heightmap(s) -> clamp pattern: the whole VISION.md pipeline behind one call.
+
+:func:`detect_scan` runs steps 1-7 on one half scan; :func:`detect_clamps`
+does both halves and stitches them (step 8). Results are in the left scan's
+frame: u arc length from its first profile, v from its column 0 [m].
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from brush_sim.errors import UserError
+from brush_sim.vision.chaccum import find_circles_phase
+from brush_sim.vision.hough_cv import find_circles_opencv
+from brush_sim.vision.io import Clamps, Scan
+from brush_sim.vision.preprocess import PreprocessConfig, WorkingImage, prepare
+from brush_sim.vision.stitch import StitchResult, stitch_halves, suppress_close
+
+__all__ = ["DetectConfig", "HalfResult", "DetectionReport", "detect_scan", "detect_clamps",
+           "METHODS", "DEFAULT_SENSITIVITY"]
+
+METHODS = ("phase", "opencv", "opencv-gradient")
+DEFAULT_SENSITIVITY = {"phase": 0.995, "opencv": 0.2, "opencv-gradient": 0.5}
+
+
+@dataclass(frozen=True, kw_only=True)
+class DetectConfig:
+    """Clamp detection options.
+
+    filament_diameter: d_f [m]; None takes the scan file's value.
+    method: 'phase' (phase-coded accumulator, imfindcircles-like; default),
+        'opencv' (cv2 HOUGH_GRADIENT_ALT) or 'opencv-gradient' (cv2 HOUGH_GRADIENT).
+    sensitivity: None = the method's default (phase 0.995 as in the seed).
+    radius_range_rel: searched radius range, fractions of d_f (seed: 0.4-0.6).
+    suppression_rel: of centers closer than this x d_f keep the higher metric (seed: 0.8).
+    circumference: mantle circumference [m]; None = 2 pi body_radius from the file.
+    expect_full_revolution: warn if a scan is shorter than one revolution.
+    preprocess: pre-processing options.
+    """
+
+    filament_diameter: float | None = None
+    method: str = "phase"
+    sensitivity: float | None = None
+    radius_range_rel: tuple[float, float] = (0.4, 0.6)
+    suppression_rel: float = 0.8
+    circumference: float | None = None
+    expect_full_revolution: bool = True
+    preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise UserError(f"detection method must be one of {METHODS}, got '{self.method}'")
+        if self.sensitivity is not None and not 0 < self.sensitivity < 1:
+            raise UserError(f"sensitivity must be in (0, 1), got {self.sensitivity}")
+        lo, hi = self.radius_range_rel
+        if not 0 < lo < hi:
+            raise UserError(f"radius_range_rel must be 0 < low < high, got {self.radius_range_rel}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class HalfResult:
+    """One scan's detections (its own frame), its working image and timings [s]."""
+
+    clamps: Clamps
+    working: WorkingImage
+    full_revolution: bool
+    seconds: dict[str, float]
+
+
+@dataclass(frozen=True, kw_only=True)
+class DetectionReport:
+    """Final clamps (left frame), per-half results, stitch outcome (None for one scan)."""
+
+    clamps: Clamps
+    halves: list[HalfResult]
+    stitch: StitchResult | None
+    circumference: float | None
+    filament_diameter: float
+    axial_offset: float | None
+
+
+def _filament_diameter(scan: Scan, cfg: DetectConfig) -> float:
+    d_f = cfg.filament_diameter or scan.filament_diameter
+    if d_f is None:
+        raise UserError(f"{scan.source}: filament diameter unknown; pass --filament-diameter [m] "
+                        "(e.g. 0.0011) or store 'filament_diameter' in the .npz")
+    if not 50e-6 < d_f < 10e-3:
+        raise UserError(f"filament diameter {d_f} m is outside 0.05-10 mm; it must be in metres")
+    return float(d_f)
+
+
+def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> np.ndarray:
+    pix = 0.5 * (work.pixel[0] + work.pixel[1])
+    r_min, r_max = (f * d_f / pix for f in cfg.radius_range_rel)
+    sens = cfg.sensitivity if cfg.sensitivity is not None else DEFAULT_SENSITIVITY[cfg.method]
+    if cfg.method == "phase":
+        return find_circles_phase(work.binary, r_min, r_max, sensitivity=sens)
+    variant = "alt" if cfg.method == "opencv" else "gradient"
+    return find_circles_opencv(work.binary, r_min, r_max, min_dist=cfg.suppression_rel * d_f / pix,
+                               sensitivity=sens, variant=variant)
+
+
+def detect_scan(scan: Scan, cfg: DetectConfig) -> HalfResult:
+    """Steps 1-7 on one scan -> clamps in that scan's frame."""
+    d_f = _filament_diameter(scan, cfg)
+    circ = cfg.circumference or scan.circumference
+    if not np.isfinite(scan.height).any():
+        raise UserError(f"{scan.source}: no valid height samples (all NaN); nothing to detect")
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            work = prepare(scan.height, scan.pitch, d_f, cfg.preprocess, circumference=circ,
+                           expect_full=cfg.expect_full_revolution)
+        except UserError as exc:
+            raise UserError(f"{scan.source}: {exc}") from None
+    for w in caught:
+        warnings.warn(f"{scan.source}: {w.message}", w.category, stacklevel=2)
+    t1 = time.perf_counter()
+    c = _circles(work, d_f, cfg)
+    t2 = time.perf_counter()
+    py, px = work.pixel
+    u = work.origin[0] + c[:, 1] * py
+    v = work.origin[1] + c[:, 0] * px
+    full = work.rows_per_revolution is not None
+    keep = np.ones(len(c), bool)
+    if full:
+        keep &= (u >= 0) & (u < circ)
+    clamps = Clamps(u=u[keep], v=v[keep], radius=c[keep, 2] * 0.5 * (py + px), metric=c[keep, 3])
+    clamps = suppress_close(clamps, cfg.suppression_rel * d_f, circumference=circ if full else None)
+    t3 = time.perf_counter()
+    if len(clamps) == 0:
+        warnings.warn(f"{scan.source}: no clamps found (d_f {d_f*1e3:.3g} mm, method {cfg.method}); "
+                      "check --filament-diameter and the scan's pitch", stacklevel=2)
+    return HalfResult(clamps=clamps, working=work, full_revolution=full,
+                      seconds={"preprocess": t1 - t0, "detect": t2 - t1, "suppress": t3 - t2})
+
+
+def detect_clamps(scans: list[Scan], cfg: DetectConfig) -> DetectionReport:
+    """One or two half scans -> clamps; two are ordered by axial_offset (else as given) and stitched."""
+    if not 1 <= len(scans) <= 2:
+        raise UserError(f"need one or two half scans, got {len(scans)}")
+    if len(scans) == 2 and all(s.axial_offset is not None for s in scans):
+        scans = sorted(scans, key=lambda s: s.axial_offset)
+    d_f = _filament_diameter(scans[0], cfg)
+    cfg_d = DetectConfig(**{**cfg.__dict__, "filament_diameter": d_f})
+    halves = [detect_scan(s, cfg_d) for s in scans]
+    circ = cfg.circumference or scans[0].circumference
+    if len(scans) == 1:
+        return DetectionReport(clamps=halves[0].clamps, halves=halves, stitch=None,
+                               circumference=circ if halves[0].full_revolution else None,
+                               filament_diameter=d_f, axial_offset=scans[0].axial_offset)
+    left, right = scans
+    if any(abs(a - b) > 1e-3 * max(a, b) for a, b in zip(left.pitch, right.pitch)):
+        warnings.warn(f"halves have different pitches {left.pitch} / {right.pitch}", stacklevel=2)
+    full = halves[0].full_revolution and halves[1].full_revolution
+    expected_v = None
+    if left.axial_offset is not None and right.axial_offset is not None:
+        expected_v = right.axial_offset - left.axial_offset
+    st = stitch_halves(halves[0].clamps, halves[1].clamps, filament_diameter=d_f,
+                       left_width=left.shape[1] * left.pitch[1],
+                       circumference=circ if full else None, expected_v=expected_v,
+                       suppression_rel=cfg.suppression_rel)
+    return DetectionReport(clamps=st.clamps, halves=halves, stitch=st,
+                           circumference=circ if full else None, filament_diameter=d_f,
+                           axial_offset=left.axial_offset)
+
+
+def radius_px(d_f: float, pixel: float) -> float:
+    """Clamp radius in working pixels (for messages)."""
+    return 0.5 * d_f / pixel if pixel > 0 else math.nan

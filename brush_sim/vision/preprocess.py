@@ -1,0 +1,260 @@
+"""Heightmap pre-processing (VISION.md steps 1-5), each a pure function.
+
+Arrays are (rows, cols) = (tangential u, axial v). Heights in m, NaN = no
+data. Order as in the seed: trim, trend removal ("garble" median cells,
+Gaussian blur, subtract), normalize, resize to equal axes, adaptive
+threshold. :func:`prepare` runs them in a cheaper but equivalent order: the
+resize is a NaN-aware area average (linear), and the trend it would subtract
+varies over many clamp diameters, so resizing first and removing the trend at
+the working resolution changes the differential image only at the scale of a
+working pixel, while the trend step then costs ~1/100 of the full-size one.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+from brush_sim.errors import UserError
+
+__all__ = ["PreprocessConfig", "WorkingImage", "working_pixel", "trim_revolution",
+           "resize_equal_axes", "garble", "background", "fill_missing", "normalize",
+           "adaptive_binarize", "prepare"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class PreprocessConfig:
+    """Pre-processing options (lengths relative to the filament diameter d_f).
+
+    pixels_per_diameter: working resolution, d_f / pixel (20: clamp radius 10 px).
+    min_samples_per_diameter: fewest raw samples across d_f on the coarser axis
+        before the scan is rejected (below this no detector can find a circle).
+    garble_cell_rel: side of the median cells, in d_f.
+    blur_sigma_cells: Gaussian blur of the garbled image, in cells.
+    norm_low / norm_high: differential heights mapped to 0 and 1 [m] (seed: +-0.2 mm).
+    threshold_block_rel: adaptive-threshold window side, in d_f.
+    threshold_offset: subtracted from the local mean, normalized units
+        (positive lowers the threshold so rough clamp tops stay whole).
+    min_contrast: a clamp pixel must stand above the local minimum by this
+        fraction of the typical local relief (0 disables the test).
+    """
+
+    pixels_per_diameter: float = 20.0
+    min_samples_per_diameter: float = 5.0
+    garble_cell_rel: float = 3.0
+    blur_sigma_cells: float = 1.0
+    norm_low: float = -0.2e-3
+    norm_high: float = 0.2e-3
+    threshold_block_rel: float = 2.5
+    threshold_offset: float = 0.02
+    min_contrast: float = 0.4
+
+
+@dataclass(frozen=True, kw_only=True)
+class WorkingImage:
+    """Pre-processed scan at the working resolution.
+
+    normalized: float32 (rows, cols) in [0, 1]; binary: uint8 (rows, cols), 255 = clamp.
+    valid: float32 fraction of raw samples that were finite per pixel.
+    pixel: (py, px) [m] working pixel size along u and v (equal within one pixel count).
+    origin: (u0, v0) [m] position of pixel (0, 0)'s center in scan coordinates.
+    nodata: bool (rows, cols), True where no sample lies within ~1 d_f (binary forced to 0).
+    rows_per_revolution: rows covering the circumference, or None for a partial scan.
+    pad_rows: rows wrapped around at top and bottom (full revolutions only).
+    """
+
+    normalized: np.ndarray
+    binary: np.ndarray
+    valid: np.ndarray
+    nodata: np.ndarray
+    pixel: tuple[float, float]
+    origin: tuple[float, float]
+    rows_per_revolution: int | None
+    pad_rows: int
+
+
+def working_pixel(filament_diameter: float, pitch: tuple[float, float],
+                  cfg: PreprocessConfig) -> float:
+    """Working pixel size [m]: d_f / pixels_per_diameter, never finer than the coarser pitch."""
+    coarse = max(pitch)
+    samples = filament_diameter / coarse
+    if samples < cfg.min_samples_per_diameter:
+        raise UserError(f"pitch {pitch[0]*1e6:.3g} x {pitch[1]*1e6:.3g} um makes a clamp of "
+                        f"d_f = {filament_diameter*1e3:.3g} mm only {samples:.1f} samples wide; need "
+                        f">= {cfg.min_samples_per_diameter:g} (check 'pitch' [m] and --filament-diameter)")
+    pixel = filament_diameter / cfg.pixels_per_diameter
+    if pixel < coarse:
+        warnings.warn(f"scan pitch {coarse*1e6:.3g} um is coarser than the working pixel "
+                      f"{pixel*1e6:.3g} um; working at {filament_diameter/coarse:.1f} px per d_f "
+                      "(reduced accuracy)", stacklevel=2)
+        pixel = coarse
+    return pixel
+
+
+def trim_revolution(height: np.ndarray, dy: float, circumference: float | None, *,
+                    expect_full: bool = True) -> tuple[np.ndarray, bool]:
+    """Rows covering one revolution (step 1). Returns (view, is_full_revolution).
+
+    A scan shorter than the circumference is kept whole as a partial scan (a
+    warning if ``expect_full``); without a circumference the scan is partial.
+    """
+    if circumference is None:
+        return height, False
+    n = int(round(circumference / dy))
+    if height.shape[0] < n:
+        if expect_full:
+            warnings.warn(f"scan covers {height.shape[0]*dy*1e3:.1f} mm of the {circumference*1e3:.1f} mm "
+                          "circumference (less than one revolution); treating it as a partial scan, "
+                          "clamps across the seam are not joined", stacklevel=2)
+        return height, False
+    return height[:n], True
+
+
+def resize_equal_axes(height: np.ndarray, pitch: tuple[float, float],
+                      pixel: float) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+    """NaN-aware area average onto square pixels of side ~``pixel`` (step 4).
+
+    Returns (image float32 [m] with NaN where < 20 % of samples were valid,
+    valid fraction float32, (py, px) actual pixel sizes [m]).
+    """
+    dy, dx = pitch
+    rows = max(int(round(height.shape[0] * dy / pixel)), 1)
+    cols = max(int(round(height.shape[1] * dx / pixel)), 1)
+    valid = np.isfinite(height)
+    filled = np.where(valid, height, np.float32(0)).astype(np.float32, copy=False)
+    size = (cols, rows)
+    total = cv2.resize(filled, size, interpolation=cv2.INTER_AREA)
+    del filled
+    frac = cv2.resize(valid.astype(np.float32), size, interpolation=cv2.INTER_AREA)
+    del valid
+    with np.errstate(invalid="ignore", divide="ignore"):
+        img = np.where(frac >= 0.2, total / np.maximum(frac, 1e-6), np.nan).astype(np.float32)
+    return img, frac, (height.shape[0] * dy / rows, height.shape[1] * dx / cols)
+
+
+def garble(image: np.ndarray, cell: int) -> np.ndarray:
+    """Median over square cells of ``cell`` px (NaN-aware) -> (ceil(rows/cell), ceil(cols/cell))."""
+    r, c = image.shape
+    R, C = -(-r // cell), -(-c // cell)
+    padded = np.full((R * cell, C * cell), np.nan, dtype=np.float32)
+    padded[:r, :c] = image
+    blocks = padded.reshape(R, cell, C, cell).transpose(0, 2, 1, 3).reshape(R, C, cell * cell)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN cells stay NaN
+        return np.nanmedian(blocks, axis=-1).astype(np.float32)
+
+
+def _nan_gaussian(image: np.ndarray, sigma: float, mode: str = "nearest") -> np.ndarray:
+    """Gaussian blur that ignores NaN (normalized convolution); NaN only where no data nearby."""
+    valid = np.isfinite(image).astype(np.float32)
+    num = ndimage.gaussian_filter(np.where(valid > 0, image, 0).astype(np.float32), sigma, mode=mode)
+    den = ndimage.gaussian_filter(valid, sigma, mode=mode)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 1e-3, num / den, np.nan).astype(np.float32)
+
+
+def background(image: np.ndarray, cell: int, blur_sigma_cells: float, *, wrap: bool = False) -> np.ndarray:
+    """Trend image (step 2): garble, blur, upsample to the image shape [m]."""
+    g = garble(image, cell)
+    mode = "wrap" if wrap else "nearest"
+    for _ in range(4):  # fill cells without data from their neighbours
+        if not np.isnan(g).any():
+            break
+        g = np.where(np.isnan(g), _nan_gaussian(g, max(blur_sigma_cells, 1.0), mode), g)
+    g = np.where(np.isnan(g), np.nanmedian(g) if np.isfinite(g).any() else 0.0, g)
+    g = ndimage.gaussian_filter(g, blur_sigma_cells, mode=mode) if blur_sigma_cells > 0 else g
+    R, C = g.shape
+    up = cv2.resize(g.astype(np.float32), (C * cell, R * cell), interpolation=cv2.INTER_LINEAR)
+    return up[: image.shape[0], : image.shape[1]]
+
+
+def fill_missing(diff: np.ndarray, sigma_px: float, max_gap_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """Fill NaN in a differential image from nearby data (normalized Gaussian, ``sigma_px``).
+
+    Returns (filled image [m], nodata mask). Pixels farther than ``max_gap_px``
+    from any sample (e.g. beyond the brush faces) are nodata and set to 0.
+    """
+    missing = np.isnan(diff)
+    if not missing.any():
+        return diff, np.zeros(diff.shape, dtype=bool)
+    dist = cv2.distanceTransform(missing.astype(np.uint8), cv2.DIST_L2, 5)
+    nodata = dist > max_gap_px
+    filled = np.where(missing, _nan_gaussian(diff, sigma_px), diff)
+    nodata |= np.isnan(filled)
+    filled[nodata] = 0.0
+    return filled.astype(np.float32), nodata
+
+
+def normalize(diff: np.ndarray, low: float, high: float) -> np.ndarray:
+    """Map differential heights [m] linearly so low -> 0 and high -> 1, clipped (step 3)."""
+    if not high > low:
+        raise UserError(f"normalization range must have high > low, got [{low}, {high}] m")
+    return np.clip((diff - low) / (high - low), 0.0, 1.0).astype(np.float32)
+
+
+def adaptive_binarize(norm: np.ndarray, block_px: int, offset: float, *,
+                      min_contrast: float = 0.4, nodata: np.ndarray | None = None) -> np.ndarray:
+    """Adaptive threshold (step 5): 255 = clamp, uint8 (rows, cols).
+
+    A pixel is a clamp where it is brighter than its Gaussian local mean minus
+    ``offset`` (normalized units) and, Bernsen-style, stands above the local
+    minimum (window ``block_px``) by ``min_contrast`` x the typical local
+    relief; the second test keeps clamp-free epoxy from thresholding its own
+    noise.
+    """
+    block = max(3, int(block_px) | 1)
+    u8 = np.round(norm * 255).astype(np.uint8)
+    binary = cv2.adaptiveThreshold(u8, 255, cv2.ADAPTIVE_THRESH_GAUSSIAN_C, cv2.THRESH_BINARY,
+                                   block, offset * 255.0)
+    if min_contrast > 0:
+        smooth = cv2.GaussianBlur(norm, (5, 5), 1.0)
+        kernel = np.ones((block, block), np.uint8)
+        lo = cv2.erode(smooth, kernel)
+        span = cv2.dilate(smooth, kernel) - lo
+        ok = ~nodata if nodata is not None else np.ones(norm.shape, bool)
+        relief = float(np.median(span[ok])) if ok.any() else 0.0
+        binary[(smooth - lo) < min_contrast * relief] = 0
+    if nodata is not None:
+        binary[nodata] = 0
+    return binary
+
+
+def prepare(height: np.ndarray, pitch: tuple[float, float], filament_diameter: float,
+            cfg: PreprocessConfig, *, circumference: float | None = None,
+            expect_full: bool = True) -> WorkingImage:
+    """Steps 1-5 for one scan: raw heights [m] -> normalized and binary working images."""
+    pixel = working_pixel(filament_diameter, pitch, cfg)
+    trimmed, full = trim_revolution(height, pitch[0], circumference, expect_full=expect_full)
+    img, frac, (py, px) = resize_equal_axes(trimmed, pitch, pixel)
+    if not np.isfinite(img).any():
+        raise UserError("scan has no valid height samples (all NaN); nothing to detect")
+    missing = float(np.isnan(img).mean())
+    if missing > 0.5:
+        warnings.warn(f"{missing:.0%} of the scan has no data; detections cover the rest only",
+                      stacklevel=2)
+    d_px = filament_diameter / max(py, px)
+    cell = max(int(round(cfg.garble_cell_rel * d_px)), 2)
+    diff = img - background(img, cell, cfg.blur_sigma_cells, wrap=full)
+    relief = np.nanpercentile(diff, 99) - np.nanpercentile(diff, 1)
+    if not relief > 2e-6:
+        raise UserError(f"scan is flat after trend removal (1-99 % height range {relief*1e6:.3g} um); "
+                        "clamps must stand proud of the body by at least a few um")
+    diff, nodata = fill_missing(diff, 0.3 * d_px, 0.25 * d_px)
+    norm = normalize(diff, cfg.norm_low, cfg.norm_high)
+    pad = int(math.ceil(1.0 * d_px)) if full else 0
+    if pad:
+        norm = np.pad(norm, ((pad, pad), (0, 0)), mode="wrap")
+        nodata = np.pad(nodata, ((pad, pad), (0, 0)), mode="wrap")
+        frac = np.pad(frac, ((pad, pad), (0, 0)), mode="wrap")
+    binary = adaptive_binarize(norm, int(round(cfg.threshold_block_rel * d_px)), cfg.threshold_offset,
+                               min_contrast=cfg.min_contrast, nodata=nodata)
+    # origin: area pixel i averages raw rows [i s, (i+1) s); raw row j sits at u = j dy
+    origin = (0.5 * py - 0.5 * pitch[0] - pad * py, 0.5 * px - 0.5 * pitch[1])
+    return WorkingImage(normalized=norm, binary=binary, valid=frac, nodata=nodata,
+                        pixel=(py, px), origin=origin,
+                        rows_per_revolution=img.shape[0] if full else None, pad_rows=pad)
