@@ -1,0 +1,612 @@
+"""Warp functions and kernels for contacts (PHYSICS.md section 3).
+
+Conventions (all SI):
+- An element is a capsule: segment ``x +- h * (q * z)`` of half length ``h`` [m], radius ``r`` [m].
+- ``n`` is the unit contact normal pointing from the partner (workpiece or element ``j``) towards
+  element ``i``; the force on ``i`` is ``F_n * n + F_t`` and the partner gets the opposite.
+- Overlap ``delta`` [m] > 0 in contact; relative velocity ``v_rel = v_i(c) - v_j(c)`` [m/s] at the
+  contact point ``c``; approach rate ``d(delta)/dt = -dot(v_rel, n)``.
+- Laws: ``LAW_HYSTERETIC`` (Walton-Braun normal, linear spring Coulomb limit tangential: seed 1) and
+  ``LAW_SPRING_DASHPOT`` (seed 2 eq. 5-6). History per contact: ``delta0`` [m] (hysteretic) and the
+  tangential spring ``xi`` [m] (only allocated when friction is on).
+
+Kernels here are geometry + law; the workpiece kernels live in :mod:`kernels_wp_contact` (this file)
+below, the sensor bookkeeping they call into in :mod:`brush_sim.dem.kernels_sensor`.
+"""
+
+import warp as wp
+
+from brush_sim.dem.kernels_sensor import (
+    C_EE_CONTACTS, C_NBR_OVERFLOW, C_ONSETS, C_REBUILDS, C_SLOT_OVERFLOW, C_WP_CONTACTS, WRENCH_F, WRENCH_T,
+    SensorArrays, deposit_bilinear, deposit_nearest,
+)
+
+__all__ = [
+    "LAW_HYSTERETIC",
+    "LAW_SPRING_DASHPOT",
+    "GEOM_CAPSULE",
+    "GEOM_SPHERE",
+    "normal_force",
+    "tangential_force",
+    "closest_segment_segment",
+    "closest_point_segment",
+    "element_axis",
+]
+
+LAW_HYSTERETIC = wp.constant(0)
+LAW_SPRING_DASHPOT = wp.constant(1)
+GEOM_CAPSULE = wp.constant(0)
+GEOM_SPHERE = wp.constant(1)
+
+
+@wp.func
+def element_axis(q: wp.quat):
+    """Unit element axis (body z) in world coordinates."""
+    return wp.quat_rotate(q, wp.vec3(0.0, 0.0, 1.0))
+
+
+@wp.func
+def normal_force(law: int, delta: float, delta_rate: float, delta0: float,
+                 k_load: float, k_unload: float, c_n: float):
+    """Normal force magnitude [N] (>= 0) and the updated hysteresis offset ``delta0`` [m].
+
+    Hysteretic (Walton-Braun): ``F = min(K_L delta, K_U (delta - delta0))``, ``delta0`` follows the
+    loading line so unloading/reloading runs along ``K_U`` through the largest load reached.
+    Spring-dashpot: ``F = k_n delta + c_n d(delta)/dt``; ``delta0`` unused.
+    """
+    if law == LAW_SPRING_DASHPOT:
+        return wp.max(k_load * delta + c_n * delta_rate, 0.0), delta0
+    f_load = k_load * delta
+    f_unl = k_unload * (delta - delta0)
+    if f_unl >= f_load:
+        return f_load, delta * (1.0 - k_load / k_unload)
+    return wp.max(f_unl, 0.0), delta0
+
+
+@wp.func
+def tangential_force(xi: wp.vec3, n: wp.vec3, v_rel: wp.vec3, dt: float, k_t: float, c_t: float,
+                     mu: float, f_n: float):
+    """Tangential force [N], new spring ``xi`` [m] and the slipped length of this step [m].
+
+    ``xi`` is turned into the current tangent plane (magnitude kept), advanced by ``v_t dt``;
+    ``F_t = -k_t xi - c_t v_t``; above ``mu F_n`` the contact slides, ``F_t`` is cut to the limit and
+    ``xi`` is reset to ``-F_t / k_t``; the change of ``xi`` is the slipped length.
+    """
+    v_t = v_rel - wp.dot(v_rel, n) * n
+    mag = wp.length(xi)
+    xi_p = xi - wp.dot(xi, n) * n
+    mp = wp.length(xi_p)
+    if mp > 0.0:
+        xi_p = xi_p * (mag / mp)
+    xi_p = xi_p + v_t * dt
+    f_t = -k_t * xi_p - c_t * v_t
+    f_lim = mu * f_n
+    ft_mag = wp.length(f_t)
+    if ft_mag > f_lim:
+        if ft_mag > 0.0:
+            f_t = f_t * (f_lim / ft_mag)
+        else:
+            f_t = wp.vec3(0.0)
+        xi_new = -f_t / k_t
+        return f_t, xi_new, wp.length(xi_p - xi_new)
+    return f_t, xi_p, 0.0
+
+
+@wp.func
+def closest_point_segment(a: wp.vec3, b: wp.vec3, p: wp.vec3):
+    """Parameter ``t`` in [0, 1] of the point of segment ``a``-``b`` closest to ``p``."""
+    ab = b - a
+    den = wp.dot(ab, ab)
+    if den <= 0.0:
+        return 0.0
+    return wp.clamp(wp.dot(p - a, ab) / den, 0.0, 1.0)
+
+
+@wp.func
+def closest_segment_segment(p1: wp.vec3, q1: wp.vec3, p2: wp.vec3, q2: wp.vec3):
+    """Parameters ``(s, t)`` of the closest points ``p1 + s (q1 - p1)``, ``p2 + t (q2 - p2)``.
+
+    Standard clamped solution; for (nearly) parallel segments the middle of the overlap of their
+    projections is used, so a side-by-side line contact acts at its centre, not at an end.
+    """
+    d1 = q1 - p1
+    d2 = q2 - p2
+    r = p1 - p2
+    a = wp.dot(d1, d1)
+    e = wp.dot(d2, d2)
+    f = wp.dot(d2, r)
+    s = float(0.0)
+    t = float(0.0)
+    if a <= 1.0e-20 and e <= 1.0e-20:
+        return s, t
+    if a <= 1.0e-20:
+        return 0.0, wp.clamp(f / e, 0.0, 1.0)
+    c = wp.dot(d1, r)
+    if e <= 1.0e-20:
+        return wp.clamp(-c / a, 0.0, 1.0), 0.0
+    b = wp.dot(d1, d2)
+    denom = a * e - b * b
+    if denom > 1.0e-6 * a * e:
+        s = wp.clamp((b * f - c * e) / denom, 0.0, 1.0)
+    else:
+        # parallel: overlap of segment 2 projected on segment 1 -> its middle
+        t0 = wp.clamp(wp.dot(p2 - p1, d1) / a, 0.0, 1.0)
+        t1 = wp.clamp(wp.dot(q2 - p1, d1) / a, 0.0, 1.0)
+        s = 0.5 * (t0 + t1)
+    t = (b * s + f) / e
+    if t < 0.0:
+        t = 0.0
+        s = wp.clamp(-c / a, 0.0, 1.0)
+    elif t > 1.0:
+        t = 1.0
+        s = wp.clamp((b - c) / a, 0.0, 1.0)
+    return s, t
+
+
+# --------------------------------------------------------------------------------------------
+# parameters
+
+
+@wp.struct
+class ContactParams:
+    """One contact law with its coefficients (host computes them from the scene)."""
+
+    law: int  # LAW_*
+    k_load: float  # K_L (hysteretic) or k_n (spring-dashpot) [N/m]
+    k_unload: float  # K_U = K_L / e^2 [N/m] (hysteretic)
+    zeta: float  # damping ratio of the spring-dashpot law, from the restitution [-]
+    t_ratio: float  # r_t: K_t = r_t * K_L [-]
+    mu: float  # Coulomb friction coefficient [-]
+    friction: int  # 0: no tangential force, no tangential history
+    geometry: int  # GEOM_CAPSULE or GEOM_SPHERE
+
+
+@wp.struct
+class WorkpieceGeometry:
+    """Workpiece shape in its local frame (brush_sim.process: x brushing direction, y = surface normal
+    into the tool, z across; surface at y = 0)."""
+
+    kind: int  # WP_PLANE or WP_MESH
+    mesh: wp.uint64  # wp.Mesh id (WP_MESH), vertices in the local frame [m]
+    half_x: float  # plane: half length along local x [m]
+    half_z: float  # plane: half width along local z [m]
+    thickness: float  # [m]; elements deeper than this below the surface are ignored
+    lo: wp.vec3  # local bounding box of the surface (mesh) [m]
+    hi: wp.vec3
+
+
+WP_PLANE = wp.constant(0)
+WP_MESH = wp.constant(1)
+MESH_SAMPLES = wp.constant(3)  # points along the segment tried before refining (ends and middle)
+
+
+@wp.func
+def damping_coefficient(zeta: float, m_eff: float, k: float) -> float:
+    return 2.0 * zeta * wp.sqrt(m_eff * k)
+
+
+@wp.func
+def plane_contact(a: wp.vec3, b: wp.vec3, r: float, geometry: int, g: WorkpieceGeometry):
+    """Capsule (or distal sphere) against the plane y = 0 in local coordinates.
+
+    Returns ``(hit, delta, n_local, c_local)``: overlap = deepest end, contact point on the surface
+    under the overlap-weighted mean of the penetrating ends (continuous from one end touching to a
+    line contact).
+    """
+    da = r - a[1]
+    db = r - b[1]
+    if geometry == GEOM_SPHERE:
+        da = -1.0
+    delta = wp.max(da, db)
+    n = wp.vec3(0.0, 1.0, 0.0)
+    if delta <= 0.0 or delta > r + g.thickness:
+        return False, 0.0, n, wp.vec3(0.0)
+    wa = wp.max(da, 0.0)
+    wb = wp.max(db, 0.0)
+    p = (a * wa + b * wb) / (wa + wb)
+    c = wp.vec3(p[0], 0.0, p[2])
+    if wp.abs(c[0]) > g.half_x or wp.abs(c[2]) > g.half_z:
+        return False, 0.0, n, c
+    return True, delta, n, c
+
+
+@wp.func
+def mesh_distance(mesh: wp.uint64, p: wp.vec3, max_dist: float):
+    """Signed distance [m] from ``p`` to the mesh surface, closest point and face normal."""
+    qr = wp.mesh_query_point_sign_normal(mesh, p, max_dist)
+    if not qr.result:
+        return False, max_dist, p, wp.vec3(0.0, 1.0, 0.0)
+    cp = wp.mesh_eval_position(mesh, qr.face, qr.u, qr.v)
+    d = wp.length(p - cp)
+    if qr.sign < 0.0:
+        d = -d
+    return True, d, cp, wp.mesh_eval_face_normal(mesh, qr.face)
+
+
+@wp.func
+def mesh_contact(a: wp.vec3, b: wp.vec3, r: float, geometry: int, g: WorkpieceGeometry):
+    """Capsule (or distal sphere) against a triangle mesh: one contact per element.
+
+    The point of the segment nearest to the mesh is found from a few samples and two alternating
+    projections; the normal is the direction from the closest surface point to that axis point
+    (smooth across edges and vertices, so a face, edge or vertex is one contact, never two). The
+    contact point is then placed like :func:`plane_contact` in the tangent plane there, so a flat
+    mesh gives exactly the plane result.
+    """
+    n = wp.vec3(0.0, 1.0, 0.0)
+    # bounding box reject
+    lo = wp.min(a, b) - wp.vec3(r)
+    hi = wp.max(a, b) + wp.vec3(r)
+    if geometry == GEOM_SPHERE:
+        lo = b - wp.vec3(r)
+        hi = b + wp.vec3(r)
+    if lo[0] > g.hi[0] or lo[1] > g.hi[1] or lo[2] > g.hi[2] or hi[0] < g.lo[0] or hi[1] < g.lo[1] or hi[2] < g.lo[2]:
+        return False, 0.0, n, wp.vec3(0.0)
+    max_dist = r + g.thickness
+    best_d = max_dist
+    best_s = b
+    best_c = b
+    best_fn = n
+    found = False
+    if geometry == GEOM_SPHERE:
+        ok, d, cp, fn = mesh_distance(g.mesh, b, max_dist)
+        if ok:
+            found = True
+            best_d = d
+            best_c = cp
+            best_fn = fn
+    else:
+        for k in range(MESH_SAMPLES):
+            s = a + (b - a) * (float(k) / float(MESH_SAMPLES - 1))
+            ok, d, cp, fn = mesh_distance(g.mesh, s, max_dist)
+            if ok and d < best_d:
+                found = True
+                best_d = d
+                best_s = s
+                best_c = cp
+                best_fn = fn
+        if found:
+            for it in range(2):
+                s = a + (b - a) * closest_point_segment(a, b, best_c)
+                ok, d, cp, fn = mesh_distance(g.mesh, s, max_dist)
+                if ok and d < best_d:
+                    best_d = d
+                    best_s = s
+                    best_c = cp
+                    best_fn = fn
+    if not found:
+        return False, 0.0, n, wp.vec3(0.0)
+    delta = r - best_d
+    if delta <= 0.0:
+        return False, 0.0, n, wp.vec3(0.0)
+    if wp.abs(best_d) > 1.0e-9:
+        n = (best_s - best_c) / best_d
+    else:
+        n = best_fn
+    c = best_c
+    if geometry == GEOM_CAPSULE:
+        da = r - wp.dot(a - best_c, n)
+        db = r - wp.dot(b - best_c, n)
+        wa = wp.max(da, 0.0)
+        wb = wp.max(db, 0.0)
+        if wa + wb > 0.0:
+            p = (a * wa + b * wb) / (wa + wb)
+            c = p - wp.dot(p - best_c, n) * n
+    return True, delta, n, c
+
+
+# --------------------------------------------------------------------------------------------
+# element - workpiece
+
+
+@wp.kernel
+def workpiece_contact_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    v: wp.array(dtype=wp.vec3),
+    w: wp.array(dtype=wp.vec3),
+    radius: wp.array(dtype=float),
+    half_length: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    element_filament: wp.array(dtype=wp.int32),
+    element_is_tip: wp.array(dtype=wp.int32),
+    pose: wp.array(dtype=wp.transform),
+    pose_vel: wp.array(dtype=wp.vec3),
+    geom: WorkpieceGeometry,
+    par: ContactParams,
+    dt: float,
+    h_active: wp.array(dtype=wp.int32),
+    h_delta0: wp.array(dtype=float),
+    h_xi: wp.array(dtype=wp.vec3),
+    sens: SensorArrays,
+    f: wp.array(dtype=wp.vec3),
+    t: wp.array(dtype=wp.vec3),
+):
+    """One thread per element: contact with the workpiece, force on both, history and sensors."""
+    i = wp.tid()
+    X = pose[0]
+    Xi = wp.transform_inverse(X)
+    ax = element_axis(q[i])
+    h = half_length[i]
+    r = radius[i]
+    a = wp.transform_point(Xi, x[i] - ax * h)
+    b = wp.transform_point(Xi, x[i] + ax * h)
+    hit = False
+    delta = float(0.0)
+    n_l = wp.vec3(0.0, 1.0, 0.0)
+    c_l = wp.vec3(0.0)
+    if geom.kind == WP_PLANE:
+        hit, delta, n_l, c_l = plane_contact(a, b, r, par.geometry, geom)
+    else:
+        hit, delta, n_l, c_l = mesh_contact(a, b, r, par.geometry, geom)
+    is_tip = element_is_tip[i] != 0
+    if not hit:
+        h_active[i] = 0
+        if sens.tip_on != 0 and is_tip:
+            sens.tip_force[element_filament[i]] = wp.vec2(0.0)
+        return
+    n = wp.transform_vector(X, n_l)
+    c = wp.transform_point(X, c_l)
+    v_rel = v[i] + wp.cross(w[i], c - x[i]) - pose_vel[0]
+    rate = -wp.dot(v_rel, n)
+    m = mass[i]
+    delta0 = float(0.0)
+    xi = wp.vec3(0.0)
+    if h_active[i] != 0:
+        delta0 = h_delta0[i]
+        if par.friction != 0:
+            xi = h_xi[i]
+    c_n = damping_coefficient(par.zeta, m, par.k_load)
+    fn, delta0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
+    force = fn * n
+    ft_mag = float(0.0)
+    if par.friction != 0:
+        k_t = par.t_ratio * par.k_load
+        c_t = float(0.0)
+        if par.law == LAW_SPRING_DASHPOT:
+            c_t = damping_coefficient(par.zeta, m, k_t)
+        ft, xi, slip = tangential_force(xi, n, v_rel, dt, k_t, c_t, par.mu, fn)
+        h_xi[i] = xi
+        force = force + ft
+        ft_mag = wp.length(ft)
+        if sens.slip_on != 0:
+            wp.atomic_add(sens.slip_acc, 0, slip)
+    h_active[i] = 1
+    h_delta0[i] = delta0
+    wp.atomic_add(f, i, force)
+    wp.atomic_add(t, i, wp.cross(c - x[i], force))
+    o = wp.transform_point(X, sens.dyn_origin_local)
+    wp.atomic_add(sens.wrench, WRENCH_F, -force)
+    wp.atomic_add(sens.wrench, WRENCH_T, wp.cross(c - o, -force))
+    wp.atomic_add(sens.counters, C_WP_CONTACTS, 1)
+    if sens.map_on != 0:
+        if sens.window_on[0] != 0:
+            deposit_bilinear(sens.force_map, sens.map_origin, sens.map_pitch, c_l[0], c_l[2], fn)
+    if sens.area_on != 0:
+        if sens.sample_flag[0] != 0:
+            wp.atomic_add(sens.area_acc, 0, wp.pi * (2.0 * r * delta - delta * delta))
+    if sens.tip_on != 0 and is_tip:
+        sens.tip_force[element_filament[i]] = wp.vec2(fn, ft_mag)
+
+
+# --------------------------------------------------------------------------------------------
+# element - element (neighbour list in the hub frame, Verlet skin)
+
+
+@wp.func
+def hub_rotation(angle: wp.float64):
+    """Rotation taking tool-frame vectors into the hub (rotating) frame: about z by -angle."""
+    return wp.quat_from_axis_angle(wp.vec3(0.0, 0.0, 1.0), -float(angle))
+
+
+@wp.kernel
+def hub_frame_check_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    half_length: wp.array(dtype=float),
+    hub_angle: wp.array(dtype=wp.float64),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    half_skin: float,
+    centers_hub: wp.array(dtype=wp.vec3),
+    flag: wp.array(dtype=wp.int32),
+):
+    """Element centres in the hub frame; flag a rebuild if an end moved more than skin/2 there."""
+    i = wp.tid()
+    rq = hub_rotation(hub_angle[0])
+    ax = element_axis(q[i]) * half_length[i]
+    xa = wp.quat_rotate(rq, x[i] - ax)
+    xb = wp.quat_rotate(rq, x[i] + ax)
+    centers_hub[i] = wp.quat_rotate(rq, x[i])
+    if wp.length(xa - ref_a[i]) > half_skin or wp.length(xb - ref_b[i]) > half_skin:
+        flag[0] = 1
+
+
+@wp.kernel
+def build_neighbors_kernel(
+    grid: wp.uint64,
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    radius: wp.array(dtype=float),
+    half_length: wp.array(dtype=float),
+    element_filament: wp.array(dtype=wp.int32),
+    element_index: wp.array(dtype=wp.int32),
+    hub_angle: wp.array(dtype=wp.float64),
+    centers_hub: wp.array(dtype=wp.vec3),
+    query_radius: float,
+    skin: float,
+    geometry: int,
+    nbr: wp.array(dtype=wp.int32, ndim=2),
+    nbr_count: wp.array(dtype=wp.int32),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    counters: wp.array(dtype=wp.int32),
+):
+    """Pairs (i, j > i) whose shapes are closer than the skin, excluding joint neighbours."""
+    i = wp.tid()
+    rq = hub_rotation(hub_angle[0])
+    ax_i = element_axis(q[i]) * half_length[i]
+    a_i = wp.quat_rotate(rq, x[i] - ax_i)
+    b_i = wp.quat_rotate(rq, x[i] + ax_i)
+    ref_a[i] = a_i
+    ref_b[i] = b_i
+    if i == 0:
+        wp.atomic_add(counters, C_REBUILDS, 1)
+    fil = element_filament[i]
+    idx = element_index[i]
+    cap = nbr.shape[1]
+    count = int(0)
+    query = wp.hash_grid_query(grid, centers_hub[i], query_radius)
+    j = int(0)
+    while wp.hash_grid_query_next(query, j):
+        if j <= i:
+            continue
+        if element_filament[j] == fil and wp.abs(element_index[j] - idx) <= 1:
+            continue
+        ax_j = element_axis(q[j]) * half_length[j]
+        a_j = wp.quat_rotate(rq, x[j] - ax_j)
+        b_j = wp.quat_rotate(rq, x[j] + ax_j)
+        dist = float(0.0)
+        if geometry == GEOM_SPHERE:
+            dist = wp.length(b_i - b_j)
+        else:
+            s, u = closest_segment_segment(a_i, b_i, a_j, b_j)
+            dist = wp.length(a_i + (b_i - a_i) * s - a_j - (b_j - a_j) * u)
+        if dist < radius[i] + radius[j] + skin:
+            if count < cap:
+                nbr[i, count] = j
+                count += 1
+            else:
+                wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+    nbr_count[i] = count
+
+
+@wp.func
+def project_radially(c: wp.vec3, X: wp.transform):
+    """Local (x, z) where the ray from the tool axis through ``c`` meets the workpiece plane."""
+    p0 = wp.vec3(0.0, 0.0, c[2])
+    d = wp.vec3(c[0], c[1], 0.0)
+    ld = wp.length(d)
+    if ld <= 0.0:
+        return False, wp.vec2(0.0)
+    d = d / ld
+    nw = wp.transform_vector(X, wp.vec3(0.0, 1.0, 0.0))
+    den = wp.dot(d, nw)
+    if den >= 0.0:
+        return False, wp.vec2(0.0)
+    s = wp.dot(wp.transform_get_translation(X) - p0, nw) / den
+    if s <= 0.0:
+        return False, wp.vec2(0.0)
+    pl = wp.transform_point(wp.transform_inverse(X), p0 + d * s)
+    return True, wp.vec2(pl[0], pl[2])
+
+
+@wp.kernel
+def element_contact_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    v: wp.array(dtype=wp.vec3),
+    w: wp.array(dtype=wp.vec3),
+    radius: wp.array(dtype=float),
+    half_length: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    nbr: wp.array(dtype=wp.int32, ndim=2),
+    nbr_count: wp.array(dtype=wp.int32),
+    par: ContactParams,
+    dt: float,
+    s_partner: wp.array(dtype=wp.int32, ndim=2),
+    s_delta0: wp.array(dtype=float, ndim=2),
+    s_xi: wp.array(dtype=wp.vec3, ndim=2),
+    pose: wp.array(dtype=wp.transform),
+    sens: SensorArrays,
+    f: wp.array(dtype=wp.vec3),
+    t: wp.array(dtype=wp.vec3),
+):
+    """One thread per element ``i``: contacts with its listed partners ``j > i`` (each pair once).
+
+    History lives in ``i``'s slots keyed by partner id, so it survives neighbour-list rebuilds;
+    slots of partners no longer in contact are freed at the end; a contact that finds no free slot
+    is computed without history and counted in ``C_SLOT_OVERFLOW``.
+    """
+    i = wp.tid()
+    slots = s_partner.shape[1]
+    ax_i = element_axis(q[i]) * half_length[i]
+    a_i = x[i] - ax_i
+    b_i = x[i] + ax_i
+    r_i = radius[i]
+    m_i = mass[i]
+    touched = int(0)
+    for k in range(nbr_count[i]):
+        j = nbr[i, k]
+        ax_j = element_axis(q[j]) * half_length[j]
+        a_j = x[j] - ax_j
+        b_j = x[j] + ax_j
+        p_i = b_i
+        p_j = b_j
+        if par.geometry == GEOM_CAPSULE:
+            s, u = closest_segment_segment(a_i, b_i, a_j, b_j)
+            p_i = a_i + (b_i - a_i) * s
+            p_j = a_j + (b_j - a_j) * u
+        dvec = p_i - p_j
+        dist = wp.length(dvec)
+        delta = r_i + radius[j] - dist
+        if delta <= 0.0 or dist <= 1.0e-12:
+            continue
+        n = dvec / dist
+        c = p_i - n * (r_i - 0.5 * delta)
+        # history slot of partner j
+        slot = int(-1)
+        for sidx in range(slots):
+            if s_partner[i, sidx] == j:
+                slot = sidx
+        onset = slot < 0
+        if onset:
+            for sidx in range(slots):
+                if slot < 0 and s_partner[i, sidx] < 0:
+                    slot = sidx
+            if slot >= 0:
+                s_partner[i, slot] = j
+                s_delta0[i, slot] = 0.0
+                if par.friction != 0:
+                    s_xi[i, slot] = wp.vec3(0.0)
+            else:
+                wp.atomic_add(sens.counters, C_SLOT_OVERFLOW, 1)
+            wp.atomic_add(sens.counters, C_ONSETS, 1)
+            if sens.cf_on != 0:
+                if sens.window_on[0] != 0:
+                    ok, pl = project_radially(c, pose[0])
+                    if ok:
+                        deposit_nearest(sens.cf_map, sens.map_origin, sens.map_pitch, pl[0], pl[1], 1.0)
+        delta0 = float(0.0)
+        xi = wp.vec3(0.0)
+        if slot >= 0:
+            touched = touched | (1 << slot)
+            delta0 = s_delta0[i, slot]
+            if par.friction != 0:
+                xi = s_xi[i, slot]
+        m_j = mass[j]
+        m_eff = m_i * m_j / (m_i + m_j)
+        v_rel = v[i] + wp.cross(w[i], c - x[i]) - v[j] - wp.cross(w[j], c - x[j])
+        rate = -wp.dot(v_rel, n)
+        c_n = damping_coefficient(par.zeta, m_eff, par.k_load)
+        fn, delta0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
+        force = fn * n
+        if par.friction != 0:
+            k_t = par.t_ratio * par.k_load
+            c_t = float(0.0)
+            if par.law == LAW_SPRING_DASHPOT:
+                c_t = damping_coefficient(par.zeta, m_eff, k_t)
+            ft, xi, slip = tangential_force(xi, n, v_rel, dt, k_t, c_t, par.mu, fn)
+            force = force + ft
+            if slot >= 0:
+                s_xi[i, slot] = xi
+        if slot >= 0:
+            s_delta0[i, slot] = delta0
+        wp.atomic_add(sens.counters, C_EE_CONTACTS, 1)
+        wp.atomic_add(f, i, force)
+        wp.atomic_add(f, j, -force)
+        wp.atomic_add(t, i, wp.cross(c - x[i], force))
+        wp.atomic_add(t, j, wp.cross(c - x[j], -force))
+    for sidx in range(slots):
+        if (touched & (1 << sidx)) == 0:
+            s_partner[i, sidx] = -1
