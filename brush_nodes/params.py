@@ -217,6 +217,8 @@ def declare(node: Any, specs: Iterable[ParamSpec]) -> ParamStore:
             if spec.read_only and declared:
                 return SetParametersResult(successful=False,
                                            reason=f"{p.name} is read-only (set it at start-up)")
+            if p.value is None and not declared:
+                continue  # an empty-list parameter declared by type, without a start-up value
             why = check_value(spec, _plain(p.value))
             if why is not None:
                 return SetParametersResult(successful=False, reason=why)
@@ -256,6 +258,8 @@ def _initial(spec: ParamSpec) -> Any:
 
 
 def _coerced(spec: ParamSpec, value: Any) -> Any:
+    if value is None:
+        return spec.default
     if spec.kind is list:
         return list(value)
     return value
