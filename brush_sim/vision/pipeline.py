@@ -19,6 +19,7 @@ from brush_sim.vision.chaccum import find_circles_phase
 from brush_sim.vision.hough_cv import find_circles_opencv
 from brush_sim.vision.io import Clamps, Scan
 from brush_sim.vision.preprocess import PreprocessConfig, WorkingImage, prepare
+from brush_sim.vision.refine import refine_centers
 from brush_sim.vision.stitch import StitchResult, stitch_halves, suppress_close
 
 __all__ = ["DetectConfig", "HalfResult", "DetectionReport", "detect_scan", "detect_clamps",
@@ -40,6 +41,7 @@ class DetectConfig:
     suppression_rel: of centers closer than this x d_f keep the higher metric (seed: 0.8).
     circumference: mantle circumference [m]; None = 2 pi body_radius from the file.
     expect_full_revolution: warn if a scan is shorter than one revolution.
+    refine: fit each detection's own edge for a sub-pixel center (see refine.py).
     preprocess: pre-processing options.
     """
 
@@ -50,6 +52,7 @@ class DetectConfig:
     suppression_rel: float = 0.8
     circumference: float | None = None
     expect_full_revolution: bool = True
+    refine: bool = True
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
 
     def __post_init__(self) -> None:
@@ -99,10 +102,12 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> np.ndarray:
     r_min, r_max = (f * d_f / pix for f in cfg.radius_range_rel)
     sens = cfg.sensitivity if cfg.sensitivity is not None else DEFAULT_SENSITIVITY[cfg.method]
     if cfg.method == "phase":
-        return find_circles_phase(work.binary, r_min, r_max, sensitivity=sens)
-    variant = "alt" if cfg.method == "opencv" else "gradient"
-    return find_circles_opencv(work.binary, r_min, r_max, min_dist=cfg.suppression_rel * d_f / pix,
-                               sensitivity=sens, variant=variant)
+        c = find_circles_phase(work.binary, r_min, r_max, sensitivity=sens)
+    else:
+        variant = "alt" if cfg.method == "opencv" else "gradient"
+        c = find_circles_opencv(work.binary, r_min, r_max, min_dist=cfg.suppression_rel * d_f / pix,
+                                sensitivity=sens, variant=variant)
+    return refine_centers(work.binary, c) if cfg.refine else c
 
 
 def detect_scan(scan: Scan, cfg: DetectConfig) -> HalfResult:

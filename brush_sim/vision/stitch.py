@@ -152,6 +152,10 @@ def stitch_halves(left: Clamps, right: Clamps, *, filament_diameter: float,
     ov_lo, ov_hi = dv, left_width
     in_overlap = int(((right.v + dv >= ov_lo) & (right.v + dv <= ov_hi)).sum())
     frac = matched / in_overlap if in_overlap else 0.0
+    if frac < 0.2:
+        raise UserError(f"stitching failed: only {matched} of {in_overlap} clamps in the overlap match "
+                        f"(best offset du {du*1e3:.3f} mm, dv {dv*1e3:.3f} mm); do the two halves "
+                        "cover a common arc and axial band?")
     if frac < 0.5:
         warnings.warn(f"stitching matched only {matched} of {in_overlap} clamps in the overlap "
                       f"(offset du {du*1e3:.3f} mm, dv {dv*1e3:.3f} mm): the halves may not overlap",
