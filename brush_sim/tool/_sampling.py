@@ -179,10 +179,11 @@ def rsa(strip: Strip, rng: np.random.Generator, *, count: int | None,
     y0 = (strip.v_lo + gj.ravel() * strip.cv)[free_cell]
     hu, hv = strip.cu, strip.cv
     level = 0
-    keep_mask = ~strip.covered(x0, y0, hu, hv)
-    x0, y0 = x0[keep_mask], y0[keep_mask]
+    if len(strip.pts):  # cells inside the initial points' discs (cells holding one are gone already)
+        keep_mask = ~strip.covered(x0, y0, hu, hv)
+        x0, y0 = x0[keep_mask], y0[keep_mask]
     while len(strip.pts) < target and len(x0):
-        batch = int(min(max(len(x0), 64), 8192))
+        batch = int(min(max(len(x0), 64), 8192, max(64, 2 * (target - len(strip.pts)))))
         pick = rng.integers(0, len(x0), batch)
         cand = np.column_stack([x0[pick] + rng.uniform(0, hu, batch), y0[pick] + rng.uniform(0, hv, batch)])
         cand = wrap_points(cand, strip)
@@ -190,10 +191,11 @@ def rsa(strip: Strip, rng: np.random.Generator, *, count: int | None,
             cand[:, 1] = np.clip(cand[:, 1], strip.v_lo, strip.v_hi)
         keep = strip.first_free_in_order(cand)
         new = cand[keep]
+        accepted = len(new)
         if len(strip.pts) + len(new) > target:
             new = new[: int(target - len(strip.pts))]
         strip.add(new)
-        if len(new) < 0.25 * batch:  # most of the remaining cells are (partly) covered: refine
+        if accepted < 0.25 * batch:  # most of the remaining cells are (partly) covered: refine
             if level >= _MAX_LEVEL:
                 break
             x0 = np.concatenate([x0, x0 + hu / 2, x0, x0 + hu / 2])

@@ -53,8 +53,8 @@ MODEL_PARAMS: dict[str, dict[str, str]] = {
                                "(default: filament_diameter if reachable, else the distance at coverage 0.5)",
                "margin": "keep centres this far from v = 0 and v = width [m] (default 0)",
                "filament_diameter": "used only for the default min_distance [m]"},
-    "poisson": {"min_distance": "Poisson disk radius r: minimum centre distance [m] "
-                                "(default: 0.98 x the radius at which Bridson gives the count)",
+    "poisson": {"min_distance": "Poisson disk radius r: minimum centre distance [m] (default: the "
+                                "radius at which Bridson gives at most the count, then RSA fill-in)",
                 "tries": "candidates per active point (Bridson's k, default 30)",
                 "margin": "keep centres this far from v = 0 and v = width [m] (default 0)",
                 "filament_diameter": "unused (accepted for a uniform interface)"},
@@ -209,15 +209,23 @@ def _poisson(*, count, c, w, rng, min_distance=None, tries=30, margin=0.0, filam
     area = c * (w - 2 * float(margin))
     if count == 0:
         return np.empty((0, 2))
+    if min_distance is not None and float(min_distance) == 0.0:
+        return rsa(_strip(c, w, margin, 0.0), rng, count=count)
     if min_distance is None:
-        d = 0.98 * math.sqrt(_BRIDSON_DENSITY * area / count)
+        # the radius at which Bridson gives about the count; enlarged until it gives no more
+        # than the count, so the rest is filled by RSA into the largest gaps (no thinning holes)
+        d = math.sqrt(_BRIDSON_DENSITY * area / count)
+        for _ in range(4):
+            strip = _strip(c, w, margin, d)
+            pts = bridson(strip, rng, tries=int(tries))
+            if len(pts) <= count:
+                break
+            d *= math.sqrt(len(pts) / count) * 1.002
     else:
         d = float(min_distance)
-    strip = _strip(c, w, margin, d)
-    if d == 0:
-        return rsa(strip, rng, count=count)
-    pts = bridson(strip, rng, tries=int(tries))
-    if len(pts) > count:  # thin at random: keeps the minimum distance
+        strip = _strip(c, w, margin, d)
+        pts = bridson(strip, rng, tries=int(tries))
+    if len(pts) > count:  # thin at random: keeps the minimum distance (a given radius was small)
         pts = pts[np.sort(rng.choice(len(pts), count, replace=False))]
     elif len(pts) < count:  # Bridson is not maximal: top up with RSA at the same radius
         pts = rsa(strip, rng, count=count)

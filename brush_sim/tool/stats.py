@@ -284,7 +284,7 @@ def _fit_space(model: str, count: int, area: float, width: float, rows0: int) ->
         from brush_sim.tool.patterns import _BRIDSON_DENSITY
 
         r_b = math.sqrt(_BRIDSON_DENSITY * area / count)
-        return "min_distance", 0.5 * r_b, 1.04 * r_b
+        return "min_distance", 0.5 * r_b, 1.07 * r_b
     return "rows", max(1, rows0 - 3), rows0 + 3
 
 
