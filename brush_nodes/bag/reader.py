@@ -21,6 +21,8 @@ from brush_sim.errors import UserError
 
 __all__ = ["Problem", "TopicInfo", "BagSummary", "BagMessage", "BagReader", "bag_files"]
 
+FULL_SCAN_LIMIT = 256 * 2**20  # [B] files above this are summarized from their indexes only
+
 
 @dataclass
 class Problem:
@@ -207,14 +209,14 @@ class BagReader:
                 summ = self._indexed_summary(fh)
             if summ is not None:
                 for cid, ch in summ.channels.items():
-                    t = topics.setdefault(ch.topic, self._topic_from(ch, summ.schemas.get(ch.schema_id)))
+                    t = topics.setdefault(
+                        ch.topic, self._topic_from(ch, summ.schemas.get(ch.schema_id)))
                     st = summ.statistics
                     n = st.channel_message_counts.get(cid, 0)
                     t.message_count += n
                 if first_meta is None:
                     first_meta = self._metadata_record(file)
-                # per-topic times and sizes need the messages' index; read them cheaply
-                self._times_from_index(file, summ, topics)
+                self._times_from_index(file, summ, topics, problems)
                 profile = profile or self._profile(file)
                 continue
             indexed = False
@@ -250,33 +252,82 @@ class BagReader:
         t.first_ns = log_time if t.first_ns is None else min(t.first_ns, log_time)
         t.last_ns = log_time if t.last_ns is None else max(t.last_ns, log_time)
 
-    def _times_from_index(self, file: Path, summ: Any, topics: dict[str, TopicInfo]) -> None:
-        """First/last log time per topic from the chunk indexes (exact per chunk range)."""
-        for ci in summ.chunk_indexes:
-            for cid in ci.message_index_offsets:
-                ch = summ.channels.get(cid)
+    def _times_from_index(self, file: Path, summ: Any, topics: dict[str, TopicInfo],
+                          problems: list[Problem]) -> None:
+        """First/last log time and bytes per topic, reading every chunk (damage reported).
+
+        Files over ``FULL_SCAN_LIMIT`` bytes use the chunk indexes only (times per
+        chunk, no per-topic sizes, no CRC check) so that info on big bags stays fast.
+        """
+        if file.stat().st_size > FULL_SCAN_LIMIT:
+            for ci in summ.chunk_indexes:
+                for cid in ci.message_index_offsets:
+                    ch = summ.channels.get(cid)
+                    if ch is None:
+                        continue
+                    t = topics[ch.topic]
+                    t.first_ns = ci.message_start_time if t.first_ns is None else min(
+                        t.first_ns, ci.message_start_time)
+                    t.last_ns = ci.message_end_time if t.last_ns is None else max(
+                        t.last_ns, ci.message_end_time)
+            return
+        with open(file, "rb") as fh:
+            for ch, _schema, msg in self._indexed_records(fh, summ, file, problems):
+                t = topics[ch.topic]
+                t.data_bytes += len(msg.data)
+                t.first_ns = msg.log_time if t.first_ns is None else min(t.first_ns, msg.log_time)
+                t.last_ns = msg.log_time if t.last_ns is None else max(t.last_ns, msg.log_time)
+
+    @staticmethod
+    def _indexed_records(fh: Any, summ: Any, file: Path, problems: list[Problem],
+                         wanted: set[str] | None = None, start_ns: int | None = None,
+                         end_ns: int | None = None) -> Iterator[tuple[Any, Any, Any]]:
+        """(channel, schema, message) of a summarized file in log-time order.
+
+        Chunks are read one by one (CRC checked); a damaged chunk is reported and
+        skipped, the others still play. Messages of overlapping chunks are merged.
+        """
+        from mcap.data_stream import ReadDataStream
+        from mcap.records import Chunk, Message
+        from mcap.stream_reader import breakup_chunk
+
+        cids = None
+        if wanted is not None:
+            cids = {cid for cid, ch in summ.channels.items() if ch.topic in wanted}
+        chunks = sorted(summ.chunk_indexes, key=lambda c: (c.message_start_time,
+                                                           c.chunk_start_offset))
+        chunks = [c for c in chunks
+                  if (cids is None or not c.message_index_offsets
+                      or cids & set(c.message_index_offsets))
+                  and (end_ns is None or c.message_start_time < end_ns)
+                  and (start_ns is None or c.message_end_time >= start_ns)]
+        heap: list[tuple[int, int, Any]] = []
+        order = 0
+        for i, ci in enumerate(chunks):
+            try:
+                fh.seek(ci.chunk_start_offset + 1 + 8)
+                records = breakup_chunk(Chunk.read(ReadDataStream(fh)), validate_crc=True)
+            except Exception as exc:  # noqa: BLE001 - report the chunk, keep the rest
+                problems.append(Problem(file.name, ci.chunk_start_offset,
+                                        f"chunk unreadable, skipped: {_describe(exc)}"))
+                records = []
+            for rec in records:
+                if not isinstance(rec, Message):
+                    continue
+                if cids is not None and rec.channel_id not in cids:
+                    continue
+                if (start_ns is not None and rec.log_time < start_ns) or (
+                        end_ns is not None and rec.log_time >= end_ns):
+                    continue
+                heapq.heappush(heap, (rec.log_time, order, rec))
+                order += 1
+            horizon = chunks[i + 1].message_start_time if i + 1 < len(chunks) else None
+            while heap and (horizon is None or heap[0][0] < horizon):
+                msg = heapq.heappop(heap)[2]
+                ch = summ.channels.get(msg.channel_id)
                 if ch is None:
                     continue
-                t = topics[ch.topic]
-                t.first_ns = ci.message_start_time if t.first_ns is None else min(
-                    t.first_ns, ci.message_start_time)
-                t.last_ns = ci.message_end_time if t.last_ns is None else max(
-                    t.last_ns, ci.message_end_time)
-        # chunk ranges cover all channels in a chunk; refine with the messages themselves
-        # only when the file is small (info on big bags must stay fast)
-        if file.stat().st_size <= 64 * 2**20:
-            from mcap.reader import SeekingReader
-
-            seen: dict[str, list[int]] = {}
-            with open(file, "rb") as fh:
-                for _, ch, msg in SeekingReader(fh).iter_messages(log_time_order=False):
-                    s = seen.setdefault(ch.topic, [msg.log_time, msg.log_time, 0])
-                    s[0] = min(s[0], msg.log_time)
-                    s[1] = max(s[1], msg.log_time)
-                    s[2] += len(msg.data)
-            for name, (lo, hi, nbytes) in seen.items():
-                t = topics[name]
-                t.first_ns, t.last_ns, t.data_bytes = lo, hi, t.data_bytes + nbytes
+                yield ch, summ.schemas.get(ch.schema_id), msg
 
     @staticmethod
     def _profile(file: Path) -> str:
@@ -322,20 +373,18 @@ class BagReader:
             with open(file, "rb") as fh:
                 summ = self._indexed_summary(fh)
                 if summ is not None and summ.chunk_indexes:
-                    yield from self._indexed_messages(fh, summ, wanted, start_ns, end_ns)
+                    yield from self._indexed_messages(fh, summ, file, wanted, start_ns, end_ns,
+                                                      problems)
                     continue
             yield from self._ordered(self._scanned_messages(file, wanted, start_ns, end_ns,
                                                             problems), reorder_window)
 
-    def _indexed_messages(self, fh: Any, summ: Any, wanted: set[str] | None,
-                          start_ns: int | None, end_ns: int | None) -> Iterator[BagMessage]:
-        from mcap.reader import SeekingReader
-
+    def _indexed_messages(self, fh: Any, summ: Any, file: Path, wanted: set[str] | None,
+                          start_ns: int | None, end_ns: int | None,
+                          problems: list[Problem]) -> Iterator[BagMessage]:
         infos: dict[int, TopicInfo] = {}
-        reader = SeekingReader(fh, validate_crcs=True)
-        it = reader.iter_messages(topics=list(wanted) if wanted is not None else None,
-                                  start_time=start_ns, end_time=end_ns, log_time_order=True)
-        for schema, ch, msg in it:
+        for ch, schema, msg in self._indexed_records(fh, summ, file, problems, wanted,
+                                                     start_ns, end_ns):
             t = infos.get(ch.id)
             if t is None:
                 t = infos[ch.id] = self._topic_from(ch, schema)

@@ -1,0 +1,63 @@
+"""`brush-cell bag info|check|recover BAG`: inspect, verify (with rosbags) and repair bags."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["register"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("bag", help="inspect, check or recover MCAP bags",
+                              description="Bag tools: info, check (independent rosbags reader), "
+                                          "recover (rewrite what is readable of a damaged bag).")
+    sub = p.add_subparsers(dest="bag_command", metavar="ACTION")
+    info = sub.add_parser("info", help="topics, types, counts, duration, rates, size, problems")
+    info.add_argument("bag", type=Path, help="bag directory or .mcap file")
+    info.set_defaults(func=run_info)
+    check = sub.add_parser("check", help="read every message with rosbags; report failures")
+    check.add_argument("bag", type=Path, help="bag directory or .mcap file")
+    check.set_defaults(func=run_check)
+    rec = sub.add_parser("recover", help="rewrite the readable part of a damaged bag")
+    rec.add_argument("bag", type=Path, help="damaged bag directory or .mcap file")
+    rec.add_argument("-o", "--output", type=Path, help="new bag (default BAG_recovered)")
+    rec.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    rec.set_defaults(func=run_recover)
+    p.set_defaults(func=lambda _a: (p.print_help(), 2)[1])
+
+
+def run_info(args: argparse.Namespace) -> int:
+    from brush_nodes.bag.inspect import format_info
+    from brush_nodes.bag.reader import BagReader
+
+    summary = BagReader(args.bag).summary()
+    print(format_info(summary))
+    return 0
+
+
+def run_check(args: argparse.Namespace) -> int:
+    from brush_nodes.bag.inspect import check_bag
+
+    res = check_bag(args.bag)
+    total = sum(res.read.values())
+    for topic in sorted(res.read):
+        print(f"  {topic}: {res.read[topic]} read, {res.failed.get(topic, 0)} failed")
+    for p in res.problems:
+        print(f"problem: {p}")
+    verdict = "OK" if res.ok else "PROBLEMS"
+    print(f"{verdict}: rosbags read and deserialized {total} messages of {args.bag}")
+    return 0 if res.ok else 1
+
+
+def run_recover(args: argparse.Namespace) -> int:
+    from brush_nodes.bag.inspect import recover_bag
+
+    src = Path(args.bag)
+    out = args.output or src.with_name(f"{src.stem if src.is_file() else src.name}_recovered")
+    n, problems = recover_bag(src, out, overwrite=args.overwrite)
+    for p in problems:
+        print(f"damage: {p}", file=sys.stderr)
+    print(f"recovered {n} messages into {out}/")
+    return 0
