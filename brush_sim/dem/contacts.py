@@ -63,6 +63,7 @@ class ContactSettings:
     slots: int = 8  #: history slots per element for element-element contacts
     neighbor_capacity: int = 48  #: neighbour-list entries (j > i) per element
     skin: float = 0.2e-3  #: Verlet skin [m]
+    filament_radius_scale: float = 1.0  #: element-element contact radius / element radius [-]
 
     def __post_init__(self):
         if not 0.0 < self.restitution <= 1.0:
@@ -101,6 +102,7 @@ def make_params(s: ContactSettings, *, workpiece: bool) -> kc.ContactParams:
     p.mu = float(s.mu_workpiece if workpiece else s.mu_filament)
     p.friction = 1 if s.friction else 0
     p.geometry = 0 if s.geometry == ContactGeometry.CAPSULE else 1
+    p.radius_scale = 1.0 if workpiece else float(s.filament_radius_scale)
     return p
 
 
@@ -182,7 +184,7 @@ class FilamentContacts:
                   inputs=[self.grid.id, state.x, state.q, model.element_radius, model.element_half_length,
                           model.element_filament, model.element_index, state.hub_angle, self.centers_hub,
                           float(self.query_radius), float(self.skin),
-                          int(self.params.geometry)],
+                          int(self.params.geometry), float(self.params.radius_scale)],
                   outputs=[self.nbr, self.nbr_count, self.ref_a, self.ref_b, self.sensors.arrays.counters],
                   device=self.device)
 

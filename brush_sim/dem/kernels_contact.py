@@ -159,6 +159,7 @@ class ContactParams:
     mu: float  # Coulomb friction coefficient [-]
     friction: int  # 0: no tangential force, no tangential history
     geometry: int  # GEOM_CAPSULE or GEOM_SPHERE
+    radius_scale: float  # element-element contact radius = radius_scale * element radius [-]
 
 
 @wp.struct
@@ -436,6 +437,7 @@ def build_neighbors_kernel(
     query_radius: float,
     skin: float,
     geometry: int,
+    radius_scale: float,
     nbr: wp.array(dtype=wp.int32, ndim=2),
     nbr_count: wp.array(dtype=wp.int32),
     ref_a: wp.array(dtype=wp.vec3),
@@ -472,7 +474,7 @@ def build_neighbors_kernel(
         else:
             s, u = closest_segment_segment(a_i, b_i, a_j, b_j)
             dist = wp.length(a_i + (b_i - a_i) * s - a_j - (b_j - a_j) * u)
-        if dist < radius[i] + radius[j] + skin:
+        if dist < (radius[i] + radius[j]) * radius_scale + skin:
             if count < cap:
                 nbr[i, count] = j
                 count += 1
@@ -533,7 +535,7 @@ def element_contact_kernel(
     ax_i = element_axis(q[i]) * half_length[i]
     a_i = x[i] - ax_i
     b_i = x[i] + ax_i
-    r_i = radius[i]
+    r_i = radius[i] * par.radius_scale
     m_i = mass[i]
     touched = int(0)
     for k in range(nbr_count[i]):
@@ -549,7 +551,7 @@ def element_contact_kernel(
             p_j = a_j + (b_j - a_j) * u
         dvec = p_i - p_j
         dist = wp.length(dvec)
-        delta = r_i + radius[j] - dist
+        delta = r_i + radius[j] * par.radius_scale - dist
         if delta <= 0.0 or dist <= 1.0e-12:
             continue
         n = dvec / dist

@@ -170,11 +170,13 @@ class Sensors:
         """Element-element contact onsets per second per node [Hz] over the window; None if off."""
         if not self.spec.contact_frequency:
             return None
-        return self.arrays.cf_map.numpy().astype(np.float64) / max(self.window_time(), 1e-30)
+        w = self.window_time()
+        return self.arrays.cf_map.numpy().astype(np.float64) / w if w > 0 else None
 
     def contact_frequency(self) -> float:
         """Element-element contact onsets per second over the whole tool [Hz] in the window."""
-        return self.counters()["onsets"] / max(self.window_time(), 1e-30)
+        w = self.window_time()
+        return self.counters()["onsets"] / w if w > 0 else 0.0
 
     def slipped_length(self) -> float | None:
         return float(self.arrays.slip_acc.numpy()[0]) if self.spec.slipped_length else None

@@ -1,0 +1,173 @@
+"""Scene analyzer: decides ``auto`` effects from the geometry and says why; finds initial overlaps.
+
+Every decision is a :class:`Decision` (on/off plus a sentence) that goes into the run summary
+under ``effects``. Initial overlaps (filament roots closer than a diameter, elements inside the
+workpiece at t = 0) are found on the host before the first step and reported, never hidden.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from brush_sim.materials import friction_coefficient, get_material
+
+__all__ = ["Decision", "Analysis", "analyze", "initial_overlaps", "element_segments"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Decision:
+    on: bool
+    why: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class Analysis:
+    effects: dict  #: name -> Decision
+    mu_workpiece: float
+    mu_filament: float
+
+    def as_dict(self) -> dict:
+        return {k: asdict(v) for k, v in self.effects.items()}
+
+
+def _switch(value) -> str:
+    return getattr(value, "value", value)
+
+
+def _nn_gap_at_tips(layout, tool) -> float:
+    """Smallest tip-to-tip surface gap [m] of straight filaments (negative: they overlap)."""
+    from scipy.spatial import cKDTree
+
+    tips = layout.positions + layout.directions * tool.filament_length
+    if len(tips) < 2:
+        return math.inf
+    d, _ = cKDTree(tips).query(tips, k=2)
+    return float(np.median(d[:, 1])) - tool.filament_diameter
+
+
+def analyze(scene, layout) -> Analysis:
+    """Effects of ``scene`` (``on``/``off`` kept, ``auto`` decided) for the built ``layout``."""
+    eff, tool, model, proc = scene.effects, scene.tool, scene.model, scene.process
+    out: dict[str, Decision] = {}
+    mu_lib_w = friction_coefficient(tool.material, scene.workpiece.material)
+    mu_lib_f = friction_coefficient(tool.material, tool.material)
+    mu_w = model.friction_workpiece if model.friction_workpiece is not None else (mu_lib_w or 0.0)
+    mu_f = model.friction_filament if model.friction_filament is not None else (mu_lib_f or 0.0)
+    # friction
+    s = _switch(eff.friction)
+    if s == "auto":
+        on = max(mu_w, mu_f) > 0.0
+        out["friction"] = Decision(on=on, why=(f"auto: mu filament-workpiece {mu_w:g}, filament-filament {mu_f:g}"
+                                               + (" > 0" if on else ": both zero, no tangential history kept")))
+    else:
+        out["friction"] = Decision(on=s == "on", why=f"scene sets effects.friction = {s}")
+    # inter-filament contact: can neighbouring tips reach each other within the expected deflection?
+    s = _switch(eff.inter_filament_contact)
+    gap = _nn_gap_at_tips(layout, tool)
+    a_e = float(proc.infeed)
+    reach = math.sqrt(2.0 * tool.filament_length * max(a_e, 1e-6))  # tip sweep forced by an infeed a_e
+    if s == "auto":
+        on = layout.count > 1 and gap < reach
+        out["inter_filament_contact"] = Decision(on=on, why=(
+            f"auto: median tip gap {gap * 1e3:.3f} mm {'<' if on else '>='} the tip sweep "
+            f"sqrt(2 l_f a_e) = {reach * 1e3:.3f} mm forced by the infeed"
+            + ("" if on else "; no neighbour grid is built")))
+    else:
+        out["inter_filament_contact"] = Decision(on=s == "on" and layout.count > 1,
+                                                 why=f"scene sets effects.inter_filament_contact = {s}")
+    # gravity / air drag (M's effects): auto decided by the force ratio
+    mat = get_material(tool.material)
+    w_el = mat.rho * math.pi * (tool.filament_diameter / 2) ** 2 * tool.filament_length * 9.81
+    s = _switch(eff.gravity)
+    if s == "auto":
+        out["gravity"] = Decision(on=False, why=f"auto: filament weight {w_el * 1e3:.3g} mN is negligible "
+                                                f"against contact and centrifugal forces")
+    else:
+        out["gravity"] = Decision(on=s == "on", why=f"scene sets effects.gravity = {s}")
+    s = _switch(eff.air_drag)
+    if s == "auto":
+        v = float(proc.brushing_velocity or 0.0)
+        out["air_drag"] = Decision(on=v > 20.0, why=f"auto: tip speed {v:g} m/s "
+                                                    f"{'>' if v > 20 else '<='} 20 m/s")
+    else:
+        out["air_drag"] = Decision(on=s == "on", why=f"scene sets effects.air_drag = {s}")
+    # sensors
+    o = scene.outputs
+    for name in ("force_map", "contact_frequency", "slipped_length", "total_contact_area", "tip_forces"):
+        on = bool(getattr(o, name))
+        why = f"outputs.{name} = {str(on).lower()}"
+        if name == "contact_frequency" and on and not out["inter_filament_contact"].on:
+            on, why = False, "no inter-filament contact, so no element-element onsets to count"
+        out[f"sensor_{name}"] = Decision(on=on, why=why)
+    return Analysis(effects=out, mu_workpiece=float(mu_w), mu_filament=float(mu_f))
+
+
+def element_segments(state, model) -> tuple[np.ndarray, np.ndarray]:
+    """End points a, b (E, 3) [m] of every element from a State (host)."""
+    st = state.numpy()
+    x, q = st["x"], st["q"]
+    qv, qw = q[:, :3], q[:, 3:4]
+    z = np.array([0.0, 0.0, 1.0])
+    t = 2.0 * np.cross(qv, z)
+    axis = z + qw * t + np.cross(qv, t)
+    h = model.host["element_half_length"][:, None]
+    return x - axis * h, x + axis * h
+
+
+def initial_overlaps(layout, tool, *, surface_y: float | None = None, state=None, model=None) -> dict:
+    """Overlaps at t = 0: filament roots closer than d_f, and (round brush, plate below the tool at
+    ``y = surface_y``) elements reaching into the plate. Returns counts and worst depths [m]."""
+    from brush_sim.tool.layout import root_overlaps
+
+    ro = root_overlaps(layout.positions, tool.filament_diameter)
+    rep = {"root_pairs": ro.count, "root_max_depth": ro.max_depth}
+    if surface_y is not None and state is not None:
+        a, b = element_segments(state, model)
+        r = model.host["element_radius"]
+        depth = np.maximum(surface_y - (np.minimum(a[:, 1], b[:, 1]) - r), 0.0)
+        rep["workpiece_elements"] = int((depth > 0).sum())
+        rep["workpiece_max_depth"] = float(depth.max()) if len(depth) else 0.0
+    return rep
+
+
+def closest_element_distance(state, model) -> float:
+    """Smallest axis-to-axis distance [m] between elements that may touch (different filaments, or
+    one filament more than one joint apart) in ``state`` (host, scipy cKDTree + numpy)."""
+    from scipy.spatial import cKDTree
+
+    a, b = element_segments(state, model)
+    x = 0.5 * (a + b)
+    h = model.host["element_half_length"]
+    r = model.host["element_radius"]
+    pairs = cKDTree(x).query_pairs(2 * h.max() + 2 * r.max(), output_type="ndarray")
+    if not len(pairs):
+        return math.inf
+    fil, idx = model.host["element_filament"], model.host["element_index"]
+    i, j = pairs[:, 0], pairs[:, 1]
+    keep = (fil[i] != fil[j]) | (np.abs(idx[i] - idx[j]) > 1)
+    i, j = i[keep], j[keep]
+    if not len(i):
+        return math.inf
+    return float(segment_distances(a[i], b[i], a[j], b[j]).min())
+
+
+def segment_distances(p1, q1, p2, q2) -> np.ndarray:
+    """Distances between segments p1-q1 and p2-q2, rows (K, 3) -> (K,), clamped closest points."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a = np.einsum("ij,ij->i", d1, d1)
+    e = np.einsum("ij,ij->i", d2, d2)
+    f = np.einsum("ij,ij->i", d2, r)
+    c = np.einsum("ij,ij->i", d1, r)
+    b = np.einsum("ij,ij->i", d1, d2)
+    den = a * e - b * b
+    s = np.where(den > 1e-12 * a * e, np.clip((b * f - c * e) / np.where(den > 0, den, 1), 0, 1), 0.0)
+    t = (b * s + f) / e
+    s = np.where(t < 0, np.clip(-c / a, 0, 1), np.where(t > 1, np.clip((b - c) / a, 0, 1), s))
+    t = np.clip(t, 0, 1)
+    # one more pass for the clamped parameter
+    s = np.clip((np.einsum("ij,ij->i", p2 + d2 * t[:, None] - p1, d1)) / a, 0, 1)
+    t = np.clip((np.einsum("ij,ij->i", p1 + d1 * s[:, None] - p2, d2)) / e, 0, 1)
+    return np.linalg.norm(p1 + d1 * s[:, None] - p2 - d2 * t[:, None], axis=1)
