@@ -472,7 +472,9 @@ class TargetFollower:
     :class:`FollowerState`. Pose commands are interpolated linearly between stamps; the
     workpiece tracks the interpolated reference with a velocity feed-forward and an error
     feedback whose speed is capped by the braking distance ``sqrt(2 a_max |e|)``, then the
-    velocity is limited to ``max_velocity`` and its change to ``max_acceleration * step``.
+    velocity is limited to ``max_velocity`` and its change to ``max_acceleration * step``;
+    positions advance with the mean velocity of the step (exact for piecewise-constant
+    acceleration).
     """
 
     def __init__(self, *, position: Any, limits: MotionLimits | None = None,
@@ -606,7 +608,9 @@ class TargetFollower:
         lim = self.limits
         t_next = self._t + h
         if self._mode == "pose":
-            p_ref, v_ref = self.reference(t_next)
+            # error and feed-forward at the start of the step, so a reference within the
+            # limits is tracked without a lag
+            p_ref, v_ref = self.reference(self._t)
             e = p_ref - self._p
             dist = float(np.linalg.norm(e))
             if dist > 0.0:

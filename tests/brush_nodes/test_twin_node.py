@@ -1,0 +1,184 @@
+"""Twin node plumbing with a stand-in twin of known force law (tests/brush_nodes/_fake_twin.py):
+command -> wrench within one chunk, sim-time stamps and /clock, map vs MapMetaData, bad inputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.brush_nodes._fake_twin import K, FakeTwin
+from tests.brush_nodes._ros_helpers import Collector, spin_until
+
+pytestmark = pytest.mark.ros
+
+R_TIP = 0.075  # seed-1 tool d_b / 2
+GAP = 0.0005  # scene.process.start_gap
+
+
+def _stamp(msg):
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+class Rig:
+    """Twin node with a FakeTwin + a probe node publishing commands and collecting outputs."""
+
+    def __init__(self, ctx, **params):
+        import rclpy
+        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.parameter import Parameter
+
+        from brush_msgs_py.contract import TOPICS, message_class, qos_profile
+        from brush_nodes.twin_node import TwinNode
+
+        self.node = TwinNode(context=ctx, twin_factory=FakeTwin, parameter_overrides=[
+            Parameter(k, value=v) for k, v in params.items()])
+        self.probe = rclpy.create_node("probe", context=ctx, namespace="/brush_cell")
+        self.pubs = {k: self.probe.create_publisher(message_class(k), TOPICS[k].name, qos_profile(k))
+                     for k in ("workpiece_pose", "workpiece_twist", "spindle_speed_cmd", "clamps")}
+        self.wrench = Collector(self.probe, "wrench", depth=10000)
+        self.clock = Collector(self.probe, "clock", depth=10000)
+        self.metrics = Collector(self.probe, "metrics", depth=1000)
+        self.ex = MultiThreadedExecutor(num_threads=3, context=ctx)
+        self.ex.add_node(self.node)
+        self.ex.add_node(self.probe)
+        assert spin_until(self.ex, lambda: self.node.ready.is_set() and all(
+            p.get_subscription_count() > 0 for p in self.pubs.values()), 20.0)
+
+    def pose(self, stamp, y, x=0.0, z=0.0, frame="brush_tool", q=(0.0, 0.0, 0.0, 1.0)):
+        from geometry_msgs.msg import PoseStamped
+
+        from brush_msgs_py.stamps import to_stamp
+
+        m = PoseStamped()
+        m.header.stamp = to_stamp(float(stamp))
+        m.header.frame_id = frame
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, z
+        o = m.pose.orientation
+        o.x, o.y, o.z, o.w = q
+        self.pubs["workpiece_pose"].publish(m)
+
+    def close(self):
+        self.node.close()
+        self.ex.shutdown()
+        self.node.destroy_node()
+        self.probe.destroy_node()
+
+
+def test_command_to_wrench_within_one_chunk_and_sim_time_stamps(rclpy_context):
+    rig = Rig(rclpy_context, sync_commands=True, sync_timeout=10.0, chunk=0.001,
+              max_acceleration=1e4, max_velocity=10.0)
+    try:
+        y0 = -(R_TIP + GAP)
+        rig.pose(0.0, y0)
+        rig.pose(0.002, -(R_TIP - 0.001))  # 1 mm into the tip circle at 2 ms
+        rig.pose(0.006, -(R_TIP - 0.001))
+        assert spin_until(rig.ex, lambda: rig.clock.msgs and _stamp_c(rig.clock.msgs[-1]) >= 0.006
+                          and len(rig.wrench.msgs) >= 61, 30.0), (len(rig.clock.msgs), len(rig.wrench.msgs))
+        # The twin waits for commands: it never passes the last command stamp (6 ms).
+        spin_until(rig.ex, lambda: False, 0.5)
+        clocks = np.array([_stamp_c(m) for m in rig.clock.msgs])
+        assert clocks.max() == pytest.approx(0.006, abs=1e-12)
+        np.testing.assert_allclose(np.diff(clocks), 0.001, atol=1e-9)  # one /clock per chunk
+        t = np.array([_stamp(m) for m in rig.wrench.msgs])
+        fy = np.array([m.wrench.force.y for m in rig.wrench.msgs])
+        assert np.all(np.diff(t) > 0) and np.allclose(np.diff(t), 1e-4, atol=1e-9)  # order, 10 kHz
+        assert all(m.header.frame_id == "dynamometer" for m in rig.wrench.msgs)
+        assert t.max() <= clocks.max() + 1e-12  # every stamp is sim time, none ahead of /clock
+        # The command reached the wrench within the chunk holding its stamp: at 2 ms the plate
+        # is at 1 mm penetration (follower limits far above the command's 0.75 m/s).
+        i2 = int(np.argmin(np.abs(t - 0.002)))
+        assert fy[i2] == pytest.approx(-K * 0.001, rel=0.02)
+        # Contact starts when the plate crosses the tip circle: 0.5 mm of 1.5 mm -> t = 2/3 ms.
+        assert np.all(fy[t < 0.0006] == 0.0) and np.all(fy[(t > 0.0008) & (t <= 0.002)] < 0)
+        # After the ramp stops the follower brakes at a_max: overshoot <= v^2 / (2 a) = 28 um,
+        # plus half a follower step (10 us) at 0.75 m/s of discretization.
+        overshoot = 0.75 ** 2 / (2 * 1e4) + 0.75 * 1e-5 / 2
+        assert np.all(np.abs(fy[t >= 0.002] + K * 0.001) <= K * overshoot * 1.05)
+        assert fy[-1] == pytest.approx(-K * 0.001, abs=K * 1e-8)
+        stamps = [_stamp(m) for m in rig.metrics.msgs]
+        assert stamps and max(stamps) <= clocks.max() + 1e-12
+    finally:
+        rig.close()
+
+
+def _stamp_c(msg):
+    return msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+
+def test_contact_map_matches_its_metadata(rclpy_context):
+    from brush_msgs_py.geometry import map_metadata_to_grid
+    from brush_msgs_py.image import image_to_array
+
+    rig = Rig(rclpy_context, chunk=0.001, map_period=0.001, duration=0.05)
+    maps = Collector(rig.probe, "contact_map", depth=100)
+    infos = Collector(rig.probe, "contact_map_info")
+    preview = Collector(rig.probe, "contact_map_preview", depth=100)
+    try:
+        assert spin_until(rig.ex, lambda: maps.msgs and infos.msgs and preview.msgs, 20.0)
+        grid = map_metadata_to_grid(infos.msgs[-1])
+        arr = image_to_array(maps.msgs[-1])
+        assert maps.msgs[-1].encoding == "32FC1"
+        assert arr.shape == (grid.height, grid.width) == (6, 9)
+        assert grid.resolution == pytest.approx(2.5e-4, rel=1e-6)
+        assert grid.origin[:2] == pytest.approx((-1e-3, -7e-4))
+        assert preview.msgs[-1].encoding == "rgb8"
+        assert (preview.msgs[-1].height, preview.msgs[-1].width) == (6, 9)
+        assert _stamp(maps.msgs[-1]) <= 0.05 + 1e-12
+    finally:
+        rig.close()
+
+
+def test_bad_inputs_are_refused_and_the_node_runs_on(rclpy_context):
+    from geometry_msgs.msg import PoseArray
+    from std_msgs.msg import Float64
+
+    rig = Rig(rclpy_context, chunk=0.001, use_clamps=True, max_jump=0.005)
+    node = rig.node
+    try:
+        y0 = -(R_TIP + GAP)
+        rig.pose(0.0, float("nan"))                       # NaN
+        rig.pose(0.0, 5.0)                                # far outside the workspace
+        rig.pose(0.0, y0 + 0.02)                          # jump 20 mm > max_jump 5 mm
+        rig.pose(0.0, y0, frame="map")                    # foreign frame
+        rig.pose(0.0, y0, q=(0.0, 0.0, 0.0, 2.0))         # not a unit quaternion
+        rig.pubs["spindle_speed_cmd"].publish(Float64(data=math.inf))
+        rig.pubs["spindle_speed_cmd"].publish(Float64(data=1e6))
+        rig.pubs["clamps"].publish(PoseArray())           # empty pattern
+        src = "robot/workpiece_pose"
+        assert spin_until(rig.ex, lambda: node.rejects.counts.get(src, 0) >= 5
+                          and node.rejects.counts.get("spindle/speed_cmd", 0) >= 2
+                          and node.rejects.counts.get("vision/clamps", 0) >= 1, 20.0), \
+            node.rejects.counts
+        t_before = node.twin.sim_time
+        assert spin_until(rig.ex, lambda: node.twin.sim_time > t_before + 0.005, 20.0)  # runs on
+        assert node.error is None
+        # the follower kept its start pose
+        np.testing.assert_allclose(node.follower.state.position, [0, y0, 0], atol=1e-12)
+        n0 = len(rig.metrics.msgs)
+        assert spin_until(rig.ex, lambda: len(rig.metrics.msgs) > n0, 10.0)
+        vals = {kv.key: kv.value for kv in rig.metrics.msgs[-1].status[0].values}
+        assert int(vals["rejected/robot/workpiece_pose"]) >= 5
+        assert "max_spindle_speed" in vals["rejected/spindle/speed_cmd/last_reason"]
+        assert rig.metrics.msgs[-1].status[0].level in (1, b"\x01")
+        # a good command after the bad ones is followed
+        rig.pose(node.twin.sim_time + 0.001, y0 + 0.001)
+        assert spin_until(rig.ex, lambda: abs(node.follower.state.position[1] - (y0 + 0.001)) < 1e-6,
+                          20.0)
+    finally:
+        rig.close()
+
+
+def test_clamps_rebuild_the_tool(rclpy_context):
+    from brush_msgs_py.geometry import directions_to_quaternions, poses_to_pose_array
+
+    rig = Rig(rclpy_context, chunk=0.001, use_clamps=True)
+    try:
+        theta = np.linspace(0, 1, 12)
+        pos = np.column_stack([0.05 * np.cos(theta), 0.05 * np.sin(theta), np.zeros(12)])
+        rig.pubs["clamps"].publish(poses_to_pose_array(pos, directions_to_quaternions(pos / 0.05),
+                                                       frame_id="brush_tool"))
+        assert spin_until(rig.ex, lambda: rig.node.twin.rebuilt == [12], 20.0)
+    finally:
+        rig.close()
