@@ -219,7 +219,14 @@ class Player:
         def bag_now(now_wall: int) -> int:
             return t0 + int((now_wall - wall0) * rate)
 
+        anchored = False
         for msg in self.reader.messages(topics=topics, start_ns=t0, end_ns=t1, problems=problems):
+            if not anchored:  # schedule from when the first message is ready, not before
+                # reading the first chunk (so that opening the file does not delay it)
+                now = time.perf_counter_ns()
+                wall0 = max(wall0, now - int((msg.log_time - t0) / rate))
+                next_clock = max(next_clock, wall0)
+                anchored = True
             target = wall0 + int((msg.log_time - t0) / rate)
             while True:
                 if self._stop.is_set():

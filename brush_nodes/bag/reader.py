@@ -176,7 +176,11 @@ class BagReader:
             except GeneratorExit:
                 raise
             except Exception as exc:  # noqa: BLE001 - damage of any kind ends the scan
-                problems.append(Problem(file.name, fh.tell(), _describe(exc)))
+                at_end = fh.tell() >= file.stat().st_size
+                what = _describe(exc)
+                if at_end and "truncated" not in what:
+                    what = f"file ends inside a record (truncated, or the recorder was killed): {what}"
+                problems.append(Problem(file.name, fh.tell(), what))
 
     def _topic_from(self, channel: Any, schema: Any) -> TopicInfo:
         qos: list[dict[str, Any]] = []
