@@ -11,8 +11,8 @@ subscription per wake-up) and appends them to a bounded in-memory queue; a
 writer thread moves them into the bag. Drops are counted, never silent:
 ``queue`` (queue over ``max_queue_bytes``), ``lost`` (the middleware's
 message-lost events) and ``gaps`` (holes in the publisher's sequence numbers,
-counted while a topic has exactly one publisher: losses in the DDS history or
-transport that no event reports).
+counted while a topic has exactly one publisher). ``lost`` and ``gaps`` are two
+views of the same transport losses, so a topic's drops count the larger one.
 """
 
 from __future__ import annotations
@@ -102,7 +102,9 @@ class TopicStats:
 
     @property
     def dropped(self) -> int:
-        return self.queue + self.lost + self.gaps + self.failed
+        """All counted drops. ``lost`` and ``gaps`` see the same transport losses two ways
+        (events can miss some, gaps miss a lost tail), so the larger of the two counts."""
+        return self.queue + max(self.lost, self.gaps) + self.failed
 
 
 class _Topic:

@@ -7,6 +7,7 @@ import datetime as _dt
 import json
 import signal
 import sys
+import time
 from pathlib import Path
 
 __all__ = ["register", "run"]
@@ -81,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
             signal.signal(s, h)
         if ctx.ok():
             rclpy.shutdown(context=ctx)
+    report["cpu_s"] = time.process_time()  # all threads of this process, start-up included
     if args.stats_json:
         args.stats_json.write_text(json.dumps(report, indent=2))
     _print_report(output, stats, report, stop["signal"])
