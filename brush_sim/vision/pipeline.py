@@ -26,7 +26,7 @@ __all__ = ["DetectConfig", "HalfResult", "DetectionReport", "detect_scan", "dete
            "METHODS", "DEFAULT_SENSITIVITY"]
 
 METHODS = ("phase", "opencv", "opencv-gradient")
-DEFAULT_SENSITIVITY = {"phase": 0.995, "opencv": 0.2, "opencv-gradient": 0.5}
+DEFAULT_SENSITIVITY = {"phase": 0.995, "opencv": 0.2, "opencv-gradient": 0.85}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -42,6 +42,8 @@ class DetectConfig:
     circumference: mantle circumference [m]; None = 2 pi body_radius from the file.
     expect_full_revolution: warn if a scan is shorter than one revolution.
     refine: fit each detection's own edge for a sub-pixel center (see refine.py).
+    min_data_coverage: drop circles whose disc has measured data on less than this
+        fraction (the fill of NaN areas beyond the brush faces makes ghost edges).
     preprocess: pre-processing options.
     """
 
@@ -53,6 +55,7 @@ class DetectConfig:
     circumference: float | None = None
     expect_full_revolution: bool = True
     refine: bool = True
+    min_data_coverage: float = 0.75
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
 
     def __post_init__(self) -> None:
@@ -107,7 +110,25 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> np.ndarray:
         variant = "alt" if cfg.method == "opencv" else "gradient"
         c = find_circles_opencv(work.binary, r_min, r_max, min_dist=cfg.suppression_rel * d_f / pix,
                                 sensitivity=sens, variant=variant)
-    return refine_centers(work.binary, c) if cfg.refine else c
+    c = refine_centers(work.binary, c) if cfg.refine else c
+    return c[_data_coverage(work.valid, c) >= cfg.min_data_coverage]
+
+
+def _data_coverage(valid: np.ndarray, circles: np.ndarray) -> np.ndarray:
+    """Fraction of each circle's disc (inside the image) where most raw samples were valid."""
+    if len(circles) == 0:
+        return np.zeros(0)
+    t = np.linspace(0, 2 * math.pi, 16, endpoint=False)
+    f = np.array([0.0, 0.3, 0.55, 0.8, 0.95])
+    ring_x = (f[:, None] * np.cos(t)[None, :]).ravel()
+    ring_y = (f[:, None] * np.sin(t)[None, :]).ravel()
+    x = circles[:, 0:1] + circles[:, 2:3] * ring_x[None, :]
+    y = circles[:, 1:2] + circles[:, 2:3] * ring_y[None, :]
+    ix, iy = np.rint(x).astype(np.int64), np.rint(y).astype(np.int64)
+    inside = (ix >= 0) & (ix < valid.shape[1]) & (iy >= 0) & (iy < valid.shape[0])
+    ok = np.zeros(ix.shape, bool)
+    ok[inside] = valid[iy[inside], ix[inside]] >= 0.5
+    return ok.sum(1) / np.maximum(inside.sum(1), 1)
 
 
 def detect_scan(scan: Scan, cfg: DetectConfig) -> HalfResult:

@@ -84,7 +84,7 @@ def find_offset(left: Clamps, right: Clamps, *, filament_diameter: float,
     expected_v / search_v: prior on dv (e.g. from the files' axial offsets) and
     the half-width of the window searched around it; None searches all dv that
     leave at least ``min_overlap`` (default 2 d_f) of overlap.
-    Returns (du, dv, number of matched pairs in the overlap).
+    Returns (du, dv, number of pairs in the overlap agreeing within 0.15 d_f).
     """
     if len(left) < 3 or len(right) < 3:
         raise UserError(f"stitching needs clamps in both halves (left {len(left)}, right {len(right)})")
@@ -103,39 +103,63 @@ def find_offset(left: Clamps, right: Clamps, *, filament_diameter: float,
     u0 = 0.0 if circumference else float(min(left.u.min(), right.u.min()))
     a = _density(left.uv, bins_u, bins_v, u0, v0l, q, 1.0)
     b = _density(right.uv, bins_u, bins_v, u0, v0r, q, 1.0)
+    # zero-mean inside each scan's footprint: a random shift then scores ~0 whatever its overlap
+    for img, uv, v0 in ((a, left.uv, v0l), (b, right.uv, v0r)):
+        foot = _density(uv, bins_u, bins_v, u0, v0, q, 0.0) > 0
+        foot = ndimage.binary_closing(foot, np.ones((15, 15)), border_value=0) | foot
+        foot = ndimage.binary_fill_holes(foot) if not circumference else foot
+        img -= foot * (img.sum() / max(foot.sum(), 1))
     corr = np.fft.irfft2(np.fft.rfft2(a) * np.conj(np.fft.rfft2(b)), s=a.shape)
     # corr[k, m] pairs left bin (i + k, j + m) with right bin (i, j)
     m_idx = np.arange(bins_v)
     shift_v = np.where(m_idx < bins_v // 2, m_idx, m_idx - bins_v) * q + (v0l - v0r)
     min_ov = 2 * d_f if min_overlap is None else min_overlap
-    ok_v = (shift_v + width_r >= min_ov) & (shift_v <= width_l - min_ov)
+    overlap = (np.minimum(v0l + width_l, v0r + shift_v + width_r) - np.maximum(v0l, v0r + shift_v))
+    ok_v = overlap >= min_ov
     if expected_v is not None:
         ok_v &= np.abs(shift_v - expected_v) <= (search_v if search_v is not None else 2e-3)
     if not ok_v.any():
         raise UserError("stitching: no axial offset leaves enough overlap between the halves "
                         f"(widths {width_l*1e3:.1f} / {width_r*1e3:.1f} mm)")
     masked = np.where(ok_v[None, :], corr, -np.inf)
-    k, m = np.unravel_index(int(np.argmax(masked)), corr.shape)
-    k_s = k if k < bins_u // 2 else k - bins_u
-    du, dv = k_s * q_u, float(shift_v[m])
-    tol = 0.3 * d_f
+    peaks = (masked == ndimage.maximum_filter(masked, size=5, mode="wrap")) & np.isfinite(masked)
+    cand = np.flatnonzero(peaks.ravel())
+    cand = cand[np.argsort(masked.ravel()[cand])[::-1][:8]]
+    best = None
+    for flat in cand:  # the correlation proposes, counting matched pairs decides
+        k, m = np.unravel_index(int(flat), corr.shape)
+        k_s = k if k < bins_u // 2 else k - bins_u
+        trial = _refine_offset(left, right, k_s * q_u, float(shift_v[m]), 0.3 * d_f, circumference)
+        if best is None or trial[2] > best[2]:
+            best = trial
+    du, dv, _ = best
+    # count with a tight tolerance: true pairs agree to a few 10 um, chance pairs rarely do
+    matched = _refine_offset(left, right, du, dv, 0.15 * d_f, circumference, iterations=0)[2]
+    if circumference:
+        du %= circumference
+    return du, dv, matched
+
+
+def _refine_offset(left: Clamps, right: Clamps, du: float, dv: float, tol: float,
+                   circumference: float | None, iterations: int = 3) -> tuple[float, float, int]:
+    """Median offset of nearest-neighbour pairs within ``tol``, iterated; returns (du, dv, pairs)."""
+    tree = _tree(left.uv, circumference)
+    v_shift = left.v.min() if circumference else 0.0
     matched = 0
-    for _ in range(3):
+    for it in range(iterations + 1):
         moved = right.uv + [du, dv]
-        d, j = _tree(left.uv, circumference).query(
-            np.column_stack([moved[:, 0] % circumference if circumference else moved[:, 0], moved[:, 1]
-                             - (left.v.min() if circumference else 0.0)]), distance_upper_bound=tol)
+        if circumference:
+            moved[:, 0] %= circumference
+        d, j = tree.query(np.column_stack([moved[:, 0], moved[:, 1] - v_shift]), distance_upper_bound=tol)
         hit = np.isfinite(d)
         matched = int(hit.sum())
-        if matched < 3:
+        if matched < 3 or it == iterations:
             break
         delta = left.uv[j[hit]] - moved[hit]
         if circumference:
             delta[:, 0] -= circumference * np.round(delta[:, 0] / circumference)
         du += float(np.median(delta[:, 0]))
         dv += float(np.median(delta[:, 1]))
-    if circumference:
-        du %= circumference
     return du, dv, matched
 
 
@@ -152,7 +176,7 @@ def stitch_halves(left: Clamps, right: Clamps, *, filament_diameter: float,
     ov_lo, ov_hi = dv, left_width
     in_overlap = int(((right.v + dv >= ov_lo) & (right.v + dv <= ov_hi)).sum())
     frac = matched / in_overlap if in_overlap else 0.0
-    if frac < 0.2:
+    if frac < 0.25:
         raise UserError(f"stitching failed: only {matched} of {in_overlap} clamps in the overlap match "
                         f"(best offset du {du*1e3:.3f} mm, dv {dv*1e3:.3f} mm); do the two halves "
                         "cover a common arc and axial band?")

@@ -157,7 +157,7 @@ def _row_positions(geom: ScanGeometry, u_start: float, wobble: float, rng) -> np
     s = geom.dy * np.arange(geom.rows)
     u = u_start + s
     if wobble > 0:
-        lam = rng.uniform(3e-3, 12e-3, 3)
+        lam = rng.uniform(2e-3, 8e-3, 3)
         for lk in lam:
             a = wobble / 3 * lk / (2 * math.pi)
             u = u + a * np.sin(2 * math.pi * s / lk + rng.uniform(0, 2 * math.pi))
