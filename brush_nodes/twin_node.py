@@ -83,6 +83,8 @@ SPECS = (
               description="draw every n-th filament in twin/filaments"),
     ParamSpec(name="use_clamps", default=False,
               description="rebuild the tool from vision/clamps when a pattern arrives"),
+    ParamSpec(name="wait_for_clamps", default=False, read_only=True,
+              description="build the twin only once the first vision/clamps pattern arrived"),
     ParamSpec(name="publish_clock", default=True, description="publish /clock (sim time)"),
 )
 
@@ -205,7 +207,7 @@ class TwinNode(Node):
             self.rejects.reject("spindle/speed_cmd", why)
 
     def _on_clamps(self, msg: Any) -> None:
-        if not self.params.use_clamps:
+        if not self.params.use_clamps and (self.twin is not None or not self.params.wait_for_clamps):
             return
         from brush_msgs_py.geometry import pose_array_to_numpy, quaternions_to_directions
 
@@ -239,14 +241,31 @@ class TwinNode(Node):
             kw["sector"] = Sector(start=-0.5 * math.pi - 0.5 * span, angle=span)
         return factory(self.scene, **kw)
 
+    def _first_clamps(self) -> Any:
+        """With wait_for_clamps: block until a pattern arrives (or the node stops)."""
+        if not self.params.wait_for_clamps:
+            return None
+        self.get_logger().info("waiting for a clamp pattern on vision/clamps")
+        while not self._stop.is_set():
+            with self._lock:
+                clamps, self._pending_clamps = self._pending_clamps, None
+            if clamps is not None:
+                return clamps
+            self._stop.wait(0.05)
+        return None
+
     def _run(self) -> None:
         try:
-            self.twin = self._build_twin()
+            clamps = self._first_clamps()
+            if self._stop.is_set():
+                return
+            self.twin = self._build_twin(clamps)
             self.ready.set()
             self.get_logger().info(
                 f"twin ready: scene {self.scene.name}, device {self.params.device}, "
                 f"dt {self.twin.time_step:.3e} s, chunk {self.params.chunk:g} s, input {self.params.input}")
             self._wall0, self._sim0 = time.monotonic(), self.twin.sim_time
+            self._publish_clock(self.twin.sim_time)  # sim-time followers can start commanding
             while not self._stop.is_set():
                 if not self._step():
                     self._stop.wait(0.05)
@@ -298,13 +317,18 @@ class TwinNode(Node):
         if not p.sync_commands:
             return
         deadline = time.monotonic() + p.sync_timeout
+        next_clock = time.monotonic() + 0.2
         with self._cmd:
             while self._last_cmd_stamp < t_end - 1e-12 and not self._stop.is_set():
-                left = deadline - time.monotonic()
+                now = time.monotonic()
+                left = deadline - now
                 if left <= 0:
                     self.rejects.reject("sync", f"no command stamped >= {t_end:.6f} s within "
                                         f"{p.sync_timeout:g} s; holding the last one")
                     return
+                if now >= next_clock:  # a commander that started late needs a /clock to start
+                    self._publish_clock(self.twin.sim_time)
+                    next_clock = now + 0.2
                 self._cmd.wait(min(left, 0.05))
 
     def _throttle(self) -> None:
@@ -325,11 +349,14 @@ class TwinNode(Node):
         for t, f, m in zip(times, force, torque):
             self.wrench_pub.publish(wrench_to_msg(f, m, stamp=int(round(t * 1e9))))
         self.samples_published += len(times)
+        self._publish_clock(t_end)
+        self._periodic(t_end)
+
+    def _publish_clock(self, t: float) -> None:
         if self.params.publish_clock:
             from rosgraph_msgs.msg import Clock
 
-            self.clock_pub.publish(Clock(clock=to_stamp(int(round(t_end * 1e9)))))
-        self._periodic(t_end)
+            self.clock_pub.publish(Clock(clock=to_stamp(int(round(t * 1e9)))))
 
     def _due(self, key: str, t: float, period: float) -> bool:
         if t + 1e-12 >= self._next[key]:

@@ -44,6 +44,8 @@ SPECS = (
               description="axial width of the body (b_b): clamps are placed at z = v + offset - width/2"),
     ParamSpec(name="axial_offset", default=0.006, low=-1.0, high=1.0, unit="m",
               description="axial position of the scan's column 0 on the body"),
+    ParamSpec(name="angle_offset", default=0.0, low=-2 * math.pi, high=2 * math.pi, unit="rad",
+              description="hub angle of the scan's first profile (u = 0) in brush_tool, from +x"),
     ParamSpec(name="rotation_source", default="stamps", choices=("stamps", "joint"),
               description="tangential position from profile stamps and rotation_speed, or joint state"),
     ParamSpec(name="rotation_speed", default=2.0 * 2.0 * math.pi / 60.0, low=1e-4, high=100.0,
@@ -352,7 +354,7 @@ class VisionNode(Node):
 
         p = self.params
         points, dirs = clamps_to_body(clamps, body_radius=p.body_radius, width=p.body_width,
-                                      axial_offset=p.axial_offset)
+                                      axial_offset=p.axial_offset, angle_offset=p.angle_offset)
         stamp = self.get_clock().now().to_msg()
         quats = directions_to_quaternions(dirs) if len(points) else np.zeros((0, 4))
         self.clamps_pub.publish(poses_to_pose_array(points, quats, stamp=stamp, frame_id=TOOL_FRAME))

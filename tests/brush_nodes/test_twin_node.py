@@ -78,9 +78,11 @@ def test_command_to_wrench_within_one_chunk_and_sim_time_stamps(rclpy_context):
                           and len(rig.wrench.msgs) >= 61, 30.0), (len(rig.clock.msgs), len(rig.wrench.msgs))
         # The twin waits for commands: it never passes the last command stamp (6 ms).
         spin_until(rig.ex, lambda: False, 0.5)
-        clocks = np.array([_stamp_c(m) for m in rig.clock.msgs])
+        raw = np.array([_stamp_c(m) for m in rig.clock.msgs])
+        assert np.all(np.diff(raw) >= 0)  # never backwards (repeated while waiting for commands)
+        clocks = np.unique(raw)
         assert clocks.max() == pytest.approx(0.006, abs=1e-12)
-        np.testing.assert_allclose(np.diff(clocks), 0.001, atol=1e-9)  # one /clock per chunk
+        np.testing.assert_allclose(clocks, np.arange(7) * 0.001, atol=1e-9)  # start + every chunk
         t = np.array([_stamp(m) for m in rig.wrench.msgs])
         fy = np.array([m.wrench.force.y for m in rig.wrench.msgs])
         assert np.all(np.diff(t) > 0) and np.allclose(np.diff(t), 1e-4, atol=1e-9)  # order, 10 kHz
