@@ -5,7 +5,7 @@ on a 314.16 mm x 20 mm mantle) it prints, per model and parameter set: the
 density, area fraction, mean / 5th-percentile / minimum NN distance, the
 fraction of filaments with a near-touching neighbour (surface gap below
 0.1 d_f) and with an overlapping one (centre distance below d_f), and the
-generation time (median of ``--repeat`` runs). A second table gives the
+generation wall and CPU time (medians of ``--repeat`` runs). A second table gives the
 largest minimum distance each hard-core model reached at this count (a
 bisection over min_distance with one seed). Figures go to ``docs/img/``.
 """
@@ -79,17 +79,20 @@ def run(args) -> int:
     n, df = tool.filament_count, tool.filament_diameter
     rows, kept = [], {}
     for label, model, params in tqdm(_cases(df), desc="patterns", unit="model"):
-        times, uv = [], None
+        times, cpu, uv = [], [], None
         for _ in range(max(1, args.repeat)):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             uv = generate(model, count=n, circumference=c, width=w, seed=args.seed, **params)
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
         s = stats.summarize(uv, circumference=c, width=w, filament_diameter=df)
         rows.append([label, s.count, s.density * 1e-6, s.area_fraction, s.nn_mean * 1e3, s.nn_p05 * 1e3,
-                     s.nn_min * 1e3, s.near_touching_fraction, s.overlapping_fraction, statistics.median(times)])
+                     s.nn_min * 1e3, s.near_touching_fraction, s.overlapping_fraction, statistics.median(times),
+                     statistics.median(cpu)])
         kept[label] = uv
     header = ["model", "N", "density [1/mm^2]", "area fraction", "NN mean [mm]", "NN p05 [mm]",
-              "NN min [mm]", "near-touching (gap < 0.1 d_f)", "overlapping (< d_f)", "time [s]"]
+              "NN min [mm]", "near-touching (gap < 0.1 d_f)", "overlapping (< d_f)", "wall time [s]",
+              "CPU time [s]"]
     table = markdown_table(header, rows)
     d_jam = max_min_distance(n, c * w)
     sq_cols = len({round(u, 12) for u in kept["square"][:, 0]})
@@ -119,13 +122,13 @@ def run(args) -> int:
     fig_all = plot_patterns(img / "pattern_models.png",
                             {k: kept[k] for k in ("square", "hexagonal, noise 0.15 mm, min d_f",
                                                   "random (RSA), min 1.00 mm", "poisson (Bridson), default radius")},
-                            circumference=c, width=w, filament_diameter=df,
-                            title=f"Pattern models on the reference tool ({n} x {df * 1e3:.3g} mm)")
+                            circumference=c, width=w, filament_diameter=df, u_window=0.05,
+                            title=f"Pattern models on the reference tool ({n} x {df * 1e3:.3g} mm)", dpi=75)
     fig_rand = plot_patterns(img / "pattern_random_models.png",
                              {k: kept[k] for k in ("hexagonal", "random (RSA), default min distance",
                                                    "poisson (Bridson), r 1.00 mm")},
-                             circumference=c, width=w, filament_diameter=df,
-                             title="Lattice against hard-core random patterns")
+                             circumference=c, width=w, filament_diameter=df, u_window=0.05,
+                             title="Lattice against hard-core random patterns", dpi=75)
     body = table + "\n\n" + "\n\n".join(notes) + f"\n\nFigures: `{fig_all}`, `{fig_rand}`."
     print(body)
     path = append_section("Filament pattern models on the reference tool", body,

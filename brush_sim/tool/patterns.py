@@ -62,8 +62,9 @@ MODEL_PARAMS: dict[str, dict[str, str]] = {
                  "filament_diameter": "unused (accepted for a uniform interface)"},
 }
 
-# Mean count density of Bridson's sampler (k = 30) in units of 1/r^2, measured on periodic
-# strips by tests/brush_sim/tool (bridson density test); used only to pick a default radius.
+# Mean count density of Bridson's sampler (k = 30) in units of 1/r^2, measured on periodic squares
+# of 50 and 100 r (0.608-0.618); bounded strips give ~3 % more (points line the edges). Used only
+# for the first guess of the default radius.
 _BRIDSON_DENSITY = 0.615
 
 

@@ -20,12 +20,12 @@ def _window(uv: np.ndarray, u_window: float) -> np.ndarray:
 
 def plot_patterns(path: str | Path, patterns: dict[str, np.ndarray], *, circumference: float,
                   width: float, filament_diameter: float | None = None,
-                  u_window: float | None = None, title: str | None = None) -> Path:
+                  u_window: float | None = None, title: str | None = None, dpi: int = 100) -> Path:
     """Write a PNG: one column per pattern (mantle window on top), NN-distance histograms,
     G-functions and g(r) of all patterns overlaid below.
 
     ``patterns`` maps a label to (N, 2) [m]; ``u_window`` [m] is the length of
-    mantle drawn (default: 4 x width, the whole mantle if shorter).
+    mantle drawn (default: 4 x width, the whole mantle if shorter); ``dpi`` of the PNG.
     """
     import matplotlib
 
@@ -49,9 +49,9 @@ def plot_patterns(path: str | Path, patterns: dict[str, np.ndarray], *, circumfe
             d = filament_diameter * 1e3
             ax.add_collection(EllipseCollection(np.full(len(win), d), np.full(len(win), d),
                                                 np.zeros(len(win)), units="xy", offsets=win,
-                                                offset_transform=ax.transData, facecolors="tab:blue",
-                                                edgecolors="k", linewidths=0.3, alpha=0.6))
-        ax.plot(win[:, 0], win[:, 1], ".", ms=1.5, color="k")
+                                                offset_transform=ax.transData, facecolors="#9ecae1",
+                                                edgecolors="#08519c", linewidths=0.4))
+        ax.plot(win[:, 0], win[:, 1], ",", color="k")
         ax.set_xlim(0, u_window * 1e3)
         ax.set_ylim(0, width * 1e3)
         ax.set_aspect("equal")
@@ -89,6 +89,6 @@ def plot_patterns(path: str | Path, patterns: dict[str, np.ndarray], *, circumfe
         ax_h.set_title(f"dashed: filament diameter {filament_diameter * 1e3:.3g} mm", fontsize=8)
     if title:
         fig.suptitle(title)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path

@@ -73,3 +73,13 @@ def test_scene_measured_file(tmp_path):
     tool = load_scene("seed1_round_brush", overrides=["tool.pattern.model=measured",
                                                       "tool.pattern.file=m.csv"]).tool
     np.testing.assert_array_equal(scene_pattern(tool, base_dir=tmp_path), uv)
+
+
+def test_bench_patterns_runs_on_a_reduced_tool(tmp_path, capsys):
+    results = tmp_path / "bench.md"
+    rc = main(["bench", "patterns", "--set", "tool.filament_count=300", "--repeat", "1", "--no-reach",
+               "--img-dir", str(tmp_path / "img"), "--results", str(results)])
+    assert rc == 0
+    text = results.read_text()
+    assert "| square | 300 |" in text and "Machine:" in text
+    assert (tmp_path / "img" / "pattern_models.png").exists()

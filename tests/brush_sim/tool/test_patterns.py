@@ -131,7 +131,7 @@ def test_bad_input_is_a_user_error():
         generate("hexagonal", count=100, circumference=C, width=W, noise=1e-4, min_distance=5e-3)
 
 
-def test_reference_tool_every_model():
+def test_reference_tool_every_model(tmp_path):
     """The seed-1 tool (4094 x 1.1 mm on 314 x 20 mm, area fraction 0.62) from every model."""
     area_fraction = REF_N * math.pi * DF**2 / 4 / (REF_C * REF_W)
     assert area_fraction == pytest.approx(0.62, abs=0.005)
@@ -142,7 +142,12 @@ def test_reference_tool_every_model():
         "random": generate("random", count=REF_N, circumference=REF_C, width=REF_W, min_distance=1.0e-3),
         "poisson": generate("poisson", count=REF_N, circumference=REF_C, width=REF_W),
     }
-    mins = {"square": REF_C / 256, "hexagonal": 1.0e-3, "random": 1.0e-3, "poisson": 0.95e-3}
+    write_pattern_csv(tmp_path / "ref.csv", got["random"])
+    got["measured"] = generate("measured", count=REF_N, circumference=REF_C, width=REF_W,
+                               file=str(tmp_path / "ref.csv"))
+    np.testing.assert_array_equal(got["measured"], got["random"])
+    mins = {"square": REF_C / 256, "hexagonal": 1.0e-3, "random": 1.0e-3, "poisson": 0.95e-3,
+            "measured": 1.0e-3}
     for model, uv in got.items():
         assert uv.shape == (REF_N, 2), model
         # cKDTree-free check on a slice across the seam (brute force over all points is 17M pairs)
