@@ -25,7 +25,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rec.add_argument("-o", "--output", type=Path, help="new bag (default BAG_recovered)")
     rec.add_argument("--overwrite", action="store_true", help="replace an existing output")
     rec.set_defaults(func=run_recover)
+    sample = sub.add_parser("sample", help="remake a sample bag of bags/ (see bags/README.md)")
+    sample.add_argument("kind", choices=["llts"], help="llts: a synthetic LLTS scan")
+    sample.add_argument("-o", "--output", type=Path, default=Path("bags/llts_scan"))
+    sample.add_argument("--seed", type=int, default=0)
+    sample.add_argument("--overwrite", action="store_true")
+    sample.set_defaults(func=run_sample)
     p.set_defaults(func=lambda _a: (p.print_help(), 2)[1])
+
+
+def run_sample(args: argparse.Namespace) -> int:
+    from brush_nodes.bag.samples import make_llts_sample
+
+    info = make_llts_sample(args.output, seed=args.seed, overwrite=args.overwrite)
+    print(f"wrote {info['bag']}/ ({info['profiles']} profiles x {info['points']} points at "
+          f"{info['line_rate_hz']:.1f} Hz, {info['bytes'] / 1e6:.2f} MB) and {info['truth']} "
+          f"({info['clamps']} clamps)")
+    return 0
 
 
 def run_info(args: argparse.Namespace) -> int:
