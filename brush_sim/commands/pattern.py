@@ -71,11 +71,21 @@ def _parse_params(items: list[str]) -> dict:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise UserError(f"--param {item!r}: expected KEY=VALUE, e.g. min_distance=0.001")
-        try:
-            out[key.strip()] = yaml.safe_load(value)
-        except yaml.YAMLError:
-            out[key.strip()] = value
+        out[key.strip()] = _value(value.strip(), yaml)
     return out
+
+
+def _value(text: str, yaml):
+    """A --param value: int, else float (also '1e-3', which YAML 1.1 keeps a string), else YAML."""
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
 
 
 def _round_tool(args):
@@ -124,7 +134,10 @@ def run_generate(args) -> int:
     params = _parse_params(args.param)
     c, w = mantle_size(tool)
     t0 = time.perf_counter()
-    uv = scene_pattern(tool, model=args.model, params=params, seed=args.seed)
+    from pathlib import Path
+
+    base_dir = Path(args.scene).parent if Path(args.scene).exists() else None  # relative tool.pattern.file
+    uv = scene_pattern(tool, model=args.model, params=params, seed=args.seed, base_dir=base_dir)
     elapsed = time.perf_counter() - t0
     write_pattern_csv(args.out, uv, radius=0.5 * tool.filament_diameter)
     shown = dict(tool.pattern.params)

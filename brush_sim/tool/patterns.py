@@ -81,8 +81,8 @@ def generate(model: str, *, count: int | None, circumference: float, width: floa
     """
     if model not in MODELS:
         raise UserError(f"pattern model {model!r} is unknown; expected one of {', '.join(MODELS)}")
-    if not (circumference > 0 and width >= 0 and math.isfinite(circumference) and math.isfinite(width)):
-        raise UserError(f"pattern mantle must have circumference > 0 and width >= 0 [m], "
+    if not (circumference > 0 and width > 0 and math.isfinite(circumference) and math.isfinite(width)):
+        raise UserError(f"pattern mantle must have circumference > 0 and width > 0 [m], "
                         f"got {circumference!r} x {width!r}")
     unknown = sorted(set(params) - set(MODEL_PARAMS[model]))
     if unknown:
@@ -168,7 +168,8 @@ def _hexagonal(*, count, c, w, rng, rows=None, noise=0.0, min_distance=0.0, trie
         raise UserError(f"hexagonal: noise and min_distance must be >= 0 [m], got {noise}, {dmin}")
     if count < 2 or noise == 0:
         return sites
-    lattice_min = min(pu, math.hypot(pu / 2, pv), pv if pu > 0 else math.inf) if count else math.inf
+    rows = round(w / pv)
+    lattice_min = min(pu, math.hypot(pu / 2, pv) if rows > 1 else math.inf, 2 * pv if rows > 2 else math.inf)
     if dmin > lattice_min * (1 + 1e-12):
         raise UserError(f"hexagonal: min_distance {dmin:.4g} m exceeds the lattice spacing "
                         f"{lattice_min:.4g} m for {count} points on {c:.4g} x {w:.4g} m")
@@ -195,7 +196,9 @@ def _default_min_distance(count: int, area: float, filament_diameter: float | No
 
 def _random(*, count, c, w, rng, min_distance=None, margin=0.0, filament_diameter=None):
     area = c * (w - 2 * float(margin))
-    d = _default_min_distance(count or 1, area, filament_diameter) if min_distance is None else float(min_distance)
+    if min_distance is None and count is None:
+        raise UserError("random: running RSA to saturation (no count) needs min_distance")
+    d = _default_min_distance(count, area, filament_diameter) if min_distance is None else float(min_distance)
     strip = _strip(c, w, margin, d)
     pts = rsa(strip, rng, count=count)
     if count is not None and len(pts) < count:

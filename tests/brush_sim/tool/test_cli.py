@@ -17,7 +17,7 @@ SMALL = ["--set", "tool.filament_count=400", "--set", "tool.width=0.004"]
 
 def test_generate_writes_csv_and_plot(tmp_path, capsys):
     out, png = tmp_path / "p.csv", tmp_path / "p.png"
-    rc = main(["pattern", "random", "--scene", "seed1_round_brush", *SMALL, "--param", "min_distance=0.0009",
+    rc = main(["pattern", "random", "--scene", "seed1_round_brush", *SMALL, "--param", "min_distance=9e-4",
                "--out", str(out), "--plot", str(png)])
     assert rc == 0
     f = read_pattern_csv(out)
