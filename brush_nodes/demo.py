@@ -51,6 +51,7 @@ class DemoConfig:
     chunk: float = 0.0002  #: twin chunk [s sim]
     timeout: float = 900.0  #: wall-clock limit of the whole demo [s]
     extra_overrides: tuple[str, ...] = ()
+    twin_factory: Any = None  #: tests: a stand-in for brush_sim.twin.Twin
 
 
 R_BODY = 0.050  # the seed-1 body radius; the synthetic scanner scans this body
@@ -155,12 +156,15 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         # 2. twin driven by the robot emulator
         overrides = demo_scene_overrides(cfg)
         tm = demo_timing(cfg)
-        twin = TwinNode(context=ctx, parameter_overrides=[
+        twin = TwinNode(context=ctx, twin_factory=cfg.twin_factory, parameter_overrides=[
             P("use_sim_time", value=False), P("overrides", value=overrides),
             P("device", value=cfg.device), P("wait_for_clamps", value=not cuda),
             P("chunk", value=cfg.chunk), P("duration", value=tm["retract"]),
-            P("sync_commands", value=True), P("sync_timeout", value=5.0),
-            P("metrics_period", value=cfg.chunk), P("map_period", value=5 * cfg.chunk)])
+            P("sync_commands", value=True), P("sync_timeout", value=30.0),
+            # the program's velocity steps pass the follower unchanged (a robot would ramp)
+            P("max_velocity", value=max(1.0, 2 * cfg.feed_rate)), P("max_acceleration", value=1e5),
+            P("metrics_period", value=cfg.chunk), P("map_period", value=5 * cfg.chunk),
+            P("paused", value=True)])
         robot = RobotEmulator(context=ctx, parameter_overrides=[
             P("use_sim_time", value=True), P("overrides", value=overrides),
             P("rate", value=10000.0), P("lookahead", value=2 * cfg.chunk)])
@@ -171,6 +175,12 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         _spin(ex, lambda: twin.ready.is_set(), 600.0, "the twin")
         if twin.error:
             raise UserError(f"demo: the twin failed: {twin.error}")
+        if recorder is not None:  # every topic of the cell is subscribed before sim time starts
+            from brush_msgs_py.contract import topic_name
+
+            keys = ("wrench", "clock", "metrics", "workpiece_pose", "spindle_speed_cmd", "contact_map")
+            recorder.wait_for_topics([topic_name(k) for k in keys], 10.0)
+        twin.set_parameters([P("paused", value=False)])
         end = tm["retract"]
         print(f"demo: twin ready ({_filaments(twin)} filaments, dt {twin.twin.time_step:.3g} s); "
               f"simulating {end * 1e3:.2f} ms of sim time", flush=True)
@@ -234,16 +244,19 @@ def _progress(ex: Any, twin: Any, end: float, budget: float) -> None:
     from tqdm import tqdm
 
     t_end = time.monotonic() + max(budget, 10.0)
-    with tqdm(total=end * 1e3, unit="ms(sim)", bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} ms sim "
-              "[{elapsed}<{remaining}{postfix}]") as bar:
+    shown = -1.0
+    with tqdm(total=end * 1e3, unit="ms(sim)", mininterval=1.0,
+              bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} ms sim [{elapsed}<{remaining}{postfix}]") as bar:
         while twin.error is None and twin.twin.sim_time < end - 1e-12:
             if time.monotonic() > t_end:
                 raise UserError(f"demo: the twin did not reach {end * 1e3:.2f} ms sim time in the "
                                 f"budget (at {twin.twin.sim_time * 1e3:.3f} ms); try --patch-arc smaller")
             ex.spin_once(timeout_sec=0.1)
-            bar.n = twin.twin.sim_time * 1e3
-            bar.set_postfix_str(f"RTF {twin.rtf:.2e}")
-            bar.refresh()
+            now = twin.twin.sim_time * 1e3
+            if now > shown:
+                bar.update(now - max(shown, 0.0))
+                bar.set_postfix_str(f"RTF {twin.rtf:.2e}", refresh=False)
+                shown = now
     if twin.error:
         raise UserError(f"demo: the twin failed: {twin.error}")
 
@@ -337,6 +350,7 @@ def _plots(out: Path, cfg: DemoConfig, wrenches: list, maps: list, rep: dict, tr
 def config_dict(cfg: DemoConfig) -> dict[str, Any]:
     d = asdict(cfg)
     d["out"] = str(cfg.out)
+    d.pop("twin_factory", None)
     return d
 
 

@@ -86,6 +86,8 @@ SPECS = (
     ParamSpec(name="wait_for_clamps", default=False, read_only=True,
               description="build the twin only once the first vision/clamps pattern arrived"),
     ParamSpec(name="publish_clock", default=True, description="publish /clock (sim time)"),
+    ParamSpec(name="paused", default=False,
+              description="hold sim time (the twin is built and answers, but does not advance)"),
 )
 
 
@@ -267,7 +269,7 @@ class TwinNode(Node):
             self._wall0, self._sim0 = time.monotonic(), self.twin.sim_time
             self._publish_clock(self.twin.sim_time)  # sim-time followers can start commanding
             while not self._stop.is_set():
-                if not self._step():
+                if self.params.paused or not self._step():
                     self._stop.wait(0.05)
         except Exception as exc:  # keep the node alive; report the failure in the metrics
             self.error = f"{type(exc).__name__}: {exc}"
