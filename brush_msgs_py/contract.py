@@ -9,7 +9,9 @@ namespaced. QoS classes:
     best effort, keep last 5, volatile (``rclpy.qos.qos_profile_sensor_data``):
     high-rate streams where the newest sample matters (wrenches, maps, profiles).
 ``reliable``
-    reliable, keep last 10, volatile: commands, metrics, low-rate data.
+    reliable, keep last 10, volatile: commands, metrics, low-rate data, and
+    large messages (1 MB contact maps): with best effort one lost UDP fragment
+    loses the whole map, and the benchmark lost most maps that way.
 ``latched``
     reliable, keep last 1, transient local: state a late subscriber must still
     get (clamp patterns, map metadata).
@@ -97,13 +99,13 @@ TOPICS: dict[str, Topic] = dict([
        "spindle angular speed command [rad/s]"),
     _t("wrench", "dynamometer/wrench", "geometry_msgs/msg/WrenchStamped", "sensor",
        "force [N] and torque [N m] on the workpiece, frame 'dynamometer'"),
-    _t("contact_map", "twin/contact_map", "sensor_msgs/msg/Image", "sensor",
+    _t("contact_map", "twin/contact_map", "sensor_msgs/msg/Image", "reliable",
        "time-averaged normal force per workpiece node, 32FC1 [N]"),
     _t("contact_map_info", "twin/contact_map/info", "nav_msgs/msg/MapMetaData", "latched",
        "grid of the contact map: node pitch [m], size, origin in the workpiece frame"),
-    _t("contact_map_preview", "twin/contact_map/preview", "sensor_msgs/msg/Image", "sensor",
+    _t("contact_map_preview", "twin/contact_map/preview", "sensor_msgs/msg/Image", "reliable",
        "colour-mapped rgb8 preview of the contact map for people; scale in twin/metrics"),
-    _t("contact_frequency", "twin/contact_frequency", "sensor_msgs/msg/Image", "sensor",
+    _t("contact_frequency", "twin/contact_frequency", "sensor_msgs/msg/Image", "reliable",
        "inter-filament contact onsets projected onto the workpiece, 32FC1 [Hz per node]"),
     _t("contact_frequency_info", "twin/contact_frequency/info", "nav_msgs/msg/MapMetaData",
        "latched", "grid of the contact-frequency map"),

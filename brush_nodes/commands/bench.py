@@ -184,6 +184,9 @@ def run_record(args: argparse.Namespace) -> int:
         tot["offered"] += r["offered"]
         tot["written"] += written
         tot["dropped"] += dropped
+    from brush_msgs_py.contract import TOPICS
+
+    qos_note = ", ".join(f"{k} {TOPICS[k].qos}" for k in STREAMS)
     offered_mb = sum(r["bytes"] for r in reports) / 1e6
     bag_mb = stats["bytes"] / 1e6
     cpu_pct = 100.0 * stats["cpu_s"] / max(elapsed, 1e-9)
@@ -195,6 +198,7 @@ def run_record(args: argparse.Namespace) -> int:
             f"publishing time, includes start-up). Bag: {bag_mb:.1f} MB ({args.compression} "
             f"chunks) = {bag_mb / elapsed:.1f} MB/s written for {offered_mb / elapsed:.1f} MB/s "
             f"offered. Load average before the run: {load_before[0]:.1f} (shared machine). "
+            f"QoS: {qos_note}. "
             f"'unaccounted' = offered - written - counted drops (lost in the publisher's or the "
             f"transport's queues of best-effort topics without a sequence gap the recorder could "
             f"see, or still in flight at the end).")
@@ -202,6 +206,8 @@ def run_record(args: argparse.Namespace) -> int:
     if not args.no_results:
         cmd = ("brush-cell bench record" + ("" if args.duration == 60 else
                                             f" --duration {args.duration:g}"))
+        if os.environ.get("FASTDDS_BUILTIN_TRANSPORTS"):
+            cmd = f"FASTDDS_BUILTIN_TRANSPORTS={os.environ['FASTDDS_BUILTIN_TRANSPORTS']} {cmd}"
         path = append_section("brush-cell bench record", body, command=cmd)
         print(f"appended to {path}", file=sys.stderr)
     if not args.keep:
