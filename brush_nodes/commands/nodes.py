@@ -20,6 +20,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run_node)
     q = subparsers.add_parser("nodes", help="list the nodes and their parameters")
     q.add_argument("kind", nargs="?", default=None, help="only this node kind")
+    q.add_argument("--markdown", action="store_true", help="markdown tables (docs/nodes.md)")
     q.set_defaults(func=_list)
 
 
@@ -47,8 +48,23 @@ def _list(args: argparse.Namespace) -> int:
         except UserError as exc:
             print(f"## {kind}: not available ({exc})\n")
             continue
+        if args.markdown:
+            _markdown(kind, specs)
+            continue
         print(f"## {kind} ({NODE_KINDS[kind]})")
         for name, typ, default, text in describe_specs(specs):
             print(f"  {name:22s} {typ:12s} {default:28s} {text}")
         print()
     return 0
+
+
+def _markdown(kind: str, specs: tuple) -> None:
+    print(f"#### `{kind}` parameters\n")
+    print("| name | type | default | description |\n| --- | --- | --- | --- |")
+    for s in specs:
+        d = f"{s.default:g}" if isinstance(s.default, float) else repr(s.default)
+        typ = s.kind.__name__ if s.kind is not list else f"list[{s.element.__name__}]"
+        ro = " Start-up only." if s.read_only else ""
+        text = s.text().replace("|", "/")
+        print(f"| `{s.name}` | {typ} | `{d}` | {text}.{ro} |")
+    print()
