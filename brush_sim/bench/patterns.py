@@ -29,6 +29,8 @@ def add_arguments(p) -> None:
     p.add_argument("--repeat", type=int, default=3, help="runs per model for the time (median)")
     p.add_argument("--img-dir", default="docs/img", help="where the figures go")
     p.add_argument("--no-reach", action="store_true", help="skip the reachable-min-distance bisection")
+    p.add_argument("--measured", default=None, metavar="CSV",
+                   help="a measured clamp CSV of this tool: adds its row and fits every model to it")
 
 
 def _cases(df: float) -> list[tuple[str, str, dict]]:
@@ -59,6 +61,45 @@ def _reach(model: str, count: int, c: float, w: float, seed: int, lo: float, hi:
         else:
             lo = mid
     return lo
+
+
+def _measured_section(args, kept: dict, rows: list, c: float, w: float, df: float) -> str:
+    """Row of the measured pattern (appended to ``rows``) and a table of every model fitted to it."""
+    from brush_sim.bench._results import markdown_table
+    from brush_sim.tool import stats
+    from brush_sim.tool.patterns import generate
+    from brush_sim.tool.plots import plot_patterns
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    target = generate("measured", count=None, circumference=c, width=w, file=args.measured)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    s = stats.summarize(target, circumference=c, width=w, filament_diameter=df)
+    rows.append([f"measured ({args.measured})", s.count, s.density * 1e-6, s.area_fraction, s.nn_mean * 1e3,
+                 s.nn_p05 * 1e3, s.nn_min * 1e3, s.near_touching_fraction, s.overlapping_fraction, wall, cpu])
+    fit_rows, fitted = [], {"measured": target}
+    for model in ("square", "hexagonal", "random", "poisson"):
+        t0 = time.perf_counter()
+        res = stats.fit(model, target, circumference=c, width=w, seed=args.seed)
+        name, value = next(iter(res.params.items()))
+        fitted[model] = generate(model, count=len(target), circumference=c, width=w, seed=args.seed, **res.params)
+        g = stats.compare(target, fitted[model], circumference=c, width=w)
+        fit_rows.append([model, f"{name} = {value * 1e3:.4f} mm" if isinstance(value, float) else f"{name} = {value}",
+                         res.objective, res.ks_nn, g.g_rms_difference, time.perf_counter() - t0])
+    kept.update({f"fit {k}": v for k, v in fitted.items() if k != "measured"})
+    plot_patterns(Path(args.img_dir) / "pattern_fits.png", fitted, circumference=c, width=w,
+                  filament_diameter=df, u_window=0.05, title=f"Models fitted to {args.measured}", dpi=75)
+    return (f"Models fitted to the measured pattern (count {len(target)}; W1 = Wasserstein-1 distance of "
+            "NN distances over the measured mean NN distance):\n\n"
+            + markdown_table(["model", "fitted parameter", "W1(NN)/mean NN", "KS(NN)", "g(r) RMS difference",
+                              "fit time [s]"], fit_rows))
+
+
+def _command(args) -> str:
+    parts = ["brush-sim bench patterns", f"--scene {args.scene}", f"--seed {args.seed}", f"--repeat {args.repeat}"]
+    parts += [f"--set {o}" for o in args.overrides]
+    parts += ["--no-reach"] if args.no_reach else []
+    parts += [f"--measured {args.measured}"] if args.measured else []
+    return " ".join(parts)
 
 
 def run(args) -> int:
@@ -93,7 +134,6 @@ def run(args) -> int:
     header = ["model", "N", "density [1/mm^2]", "area fraction", "NN mean [mm]", "NN p05 [mm]",
               "NN min [mm]", "near-touching (gap < 0.1 d_f)", "overlapping (< d_f)", "wall time [s]",
               "CPU time [s]"]
-    table = markdown_table(header, rows)
     d_jam = max_min_distance(n, c * w)
     sq_cols = len({round(u, 12) for u in kept["square"][:, 0]})
     sq_rows = len({round(v, 12) for v in kept["square"][:, 1]})
@@ -118,6 +158,8 @@ def run(args) -> int:
                      f"[0.9, 1.1] x {d_jam * 1e3:.4f} mm, seed {args.seed}):\n\n"
                      + markdown_table(["model", "min distance [mm]", "/ d_f", "/ RSA jamming limit",
                                        "bisection time [s]"], reach_rows))
+    if args.measured:
+        notes.append(_measured_section(args, kept, rows, c, w, df))
     img = Path(args.img_dir)
     fig_all = plot_patterns(img / "pattern_models.png",
                             {k: kept[k] for k in ("square", "hexagonal, noise 0.15 mm, min d_f",
@@ -129,10 +171,11 @@ def run(args) -> int:
                                                    "poisson (Bridson), r 1.00 mm")},
                              circumference=c, width=w, filament_diameter=df, u_window=0.05,
                              title="Lattice against hard-core random patterns", dpi=75)
-    body = table + "\n\n" + "\n\n".join(notes) + f"\n\nFigures: `{fig_all}`, `{fig_rand}`."
+    table = markdown_table(header, rows)
+    figs = [fig_all, fig_rand] + ([img / "pattern_fits.png"] if args.measured else [])
+    body = table + "\n\n" + "\n\n".join(notes) + "\n\nFigures: " + ", ".join(f"`{f}`" for f in figs) + "."
     print(body)
     path = append_section("Filament pattern models on the reference tool", body,
-                          command=f"brush-sim bench patterns --scene {args.scene} --seed {args.seed} "
-                                  f"--repeat {args.repeat}", path=args.results)
+                          command=_command(args), path=args.results)
     print(f"\nappended to {path}")
     return 0

@@ -76,10 +76,20 @@ def test_scene_measured_file(tmp_path):
 
 
 def test_bench_patterns_runs_on_a_reduced_tool(tmp_path, capsys):
+    from brush_sim.tool import generate, write_pattern_csv
+
+    # a small tool at the reference density: hub radius 10 mm, 6 mm wide, 250 filaments
+    small = ["--set", "tool.outer_diameter=0.07", "--set", "tool.width=0.006", "--set", "tool.filament_count=250"]
+    tool = load_scene("seed1_round_brush", overrides=[s for s in small if s != "--set"]).tool
+    measured = write_pattern_csv(tmp_path / "m.csv", generate(
+        "hexagonal", count=250, circumference=2 * math.pi * tool.hub_radius, width=tool.width, seed=4,
+        noise=2e-4))
     results = tmp_path / "bench.md"
-    rc = main(["bench", "patterns", "--set", "tool.filament_count=300", "--repeat", "1", "--no-reach",
-               "--img-dir", str(tmp_path / "img"), "--results", str(results)])
+    rc = main(["bench", "patterns", *small, "--repeat", "1", "--no-reach",
+               "--img-dir", str(tmp_path / "img"), "--results", str(results), "--measured", str(measured)])
     assert rc == 0
     text = results.read_text()
-    assert "| square | 300 |" in text and "Machine:" in text
-    assert (tmp_path / "img" / "pattern_models.png").exists()
+    assert "| square | 250 |" in text and "Machine:" in text and "--measured" in text
+    assert f"| measured ({measured}) | 250 |" in text and "| hexagonal | noise = " in text
+    for name in ("pattern_models.png", "pattern_fits.png"):
+        assert (tmp_path / "img" / name).exists()
