@@ -26,6 +26,8 @@ from brush_sim.errors import UserError
 
 __all__ = ["PlayerConfig", "PlayStats", "Player"]
 
+_EARLY_NS = 200_000  # [ns] publish instead of sleeping when due within this (a sleep costs ~0.1 ms)
+
 
 @dataclass(frozen=True, kw_only=True)
 class PlayerConfig:
@@ -248,12 +250,12 @@ class Player:
                     self._publish_clock(bag_now(now))
                     next_clock += period * max(1, (now - next_clock) // period + 1)
                 wake = target if period is None else min(target, next_clock)
-                if now >= target:
+                if now >= target - _EARLY_NS:  # a sleep this short would overshoot more
                     break
                 time.sleep(max(0.0, (wake - now) / 1e9))
             if self._stop.is_set():
                 break
-            late = (time.perf_counter_ns() - target) / 1e9
+            late = max(0.0, (time.perf_counter_ns() - target) / 1e9)
             self._pubs[msg.topic.name].publish(msg.data)
             self.playhead_ns = msg.log_time
             self.stats.published[msg.topic.name] += 1

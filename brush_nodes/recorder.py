@@ -236,7 +236,8 @@ class Recorder:
                 return
             self._queued_bytes += n
         self._queue.append((topic, log_time, pub_time, seq or 0, raw))
-        self._wake.set()
+        if not self._wake.is_set():
+            self._wake.set()
 
     def _write_loop(self) -> None:
         q = self._queue

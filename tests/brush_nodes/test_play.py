@@ -40,7 +40,7 @@ def _bag(path, *, extra=False, n_repeat=1):
 
 
 class _Listener:
-    """A subscriber node spun in a background thread; records DDS receive times."""
+    """A subscriber node spun in a background thread; records DDS source and receive times."""
 
     def __init__(self, ctx, topic, *, use_sim_time=False):
         import rclpy
@@ -63,7 +63,10 @@ class _Listener:
         self.t.start()
 
     def _cb(self, msg, info):
-        self.got.append((int(msg.wrench.force.x), info["received_timestamp"]))
+        # the DDS source timestamp: when the player handed the message over, so transport and
+        # listener scheduling delays do not count, only the player's timing
+        self.got.append((int(msg.wrench.force.x), info["source_timestamp"],
+                         info["received_timestamp"]))
 
     def _spin(self):
         while not self._stop.is_set():
@@ -104,12 +107,12 @@ def test_timing_follows_log_times(rclpy_context, tmp_path, rate):
         player.close()
         listener.close()
     assert stats.published == {"/p/w": len(times)}
-    ids = [i for i, _ in listener.got]
+    ids = [i for i, *_ in listener.got]
     assert ids == list(range(len(times)))
-    recv = np.array([t for _, t in listener.got], dtype=np.int64)
+    recv = np.array([t for _, t, _ in listener.got], dtype=np.int64)
     err_ms = ((recv - recv[0]) - (times - times[0]) / rate) / 1e6
-    # tolerance: "within a few ms" of the recording; DDS receive stamps, so the listener's
-    # Python latency does not count; the player's sleep jitter on a loaded machine does
+    # tolerance: "within a few ms" of the recording, judged on the DDS source stamps (the
+    # player's timing; its sleep jitter on a loaded machine counts, the transport does not)
     assert np.median(np.abs(err_ms)) < 2.0, err_ms
     assert np.percentile(np.abs(err_ms), 90) < 5.0, err_ms
     total_ms = (recv[-1] - recv[0]) / 1e6
@@ -205,7 +208,7 @@ def test_pause_and_resume_services(rclpy_context, tmp_path):
         listener.close()
     span = (times[-1] - times[0]) * 1e-9
     assert elapsed == pytest.approx(span + pause_s, abs=0.25)
-    recv = np.array([t for _, t in listener.got])
+    recv = np.array([t for _, _, t in listener.got])
     assert len(recv) == len(times)
     quiet = recv[(recv > stamps["pause"] + 50_000_000) & (recv < stamps["resume"])]
     assert quiet.size == 0  # nothing published while paused
@@ -234,3 +237,36 @@ def test_unknown_type_skipped_and_damaged_bag_plays_readable_part(rclpy_context,
     assert "/p/unknown" in stats.skipped and "not installed" in stats.skipped["/p/unknown"]
     assert stats.published == {"/p/w": readable}
     assert any("truncated" in p.message for p in stats.problems), stats.problems
+
+
+def test_window_loop_and_filters(rclpy_context, tmp_path):
+    from brush_nodes.player import Player, PlayerConfig
+
+    times = _bag(tmp_path / "wl", extra=True)
+    offset, duration = 0.2, 0.3  # [s] of bag time
+    t0 = times[0] + int(offset * 1e9)
+    expect = int(np.sum((times >= t0) & (times < t0 + int(duration * 1e9))))
+    player = Player(PlayerConfig(bag=tmp_path / "wl", rate=10.0, start_offset=offset,
+                                 duration=duration, exclude=("/p/unknown",)),
+                    context=rclpy_context, node_name="player_wl")
+    try:
+        stats = player.play()
+    finally:
+        player.close()
+    assert stats.published == {"/p/w": expect} and stats.skipped == {}
+
+    player = Player(PlayerConfig(bag=tmp_path / "wl", rate=20.0, loop=True, topics=("/p/w",)),
+                    context=rclpy_context, node_name="player_loop")
+    result = {}
+    th = threading.Thread(target=lambda: result.setdefault("s", player.play()), daemon=True)
+    try:
+        th.start()
+        t_end = time.monotonic() + 30
+        while player.stats.loops < 2 and time.monotonic() < t_end:
+            time.sleep(0.01)
+        player.stop()
+        th.join(10)
+    finally:
+        player.close()
+    s = result["s"]
+    assert s.loops >= 2 and s.published["/p/w"] >= 2 * len(times)
