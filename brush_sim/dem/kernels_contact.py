@@ -178,6 +178,7 @@ class WorkpieceGeometry:
 
 WP_PLANE = wp.constant(0)
 WP_MESH = wp.constant(1)
+RELEASE_GAP = wp.constant(0.1)  # element-element slot kept while the gap is below 0.1 r (onset counting)
 MESH_SAMPLES = wp.constant(3)  # points along the segment tried before refining (ends and middle)
 
 
@@ -552,7 +553,18 @@ def element_contact_kernel(
         dvec = p_i - p_j
         dist = wp.length(dvec)
         delta = r_i + radius[j] * par.radius_scale - dist
-        if delta <= 0.0 or dist <= 1.0e-12:
+        if dist <= 1.0e-12:
+            continue
+        if delta <= 0.0:
+            # separated: a pair still within the release gap keeps its slot (history reset), so a
+            # chattering contact is one onset, not one per touch
+            if delta > -RELEASE_GAP * r_i:
+                for sidx in range(slots):
+                    if s_partner[i, sidx] == j:
+                        touched = touched | (1 << sidx)
+                        s_delta0[i, sidx] = 0.0
+                        if par.friction != 0:
+                            s_xi[i, sidx] = wp.vec3(0.0)
             continue
         n = dvec / dist
         c = p_i - n * (r_i - 0.5 * delta)

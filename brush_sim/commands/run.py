@@ -1,0 +1,155 @@
+"""`brush-sim run SCENE.yaml [--set k=v ...] [--device cpu|cuda] --out DIR`: one DEM process run.
+
+Writes ``summary.json`` (SI keys: mean_normal_force, mean_tangential_force, contact_area,
+pressure_max, pressure_mean, contact_frequency, slipped_length, time_step, steps, wall_time,
+device, effects, contact_slot_overflow, ...), ``wrench.npz`` (times [s], force [N], torque [N m]
+in the dynamometer frame), ``maps.npz`` (force_map [N], pressure [Pa], contact_frequency [Hz],
+pitch [m], origin [m]) and PNG plots (force over time, node force map, pressure, contact-frequency
+map: the seed's Figures 5-9 kinds).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["register", "write_outputs", "plot_run"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="run a scene's DEM process and write summary, series, maps and plots")
+    p.add_argument("scene", help="scene YAML file or packaged scene name (e.g. seed1_round_brush)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene key (repeatable), e.g. --set process.infeed=0.002")
+    p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--sector", type=float, default=None, metavar="DEG",
+                   help="reduced tool: simulate only a sector of DEG degrees of the round brush (same density), "
+                        "one pass through the contact zone at full infeed")
+    p.add_argument("--max-time", type=float, default=None, metavar="S", help="stop after S seconds of sim time")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.set_defaults(func=_run)
+
+
+def _jsonable(v):
+    if isinstance(v, dict):
+        return {k: _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, (np.floating, float)):
+        return None if not math.isfinite(float(v)) else float(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    return v
+
+
+def write_outputs(result, out: Path, *, plots: bool = True) -> dict:
+    """Write summary.json, wrench.npz, maps.npz and (optionally) the plots of a RunResult."""
+    out.mkdir(parents=True, exist_ok=True)
+    summary = _jsonable(result.summary)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    np.savez_compressed(out / "wrench.npz", times=result.times, force=result.force, torque=result.torque)
+    maps = {}
+    g = result.grid
+    if result.force_map is not None:
+        maps["force_map"] = result.force_map.astype(np.float32)
+        maps["pressure"] = (result.force_map / g.node_area).astype(np.float32)
+    if result.contact_frequency_map is not None:
+        maps["contact_frequency"] = result.contact_frequency_map.astype(np.float32)
+    if maps:
+        np.savez_compressed(out / "maps.npz", pitch=g.pitch, origin=np.asarray(g.origin), **maps)
+    if plots:
+        plot_run(result, out)
+    return summary
+
+
+def _crop(grid, *maps, pad: int = 8):
+    """Row/col slices around the non-zero part of the maps (the contact zone), with padding."""
+    nz = np.zeros(maps[0].shape, bool)
+    for m in maps:
+        if m is not None:
+            nz |= m > 0
+    if not nz.any():
+        return slice(None), slice(None)
+    r, c = np.nonzero(nz)
+    return (slice(max(r.min() - pad, 0), r.max() + pad + 1), slice(max(c.min() - pad, 0), c.max() + pad + 1))
+
+
+def plot_run(result, out: Path, *, prefix: str = "") -> list[Path]:
+    """PNG plots of a run: force over time, node force map, pressure, contact-frequency map."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = result.summary
+    files = []
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(result.times * 1e3, -result.force[:, 1], label="F_n (normal, into the plate)")
+    ax.plot(result.times * 1e3, result.force[:, 0], label="F_t (brushing direction)", alpha=0.8)
+    w0, w1 = s["window"]
+    ax.axvspan(w0 * 1e3, w1 * 1e3, color="0.9", label="averaging window")
+    ax.set_xlabel("sim time [ms]")
+    ax.set_ylabel("force on the workpiece [N]")
+    ax.set_title(f"{s['scene']}: F_n,mu = {s['mean_normal_force']:.3g} N")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    files.append(out / f"{prefix}force.png")
+    fig.savefig(files[-1], dpi=120)
+    plt.close(fig)
+    g = result.grid
+    if result.force_map is not None:
+        rs, cs = _crop(g, result.force_map)
+        x0 = g.origin[0] + (cs.start or 0) * g.pitch
+        z0 = g.origin[1] + (rs.start or 0) * g.pitch
+        sub = result.force_map[rs, cs]
+        ext = [x0 * 1e3, (x0 + sub.shape[1] * g.pitch) * 1e3, z0 * 1e3, (z0 + sub.shape[0] * g.pitch) * 1e3]
+        for name, data, label in (("force_map", sub * 1e3, "mean node force [mN]"),
+                                  ("pressure", sub / g.node_area * 1e-3, "normal pressure p_n [mN/mm^2]")):
+            fig, ax = plt.subplots(figsize=(6, 4))
+            im = ax.imshow(np.ma.masked_less_equal(data, 0), origin="lower", extent=ext, cmap="viridis",
+                           aspect="equal")
+            fig.colorbar(im, ax=ax, label=label)
+            ax.set_xlabel("x_b brushing direction [mm]")
+            ax.set_ylabel("x_a tool axis [mm]")
+            ax.set_title(f"A_c = {(s['contact_area'] or 0) * 1e6:.1f} mm^2, p_max = {(s['pressure_max'] or 0) * 1e-3:.0f} "
+                         f"mN/mm^2" if name == "pressure" else "node force map (time average)")
+            fig.tight_layout()
+            files.append(out / f"{prefix}{name}.png")
+            fig.savefig(files[-1], dpi=120)
+            plt.close(fig)
+        if result.contact_frequency_map is not None:
+            cf = result.contact_frequency_map[rs, cs]
+            fig, ax = plt.subplots(figsize=(6, 4))
+            im = ax.imshow(np.ma.masked_less_equal(cf * 1e-3, 0), origin="lower", extent=ext, cmap="magma",
+                           aspect="equal")
+            fig.colorbar(im, ax=ax, label="contact onsets per node [kHz]")
+            ax.set_xlabel("x_b brushing direction [mm]")
+            ax.set_ylabel("x_a tool axis [mm]")
+            ax.set_title(f"element-element contact frequency, total {s['contact_frequency'] * 1e-3:.1f} kHz")
+            fig.tight_layout()
+            files.append(out / f"{prefix}contact_frequency.png")
+            fig.savefig(files[-1], dpi=120)
+            plt.close(fig)
+    return files
+
+
+def _run(args) -> int:
+    from brush_sim.dem.run import run_process
+    from brush_sim.scene import load_scene
+
+    scene = load_scene(args.scene, overrides=args.overrides)
+    base = Path(args.scene).parent if Path(args.scene).exists() else None
+    result = run_process(scene, device=args.device, sector_deg=args.sector, max_time=args.max_time,
+                         base_dir=base)
+    out = Path(args.out)
+    s = write_outputs(result, out, plots=scene.outputs.plots and not args.no_plots)
+    keys = ("mean_normal_force", "mean_tangential_force", "contact_area", "pressure_max", "pressure_mean",
+            "contact_frequency", "time_step", "steps", "wall_time", "contact_slot_overflow")
+    for k in keys:
+        print(f"{k:>24}: {s.get(k)}")
+    print(f"wrote {out}/summary.json, wrench.npz, maps.npz and plots")
+    return 0

@@ -1,0 +1,139 @@
+"""`brush-sim sweep SCENE.yaml --grid KEY=v1,v2,... [--grid ...] --out DIR`: a process-parameter grid.
+
+Every combination of the grid values is one ``brush-sim run`` (its outputs in ``DIR/run_NN``),
+run in a local process pool (``--jobs``, default 1). Writes ``sweep.json``, ``sweep.csv``,
+``sweep.md`` (one table) and plots of ``F_n,mu`` and ``A_c`` over the grid (the seed's Figures 5
+and 7: one line per value of the first grid key, the last key on the x axis).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from pathlib import Path
+
+__all__ = ["register", "parse_grid", "plot_sweep"]
+
+COLUMNS = (("mean_normal_force", "F_n,mu [N]", 1.0), ("mean_tangential_force", "F_t,mu [N]", 1.0),
+           ("contact_area", "A_c [mm^2]", 1e6), ("pressure_max", "p_max [mN/mm^2]", 1e-3),
+           ("pressure_mean", "p_mean [mN/mm^2]", 1e-3), ("contact_frequency", "f_cp [kHz]", 1e-3),
+           ("contact_slot_overflow", "slot overflow", 1), ("steps", "steps", 1), ("wall_time", "wall [s]", 1.0))
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sweep", help="run a grid of process parameters; table and plots of F_n,mu and A_c")
+    p.add_argument("scene")
+    p.add_argument("--grid", action="append", required=True, metavar="KEY=V1,V2,...",
+                   help="a scene key and its values (repeatable; all combinations run)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--out", required=True)
+    p.add_argument("--jobs", type=int, default=1, help="parallel processes (local pool; default 1)")
+    p.add_argument("--sector", type=float, default=None, metavar="DEG", help="reduced tool, see brush-sim run")
+    p.add_argument("--max-time", type=float, default=None, metavar="S")
+    p.add_argument("--no-plots", action="store_true", help="no per-run plots (the sweep plots are still made)")
+    p.set_defaults(func=_sweep)
+
+
+def parse_grid(items: list[str]) -> list[tuple[str, list]]:
+    """``["a.b=1,2"]`` -> ``[("a.b", [1, 2])]`` (values parsed as YAML scalars)."""
+    import yaml
+
+    from brush_sim.errors import UserError
+
+    grid = []
+    for item in items:
+        if "=" not in item:
+            raise UserError(f"--grid {item!r}: expected KEY=V1,V2,...")
+        key, vals = item.split("=", 1)
+        values = [yaml.safe_load(v) for v in vals.split(",") if v.strip()]
+        if not values:
+            raise UserError(f"--grid {item!r}: no values")
+        grid.append((key.strip(), values))
+    return grid
+
+
+def _one(job: dict) -> dict:
+    from brush_sim.commands.run import write_outputs
+    from brush_sim.dem.run import run_process
+    from brush_sim.scene import load_scene
+
+    scene = load_scene(job["scene"], overrides=job["overrides"])
+    result = run_process(scene, device=job["device"], sector_deg=job["sector"], max_time=job["max_time"],
+                         progress=False, base_dir=job["base_dir"])
+    s = write_outputs(result, Path(job["out"]), plots=job["plots"])
+    return {"point": job["point"], "summary": s}
+
+
+def plot_sweep(rows: list[dict], keys: list[str], out: Path, *, prefix: str = "") -> list[Path]:
+    """F_n,mu and A_c over the grid: x = last key, one line per value of the first key."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    xk = keys[-1]
+    lk = keys[0] if len(keys) > 1 else None
+    files = []
+    for col, label, scale, fname in (("mean_normal_force", "mean normal force F_n,mu [N]", 1.0, "fn"),
+                                     ("contact_area", "contact area A_c [mm^2]", 1e6, "ac")):
+        fig, ax = plt.subplots(figsize=(5, 3.6))
+        groups = sorted({r["point"][lk] for r in rows}) if lk else [None]
+        for g in groups:
+            sel = sorted((r for r in rows if lk is None or r["point"][lk] == g), key=lambda r: r["point"][xk])
+            xs = [r["point"][xk] for r in sel]
+            ys = [(r["summary"].get(col) or 0.0) * scale for r in sel]
+            ax.plot([x * (1e3 if "infeed" in xk else 1) for x in xs], ys, "o-", label=f"{lk.split('.')[-1]} = {g}" if lk else None)
+        ax.set_xlabel(f"{xk.split('.')[-1]}" + (" [mm]" if "infeed" in xk else ""))
+        ax.set_ylabel(label)
+        if lk:
+            ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        files.append(out / f"{prefix}{fname}.png")
+        fig.savefig(files[-1], dpi=120)
+        plt.close(fig)
+    return files
+
+
+def _sweep(args) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+    import multiprocessing as mp
+
+    from brush_sim.bench._results import markdown_table
+
+    grid = parse_grid(args.grid)
+    keys = [k for k, _ in grid]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    base = str(Path(args.scene).parent) if Path(args.scene).exists() else None
+    jobs = []
+    for n, values in enumerate(itertools.product(*[v for _, v in grid])):
+        point = dict(zip(keys, values))
+        jobs.append({"scene": args.scene, "overrides": list(args.overrides) + [f"{k}={v}" for k, v in point.items()],
+                     "device": args.device, "sector": args.sector, "max_time": args.max_time, "base_dir": base,
+                     "out": str(out / f"run_{n:02d}"), "plots": not args.no_plots, "point": point})
+    from tqdm import tqdm
+
+    rows = []
+    if args.jobs > 1:
+        with ProcessPoolExecutor(max_workers=args.jobs, mp_context=mp.get_context("spawn")) as pool:
+            for r in tqdm(pool.map(_one, jobs), total=len(jobs), unit="run"):
+                rows.append(r)
+    else:
+        for job in tqdm(jobs, unit="run"):
+            rows.append(_one(job))
+    header = [k.split(".")[-1] for k in keys] + [c[1] for c in COLUMNS]
+    table = [[r["point"][k] for k in keys] + [None if r["summary"].get(c) is None else r["summary"][c] * s
+                                              for c, _, s in COLUMNS] for r in rows]
+    md = markdown_table(header, table)
+    print(md)
+    (out / "sweep.md").write_text(md + "\n")
+    (out / "sweep.json").write_text(json.dumps(rows, indent=2))
+    with open(out / "sweep.csv", "w") as fh:
+        fh.write(",".join(h.replace(",", "") for h in header) + "\n")
+        for row in table:
+            fh.write(",".join("" if v is None else str(v) for v in row) + "\n")
+    plot_sweep(rows, keys, out)
+    print(f"wrote {out}/sweep.md, sweep.csv, sweep.json, fn.png, ac.png")
+    return 0
