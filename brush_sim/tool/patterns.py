@@ -88,7 +88,9 @@ def generate(model: str, *, count: int | None, circumference: float, width: floa
     if unknown:
         raise UserError(f"pattern model {model!r} has no parameter {', '.join(unknown)}; "
                         f"it takes {', '.join(MODEL_PARAMS[model])}")
-    if count is None and density is not None:
+    if count is not None and density is not None:
+        raise UserError(f"pattern: give count or density, not both (count {count}, density {density} 1/m^2)")
+    if density is not None:
         count = int(round(float(density) * circumference * width))
     if count is not None:
         if int(count) != count or count < 0:

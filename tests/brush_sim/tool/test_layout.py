@@ -77,3 +77,19 @@ def test_cup_brush_accepts_scene_circles_and_refuses_bad_ones():
 
 def circles_one():
     return [{"diameter": 1e-3, "count": 3}]
+
+
+def test_same_frame_as_the_vision_pipeline():
+    """A measured CSV placed by the vision pipeline and by the tool layout lands on the same points."""
+    from brush_sim.tool import generate
+    from brush_sim.vision.geometry import clamps_to_body
+    from brush_sim.vision.io import Clamps
+
+    c = 2 * math.pi * R
+    uv = generate("random", count=200, circumference=c, width=B, seed=3, min_distance=1e-3)
+    pos, d = round_brush_clamps(hub_radius=R, width=B, uv=uv)
+    n = len(uv)
+    vpos, vdir = clamps_to_body(Clamps(u=uv[:, 0], v=uv[:, 1], radius=np.zeros(n), metric=np.ones(n)),
+                                body_radius=R, width=B)
+    np.testing.assert_allclose(pos, vpos, atol=1e-15)
+    np.testing.assert_allclose(d, vdir, atol=1e-15)

@@ -48,6 +48,20 @@ def test_seed_changes_random_patterns(model, params):
 def test_density_gives_count():
     uv = generate("random", count=None, density=5e5, circumference=C, width=W, min_distance=5e-4)
     assert len(uv) == round(5e5 * C * W)
+    with pytest.raises(UserError, match="not both"):
+        generate("square", count=10, density=5e5, circumference=C, width=W)
+
+
+@pytest.mark.parametrize("model", ["random", "poisson"])
+def test_margin_keeps_centres_off_the_faces(model):
+    uv = generate(model, count=150, circumference=C, width=W, seed=1, margin=0.5e-3)
+    assert uv[:, 1].min() >= 0.5e-3 and uv[:, 1].max() <= W - 0.5e-3
+
+
+def test_square_offset_and_rows():
+    uv = generate("square", count=40, circumference=C, width=W, rows=4, offset_u=0.0)
+    np.testing.assert_allclose(np.unique(uv[:, 0]), np.arange(10) * C / 10, atol=1e-15)
+    np.testing.assert_allclose(np.unique(uv[:, 1]), (np.arange(4) + 0.5) * W / 4, atol=1e-15)
 
 
 def test_square_grid_spacing_and_count():
