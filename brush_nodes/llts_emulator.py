@@ -4,7 +4,8 @@ Each row of a scan (VISION.md ``.npz``: ``height`` [m] rows = profiles, cols =
 points along the line, ``pitch`` [dy, dx]) goes out as one ``llts/profile``
 PointCloud2 (height 1, width = cols, float32 fields x = position along the line
 [m], y = 0, z = height [m], NaN where the sensor saw nothing), stamped
-``start + i / line_rate`` in the node's clock. The line rate follows from the
+``start + i / line_rate`` in wall (system) time: a sensor does not follow the
+twin's sim time. The line rate follows from the
 body's surface speed (``rotation_speed`` x body radius / dy) unless given.
 Without a ``scan`` file it renders a small synthetic patch
 (:mod:`brush_sim.vision.synth`) and can write the truth to ``truth_out`` (CSV).
@@ -104,7 +105,11 @@ class LltsEmulator(Node):
         self.finished = False
         self._t0: float | None = None
         period = p.rows_per_tick / self.line_rate
-        self._timer = self.create_timer(period, self._on_timer)
+        # A sensor runs in wall time even when the cell follows the twin's (slow) sim time.
+        from rclpy.clock import Clock, ClockType
+
+        self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
+        self._timer = self.create_timer(period, self._on_timer, clock=self._wall)
         self.get_logger().info(
             f"LLTS emulator: {rows} profiles x {cols} points ({self.scan.source}), "
             f"{self.line_rate:.1f} Hz, {p.rows_per_tick} per tick")
@@ -121,7 +126,7 @@ class LltsEmulator(Node):
         return float(p.rotation_speed * radius / self.scan.pitch[0])
 
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self._wall.now().nanoseconds * 1e-9
 
     def _on_timer(self) -> None:
         if self.finished:

@@ -48,8 +48,10 @@ def test_llts_emulator_to_vision_node_end_to_end(rclpy_context, tmp_path):
     for n in (llts, vision, probe):
         ex.add_node(n)
     try:
-        assert spin_until(ex, lambda: vision.scans_done >= 1 and clamps.msgs and diags.msgs, 90.0), \
+        assert spin_until(ex, lambda: (vision.scans_done >= 1 and clamps.msgs and diags.msgs)
+                          or "scan" in vision.rejects.counts, 90.0), \
             f"no scan processed (sent {llts.sent} profiles, rejected {vision.rejects.counts})"
+        assert "scan" not in vision.rejects.counts, vision.rejects.last
         rep = vision.last_report
         print(f"vision node: {len(rep['clamps'])} clamps, P {rep['precision']:.3f} "
               f"R {rep['recall']:.3f} (truth {rep['truth_count']:.0f}), "
