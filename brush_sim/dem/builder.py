@@ -211,6 +211,12 @@ class FilamentBuilder:
         out = {k: np.concatenate(v) for k, v in cols.items()}
         counts = out["filament_element_count"]
         out["filament_start"] = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        n_of = counts[out["element_filament"]]
+        out["element_flags"] = (out["element_kinematic"].astype(np.int32)
+                                | np.where(out["element_index"] == 0, 2, 0)
+                                | np.where(out["element_index"] == n_of - 1, 4, 0)).astype(np.int32)
+        out["element_inv_mass"] = 1.0 / out["element_mass"]
+        out["element_inv_inertia"] = 1.0 / out["element_inertia"]
         return out
 
     def finalize(self, device: str | None = "cpu"):

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})
+
 __all__ = ["Gravity", "AirDrag", "gravity_kernel", "air_drag_kernel"]
 
 STANDARD_GRAVITY = 9.80665  #: [m/s^2]

@@ -12,27 +12,114 @@ and a child ``b`` at their common end point. With ``e`` the parent axis, lever a
   moment on ``b`` is ``-2 R_a (s K u + u x K u)``, on ``a`` the opposite; dashpots act on the
   relative angular velocity in the parent frame.
 
-The step kernel runs one thread per element: it evaluates the element's two joints (each joint
-is computed identically by both of its elements' threads, so action = reaction bit for bit),
-adds the forces accumulated in ``f``/``t`` by the evaluators, zeroes them, and integrates
-(semi-implicit Euler = leapfrog; rotation in the body frame with the gyroscopic term, first-order
-quaternion update, renormalized). External tip loads (``tip_loads != 0``) are added at each
-filament's tip end point in the same kernel. One launch per substep, no atomics.
+Two launch plans, same functions, same results up to rounding:
+- fused (``step_filaments``, the CUDA default): one thread per element evaluates the element's two
+  joints (each joint is computed identically by both of its elements' threads, so action =
+  reaction bit for bit) and integrates: one launch per substep, no atomics;
+- split (``joint_wrenches`` + ``integrate_filaments``, the CPU default): each joint is evaluated
+  once into joint arrays, then every element gathers its two joints and integrates; on one CPU
+  core this saves the duplicated joint work.
+Integration: the forces accumulated in ``f``/``t`` by the evaluators are read and zeroed, the
+external tip loads (``tip_loads != 0``) added at each filament's tip end point; semi-implicit
+Euler (= leapfrog), rotation in the body frame with the gyroscopic term and a first-order
+quaternion update, renormalized. The world angular velocity is written with the old orientation,
+which is exact: the increment rotates about the body angular velocity itself.
 """
 
 import warp as wp
 
-__all__ = ["joint_wrench", "hub_quat", "wrap_angle", "step_filaments"]
+# no fast-math: the compensated position update below must not be re-associated away
+wp.set_module_options({"enable_backward": False, "optimization_level": 3, "fast_math": False})
+
+__all__ = ["RodArrays", "BodyArrays", "ControlArrays", "JointArrays", "joint_wrench", "hub_quat",
+           "wrap_angle", "step_filaments", "joint_wrenches", "integrate_filaments"]
+
+FLAG_KINEMATIC = wp.constant(1)  #: element moves rigidly with the hub (fixed root element)
+FLAG_ROOT = wp.constant(2)  #: element index 0: its parent is the hub anchor
+FLAG_TIP = wp.constant(4)  #: last element of its filament: no child joint, gets the tip load
 
 PI64 = wp.constant(wp.float64(3.141592653589793))
 TWO_PI64 = wp.constant(wp.float64(6.283185307179586))
 
 
+@wp.struct
+class RodArrays:
+    """The `Model` arrays the rod kernels read (see brush_sim.dem.model for units)."""
+
+    element_filament: wp.array(dtype=wp.int32)
+    element_flags: wp.array(dtype=wp.int32)
+    element_inv_mass: wp.array(dtype=float)
+    element_inertia: wp.array(dtype=wp.vec3)
+    element_inv_inertia: wp.array(dtype=wp.vec3)
+    element_half_length: wp.array(dtype=float)
+    element_rest_x: wp.array(dtype=wp.vec3)
+    element_rest_q: wp.array(dtype=wp.quat)
+    filament_root: wp.array(dtype=wp.vec3)
+    filament_root_q: wp.array(dtype=wp.quat)
+    joint_stiffness: wp.array(dtype=wp.vec4)
+    joint_damping: wp.array(dtype=wp.vec4)
+
+
+@wp.struct
+class BodyArrays:
+    """One `State` buffer (x, x_residual, q, v, w, f, t, hub_angle)."""
+
+    x: wp.array(dtype=wp.vec3)
+    x_residual: wp.array(dtype=wp.vec3)
+    q: wp.array(dtype=wp.quat)
+    v: wp.array(dtype=wp.vec3)
+    w: wp.array(dtype=wp.vec3)
+    f: wp.array(dtype=wp.vec3)
+    t: wp.array(dtype=wp.vec3)
+    hub_angle: wp.array(dtype=wp.float64)
+
+
+@wp.struct
+class ControlArrays:
+    """`Control` arrays; ``tip_loads`` = 0 when the control has no tip-load arrays."""
+
+    hub_speed: wp.array(dtype=float)
+    viscous_damping: wp.array(dtype=float)
+    tip_loads: int
+    tip_force: wp.array(dtype=wp.vec3)
+    tip_torque: wp.array(dtype=wp.vec3)
+
+
+@wp.struct
+class JointArrays:
+    """Per-joint results of the split plan: force and moment on the child, extra moment on the
+    parent (shape (element_count,), joint i at the root end of element i)."""
+
+    force: wp.array(dtype=wp.vec3)
+    moment: wp.array(dtype=wp.vec3)
+    parent_moment: wp.array(dtype=wp.vec3)
+
+
 @wp.func
 def hub_quat(angle: wp.float64):
-    """Hub rotation about z by ``angle`` [rad]."""
-    half = wp.float32(angle) * 0.5
-    return wp.quat(0.0, 0.0, wp.sin(half), wp.cos(half))
+    """Hub rotation about z by ``angle`` [rad] (trigonometry in float64)."""
+    half = angle * wp.float64(0.5)
+    return wp.quat(0.0, 0.0, wp.float32(wp.sin(half)), wp.float32(wp.cos(half)))
+
+
+@wp.func
+def hub_point(angle: wp.float64, p: wp.vec3):
+    """Hub-frame point ``p`` [m] turned by ``angle`` about z, in float64."""
+    c = wp.cos(angle)
+    s = wp.sin(angle)
+    px = wp.float64(p[0])
+    py = wp.float64(p[1])
+    return wp.vec3d(c * px - s * py, s * px + c * py, wp.float64(p[2]))
+
+
+@wp.func
+def to_vec3(p: wp.vec3d):
+    return wp.vec3(wp.float32(p[0]), wp.float32(p[1]), wp.float32(p[2]))
+
+
+@wp.func
+def to_vec3d(p: wp.vec3):
+    return wp.vec3d(wp.float64(p[0]), wp.float64(p[1]), wp.float64(p[2]))
 
 
 @wp.func
@@ -45,16 +132,23 @@ def wrap_angle(a: wp.float64):
 
 
 @wp.func
-def joint_wrench(xa: wp.vec3, qa: wp.quat, va: wp.vec3, wa: wp.vec3, ha: float,
-                 xb: wp.vec3, qb: wp.quat, vb: wp.vec3, wb: wp.vec3, hb: float,
-                 k: wp.vec4, c: wp.vec4):
+def body_z(q: wp.quat):
+    """Body z axis of ``q`` in world coordinates."""
+    return wp.vec3(2.0 * (q[0] * q[2] + q[3] * q[1]), 2.0 * (q[1] * q[2] - q[3] * q[0]),
+                   1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]))
+
+
+@wp.func
+def joint_wrench(d: wp.vec3, qa: wp.quat, va: wp.vec3, wa: wp.vec3, ha: float,
+                 qb: wp.quat, vb: wp.vec3, wb: wp.vec3, hb: float, k: wp.vec4, c: wp.vec4):
     """Force on ``b`` [N], moment on ``b`` [N m] (``a`` gets the opposite) and the extra moment on
-    ``a`` from the axial/shear split [N m]. ``k``/``c``: (axial, shear, bending, torsion)."""
-    ea = wp.quat_rotate(qa, wp.vec3(0.0, 0.0, 1.0))
-    eb = wp.quat_rotate(qb, wp.vec3(0.0, 0.0, 1.0))
+    ``a`` from the axial/shear split [N m]; ``d = x_b - x_a`` [m] (the centers' offset, computed
+    with the position residuals), ``k``/``c``: (axial, shear, bending, torsion)."""
+    ra_m = wp.quat_to_matrix(qa)
+    ea = wp.vec3(ra_m[0, 2], ra_m[1, 2], ra_m[2, 2])
     ra = ea * ha
-    rb = eb * (-hb)
-    g = (xb + rb) - (xa + ra)
+    rb = body_z(qb) * (-hb)
+    g = d + rb - ra
     u = (vb + wp.cross(wb, rb)) - (va + wp.cross(wa, ra))
     gax = wp.dot(g, ea)
     uax = wp.dot(u, ea)
@@ -68,127 +162,161 @@ def joint_wrench(xa: wp.vec3, qa: wp.quat, va: wp.vec3, wa: wp.vec3, ha: float,
         s = -s
         uv = -uv
     ku = wp.vec3(k[2] * uv[0], k[2] * uv[1], k[3] * uv[2])
-    wr = wp.quat_rotate_inv(qa, wb - wa)
+    wr = wp.transpose(ra_m) * (wb - wa)
     cw = wp.vec3(c[2] * wr[0], c[2] * wr[1], c[3] * wr[2])
     m_loc = (ku * s + wp.cross(uv, ku)) * (-2.0) - cw
-    return f, wp.quat_rotate(qa, m_loc), ta
+    return f, ra_m * m_loc, ta
 
 
-@wp.kernel
-def step_filaments(
-    element_filament: wp.array(dtype=wp.int32),
-    element_index: wp.array(dtype=wp.int32),
-    element_mass: wp.array(dtype=float),
-    element_inertia: wp.array(dtype=wp.vec3),
-    element_half_length: wp.array(dtype=float),
-    element_kinematic: wp.array(dtype=wp.int32),
-    element_rest_x: wp.array(dtype=wp.vec3),
-    element_rest_q: wp.array(dtype=wp.quat),
-    filament_element_count: wp.array(dtype=wp.int32),
-    filament_root: wp.array(dtype=wp.vec3),
-    filament_root_q: wp.array(dtype=wp.quat),
-    joint_stiffness: wp.array(dtype=wp.vec4),
-    joint_damping: wp.array(dtype=wp.vec4),
-    x: wp.array(dtype=wp.vec3),
-    q: wp.array(dtype=wp.quat),
-    v: wp.array(dtype=wp.vec3),
-    w: wp.array(dtype=wp.vec3),
-    f: wp.array(dtype=wp.vec3),
-    t: wp.array(dtype=wp.vec3),
-    hub_angle: wp.array(dtype=wp.float64),
-    hub_speed: wp.array(dtype=float),
-    viscous_damping: wp.array(dtype=float),
-    tip_loads: int,
-    tip_force: wp.array(dtype=wp.vec3),
-    tip_torque: wp.array(dtype=wp.vec3),
-    dt: float,
-    x_out: wp.array(dtype=wp.vec3),
-    q_out: wp.array(dtype=wp.quat),
-    v_out: wp.array(dtype=wp.vec3),
-    w_out: wp.array(dtype=wp.vec3),
-    hub_angle_out: wp.array(dtype=wp.float64),
-):
-    i = wp.tid()
-    omega = hub_speed[0]
-    theta = hub_angle[0]
-    theta_new = wrap_angle(theta + wp.float64(omega) * wp.float64(dt))
-    if i == 0:
-        hub_angle_out[0] = theta_new
-    w_hub = wp.vec3(0.0, 0.0, omega)
-    fi = f[i]
-    ti = t[i]
-    f[i] = wp.vec3()
-    t[i] = wp.vec3()
+@wp.func
+def parent_joint(rod: RodArrays, s: BodyArrays, i: int, theta: wp.float64, w_hub: wp.vec3):
+    """Wrench of joint ``i`` (element ``i`` and its parent: element i-1 or the hub anchor).
 
-    if element_kinematic[i] != 0:
-        qh = hub_quat(theta_new)
-        xk = wp.quat_rotate(qh, element_rest_x[i])
-        x_out[i] = xk
-        q_out[i] = qh * element_rest_q[i]
-        v_out[i] = wp.cross(w_hub, xk)
-        w_out[i] = w_hub
-        return
-
-    fil = element_filament[i]
-    idx = element_index[i]
-    xi = x[i]
-    qi = q[i]
-    vi = v[i]
-    wi = w[i]
-    hi = element_half_length[i]
-
-    # joint to the parent: previous element or the hub anchor
-    xa = wp.vec3()
+    The centers' offset uses ``x - x_residual`` of both sides (the anchor in float64), so joint
+    gaps keep ~1e-15 m resolution even 0.1 m from the origin, where float32 x alone has ~1e-8 m
+    (comparable to the gaps themselves, and a source of numerical heating)."""
     qa = wp.quat()
     va = wp.vec3()
     wa = wp.vec3()
+    d = wp.vec3()
     ha = float(0.0)
-    if idx == 0:
-        qh0 = hub_quat(theta)
-        xa = wp.quat_rotate(qh0, filament_root[fil])
-        qa = qh0 * filament_root_q[fil]
-        va = wp.cross(w_hub, xa)
+    if (rod.element_flags[i] & FLAG_ROOT) != 0:
+        fil = rod.element_filament[i]
+        xa = hub_point(theta, rod.filament_root[fil])
+        d = to_vec3((to_vec3d(s.x[i]) - to_vec3d(s.x_residual[i])) - xa)
+        qa = hub_quat(theta) * rod.filament_root_q[fil]
+        va = wp.cross(w_hub, to_vec3(xa))
         wa = w_hub
     else:
-        xa = x[i - 1]
-        qa = q[i - 1]
-        va = v[i - 1]
-        wa = w[i - 1]
-        ha = element_half_length[i - 1]
-    fb, mb, ta_unused = joint_wrench(xa, qa, va, wa, ha, xi, qi, vi, wi, hi,
-                                     joint_stiffness[i], joint_damping[i])
-    ei = wp.quat_rotate(qi, wp.vec3(0.0, 0.0, 1.0))
-    fi = fi + fb
-    ti = ti + mb + wp.cross(ei * (-hi), fb)
+        d = (s.x[i] - s.x[i - 1]) - (s.x_residual[i] - s.x_residual[i - 1])
+        qa = s.q[i - 1]
+        va = s.v[i - 1]
+        wa = s.w[i - 1]
+        ha = rod.element_half_length[i - 1]
+    return joint_wrench(d, qa, va, wa, ha, s.q[i], s.v[i], s.w[i], rod.element_half_length[i],
+                        rod.joint_stiffness[i], rod.joint_damping[i])
 
-    # joint to the child, or the external tip load
-    if idx + 1 < filament_element_count[fil]:
-        j = i + 1
-        fc, mc, ta = joint_wrench(xi, qi, vi, wi, hi, x[j], q[j], v[j], w[j], element_half_length[j],
-                                  joint_stiffness[j], joint_damping[j])
+
+@wp.func
+def advance_hub(s: BodyArrays, c: ControlArrays, i: int, dt: float, out: BodyArrays):
+    """New hub angle [rad] (thread 0 also stores it)."""
+    theta_new = wrap_angle(s.hub_angle[0] + wp.float64(c.hub_speed[0]) * wp.float64(dt))
+    if i == 0:
+        out.hub_angle[0] = theta_new
+    return theta_new
+
+
+@wp.func
+def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, flags: int, fi: wp.vec3,
+                      ti: wp.vec3, dt: float, w_hub: wp.vec3, out: BodyArrays):
+    """Semi-implicit Euler update of element ``i`` under joint force ``fi`` [N] and torque ``ti``
+    [N m] (world), plus the evaluators' accumulators and the tip load; zeroes the accumulators."""
+    fi = fi + s.f[i]
+    ti = ti + s.t[i]
+    s.f[i] = wp.vec3()
+    s.t[i] = wp.vec3()
+    qi = s.q[i]
+    rm = wp.quat_to_matrix(qi)
+    if c.tip_loads != 0:
+        if (flags & FLAG_TIP) != 0:
+            fil = rod.element_filament[i]
+            ft = c.tip_force[fil]
+            ei = wp.vec3(rm[0, 2], rm[1, 2], rm[2, 2])
+            fi = fi + ft
+            ti = ti + c.tip_torque[fil] + wp.cross(ei * rod.element_half_length[i], ft)
+    xi = s.x[i]
+    vn = s.v[i] + fi * (dt * rod.element_inv_mass[i])
+    rt = wp.transpose(rm)
+    wb = rt * s.w[i]
+    wb = wb + wp.cw_mul(rt * ti - wp.cross(wb, wp.cw_mul(rod.element_inertia[i], wb)),
+                        rod.element_inv_inertia[i]) * dt
+    cv = c.viscous_damping[0]
+    if cv > 0.0:
+        # settling aid: damp the motion relative to the rigid hub rotation (exact decay)
+        decay = wp.exp(-cv * dt)
+        v_rigid = wp.cross(w_hub, xi)
+        vn = v_rigid + (vn - v_rigid) * decay
+        wh = rt * w_hub
+        wb = wh + (wb - wh) * decay
+    # compensated (Kahan) position update: x_residual is the rounding excess of float32 x (the
+    # position is x - x_residual), so rounding does not random-walk energy into the stiff modes
+    dx = vn * dt - s.x_residual[i]
+    xn = xi + dx
+    out.x_residual[i] = (xn - xi) - dx
+    out.x[i] = xn
+    out.v[i] = vn
+    half = wb * (0.5 * dt)
+    out.q[i] = wp.normalize(qi * wp.quat(half[0], half[1], half[2], 1.0))
+    out.w[i] = rm * wb
+
+
+@wp.func
+def kinematic_element(rod: RodArrays, s: BodyArrays, i: int, theta_new: wp.float64, w_hub: wp.vec3,
+                      out: BodyArrays):
+    """Fixed root element: rigid with the hub at the new angle."""
+    s.f[i] = wp.vec3()
+    s.t[i] = wp.vec3()
+    xk64 = hub_point(theta_new, rod.element_rest_x[i])
+    xk = to_vec3(xk64)
+    out.x[i] = xk
+    out.x_residual[i] = to_vec3(to_vec3d(xk) - xk64)
+    out.q[i] = hub_quat(theta_new) * rod.element_rest_q[i]
+    out.v[i] = wp.cross(w_hub, xk)
+    out.w[i] = w_hub
+
+
+@wp.kernel
+def step_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, out: BodyArrays):
+    """Fused plan: both joints of element ``i`` + integration, one thread per element."""
+    i = wp.tid()
+    theta = s.hub_angle[0]
+    theta_new = advance_hub(s, c, i, dt, out)
+    w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
+    flags = rod.element_flags[i]
+    if (flags & FLAG_KINEMATIC) != 0:
+        kinematic_element(rod, s, i, theta_new, w_hub, out)
+        return
+    fb, mb, ta_root = parent_joint(rod, s, i, theta, w_hub)
+    hi = rod.element_half_length[i]
+    ei = body_z(s.q[i])
+    fi = fb
+    ti = mb + wp.cross(ei * (-hi), fb)
+    if (flags & FLAG_TIP) == 0:
+        fc, mc, ta = parent_joint(rod, s, i + 1, theta, w_hub)
         fi = fi - fc
         ti = ti - mc + ta - wp.cross(ei * hi, fc)
-    elif tip_loads != 0:
-        ft = tip_force[fil]
-        fi = fi + ft
-        ti = ti + tip_torque[fil] + wp.cross(ei * hi, ft)
+    integrate_element(rod, s, c, i, flags, fi, ti, dt, w_hub, out)
 
-    # symplectic Euler: kick, settle damping relative to the rigid hub motion, drift
-    decay = wp.exp(-viscous_damping[0] * dt)
-    vn = vi + fi * (dt / element_mass[i])
-    v_rigid = wp.cross(w_hub, xi)
-    vn = v_rigid + (vn - v_rigid) * decay
-    x_out[i] = xi + vn * dt
-    v_out[i] = vn
 
-    inertia = element_inertia[i]
-    wb = wp.quat_rotate_inv(qi, wi)
-    tb = wp.quat_rotate_inv(qi, ti)
-    lb = wp.cw_mul(inertia, wb)
-    wb = wb + wp.cw_div(tb - wp.cross(wb, lb), inertia) * dt
-    wh = wp.quat_rotate_inv(qi, w_hub)
-    wb = wh + (wb - wh) * decay
-    half = wb * (0.5 * dt)
-    qn = wp.normalize(qi * wp.quat(half[0], half[1], half[2], 1.0))
-    q_out[i] = qn
-    w_out[i] = wp.quat_rotate(qn, wb)
+@wp.kernel
+def joint_wrenches(rod: RodArrays, s: BodyArrays, c: ControlArrays, joints: JointArrays):
+    """Split plan, pass 1: joint ``i`` (element ``i`` and its parent) into ``joints``."""
+    i = wp.tid()
+    w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
+    fb, mb, ta = parent_joint(rod, s, i, s.hub_angle[0], w_hub)
+    joints.force[i] = fb
+    joints.moment[i] = mb
+    joints.parent_moment[i] = ta
+
+
+@wp.kernel
+def integrate_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, joints: JointArrays,
+                        dt: float, out: BodyArrays):
+    """Split plan, pass 2: gather joints ``i`` and ``i + 1`` and integrate element ``i``."""
+    i = wp.tid()
+    theta_new = advance_hub(s, c, i, dt, out)
+    w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
+    flags = rod.element_flags[i]
+    if (flags & FLAG_KINEMATIC) != 0:
+        kinematic_element(rod, s, i, theta_new, w_hub, out)
+        return
+    hi = rod.element_half_length[i]
+    ei = body_z(s.q[i])
+    fb = joints.force[i]
+    fi = fb
+    ti = joints.moment[i] + wp.cross(ei * (-hi), fb)
+    if (flags & FLAG_TIP) == 0:
+        fc = joints.force[i + 1]
+        fi = fi - fc
+        ti = ti - joints.moment[i + 1] + joints.parent_moment[i + 1] - wp.cross(ei * hi, fc)
+    integrate_element(rod, s, c, i, flags, fi, ti, dt, w_hub, out)

@@ -5,6 +5,8 @@ Per element (shape ``(element_count,)``):
 - ``element_mass`` float32 [kg]; ``element_inertia`` vec3 [kg m^2], body-frame diagonal
   (perp, perp, axial); ``element_radius`` float32 [m]; ``element_half_length`` float32 [m];
 - ``element_kinematic`` int32, 1 for fixed root elements (they move rigidly with the hub);
+  ``element_flags`` int32 (bit 1 kinematic, 2 root, 4 tip), ``element_inv_mass`` [1/kg] and
+  ``element_inv_inertia`` vec3 [1/(kg m^2)] are derived copies for the kernels;
 - ``element_rest_x`` vec3 [m] and ``element_rest_q`` quat: rest pose in the hub frame;
 - ``joint_stiffness`` vec4 (axial [N/m], shear [N/m], bending [N m/rad], torsion [N m/rad]) and
   ``joint_damping`` vec4 (same modes, [N s/m], [N m s/rad]) of the joint at the element's root end.
@@ -28,7 +30,8 @@ __all__ = ["Model"]
 _DTYPES = {
     "element_filament": "int32", "element_index": "int32", "element_mass": "float32",
     "element_inertia": "vec3", "element_radius": "float32", "element_half_length": "float32",
-    "element_kinematic": "int32", "element_rest_x": "vec3", "element_rest_q": "quat",
+    "element_kinematic": "int32", "element_flags": "int32", "element_inv_mass": "float32",
+    "element_inv_inertia": "vec3", "element_rest_x": "vec3", "element_rest_q": "quat",
     "joint_stiffness": "vec4", "joint_damping": "vec4", "filament_start": "int32",
     "filament_element_count": "int32", "filament_root": "vec3", "filament_root_q": "quat",
     "filament_direction": "vec3", "filament_length": "float32",
@@ -50,6 +53,9 @@ class Model:
     element_radius: object
     element_half_length: object
     element_kinematic: object
+    element_flags: object  #: int32 bits: 1 kinematic, 2 root (index 0), 4 tip (kernels_rod.FLAG_*)
+    element_inv_mass: object  #: 1 / element_mass [1/kg]
+    element_inv_inertia: object  #: 1 / element_inertia, component-wise [1/(kg m^2)]
     element_rest_x: object
     element_rest_q: object
     joint_stiffness: object

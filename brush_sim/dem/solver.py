@@ -3,21 +3,24 @@
 ``step(state_in, state_out, control, dt)`` launches, in order:
 1. every registered force evaluator ``ev.eval(model, state_in, control, dt)`` (gravity, air drag,
    contacts...), each adding into ``state_in.f`` / ``state_in.t`` with ``wp.atomic_add``;
-2. ``step_filaments`` (kernels_rod): both joints of every element + the forces accumulated above
-   + the control's tip loads (if it has them), integrated into ``state_out``; it zeroes ``state_in.f/t`` after reading them (so forces are
+2. the rod kernels (kernels_rod: ``step_filaments`` fused, or ``joint_wrenches`` +
+   ``integrate_filaments``): both joints of every element + the forces accumulated above + the
+   control's tip loads (if it has them), integrated into ``state_out``; it zeroes ``state_in.f/t`` after reading them (so forces are
    clear at the start of every substep without a clearing launch);
 3. ``ev.post_step(model, state_out)`` for evaluators that have one (contact history).
 This is the contract's order (clear, joints, evaluators, integrate) with the joint forces moved
 into the integration kernel: the sum of forces is the same, and it costs one launch per substep.
 
 ``simulate(state, control, steps)`` runs many substeps swapping an internal double buffer and
-leaves the result in ``state``. On CUDA it captures ``graph_steps`` substeps once in a CUDA graph
-(``wp.ScopedCapture``) per (state, control) pair and replays it; everything that changes between
-replays (hub speed, damping, tip loads, evaluator inputs) must live in device arrays.
+leaves the result in ``state``. It captures ``graph_steps`` substeps once in a graph
+(``wp.ScopedCapture``: a CUDA graph on CUDA, Warp's CPU graph on CPU) per (state, control) pair
+and replays it; everything that changes between replays (hub speed, damping, tip loads,
+evaluator inputs) must live in device arrays.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections import Counter
 
 import warp as wp
@@ -26,7 +29,11 @@ from brush_sim.dem import kernels_rod
 from brush_sim.dem.effects import AirDrag, Gravity
 from brush_sim.dem.timestep import check_time_step, resolve_time_step
 
-__all__ = ["Solver"]
+__all__ = ["Solver", "mechanical_energy", "SPLIT_PLAN_MIN_ELEMENTS"]
+
+#: On CPU, models with at least this many elements use the split plan (no duplicated joint work);
+#: smaller ones the fused plan (one launch per substep: launch cost dominates there).
+SPLIT_PLAN_MIN_ELEMENTS = 2000
 
 
 class Solver:
@@ -34,12 +41,15 @@ class Solver:
 
     ``dt`` [s] (refused above dt_crit) or ``safety_factor`` x dt_crit; ``contact_unloading_stiffness``
     K_U [N/m] enters dt_crit when contacts are on. ``gravity``: None (off), True (standard, -z) or a
-    `Gravity`; ``air_drag``: None (off), True (defaults) or an `AirDrag`.
+    `Gravity`; ``air_drag``: None (off), True (defaults) or an `AirDrag`. ``fused``: launch plan
+    of the rod kernels (kernels_rod doc); None = fused on CUDA and for small CPU models, split
+    for large CPU models. ``use_graphs``: `simulate` replays captured graphs of ``graph_steps``
+    substeps (CUDA graphs; Warp's CPU graphs on CPU, which cut the Python cost per step ~3x).
     """
 
     def __init__(self, model, *, dt: float | None = None, safety_factor: float = 0.2,
                  contact_unloading_stiffness: float | None = None, gravity=None, air_drag=None,
-                 graph_steps: int = 32) -> None:
+                 graph_steps: int = 32, fused: bool | None = None, use_graphs: bool = True) -> None:
         self.model = model
         self.dt, self.limit = resolve_time_step(model, time_step=dt, safety_factor=safety_factor,
                                                 contact_unloading_stiffness=contact_unloading_stiffness)
@@ -48,10 +58,23 @@ class Solver:
         if graph_steps < 2 or graph_steps % 2:
             raise ValueError(f"graph_steps {graph_steps} must be an even number >= 2")
         self.graph_steps = int(graph_steps)
+        self.use_graphs = bool(use_graphs)
         self._graphs: dict = {}
         self._scratch = None
         self._cmd_cache: dict = {}
         self._no_tip_load = wp.zeros(1, dtype=wp.vec3, device=model.device)
+        if fused is None:
+            fused = wp.get_device(model.device).is_cuda or model.element_count < SPLIT_PLAN_MIN_ELEMENTS
+        self.fused = bool(fused)
+        self._plan_names = (("step_filaments",) if self.fused
+                            else ("joint_wrenches", "integrate_filaments"))
+        self._rod = _rod(model)
+        if not self.fused:
+            j = kernels_rod.JointArrays()
+            j.force = wp.zeros(model.element_count, dtype=wp.vec3, device=model.device)
+            j.moment = wp.zeros(model.element_count, dtype=wp.vec3, device=model.device)
+            j.parent_moment = wp.zeros(model.element_count, dtype=wp.vec3, device=model.device)
+            self._joints = j
         if gravity:
             self.add_force_evaluator(gravity if isinstance(gravity, Gravity) else Gravity())
         if air_drag:
@@ -80,22 +103,23 @@ class Solver:
             dt = self.dt
         elif dt != self.dt:
             check_time_step(dt, self.limit, where="dt")
-        cmd = self._command(state_in, state_out, control, dt)
+        cmds = self._command(state_in, state_out, control, dt)
         m = self.model
         for ev in self.force_evaluators:
             ev.eval(m, state_in, control, dt)
             self.kernels_launched[getattr(ev, "name", type(ev).__name__)] += 1
-        cmd.launch()
-        self.kernels_launched["step_filaments"] += 1
+        for cmd in cmds:
+            cmd.launch()
+        self.kernels_launched.update(self._plan_names)
         for ev in self.force_evaluators:
             post = getattr(ev, "post_step", None)
             if post is not None:
                 post(m, state_out)
 
     def _command(self, state_in, state_out, control, dt):
-        """The pre-packed ``step_filaments`` launch (``wp.launch(record_cmd=True)``) for this
-        buffer pair: the Python cost of a launch drops from ~120 us to ~20 us, which decides small
-        models on CPU."""
+        """Pre-packed launches (``wp.launch(record_cmd=True)``) of the rod kernels for this buffer
+        pair: the Python cost of a launch drops from ~120 us to ~20 us, which decides small models
+        on CPU."""
         key = (id(state_in), id(state_out), id(control), float(dt))
         hit = self._cmd_cache.get(key)
         if hit is not None:
@@ -103,22 +127,30 @@ class Solver:
         if len(self._cmd_cache) > 16:
             self._cmd_cache.clear()
         m = self.model
-        tips = control.tip_force is not None
-        tip_force = control.tip_force if tips else self._no_tip_load
-        tip_torque = control.tip_torque if tips else self._no_tip_load
-        cmd = wp.launch(
-            kernels_rod.step_filaments, dim=m.element_count,
-            inputs=[m.element_filament, m.element_index, m.element_mass, m.element_inertia,
-                    m.element_half_length, m.element_kinematic, m.element_rest_x, m.element_rest_q,
-                    m.filament_element_count, m.filament_root, m.filament_root_q, m.joint_stiffness,
-                    m.joint_damping, state_in.x, state_in.q, state_in.v, state_in.w, state_in.f,
-                    state_in.t, state_in.hub_angle, control.hub_speed, control.viscous_damping,
-                    int(tips), tip_force, tip_torque, float(dt)],
-            outputs=[state_out.x, state_out.q, state_out.v, state_out.w, state_out.hub_angle],
-            device=m.device, record_cmd=True)
+        s_in, s_out, ctl = _body(state_in), _body(state_out), self._control_struct(control)
+        if self.fused:
+            cmds = (wp.launch(kernels_rod.step_filaments, dim=m.element_count,
+                              inputs=[self._rod, s_in, ctl, float(dt)], outputs=[s_out],
+                              device=m.device, record_cmd=True),)
+        else:
+            cmds = (wp.launch(kernels_rod.joint_wrenches, dim=m.element_count,
+                              inputs=[self._rod, s_in, ctl], outputs=[self._joints],
+                              device=m.device, record_cmd=True),
+                    wp.launch(kernels_rod.integrate_filaments, dim=m.element_count,
+                              inputs=[self._rod, s_in, ctl, self._joints, float(dt)], outputs=[s_out],
+                              device=m.device, record_cmd=True))
         # the cache entry keeps the objects alive, so their ids cannot be reused meanwhile
-        self._cmd_cache[key] = (cmd, (state_in, state_out, control))
-        return cmd
+        self._cmd_cache[key] = (cmds, (state_in, state_out, control))
+        return cmds
+
+    def _control_struct(self, control):
+        c = kernels_rod.ControlArrays()
+        c.hub_speed = control.hub_speed
+        c.viscous_damping = control.viscous_damping
+        c.tip_loads = int(control.tip_force is not None)
+        c.tip_force = control.tip_force if c.tip_loads else self._no_tip_load
+        c.tip_torque = control.tip_torque if c.tip_loads else self._no_tip_load
+        return c
 
     # ------------------------------------------------------------ many substeps
     def simulate(self, state, control, steps: int, *, progress: bool = False):
@@ -135,26 +167,15 @@ class Solver:
             from tqdm import tqdm
 
             bar = tqdm(total=steps, unit="step", leave=False)
-        if wp.get_device(self.model.device).is_cuda and steps >= self.graph_steps:
-            graph, delta = self._graph(state, control)
+        graph = self._graph(state, control) if self.use_graphs and steps >= self.graph_steps else None
+        if graph is not None:
+            graph, delta = graph
             while steps - done >= self.graph_steps:
                 wp.capture_launch(graph)
                 self.kernels_launched.update(delta)
                 done += self.graph_steps
                 if bar is not None:
                     bar.update(self.graph_steps)
-        if not self.force_evaluators and steps - done >= 2:
-            # no evaluators: just the two pre-packed launches, alternating
-            pair = (self._command(a, b, control, self.dt), self._command(b, a, control, self.dt))
-            chunk = max(2, min(steps - done, 256) // 2 * 2)
-            while steps - done >= 2:
-                n = min(chunk, (steps - done) // 2 * 2)
-                for k in range(n):
-                    pair[k & 1].launch()
-                done += n
-                self.kernels_launched["step_filaments"] += n
-                if bar is not None:
-                    bar.update(n)
         while done < steps:
             self.step(a, b, control)
             a, b = b, a
@@ -168,16 +189,91 @@ class Solver:
         return state
 
     def _graph(self, state, control):
-        """The captured graph of ``graph_steps`` substeps state -> scratch -> state (cached)."""
+        """The captured graph of ``graph_steps`` substeps state -> scratch -> state (cached), or
+        None if this device/evaluator set cannot be captured (then steps run one by one)."""
         key = (id(state), id(control))
         if key not in self._graphs:
             before = Counter(self.kernels_launched)
-            with wp.ScopedCapture(device=self.model.device) as capture:
-                for _ in range(self.graph_steps // 2):
-                    self.step(state, self._scratch, control)
-                    self.step(self._scratch, state, control)
+            try:
+                with wp.ScopedCapture(device=self.model.device, force_module_load=False) as capture:
+                    for _ in range(self.graph_steps // 2):
+                        self.step(state, self._scratch, control)
+                        self.step(self._scratch, state, control)
+            except Exception as exc:  # a non-capturable evaluator: fall back, say so once
+                if wp.get_device(self.model.device).is_cuda:
+                    raise
+                warnings.warn(f"graph capture on {self.model.device} failed ({exc}); stepping "
+                              "without graphs", RuntimeWarning, stacklevel=3)
+                self.use_graphs = False
+                self.kernels_launched = before
+                return None
             delta = self.kernels_launched - before
             self.kernels_launched = before  # captured, not run
             self._graphs[key] = (capture.graph, delta, state, control)  # keep arrays alive
         graph, delta, _, _ = self._graphs[key]
         return graph, delta
+
+
+def _rod(model):
+    r = kernels_rod.RodArrays()
+    for name in ("element_filament", "element_flags", "element_inv_mass", "element_inertia",
+                 "element_inv_inertia", "element_half_length", "element_rest_x", "element_rest_q",
+                 "filament_root", "filament_root_q", "joint_stiffness", "joint_damping"):
+        setattr(r, name, getattr(model, name))
+    return r
+
+
+def _body(state):
+    b = kernels_rod.BodyArrays()
+    for name in ("x", "x_residual", "q", "v", "w", "f", "t", "hub_angle"):
+        setattr(b, name, getattr(state, name))
+    return b
+
+
+def mechanical_energy(model, state) -> dict[str, float]:
+    """Kinetic and joint elastic energy [J] of ``state`` (host computation, for diagnostics).
+
+    Elastic energy uses the joint potentials of kernels_rod exactly:
+    ``k_sh |g|^2 / 2 + (k_ax - k_sh)(g.e_a)^2 / 2 + 2 (k_b u_x^2 + k_b u_y^2 + k_t u_z^2)``.
+    With the leapfrog integrator the stored velocities lag positions by half a step, so the sum
+    oscillates by O(dt) about a conserved value; compare averages over periods.
+    """
+    import numpy as np
+
+    from brush_sim.dem.builder import quat_conjugate, quat_from_axis_angle, quat_multiply, quat_rotate
+
+    h = model.host
+    st = state.numpy()
+    x, q, v, w = st["x"], st["q"], st["v"], st["w"]
+    z = np.array([0.0, 0.0, 1.0])
+    wb = quat_rotate(quat_conjugate(q), w)
+    kinetic = 0.5 * np.sum(h["element_mass"] * np.sum(v * v, axis=1)) + 0.5 * np.sum(
+        h["element_inertia"] * wb * wb)
+    qh = quat_from_axis_angle(z, float(st["hub_angle"][0]))
+    n = len(x)
+    xa = np.empty_like(x)
+    qa = np.empty_like(q)
+    ha = np.zeros(n)
+    root = h["element_index"] == 0
+    fil = h["element_filament"]
+    xa[root] = quat_rotate(qh, h["filament_root"][fil[root]])
+    qa[root] = quat_multiply(np.broadcast_to(qh, (root.sum(), 4)), h["filament_root_q"][fil[root]])
+    xa[~root] = x[np.nonzero(~root)[0] - 1]
+    qa[~root] = q[np.nonzero(~root)[0] - 1]
+    ha[~root] = h["element_half_length"][np.nonzero(~root)[0] - 1]
+    ea = quat_rotate(qa, z)
+    eb = quat_rotate(q, z)
+    g = (x - h["element_half_length"][:, None] * eb) - (xa + ha[:, None] * ea)
+    k = h["joint_stiffness"]
+    gax = np.sum(g * ea, axis=1)
+    trans = 0.5 * k[:, 1] * np.sum(g * g, axis=1) + 0.5 * (k[:, 0] - k[:, 1]) * gax**2
+    qr = quat_multiply(quat_conjugate(qa), q)
+    u = qr[:, :3]
+    rot = 2.0 * (k[:, 2] * (u[:, 0] ** 2 + u[:, 1] ** 2) + k[:, 3] * u[:, 2] ** 2)
+    free = h["element_kinematic"] == 0
+    # joints whose child is kinematic do no work
+    elastic = float(np.sum((trans + rot)[free]))
+    kinetic_free = 0.5 * np.sum((h["element_mass"] * np.sum(v * v, axis=1))[free]) + 0.5 * np.sum(
+        (h["element_inertia"] * wb * wb)[free])
+    return {"kinetic": float(kinetic_free), "elastic": elastic, "total": float(kinetic_free) + elastic,
+            "kinetic_all": float(kinetic)}

@@ -1,7 +1,10 @@
 """`State` (time-varying element arrays, double-buffered by the solver) and `Control` (inputs).
 
 State arrays, shape ``(element_count,)`` unless noted, world (= ``brush_tool``) frame:
-- ``x`` vec3 element center [m]; ``q`` quat body -> world (x, y, z, w);
+- ``x`` vec3 element center [m]; ``x_residual`` vec3 [m], the rounding excess of ``x`` kept by
+  the compensated (Kahan) position update: the position is ``x - x_residual`` to ~1e-15 m
+  (the joints use it; evaluators may read ``x`` alone); ``q`` quat body -> world
+  (x, y, z, w);
 - ``v`` vec3 velocity [m/s]; ``w`` vec3 angular velocity [rad/s] (world);
 - ``f`` vec3 force [N] and ``t`` vec3 torque [N m] accumulators. Every force evaluator ADDS into
   them (``wp.atomic_add``) for the substep; the integration kernel consumes them (reads, then
@@ -38,6 +41,7 @@ class State:
         self.element_count = n
         a = arrays or {}
         self.x = wp.array(a.get("x", np.zeros((n, 3))).astype(np.float32), dtype=wp.vec3, device=dev)
+        self.x_residual = wp.zeros(n, dtype=wp.vec3, device=dev)
         q0 = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
         self.q = wp.array(a.get("q", q0).astype(np.float32), dtype=wp.quat, device=dev)
         self.v = wp.array(a.get("v", np.zeros((n, 3))).astype(np.float32), dtype=wp.vec3, device=dev)
@@ -59,7 +63,7 @@ class State:
         return cls(model, arrays={"x": x, "q": q, "v": v, "w": w}, hub_angle=hub_angle)
 
     # ------------------------------------------------------------ copies
-    _NAMES = ("x", "q", "v", "w", "f", "t", "hub_angle")
+    _NAMES = ("x", "x_residual", "q", "v", "w", "f", "t", "hub_angle")
 
     def assign(self, other: "State") -> None:
         """Copy every array of ``other`` into this state (device copies, graph-capturable)."""
@@ -82,9 +86,34 @@ class State:
         return {k: getattr(self, k).numpy().astype(np.float64) for k in ("x", "q", "v", "w", "hub_angle")}
 
     def set_numpy(self, **arrays: np.ndarray) -> None:
-        """Overwrite some of x, q, v, w from host arrays of shape (element_count, 3 or 4)."""
+        """Overwrite some of x, q, v, w from host arrays of shape (element_count, 3 or 4)
+        (setting x clears its rounding residual)."""
         for k, a in arrays.items():
+            if k not in ("x", "q", "v", "w"):
+                raise KeyError(f"set_numpy: unknown state array {k!r}; expected x, q, v or w")
             getattr(self, k).assign(np.asarray(a, dtype=np.float32))
+        if "x" in arrays:
+            self.x_residual.zero_()
+
+    # ------------------------------------------------------------ read-outs (host)
+    def tip_points(self, model) -> np.ndarray:
+        """World position [m] of every filament's tip end point, (filament_count, 3)."""
+        tips = model.tip_elements
+        x = self.x.numpy()[tips].astype(np.float64)
+        q = self.q.numpy()[tips].astype(np.float64)
+        h = model.host["element_half_length"][tips][:, None]
+        return x + h * quat_rotate(q, _Z)
+
+    def tip_rotations(self, model) -> np.ndarray:
+        """Rotation vector [rad] (world) of every tip element relative to its rest orientation
+        turned by the current hub angle, (filament_count, 3)."""
+        from brush_sim.dem.builder import quat_conjugate, quat_rotation_vector
+
+        tips = model.tip_elements
+        q = self.q.numpy()[tips].astype(np.float64)
+        qh = quat_from_axis_angle(_Z, float(self.hub_angle.numpy()[0]))
+        q0 = quat_multiply(np.broadcast_to(qh, (len(tips), 4)), model.host["element_rest_q"][tips])
+        return quat_rotation_vector(quat_multiply(q, quat_conjugate(q0)))
 
     # ------------------------------------------------------------ shapes
     def bend_filament(self, model, filament: int, angles, *, axis) -> None:
