@@ -123,7 +123,11 @@ def _parabola(f_m: np.ndarray, f_0: np.ndarray, f_p: np.ndarray) -> np.ndarray:
 def find_circles_phase(binary: np.ndarray, r_min: float, r_max: float, *,
                        sensitivity: float = 0.995, edge_threshold: float | None = None,
                        thin_edges: bool = True) -> np.ndarray:
-    """Circles in a binary (0/255) or gray image -> (N, 4) float64 (x, y, r, metric) [px]."""
+    """Candidate circles in a binary (0/255) or gray image -> (N, 4) float64 (x, y, r, metric) [px].
+
+    Every pixel of a flat-topped accumulator maximum is returned: apply a
+    distance suppression (keep the higher metric) to get one circle per clamp.
+    """
     img = binary.astype(np.float32)
     if img.max() > 1.5:
         img /= 255.0
@@ -133,13 +137,13 @@ def find_circles_phase(binary: np.ndarray, r_min: float, r_max: float, *,
     mag = np.abs(acc).astype(np.float32)
     filt = cv2.medianBlur(mag, 5)
     peak = (filt == ndimage.maximum_filter(filt, size=3)) & (filt > 1.0 - sensitivity)
-    labels, n = ndimage.label(peak, structure=np.ones((3, 3)))
-    if n == 0:
+    # every pixel of a flat-topped maximum is kept; the caller's distance suppression
+    # leaves one per clamp, and the parabola below finds the sub-pixel summit
+    cy, cx = np.nonzero(peak)
+    if cy.size == 0:
         return np.zeros((0, 4))
-    idx = np.arange(1, n + 1)
-    cy, cx = np.array(ndimage.center_of_mass(filt, labels, idx)).T
-    iy = np.clip(np.rint(cy).astype(np.int64), 1, mag.shape[0] - 2)
-    ix = np.clip(np.rint(cx).astype(np.int64), 1, mag.shape[1] - 2)
+    iy = np.clip(cy, 1, mag.shape[0] - 2)
+    ix = np.clip(cx, 1, mag.shape[1] - 2)
     smooth = cv2.GaussianBlur(mag, (5, 5), 1.0)
     sx = _parabola(smooth[iy, ix - 1], smooth[iy, ix], smooth[iy, ix + 1])
     sy = _parabola(smooth[iy - 1, ix], smooth[iy, ix], smooth[iy + 1, ix])

@@ -44,6 +44,8 @@ class DetectConfig:
     refine: fit each detection's own edge for a sub-pixel center (see refine.py).
     min_data_coverage: drop circles whose disc has measured data on less than this
         fraction (the fill of NaN areas beyond the brush faces makes ghost edges).
+    min_fill: a clamp is a filled disc: drop circles whose inner 70 % (radius) is
+        white in the binary image on less than this fraction (rings of epoxy speckle).
     preprocess: pre-processing options.
     """
 
@@ -56,6 +58,7 @@ class DetectConfig:
     expect_full_revolution: bool = True
     refine: bool = True
     min_data_coverage: float = 0.75
+    min_fill: float = 0.6
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
 
     def __post_init__(self) -> None:
@@ -110,24 +113,29 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> np.ndarray:
         variant = "alt" if cfg.method == "opencv" else "gradient"
         c = find_circles_opencv(work.binary, r_min, r_max, min_dist=cfg.suppression_rel * d_f / pix,
                                 sensitivity=sens, variant=variant)
-    c = refine_centers(work.binary, c) if cfg.refine else c
-    return c[_data_coverage(work.valid, c) >= cfg.min_data_coverage]
+    c = c[(_disc_fraction(work.valid >= 0.5, c) >= cfg.min_data_coverage)
+          & (_disc_fraction(work.binary > 0, c, inner=0.7) >= cfg.min_fill)]
+    # suppress in pixels first so only survivors pay for the edge fit (again in m afterwards)
+    px_set = Clamps(u=c[:, 1], v=c[:, 0], radius=c[:, 2], metric=c[:, 3])
+    keep = suppress_close(px_set, cfg.suppression_rel * d_f / pix, circumference=None)
+    c = np.column_stack([keep.v, keep.u, keep.radius, keep.metric])
+    return refine_centers(work.binary, c) if cfg.refine else c
 
 
-def _data_coverage(valid: np.ndarray, circles: np.ndarray) -> np.ndarray:
-    """Fraction of each circle's disc (inside the image) where most raw samples were valid."""
+def _disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
+    """Fraction of points on each circle's disc (radius x ``inner``, inside the image) where mask is set."""
     if len(circles) == 0:
         return np.zeros(0)
     t = np.linspace(0, 2 * math.pi, 16, endpoint=False)
-    f = np.array([0.0, 0.3, 0.55, 0.8, 0.95])
+    f = inner * np.array([0.0, 0.3, 0.55, 0.8, 1.0])
     ring_x = (f[:, None] * np.cos(t)[None, :]).ravel()
     ring_y = (f[:, None] * np.sin(t)[None, :]).ravel()
     x = circles[:, 0:1] + circles[:, 2:3] * ring_x[None, :]
     y = circles[:, 1:2] + circles[:, 2:3] * ring_y[None, :]
     ix, iy = np.rint(x).astype(np.int64), np.rint(y).astype(np.int64)
-    inside = (ix >= 0) & (ix < valid.shape[1]) & (iy >= 0) & (iy < valid.shape[0])
+    inside = (ix >= 0) & (ix < mask.shape[1]) & (iy >= 0) & (iy < mask.shape[0])
     ok = np.zeros(ix.shape, bool)
-    ok[inside] = valid[iy[inside], ix[inside]] >= 0.5
+    ok[inside] = mask[iy[inside], ix[inside]]
     return ok.sum(1) / np.maximum(inside.sum(1), 1)
 
 

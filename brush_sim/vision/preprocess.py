@@ -115,26 +115,56 @@ def trim_revolution(height: np.ndarray, dy: float, circumference: float | None, 
     return height[:n], True
 
 
+def _bin_sums(height: np.ndarray, ky: int, kx: int, chunk_rows: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+    """Sum of finite samples and their count over ky x kx blocks, in row chunks (cache-sized)."""
+    rows, cols = height.shape
+    nb_r, nb_c = -(-rows // ky), -(-cols // kx)
+    sums = np.empty((nb_r, nb_c), np.float32)
+    counts = np.empty((nb_r, nb_c), np.float32)
+    step = max(chunk_rows // ky, 1) * ky
+    for r0 in range(0, rows, step):
+        blk = height[r0:r0 + step]
+        valid = np.isfinite(blk)
+        filled = np.where(valid, blk, np.float32(0)).astype(np.float32, copy=False)
+        if blk.shape[0] % ky or cols % kx:  # pad the last partial blocks with no data
+            pr, pc = -blk.shape[0] % ky, -cols % kx
+            filled = np.pad(filled, ((0, pr), (0, pc)))
+            valid = np.pad(valid, ((0, pr), (0, pc)))
+        b0 = r0 // ky
+        nr = filled.shape[0] // ky
+        size = (filled.shape[1] // kx, nr)
+        # INTER_AREA with integer factors is the exact block mean; x (ky*kx) makes it a sum
+        sums[b0:b0 + nr] = cv2.resize(filled, size, interpolation=cv2.INTER_AREA) * (ky * kx)
+        counts[b0:b0 + nr] = cv2.resize(valid.view(np.uint8).astype(np.float32), size,
+                                        interpolation=cv2.INTER_AREA) * (ky * kx)
+    return sums, counts
+
+
 def resize_equal_axes(height: np.ndarray, pitch: tuple[float, float],
                       pixel: float) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
     """NaN-aware area average onto square pixels of side ~``pixel`` (step 4).
 
-    Returns (image float32 [m] with NaN where < 20 % of samples were valid,
-    valid fraction float32, (py, px) actual pixel sizes [m]).
+    Exact integer block sums first (chunked, no full-size temporaries), then an
+    area resize of the sums and counts to the final size. The last partial
+    blocks are padded with no-data, so the image spans up to one block more
+    than the scan. Returns (image
+    float32 [m], NaN where < 20 % of samples were valid; valid fraction
+    float32; (py, px) actual pixel sizes [m]).
     """
     dy, dx = pitch
     rows = max(int(round(height.shape[0] * dy / pixel)), 1)
     cols = max(int(round(height.shape[1] * dx / pixel)), 1)
-    valid = np.isfinite(height)
-    filled = np.where(valid, height, np.float32(0)).astype(np.float32, copy=False)
+    ky = max(int(pixel // dy), 1)
+    kx = max(int(pixel // dx), 1)
+    sums, counts = _bin_sums(height, ky, kx)
     size = (cols, rows)
-    total = cv2.resize(filled, size, interpolation=cv2.INTER_AREA)
-    del filled
-    frac = cv2.resize(valid.astype(np.float32), size, interpolation=cv2.INTER_AREA)
-    del valid
+    total = cv2.resize(sums, size, interpolation=cv2.INTER_AREA)
+    n = cv2.resize(counts, size, interpolation=cv2.INTER_AREA)
+    frac = np.clip(n / (ky * kx), 0.0, 1.0).astype(np.float32)
     with np.errstate(invalid="ignore", divide="ignore"):
-        img = np.where(frac >= 0.2, total / np.maximum(frac, 1e-6), np.nan).astype(np.float32)
-    return img, frac, (height.shape[0] * dy / rows, height.shape[1] * dx / cols)
+        img = np.where(frac >= 0.2, total / np.maximum(n, 1e-6), np.nan).astype(np.float32)
+    # the padded last blocks widen the span by < 1 block; the pixel size follows it exactly
+    return img, frac, (sums.shape[0] * ky * dy / rows, sums.shape[1] * kx * dx / cols)
 
 
 def garble(image: np.ndarray, cell: int) -> np.ndarray:

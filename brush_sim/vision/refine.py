@@ -61,44 +61,73 @@ def edge_points(binary: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     return mask, xs + o * sx, ys + o * sy, gx[ys, xs], gy[ys, xs]
 
 
-def _fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    a = np.column_stack([2 * x, 2 * y, np.ones_like(x)])
-    sol, *_ = np.linalg.lstsq(a, x * x + y * y, rcond=None)
-    cx, cy, c = sol
-    return float(cx), float(cy), float(math.sqrt(max(c + cx * cx + cy * cy, 0.0)))
+def _kasa(idx: np.ndarray, x: np.ndarray, y: np.ndarray, n_circles: int):
+    """Kasa circle fit per group (idx = circle of each point), vectorized with bincount.
+
+    Returns (cx, cy, r, count) arrays of length n_circles (NaN where < 3 points).
+    """
+    cnt = np.bincount(idx, minlength=n_circles).astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        xm = np.bincount(idx, x, n_circles) / cnt
+        ym = np.bincount(idx, y, n_circles) / cnt
+        u, v = x - xm[idx], y - ym[idx]
+        uu, vv, q = u * u, v * v, u * u + v * v
+        suu = np.bincount(idx, uu, n_circles)
+        svv = np.bincount(idx, vv, n_circles)
+        suv = np.bincount(idx, u * v, n_circles)
+        bu = 0.5 * np.bincount(idx, q * u, n_circles)
+        bv = 0.5 * np.bincount(idx, q * v, n_circles)
+        det = suu * svv - suv * suv
+        uc = (bu * svv - bv * suv) / det
+        vc = (bv * suu - bu * suv) / det
+        r = np.sqrt(uc * uc + vc * vc + (suu + svv) / cnt)
+    bad = (cnt < 3) | ~(det > 1e-9)
+    cx, cy = xm + uc, ym + vc
+    cx[bad] = cy[bad] = r[bad] = np.nan
+    return cx, cy, r, cnt
 
 
 def refine_centers(binary: np.ndarray, circles: np.ndarray, *, min_points: int = 12) -> np.ndarray:
     """Refined copy of ``circles`` (N, >=3) (x, y, r, ...) [px]; unrefinable rows are kept as they are."""
+    from scipy.spatial import cKDTree
+
     out = np.array(circles, dtype=np.float64, copy=True)
-    if len(out) == 0:
+    n = len(out)
+    if n == 0:
         return out
-    mask, ex, ey, gx, gy = edge_points(binary)
-    rows, cols = mask.shape
-    # edge points are in row-major order: the window of rows [lo, hi) is one slice
-    starts = np.searchsorted(np.nonzero(mask)[0], np.arange(rows + 1))
-    for n in range(len(out)):
-        x0, y0, r0 = out[n, 0], out[n, 1], out[n, 2]
-        lo = max(int(y0 - 1.4 * r0), 0)
-        hi = min(int(y0 + 1.4 * r0) + 1, rows)
-        sl = slice(starts[lo], starts[hi])
-        px, py, qx, qy = ex[sl], ey[sl], gx[sl], gy[sl]
-        cx, cy, rr = x0, y0, r0
-        ok = False
-        for _ in range(2):
-            dxv, dyv = px - cx, py - cy
-            d = np.hypot(dxv, dyv)
-            g = np.maximum(np.hypot(qx, qy), 1e-12)
-            inward = -(qx * dxv + qy * dyv) / (g * np.maximum(d, 1e-6))
-            sel = (np.abs(d - rr) < (0.35 * r0 if not ok else 1.5)) & (inward > 0.8)
-            if sel.sum() < min_points:
-                break
-            theta = np.arctan2(dyv[sel], dxv[sel])
-            spread = np.hypot(np.cos(theta).mean(), np.sin(theta).mean())
-            if spread > 0.6:  # points bunched on one side: a fit would be unreliable
-                break
-            cx, cy, rr = _fit(px[sel], py[sel])
-            ok = True
-        if ok and math.hypot(cx - x0, cy - y0) < r0 / 3 and 0.5 * r0 < rr < 1.5 * r0:
-            out[n, 0], out[n, 1], out[n, 2] = cx, cy, rr
+    _, ex, ey, gx, gy = edge_points(binary)
+    if ex.size == 0:
+        return out
+    x0, y0, r0 = out[:, 0].copy(), out[:, 1].copy(), out[:, 2].copy()
+    near = cKDTree(np.column_stack([x0, y0])).sparse_distance_matrix(
+        cKDTree(np.column_stack([ex, ey])), 1.4 * float(r0.max()), output_type="coo_matrix")
+    ci, pj = near.row, near.col
+    keep = near.data < 1.4 * r0[ci]
+    ci, pj = ci[keep], pj[keep]
+    px, py = ex[pj].astype(np.float64), ey[pj].astype(np.float64)
+    g = np.maximum(np.hypot(gx[pj], gy[pj]), 1e-12)
+    qx, qy = gx[pj] / g, gy[pj] / g
+    cx, cy, rr = x0.copy(), y0.copy(), r0.copy()
+    ok = np.zeros(n, bool)
+    for it in range(2):
+        dxv, dyv = px - cx[ci], py - cy[ci]
+        d = np.maximum(np.hypot(dxv, dyv), 1e-6)
+        inward = -(qx * dxv + qy * dyv) / d
+        band = 0.35 * r0[ci] if it == 0 else 1.5
+        sel = (np.abs(d - rr[ci]) < band) & (inward > 0.8)
+        i_s = ci[sel]
+        cnt = np.bincount(i_s, minlength=n)
+        # points bunched on one side of the circle give an unreliable fit
+        spread = np.hypot(np.bincount(i_s, dxv[sel] / d[sel], n),
+                          np.bincount(i_s, dyv[sel] / d[sel], n)) / np.maximum(cnt, 1)
+        fx, fy, fr, _ = _kasa(i_s, px[sel], py[sel], n)
+        good = (cnt >= min_points) & (spread <= 0.6) & np.isfinite(fx)
+        if it == 1:
+            good &= ok
+        cx = np.where(good, fx, cx)
+        cy = np.where(good, fy, cy)
+        rr = np.where(good, fr, rr)
+        ok = good
+    accept = ok & (np.hypot(cx - x0, cy - y0) < r0 / 3) & (rr > 0.5 * r0) & (rr < 1.5 * r0)
+    out[accept, 0], out[accept, 1], out[accept, 2] = cx[accept], cy[accept], rr[accept]
     return out

@@ -12,7 +12,8 @@ import pytest
 from brush_sim.errors import UserError
 from brush_sim.vision.chaccum import find_circles_phase
 from brush_sim.vision.evaluate import match_clamps
-from brush_sim.vision.io import Scan
+from brush_sim.vision.io import Clamps, Scan
+from brush_sim.vision.stitch import suppress_close
 from brush_sim.vision.pipeline import DetectConfig, detect_clamps, detect_scan
 
 from .conftest import D_F, make_patch
@@ -35,6 +36,8 @@ def test_phase_accumulator_finds_ideal_discs_to_sub_pixel():
     truth = np.array(truth)
     found = find_circles_phase(img, 8.0, 13.0)
     found = found[found[:, 3] > 0.3 * found[:, 3].max()]
+    kept = suppress_close(Clamps(u=found[:, 1], v=found[:, 0], radius=found[:, 2], metric=found[:, 3]), 15.0)
+    found = np.column_stack([kept.v, kept.u, kept.radius, kept.metric])
     d = np.hypot(found[:, None, 0] - truth[None, :, 0], found[:, None, 1] - truth[None, :, 1])
     assert len(found) == 9 and d.min(0).max() < 0.35  # px
     best = found[d.argmin(0)]
