@@ -291,19 +291,19 @@ def read_pattern_csv(path: str | Path) -> PatternFile:
 
 def write_pattern_csv(path: str | Path, uv: np.ndarray, *, radius: np.ndarray | float | None = None,
                       metric: np.ndarray | None = None) -> Path:
-    """Write ``uv`` (N, 2) [m] with optional radius [m] and metric as a clamp CSV."""
+    """Write ``uv`` (N, 2) [m] with radius [m] (``nan`` if not given) and metric (1 if not
+    given, as the vision reader assumes for plain patterns) as a clamp CSV."""
     path = Path(path)
     uv = np.asarray(uv, dtype=float).reshape(-1, 2)
     n = len(uv)
     rad = np.broadcast_to(np.nan if radius is None else np.asarray(radius, dtype=float), (n,))
-    met = np.broadcast_to(np.nan if metric is None else np.asarray(metric, dtype=float), (n,))
+    met = np.broadcast_to(1.0 if metric is None else np.asarray(metric, dtype=float), (n,))
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as fh:
         wr = csv.writer(fh)
         wr.writerow(_HEADER)
         for (u, v), r, m in zip(uv, rad, met):
-            wr.writerow([repr(float(u)), repr(float(v)), "" if np.isnan(r) else repr(float(r)),
-                         "" if np.isnan(m) else repr(float(m))])
+            wr.writerow([repr(float(u)), repr(float(v)), repr(float(r)), repr(float(m))])
     return path
 
 
