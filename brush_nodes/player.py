@@ -38,7 +38,8 @@ class PlayerConfig:
     topics / regex / exclude / exclude_regex: selection (none = all topics).
     remap: (from, to) topic renames. clock_hz: /clock rate [Hz], None = no clock.
     delay: wait this long after creating publishers, for discovery [s].
-    depth: history depth of each publisher [messages].
+    depth: history depth of each publisher [messages] (the recorded depth if larger;
+    discovery records 0 = unknown).
     """
 
     bag: Path
@@ -54,7 +55,7 @@ class PlayerConfig:
     clock_hz: float | None = None
     start_paused: bool = False
     delay: float = 0.0
-    depth: int = 100
+    depth: int = 10
 
     def __post_init__(self) -> None:
         if not self.rate > 0:
@@ -120,7 +121,8 @@ class Player:
                 self.stats.skipped[name] = f"type {info.type_name!r} not installed ({exc})"
                 self.log.warning(f"skipping {name}: {self.stats.skipped[name]}")
                 continue
-            qos, note = adapt_offer_to_recorded(info.offered_qos, depth=config.depth)
+            depth = max([config.depth] + [int(q["depth"]) for q in info.offered_qos])
+            qos, note = adapt_offer_to_recorded(info.offered_qos, depth=depth)
             self._pubs[name] = self.node.create_publisher(cls, remap.get(name, name), qos)
             self.stats.published[name] = 0
             if note != "recorded QoS":

@@ -273,6 +273,10 @@ class Recorder:
         if not self.error:
             self.error = message
             self.log.error(f"recording stopped: {message}")
+            for t in self._topics.values():  # messages of the open chunk were cut off
+                t.stats.written -= t.handle.lost
+                t.stats.failed += t.handle.lost
+                t.handle.lost = 0
 
     # ---- running ---------------------------------------------------------------------------
     def spin(self, *, until: Any = None, duration: float | None = None) -> None:

@@ -136,7 +136,7 @@ def _describe(exc: BaseException) -> str:
     from mcap.exceptions import EndOfFile
 
     if isinstance(exc, EndOfFile):
-        return "file ends inside a record (truncated, or the recorder was killed)"
+        return "file ends before its footer (truncated, or the recorder was killed)"
     text = str(exc) or type(exc).__name__
     return f"{type(exc).__name__}: {text}"
 

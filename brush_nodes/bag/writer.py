@@ -16,6 +16,7 @@ readable, and raises :class:`BagWriteError`.
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import time
@@ -80,6 +81,8 @@ class TopicHandle:
     schema_text: str
     channel_id: int = 0  # in the current file
     file_count: int = 0  # messages in the current file
+    chunk_count: int = 0  # messages in the open chunk
+    lost: int = 0  # messages accepted but lost when a failed file was cut back
 
 
 class BagWriter:
@@ -128,7 +131,11 @@ class BagWriter:
         index = len(self._files)
         rel = f"{self.path.name}_{index}.mcap"
         self._files.append(FileRecord(path=rel))
-        self._fh = self._opener(self.path / rel)
+        self._file_path = self.path / rel
+        fh = self._opener(self._file_path)
+        if isinstance(fh, io.RawIOBase):  # one buffer we control (mcap would add its own)
+            fh = io.BufferedWriter(fh)
+        self._fh = fh
         compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                        "none": CompressionType.NONE}[self.options.compression]
         # Chunks are closed by this class (size or age), never by mcap's own size rule.
@@ -139,7 +146,7 @@ class BagWriter:
         self._chunk_started = time.monotonic()
         self._file_start_log: int | None = None
         self._file_end_log = 0
-        self._guard(self._fh.flush)
+        self._guard(self._writer.flush)
         self._good_offset = self._tell()
         for handle in self._topics.values():
             handle.file_count = 0
@@ -159,11 +166,11 @@ class BagWriter:
             return fn()
         except OSError as exc:
             current = self._files[-1].path if self._files else "?"
+            self._cut_back()
             self.error = (f"writing {self.path / current} failed ({exc.strerror or exc}); "
                           f"the file is kept up to its last complete chunk "
-                          f"({self._good_offset_or_zero()} B, {self.message_count} messages "
-                          f"before the failure); `brush-cell bag recover` makes it a finished bag")
-            self._cut_back()
+                          f"({self._good_offset_or_zero()} B, {self.message_count} messages); "
+                          f"`brush-cell bag recover` makes it a finished bag")
             raise BagWriteError(self.error) from exc
 
     def _good_offset_or_zero(self) -> int:
@@ -175,13 +182,18 @@ class BagWriter:
         return self._finished_bytes + self._good_offset
 
     def _cut_back(self) -> None:
-        try:
-            fd = self._fh.fileno()
-            os.ftruncate(fd, self._good_offset_or_zero())
-        except (OSError, ValueError, AttributeError):
+        for h in self._topics.values():  # the open chunk's messages are gone
+            h.lost += h.chunk_count
+            h.record.message_count -= h.chunk_count
+            h.file_count -= h.chunk_count
+            self.message_count -= h.chunk_count
+            h.chunk_count = 0
+        try:  # close first (it may flush more of the failed chunk), then cut
+            self._fh.close()
+        except (OSError, ValueError):
             pass
         try:
-            self._fh.close()
+            os.truncate(self._file_path, self._good_offset_or_zero())
         except OSError:
             pass
 
@@ -189,12 +201,12 @@ class BagWriter:
         """Close the open chunk (if it has messages) and hand the bytes to the OS."""
         if self._chunk_bytes == 0:
             return
-        # mcap 1.6 has no public "close chunk now"; this is its own size-rule method.
-        self._guard(self._writer._Writer__finalize_chunk)
-        self._guard(self._fh.flush)
+        self._guard(self._writer.flush)  # finishes the chunk, writes it, flushes the file
         self._good_offset = self._tell()
         self._chunk_bytes = 0
         self._chunk_started = time.monotonic()
+        for h in self._topics.values():
+            h.chunk_count = 0
 
     def flush_if_due(self) -> None:
         """Close the open chunk if it is older than ``max_chunk_interval`` (call when idle)."""
@@ -279,6 +291,7 @@ class BagWriter:
             sequence=int(sequence) & 0xFFFFFFFF))
         handle.record.message_count += 1
         handle.file_count += 1
+        handle.chunk_count += 1
         self.message_count += 1
         if self._file_start_log is None or log_time_ns < self._file_start_log:
             self._file_start_log = log_time_ns
@@ -286,7 +299,11 @@ class BagWriter:
         self._chunk_bytes += len(data) + _RECORD_OVERHEAD
         if (self._chunk_bytes >= self.options.chunk_size
                 or time.monotonic() - self._chunk_started >= self.options.max_chunk_interval):
-            self._close_chunk()
+            try:
+                self._close_chunk()
+            except BagWriteError:
+                handle.lost -= 1  # this message is reported by the raise, not as lost
+                raise
 
     def _maybe_split(self, log_time_ns: int) -> None:
         o = self.options

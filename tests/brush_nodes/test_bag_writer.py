@@ -173,6 +173,7 @@ def test_disk_full_gives_clear_error_and_readable_file(tmp_path):
     summary = BagReader(bag).summary()
     n = summary.topics["/w"].message_count
     assert 0 < n <= written and n > written - 4096 // 40  # at most one chunk of ~40 B messages lost
+    assert n == w.message_count and n + h.lost == written  # the counts say what the file holds
     forces = [m.data for m in BagReader(bag).messages()]
     assert len(forces) == n
 

@@ -113,3 +113,54 @@ def test_selection_rules(tmp_path):
         RecorderConfig(output=tmp_path / "x")
     with pytest.raises(UserError, match="not a valid regex"):
         RecorderConfig(output=tmp_path / "x", regex="(")
+
+
+def test_disk_full_stops_recording_with_counts(rclpy_context, tmp_path, monkeypatch):
+    import errno
+    import io
+
+    import rclpy
+
+    import brush_nodes.recorder as recorder_mod
+    from brush_msgs_py.contract import qos_profile_for_class
+    from brush_msgs_py.geometry import wrench_to_msg
+    from brush_nodes.bag.reader import BagReader
+    from brush_nodes.bag.writer import BagWriter
+    from geometry_msgs.msg import WrenchStamped
+
+    class Filling(io.FileIO):
+        def write(self, b):
+            if self.tell() + len(b) > 20_000:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            return super().write(b)
+
+    monkeypatch.setattr(recorder_mod, "BagWriter",
+                        lambda *a, **k: BagWriter(*a, **k, opener=lambda p: Filling(p, "w")))
+    topic = f"/full{os.getpid()}/w"
+    node = rclpy.create_node("test_full_pub", context=rclpy_context)
+    pub = node.create_publisher(WrenchStamped, topic, qos_profile_for_class("reliable"))
+    from brush_nodes.bag.writer import WriterOptions
+    from brush_nodes.recorder import Recorder, RecorderConfig
+
+    rec = Recorder(RecorderConfig(output=tmp_path / "full", topics=(topic,),
+                                  writer=WriterOptions(chunk_size=4096, compression="none")),
+                   context=rclpy_context).start()
+    try:
+        assert rec.wait_for_topics([topic], timeout=60)
+        assert _wait(lambda: pub.get_subscription_count() > 0, 30)
+        sent = 0
+        t_end = time.monotonic() + 30
+        while rec.error is None and time.monotonic() < t_end:
+            pub.publish(wrench_to_msg([float(sent), 0, 0]))
+            sent += 1
+            if sent % 50 == 0:
+                time.sleep(0.01)
+        assert rec.error and "No space left on device" in rec.error
+    finally:
+        stats = rec.stop()
+        node.destroy_node()
+    s = stats[topic]
+    assert s.failed > 0
+    readable = BagReader(tmp_path / "full").summary().topics[topic].message_count
+    assert readable == s.written  # the counts say exactly what the file holds
+    assert rec.report()["error"] == rec.error
