@@ -74,10 +74,17 @@ def format_info(summary: BagSummary) -> str:
 
 @dataclass
 class CheckResult:
-    """What rosbags read: per-topic message counts, failures, and problems found."""
+    """What rosbags read: per-topic message counts, failures, and problems found.
+
+    ``padded`` counts messages that decode completely but carry more trailing
+    bytes than rosbags allows (3 B): rmw_fastrtps sizes some messages a little
+    long (an empty sensor_msgs/JointState comes out 8 B longer than its content),
+    so these are notes, not failures.
+    """
 
     read: dict[str, int] = field(default_factory=dict)
     failed: dict[str, int] = field(default_factory=dict)
+    padded: dict[str, int] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
 
     @property
@@ -90,6 +97,17 @@ def _rosbags_targets(path: Path, summary: BagSummary) -> list[Path]:
     if path.is_dir() and (path / "metadata.yaml").is_file():
         return [path]
     return list(summary.files)
+
+
+def _decodes_with_padding(reader: Any, raw: bytes, msgtype: str, max_pad: int = 8) -> bool:
+    """True if ``raw`` decodes completely with rosbags and at most ``max_pad`` B are left."""
+    try:
+        msgdef = reader.typestore.get_msgdef(msgtype)
+        func = msgdef.deserialize_cdr_le if raw[1] else msgdef.deserialize_cdr_be
+        _msg, pos = func(raw[4:], 0, msgdef.cls, reader.typestore)
+    except Exception:  # noqa: BLE001
+        return False
+    return 0 <= len(raw) - 4 - pos <= max_pad
 
 
 def check_bag(path: str | Path, *, max_reports: int = 10) -> CheckResult:
@@ -130,6 +148,11 @@ def check_bag(path: str | Path, *, max_reports: int = 10) -> CheckResult:
                     reader.deserialize(raw, conn.msgtype)
                     res.read[conn.topic] += 1
                 except Exception as exc:  # noqa: BLE001
+                    if "size mismatch" in str(exc) and _decodes_with_padding(reader, raw,
+                                                                            conn.msgtype):
+                        res.read[conn.topic] += 1
+                        res.padded[conn.topic] = res.padded.get(conn.topic, 0) + 1
+                        continue
                     res.failed[conn.topic] += 1
                     if reports < max_reports:
                         res.problems.append(f"{conn.topic}: a {conn.msgtype} message does not "

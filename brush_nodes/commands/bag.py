@@ -59,7 +59,10 @@ def run_check(args: argparse.Namespace) -> int:
     res = check_bag(args.bag)
     total = sum(res.read.values())
     for topic in sorted(res.read):
-        print(f"  {topic}: {res.read[topic]} read, {res.failed.get(topic, 0)} failed")
+        pad = res.padded.get(topic, 0)
+        note = (f" ({pad} with <= 8 trailing bytes, which rosbags calls a size mismatch)"
+                if pad else "")
+        print(f"  {topic}: {res.read[topic]} read, {res.failed.get(topic, 0)} failed{note}")
     for p in res.problems:
         print(f"problem: {p}")
     verdict = "OK" if res.ok else "PROBLEMS"

@@ -237,3 +237,28 @@ def test_corrupt_chunk_is_reported_and_skipped(tmp_path):
     assert any("chunk unreadable" in p.message for p in problems)
     assert len(got) == len(msgs) - ends[2][1]
     assert [m.log_time for m in got] == sorted(m.log_time for m in got)
+
+
+def test_every_contract_type_reads_back_with_its_schema(tmp_path):
+    """rosbags builds each type from the schema text in the bag (not from its own store)."""
+    from rclpy.serialization import serialize_message
+    from rosbags.highlevel import AnyReader
+
+    from brush_msgs_py.contract import TOPICS, message_class, qos_profile, topic_name
+    from brush_nodes.bag.writer import BagWriter
+
+    bag = tmp_path / "all"
+    with BagWriter(bag) as w:
+        for i, key in enumerate(TOPICS):
+            h = w.add_topic(topic_name(key), TOPICS[key].type_name, offered_qos=[qos_profile(key)])
+            w.write(h, T0 + i, serialize_message(message_class(key)()))
+    with AnyReader([bag]) as r:
+        got = {c.topic: c.msgtype for c in r.connections}
+    assert got == {topic_name(k): t.type_name for k, t in TOPICS.items()}
+    from brush_nodes.bag.inspect import check_bag
+
+    res = check_bag(bag)
+    assert res.ok, res.problems
+    assert sum(res.read.values()) == len(TOPICS)
+    # rclpy (rmw_fastrtps) serializes an empty JointState to 44 B; rosbags reads 36 and allows 3 more
+    assert res.padded == {topic_name("llts_joint_state"): 1}
