@@ -187,9 +187,12 @@ class FilamentBuilder:
             m_full = np.array([el.mass, el.mass, el.inertia_perp, el.inertia_axial])
             m_eff = np.where(clamp[:, None], m_full[None, :], 0.5 * m_full[None, :])
             c = 2.0 * spec.damping_ratio * np.sqrt(k * m_eff)
-            q0 = quat_from_z(dirs)  # (nf, 4)
+            # orientations as the device stores them (float32), and the centers along *their* axis,
+            # so that the rest pose is an exact equilibrium of the joints on the device
+            q0 = quat_from_z(dirs).astype(np.float32).astype(np.float64)  # (nf, 4)
+            axis = quat_rotate(q0, np.array([0.0, 0.0, 1.0]))
             s = (idx + 0.5) * el.length  # element centers along the filament [m]
-            rest_x = roots[:, None, :] + s[None, :, None] * dirs[:, None, :]
+            rest_x = roots[:, None, :] + s[None, :, None] * axis[:, None, :]
             cols["element_filament"].append(np.repeat(np.arange(fil0, fil0 + nf), n))
             cols["element_index"].append(np.tile(idx, nf))
             cols["element_mass"].append(np.full(nf * n, el.mass))

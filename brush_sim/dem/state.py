@@ -40,8 +40,13 @@ class State:
         self.device = dev
         self.element_count = n
         a = arrays or {}
-        self.x = wp.array(a.get("x", np.zeros((n, 3))).astype(np.float32), dtype=wp.vec3, device=dev)
-        self.x_residual = wp.zeros(n, dtype=wp.vec3, device=dev)
+        x64 = np.asarray(a.get("x", np.zeros((n, 3))), dtype=np.float64)
+        x32 = x64.astype(np.float32)
+        self.x = wp.array(x32, dtype=wp.vec3, device=dev)
+        # the rounding excess of float32 x (position = x - x_residual): a rest pose given in float64
+        # stays an exact equilibrium of the joints
+        self.x_residual = wp.array((x32.astype(np.float64) - x64).astype(np.float32), dtype=wp.vec3,
+                                   device=dev)
         q0 = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
         self.q = wp.array(a.get("q", q0).astype(np.float32), dtype=wp.quat, device=dev)
         self.v = wp.array(a.get("v", np.zeros((n, 3))).astype(np.float32), dtype=wp.vec3, device=dev)
@@ -82,24 +87,29 @@ class State:
         return new
 
     def numpy(self) -> dict[str, np.ndarray]:
-        """Host copies (float64) of x, q, v, w and hub_angle."""
-        return {k: getattr(self, k).numpy().astype(np.float64) for k in ("x", "q", "v", "w", "hub_angle")}
+        """Host copies (float64) of x (= x - x_residual, the compensated position), q, v, w and
+        hub_angle."""
+        out = {k: getattr(self, k).numpy().astype(np.float64) for k in ("x", "q", "v", "w", "hub_angle")}
+        out["x"] -= self.x_residual.numpy().astype(np.float64)
+        return out
 
     def set_numpy(self, **arrays: np.ndarray) -> None:
         """Overwrite some of x, q, v, w from host arrays of shape (element_count, 3 or 4)
-        (setting x clears its rounding residual)."""
+        (x in float64 sets its rounding residual too)."""
         for k, a in arrays.items():
             if k not in ("x", "q", "v", "w"):
                 raise KeyError(f"set_numpy: unknown state array {k!r}; expected x, q, v or w")
             getattr(self, k).assign(np.asarray(a, dtype=np.float32))
         if "x" in arrays:
-            self.x_residual.zero_()
+            x64 = np.asarray(arrays["x"], dtype=np.float64)
+            self.x_residual.assign((x64.astype(np.float32).astype(np.float64) - x64).astype(np.float32))
 
     # ------------------------------------------------------------ read-outs (host)
     def tip_points(self, model) -> np.ndarray:
         """World position [m] of every filament's tip end point, (filament_count, 3)."""
         tips = model.tip_elements
-        x = self.x.numpy()[tips].astype(np.float64)
+        x = (self.x.numpy()[tips].astype(np.float64)
+             - self.x_residual.numpy()[tips].astype(np.float64))
         q = self.q.numpy()[tips].astype(np.float64)
         h = model.host["element_half_length"][tips][:, None]
         return x + h * quat_rotate(q, _Z)

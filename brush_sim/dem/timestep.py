@@ -4,6 +4,15 @@
 ``min(sqrt(m/k_ax), sqrt(m/k_sh), sqrt(I_perp/k_b), sqrt(I_ax/k_t), sqrt(m/K_U))``
 (:func:`brush_sim.mechanics.critical_time_step`, clamp bending joint ``2 E I / L``), with the
 contact unloading stiffness ``K_U`` [N/m] given by the contact code when contacts are on.
+
+Joint damping lowers the explicit stability limit (PHYSICS.md's formula is for the undamped
+joints): for one damped oscillator, semi-implicit Euler is stable for
+``omega dt < 2 (sqrt(1 + zeta^2) - zeta)``. Bisection on the chain (25 mm and 8.9 mm filaments,
+zeta = 0.1 ... 2, random initial velocities, see docs/mechanics.md) found the limit
+``dt_max = dt_crit (sqrt(1 + (c zeta)^2) - c zeta)`` with c ~ sqrt(2) for small zeta (the
+highest axial chain mode sees zeta * sqrt(2)) up to c ~ 1.85; this module uses ``c = 1.9``
+(below every limit measured; undamped, the chain is stable up to ~0.98-1.0 dt_crit). A step above
+``dt_max`` is refused; safety factors stay relative to ``dt_crit`` as PHYSICS.md defines them.
 """
 
 from __future__ import annotations
@@ -15,9 +24,16 @@ from brush_sim import mechanics
 from brush_sim.errors import UnstableTimeStepError
 
 __all__ = ["StabilityWarning", "TimeStepLimit", "critical_time_step", "resolve_time_step",
-           "MAX_QUIET_SAFETY_FACTOR"]
+           "check_time_step", "damping_factor", "MAX_QUIET_SAFETY_FACTOR", "DAMPING_MODE_FACTOR"]
 
 MAX_QUIET_SAFETY_FACTOR = 0.5  #: above this fraction of dt_crit a step is allowed but warned about
+DAMPING_MODE_FACTOR = 1.9  #: c of the damped limit (module doc), fitted conservatively
+
+
+def damping_factor(zeta: float) -> float:
+    """``dt_max / dt_crit`` for joint damping ratio ``zeta``: ``sqrt(1 + (c zeta)^2) - c zeta``."""
+    z = DAMPING_MODE_FACTOR * max(0.0, float(zeta))
+    return (1.0 + z * z) ** 0.5 - z
 
 
 class StabilityWarning(UserWarning):
@@ -28,12 +44,18 @@ class StabilityWarning(UserWarning):
 class TimeStepLimit:
     """The stability limit and where it comes from."""
 
-    dt_crit: float  #: [s]
+    dt_crit: float  #: PHYSICS.md section 4 limit of the binding filament kind [s]
     mode: str  #: binding mode: axial, shear, bending, torsion or contact (K_U)
     filament_kind: int  #: index into `Model.specs` of the filament kind that binds
+    damping_ratio: float = 0.0  #: joint damping ratio zeta of that kind
+    dt_max: float = 0.0  #: largest stable step with that damping, ``dt_crit * damping_factor`` [s]
 
     def describe(self) -> str:
-        return f"dt_crit = {self.dt_crit:.4g} s, set by the {self.mode} mode"
+        text = f"dt_crit = {self.dt_crit:.4g} s, set by the {self.mode} mode"
+        if self.damping_ratio > 0:
+            text += (f"; with joint damping zeta = {self.damping_ratio:g} the stable limit is "
+                     f"{self.dt_max:.4g} s")
+        return text
 
 
 def critical_time_step(model, *, contact_unloading_stiffness: float | None = None) -> TimeStepLimit:
@@ -44,8 +66,10 @@ def critical_time_step(model, *, contact_unloading_stiffness: float | None = Non
             E=spec.material.E, nu=spec.material.nu, density=spec.material.rho, length=spec.length,
             diameter=spec.diameter, element_count=spec.element_count,
             contact_unloading_stiffness=contact_unloading_stiffness)
-        if best is None or dt < best.dt_crit:
-            best = TimeStepLimit(dt_crit=dt, mode=mode, filament_kind=kind)
+        dt_max = dt * damping_factor(spec.damping_ratio)
+        if best is None or dt_max < best.dt_max:
+            best = TimeStepLimit(dt_crit=dt, mode=mode, filament_kind=kind,
+                                 damping_ratio=spec.damping_ratio, dt_max=dt_max)
     if best is None:
         raise ValueError("critical_time_step: the model has no filaments")
     return best
@@ -74,12 +98,13 @@ def resolve_time_step(model, *, time_step: float | None = None, safety_factor: f
 
 
 def check_time_step(dt: float, lim: TimeStepLimit, *, where: str = "time_step") -> None:
-    """Raise `UnstableTimeStepError` if ``dt > dt_crit``; warn if ``dt > 0.5 dt_crit``."""
+    """Raise `UnstableTimeStepError` if ``dt > dt_max`` (= dt_crit without damping); warn if
+    ``dt > 0.5 dt_crit``."""
     factor = dt / lim.dt_crit
-    if factor > 1.0:
+    if dt > lim.dt_max:
         raise UnstableTimeStepError(
-            f"{where} = {dt:.4g} s is above the stability limit {lim.describe()} (safety factor "
-            f"{factor:.3g} > 1); use at most {lim.dt_crit:.4g} s, typically 0.2 * dt_crit")
+            f"{where} = {dt:.4g} s is above the stability limit: {lim.describe()} (safety factor "
+            f"{factor:.3g}); use at most {lim.dt_max:.4g} s, typically 0.2 * dt_crit")
     if factor > MAX_QUIET_SAFETY_FACTOR:
         warnings.warn(f"{where} = {dt:.4g} s is {factor:.2f} x dt_crit ({lim.describe()}); "
                       f"safety factors above {MAX_QUIET_SAFETY_FACTOR} may lose accuracy or "

@@ -33,7 +33,7 @@ def test_zero_damping_energy_drift_below_half_percent_over_100_periods():
     fil.state.bend_filament(fil.model, 0, np.arctan(0.02 * 1.5 * s * (2 * L - s) / L**2), axis=(0, 0, 1))
     f1 = fil.reference.first_frequency()
     per = 1.0 / (f1 * fil.solver.dt)
-    chunk = 32
+    chunk = 128
     energies, times = [], []
     total = int(100 * per)
     done = 0
