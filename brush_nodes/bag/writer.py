@@ -19,6 +19,7 @@ from __future__ import annotations
 import io
 import os
 import re
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +38,35 @@ _NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 _RECORD_OVERHEAD = 31  # bytes of an MCAP Message record besides its data
 
 
+class _ZstdLevel:
+    """Stands in for the ``zstandard`` module inside ``mcap.writer`` so that each bag writer
+    chooses its zstd level: mcap 1.6 compresses chunks with ``zstandard.compress(data)`` (level
+    3) and has no option for it. The level is thread-local, set only around this module's
+    flushes; any other use of mcap in the process keeps level 3."""
+
+    def __init__(self, module: Any) -> None:
+        self._module = module
+        self.local = threading.local()
+
+    def compress(self, data: bytes, level: int | None = None) -> bytes:
+        lvl = level if level is not None else getattr(self.local, "level", 3)
+        return self._module.ZstdCompressor(level=lvl).compress(data)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._module, name)
+
+
+def _zstd_proxy() -> _ZstdLevel | None:
+    import mcap.writer as mw
+
+    z = getattr(mw, "zstandard", None)
+    if z is None:
+        return None
+    if not isinstance(z, _ZstdLevel):
+        z = mw.zstandard = _ZstdLevel(z)
+    return z
+
+
 class BagWriteError(RuntimeError):
     """Writing failed (e.g. disk full); the file is readable up to the last complete chunk."""
 
@@ -46,6 +76,9 @@ class WriterOptions:
     """How files are written.
 
     compression: chunk compression, ``zstd`` (default), ``lz4`` or ``none``.
+    zstd_level: 1 (fastest, default; rosbag2's ``zstd_fast``) to 19. Noisy float
+        data (LLTS profiles) compresses at ~80 MB/s per core at level 1 and half
+        that at level 3 on the benchmark machine.
     chunk_size: uncompressed bytes after which a chunk is closed [B].
     max_chunk_interval: age after which an open chunk is closed [s] (bounds what a
         hard kill loses).
@@ -54,6 +87,7 @@ class WriterOptions:
     """
 
     compression: Literal["zstd", "lz4", "none"] = "zstd"
+    zstd_level: int = 1
     chunk_size: int = 1024 * 1024
     max_chunk_interval: float = 0.5
     split_size: int | None = None
@@ -62,6 +96,8 @@ class WriterOptions:
     def __post_init__(self) -> None:
         if self.compression not in ("zstd", "lz4", "none"):
             raise UserError(f"compression {self.compression!r}: expected zstd, lz4 or none")
+        if not 1 <= self.zstd_level <= 19:
+            raise UserError(f"zstd_level {self.zstd_level}: expected 1..19")
         if self.chunk_size < 1024:
             raise UserError(f"chunk_size {self.chunk_size} B: expected >= 1024 B")
         if not self.max_chunk_interval > 0:
@@ -110,6 +146,7 @@ class BagWriter:
                 old.unlink(missing_ok=True)
         self.path.mkdir(parents=True, exist_ok=True)
         self._opener = opener or (lambda p: open(p, "wb"))
+        self._zstd = _zstd_proxy() if self.options.compression == "zstd" else None
         self._custom = custom_data
         self._topics: dict[str, TopicHandle] = {}
         self._files: list[FileRecord] = []
@@ -201,12 +238,23 @@ class BagWriter:
         """Close the open chunk (if it has messages) and hand the bytes to the OS."""
         if self._chunk_bytes == 0:
             return
-        self._guard(self._writer.flush)  # finishes the chunk, writes it, flushes the file
+        self._flush_writer()  # finishes the chunk, writes it, flushes the file
         self._good_offset = self._tell()
         self._chunk_bytes = 0
         self._chunk_started = time.monotonic()
         for h in self._topics.values():
             h.chunk_count = 0
+
+    def _flush_writer(self, fn: Callable[[], Any] | None = None) -> None:
+        """Run mcap's flush (or ``fn``) with this writer's zstd level in force."""
+        z = self._zstd
+        if z is not None:
+            z.local.level = self.options.zstd_level
+        try:
+            self._guard(fn or self._writer.flush)
+        finally:
+            if z is not None:
+                z.local.level = 3
 
     def flush_if_due(self) -> None:
         """Close the open chunk if it is older than ``max_chunk_interval`` (call when idle)."""
@@ -223,7 +271,7 @@ class BagWriter:
         meta = self._metadata()
         self._guard(lambda: self._writer.add_metadata(
             "rosbag2", {"serialized_metadata": dump_serialized_metadata(meta)}))
-        self._guard(self._writer.finish)
+        self._flush_writer(self._writer.finish)
         self._guard(self._fh.flush)
         self._finished_bytes += self._tell()
         self._good_offset = 0

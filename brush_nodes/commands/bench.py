@@ -38,6 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--profile-rate", type=float, default=1000.0, help="[Hz] (1000)")
     r.add_argument("--profile-points", type=int, default=3200, help="points per profile (3200)")
     r.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
+    r.add_argument("--zstd-level", type=int, default=1, help="zstd level of the recorder (1)")
     r.add_argument("--keep", type=Path, help="keep the bag at this path (default: deleted)")
     r.add_argument("--no-results", action="store_true",
                    help="do not append to docs/benchmarks.md")
@@ -57,7 +58,7 @@ def _make_messages(kind: str, args: dict) -> list:
     rng = np.random.default_rng(1)
     if kind == "wrench":
         return [wrench_to_msg(rng.normal(size=3) * 10, rng.normal(size=3), frame_id=DYNAMOMETER_FRAME)
-                for _ in range(64)]
+                for _ in range(4096)]
     if kind == "contact_map":
         w, h = args["map_w"], args["map_h"]
         y, x = np.mgrid[0:h, 0:w]
@@ -70,7 +71,9 @@ def _make_messages(kind: str, args: dict) -> list:
     n = args["points"]
     u = np.linspace(-0.04, 0.04, n)
     out = []
-    for k in range(16):  # a line profile of a brush body with clamp holes and sensor noise
+    # 128 different profiles (5 MB): no repeats within a 1 MiB chunk, so compression
+    # sees what a real scan offers (zstd would otherwise find the repeats)
+    for k in range(128):  # a line profile of a brush body with sensor noise
         z = 0.002 * np.cos(u * 400 + k) + rng.normal(0, 5e-6, n)
         out.append(arrays_to_pointcloud({"x": u, "y": np.full(n, k * 1e-4), "z": z},
                                         frame_id="llts"))
@@ -106,6 +109,8 @@ def publisher_main(argv: list[str] | None = None) -> int:
         due = min(int(now * rate) + 1, int(duration * rate))
         while count < due:
             i = count % len(msgs)
+            stamp = time.time_ns()
+            msgs[i].header.stamp.sec, msgs[i].header.stamp.nanosec = divmod(stamp, 10**9)
             pub.publish(msgs[i])
             nbytes += sizes[i]
             count += 1
@@ -134,7 +139,8 @@ def run_record(args: argparse.Namespace) -> int:
     stats_json = work / "stats.json"
     load_before = os.getloadavg()
     rec_cmd = [sys.executable, "-m", "brush_nodes.cli", "record", *STREAMS, "--namespace", ns,
-               "-o", str(bag), "--compression", args.compression, "--stats-json", str(stats_json),
+               "-o", str(bag), "--compression", args.compression, "--zstd-level",
+               str(args.zstd_level), "--stats-json", str(stats_json),
                "--overwrite"]
     rec = subprocess.Popen(rec_cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     rates = {"wrench": args.wrench_rate, "contact_map": args.map_rate,
@@ -194,8 +200,9 @@ def run_record(args: argparse.Namespace) -> int:
                  tot["offered"] - tot["written"] - tot["dropped"], offered_mb / elapsed])
     table = markdown_table(["topic", "offered", "received", "written",
                             "dropped (queue/lost/gaps)", "unaccounted", "offered MB/s"], rows)
+    comp = args.compression + (f" level {args.zstd_level}" if args.compression == "zstd" else "")
     body = (f"{table}\n\nRecorder CPU: {cpu_pct:.0f} % of one core (process time over the "
-            f"publishing time, includes start-up). Bag: {bag_mb:.1f} MB ({args.compression} "
+            f"publishing time, includes start-up). Bag: {bag_mb:.1f} MB ({comp} "
             f"chunks) = {bag_mb / elapsed:.1f} MB/s written for {offered_mb / elapsed:.1f} MB/s "
             f"offered. Load average before the run: {load_before[0]:.1f} (shared machine). "
             f"QoS: {qos_note}. "

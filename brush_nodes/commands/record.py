@@ -31,6 +31,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     p.add_argument("--namespace", default="/brush_cell", help="namespace of contract keys")
     p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
+    p.add_argument("--zstd-level", type=int, default=1,
+                   help="zstd level 1 (fastest, default) .. 19 (smallest)")
     p.add_argument("--chunk-size", default="1M", help="chunk size, e.g. 768k, 1M (default 1M)")
     p.add_argument("--max-chunk-interval", type=float, default=0.5,
                    help="close a chunk after this many seconds [s] (default 0.5)")
@@ -53,7 +55,8 @@ def run(args: argparse.Namespace) -> int:
     from brush_nodes.recorder import Recorder, RecorderConfig
 
     output = args.output or Path(_dt.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S"))
-    writer = WriterOptions(compression=args.compression, chunk_size=parse_size(args.chunk_size),
+    writer = WriterOptions(compression=args.compression, zstd_level=args.zstd_level,
+                           chunk_size=parse_size(args.chunk_size),
                            max_chunk_interval=args.max_chunk_interval,
                            split_size=parse_size(args.split_size) if args.split_size else None,
                            split_duration=args.split_duration)

@@ -262,3 +262,24 @@ def test_every_contract_type_reads_back_with_its_schema(tmp_path):
     assert sum(res.read.values()) == len(TOPICS)
     # rclpy (rmw_fastrtps) serializes an empty JointState to 44 B; rosbags reads 36 and allows 3 more
     assert res.padded == {topic_name("llts_joint_state"): 1}
+
+
+def test_zstd_level(tmp_path):
+    import mcap.writer as mw
+
+    from brush_nodes.bag.reader import BagReader
+
+    sizes = {}
+    for level in (1, 19):
+        bag = tmp_path / f"z{level}"
+        msgs = write_sample_bag(bag, zstd_level=level)
+        sizes[level] = (bag / f"z{level}_0.mcap").stat().st_size
+        got = [m.log_time for m in BagReader(bag).messages()]
+        assert got == [m[3] for m in msgs]
+    assert sizes[19] < sizes[1]
+    assert getattr(mw.zstandard.local, "level", 3) == 3  # other mcap users keep level 3
+    from brush_nodes.bag.writer import WriterOptions
+    from brush_sim.errors import UserError
+
+    with pytest.raises(UserError, match="zstd_level"):
+        WriterOptions(zstd_level=0)
