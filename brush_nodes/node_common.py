@@ -13,7 +13,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from brush_msgs_py.contract import NAMESPACE, TOPICS, message_class, qos_profile
+from brush_msgs_py.contract import (NAMESPACE, TOPICS, message_class, qos_profile,
+                                    qos_profile_for_class)
 
 __all__ = ["node_kwargs", "make_publisher", "make_subscription", "RejectLog", "diagnostic_status",
            "run_node", "sim_seconds"]
@@ -32,15 +33,21 @@ def node_kwargs(*, context: Any = None, namespace: str | None = None,
     return kw
 
 
-def make_publisher(node: Any, key: str, **kwargs: Any) -> Any:
-    """A publisher for contract topic ``key`` (type, relative name and QoS from the contract)."""
-    return node.create_publisher(message_class(key), TOPICS[key].name, qos_profile(key), **kwargs)
+def _qos(key: str, depth: int | None) -> Any:
+    return qos_profile(key) if depth is None else qos_profile_for_class(TOPICS[key].qos, depth=depth)
 
 
-def make_subscription(node: Any, key: str, callback: Callable, **kwargs: Any) -> Any:
-    """A subscription to contract topic ``key``."""
+def make_publisher(node: Any, key: str, *, depth: int | None = None, **kwargs: Any) -> Any:
+    """A publisher for contract topic ``key`` (type, relative name and QoS class from the
+    contract; ``depth`` deepens the history for bursts)."""
+    return node.create_publisher(message_class(key), TOPICS[key].name, _qos(key, depth), **kwargs)
+
+
+def make_subscription(node: Any, key: str, callback: Callable, *, depth: int | None = None,
+                      **kwargs: Any) -> Any:
+    """A subscription to contract topic ``key`` (``depth`` deepens the local queue)."""
     return node.create_subscription(message_class(key), TOPICS[key].name, callback,
-                                    qos_profile(key), **kwargs)
+                                    _qos(key, depth), **kwargs)
 
 
 def sim_seconds(stamp: Any) -> float:

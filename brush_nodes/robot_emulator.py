@@ -47,6 +47,8 @@ SPECS = (
               description="period of the spindle speed command in sim time"),
     ParamSpec(name="wall_rate", default=100.0, low=1.0, high=1.0e4, unit="Hz",
               description="wall timer rate when use_sim_time is false"),
+    ParamSpec(name="wait_for_subscriber", default=True,
+              description="hold the program until the command topic has a subscriber"),
     ParamSpec(name="max_burst", default=20000, low=1, high=10_000_000,
               description="most commands published per tick (a clock jump cannot flood)"),
 )
@@ -69,8 +71,11 @@ class RobotEmulator(Node):
         self.scene = load_scene(p.scene, overrides=list(p.overrides))
         self.program = program_from_scene(self.scene,
                                           program=None if p.program == "scene" else p.program)
-        self.pose_pub = make_publisher(self, "workpiece_pose")
-        self.twist_pub = make_publisher(self, "workpiece_twist")
+        # Commands go out in bursts of up to rate * lookahead per tick: a history that holds a
+        # burst (the contract's reliable QoS with a deeper queue), so none is overwritten.
+        depth = max(10, int(p.rate * max(p.lookahead, 1.0 / p.wall_rate)) * 4)
+        self.pose_pub = make_publisher(self, "workpiece_pose", depth=depth)
+        self.twist_pub = make_publisher(self, "workpiece_twist", depth=depth)
         self.spindle_pub = make_publisher(self, "spindle_speed_cmd")
         self._k = 0  # next command index (stamp = start_time + k / rate)
         self._next_spindle = -math.inf
@@ -97,6 +102,9 @@ class RobotEmulator(Node):
     def tick(self, now: float) -> int:
         """Publish the commands due up to ``now + lookahead`` [s]; returns how many."""
         p = self.params
+        pub = self.twist_pub if p.command == "twist" else self.pose_pub
+        if p.wait_for_subscriber and pub.get_subscription_count() == 0:
+            return 0  # nobody listens yet: keep the program at its start
         horizon = now + p.lookahead
         n = 0
         while n < p.max_burst:

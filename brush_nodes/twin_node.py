@@ -156,8 +156,9 @@ class TwinNode(Node):
         self.preview_pub = pub("contact_map_preview")
         self.freq_pub, self.freq_info_pub = pub("contact_frequency"), pub("contact_frequency_info")
         self.markers_pub = pub("filaments")
-        make_subscription(self, "workpiece_pose", self._on_pose)
-        make_subscription(self, "workpiece_twist", self._on_twist)
+        # deep local queues: commands arrive in bursts (a robot streaming ahead of sim time)
+        make_subscription(self, "workpiece_pose", self._on_pose, depth=10000)
+        make_subscription(self, "workpiece_twist", self._on_twist, depth=10000)
         make_subscription(self, "spindle_speed_cmd", self._on_spindle)
         make_subscription(self, "clamps", self._on_clamps)
 

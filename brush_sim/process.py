@@ -528,6 +528,8 @@ class TargetFollower:
         if self._mode != "pose":
             self._poses.clear()
             self._mode = "pose"
+            if stamp > self._t:  # ramp from where the workpiece is now to the first command
+                self._poses.append((self._t, self._p.copy()))
         if self._poses and stamp == self._poses[-1][0]:
             self._poses.pop()
         self._poses.append((float(stamp), p))
@@ -571,8 +573,8 @@ class TargetFollower:
         poses = self._poses
         if not poses:
             return self._p.copy(), np.zeros(3)
-        if len(poses) == 1 or t <= poses[0][0]:
-            return (poses[0][1].copy() if t <= poses[0][0] else poses[-1][1].copy()), np.zeros(3)
+        if len(poses) == 1 or t < poses[0][0]:
+            return (poses[0][1].copy() if t < poses[0][0] else poses[-1][1].copy()), np.zeros(3)
         t_last, p_last = poses[-1]
         if t >= t_last:
             t_prev, p_prev = poses[-2]

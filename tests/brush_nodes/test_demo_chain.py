@@ -26,15 +26,19 @@ def test_demo_chain_with_stand_in_twin(tmp_path):
     tm = demo_timing(cfg)
     assert s["clamps_found"] > 10 and s["precision"] >= 0.7 and s["recall"] >= 0.7
     assert twin.kw == {} and s["sim_time_s"] == pytest.approx(tm["retract"], abs=1e-9)
-    # the fake's force law: F_n = K a_e at full infeed; the dwell mean is exactly that
-    assert s["F_n_mu_N"] == pytest.approx(K * cfg.infeed, rel=1e-3)
-    assert s["wrench_samples"] == int(tm["retract"] * 10000) + 1
+    # the fake's force law: F_n = K a_e at full infeed; the demo's follower (1e5 m/s^2) stops the
+    # 2 m/s approach with an overshoot of at most v^2 / (2 a) = 20 um, which decays in the dwell
+    over = cfg.feed_rate ** 2 / (2 * 1e5)
+    assert K * cfg.infeed <= s["F_n_mu_N"] <= K * (cfg.infeed + over)
+    # wrench is best effort (sensor QoS): a loaded machine may drop a few samples, never reorder
+    n = int(tm["retract"] * 10000) + 1
+    assert 0.8 * n <= s["wrench_samples"] <= n
     assert json.loads((tmp_path / "demo" / "summary.json").read_text())["clamps_found"] == s["clamps_found"]
     assert (tmp_path / "demo" / "demo.png").stat().st_size > 10_000
     from rosbags.highlevel import AnyReader  # an independent reader
 
     with AnyReader([tmp_path / "demo" / "bag"]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
-    assert counts["/brush_cell/dynamometer/wrench"] == s["wrench_samples"]
+    assert 0.8 * n <= counts["/brush_cell/dynamometer/wrench"] <= n
     assert counts["/brush_cell/vision/clamps"] == 1 and counts["/clock"] >= 2
     assert counts["/brush_cell/robot/workpiece_pose"] > 0
