@@ -185,3 +185,35 @@ def test_clamps_rebuild_the_tool(rclpy_context):
         assert spin_until(rig.ex, lambda: rig.node.twin.rebuilt == [12], 20.0)
     finally:
         rig.close()
+
+
+def test_twist_commands_and_their_bad_values(rclpy_context):
+    from geometry_msgs.msg import TwistStamped
+
+    from brush_msgs_py.stamps import to_stamp
+
+    rig = Rig(rclpy_context, input="twist", chunk=0.001, sync_commands=True, sync_timeout=60.0,
+              max_velocity=1.0, max_acceleration=1e4)
+    node = rig.node
+
+    def twist(stamp, vy):
+        m = TwistStamped()
+        m.header.stamp = to_stamp(float(stamp))
+        m.header.frame_id = "brush_tool"
+        m.twist.linear.y = vy
+        rig.pubs["workpiece_twist"].publish(m)
+
+    try:
+        twist(0.0, float("inf"))  # not finite
+        twist(0.0, 5.0)           # above max_velocity
+        assert spin_until(rig.ex, lambda: node.rejects.counts.get("robot/workpiece_twist", 0) >= 2, 10.0)
+        assert "max_velocity" in node.rejects.last["robot/workpiece_twist"]
+        twist(0.0, 0.5)
+        twist(0.004, 0.5)  # keeps the twist fresh (twist_timeout 0.1 s) and lets the twin run to 4 ms
+        assert spin_until(rig.ex, lambda: node.twin.sim_time >= 0.004 - 1e-12, 20.0)
+        s = node.follower.state
+        # 0.5 m/s reached after 50 us at 1e4 m/s^2: y = 0.5 * 4 ms - 0.5 * 50 us * 0.5 m/s
+        assert s.velocity[1] == pytest.approx(0.5, rel=1e-9) and s.mode == "twist"
+        assert s.position[1] - (-(R_TIP + GAP)) == pytest.approx(0.5 * 0.004 - 0.5 * 5e-5 * 0.5, abs=1e-8)
+    finally:
+        rig.close()
