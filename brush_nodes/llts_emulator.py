@@ -152,8 +152,9 @@ class LltsEmulator(Node):
         """Publish profile ``i`` stamped ``t0 + i / line_rate``."""
         t0 = self._t0 if self._t0 is not None else self._now()
         z = np.asarray(self.scan.height[i], dtype=np.float32)
-        msg = arrays_to_pointcloud({"x": self.x, "y": self.zeros, "z": z},
-                                   stamp=to_stamp(t0 + i / self.line_rate),
+        # integer nanoseconds: float seconds near 1.8e9 s resolve only ~0.2 us
+        ns = int(round(t0 * 1e9)) + int(round(i * 1e9 / self.line_rate))
+        msg = arrays_to_pointcloud({"x": self.x, "y": self.zeros, "z": z}, stamp=to_stamp(ns),
                                    frame_id=self.params.frame_id)
         self.pub.publish(msg)
         self._row = i + 1

@@ -1,0 +1,56 @@
+"""LLTS emulator: every row of a scan file becomes one PointCloud2 profile, as a driver sends it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.brush_nodes._ros_helpers import Collector, spin_until
+
+pytestmark = pytest.mark.ros
+
+
+def test_profiles_match_the_scan_rows(rclpy_context, tmp_path):
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    import rclpy
+    from brush_msgs_py.pointcloud import pointcloud_to_arrays
+    from brush_nodes.llts_emulator import LltsEmulator
+    from brush_sim.vision.io import Scan, save_scan
+
+    rng = np.random.default_rng(0)
+    h = rng.normal(0, 1e-5, (30, 17)).astype(np.float32)
+    h[3, 5] = np.nan  # a dropout
+    dy, dx = 1e-5, 5e-6
+    path = save_scan(tmp_path / "scan.npz", Scan(height=h, pitch=(dy, dx), body_radius=0.05))
+    omega = 2 * 2 * math.pi / 60  # 2 rpm -> line rate R omega / dy = 1047 Hz
+    llts = LltsEmulator(context=rclpy_context, parameter_overrides=[
+        Parameter("scan", value=str(path)), Parameter("rotation_speed", value=omega),
+        Parameter("rows_per_tick", value=5), Parameter("start_delay", value=0.2)])
+    assert llts.line_rate == pytest.approx(0.05 * omega / dy)
+    probe = rclpy.create_node("probe", context=rclpy_context, namespace="/brush_cell")
+    got = Collector(probe, "llts_profile", depth=1000)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(llts)
+    ex.add_node(probe)
+    try:
+        assert spin_until(ex, lambda: llts.finished and len(got.msgs) >= 30, 20.0), len(got.msgs)
+        assert len(got.msgs) == 30
+        from brush_msgs_py.stamps import stamp_to_ns
+
+        ns = np.array([stamp_to_ns(m.header.stamp) for m in got.msgs], dtype=np.int64)
+        np.testing.assert_allclose(np.diff(ns), 1e9 / llts.line_rate, atol=1.0)  # ns
+        for i, m in enumerate(got.msgs):
+            f = pointcloud_to_arrays(m)
+            assert m.height == 1 and m.width == 17 and m.header.frame_id == "llts"
+            np.testing.assert_array_equal(f["z"], h[i])  # NaN where the sensor saw nothing
+            np.testing.assert_allclose(f["x"], np.arange(17) * dx, rtol=1e-6)
+            assert not np.any(f["y"])
+        assert not got.msgs[3].is_dense and got.msgs[4].is_dense
+    finally:
+        ex.shutdown()
+        llts.destroy_node()
+        probe.destroy_node()
