@@ -127,6 +127,10 @@ def initial_overlaps(layout, tool, *, surface_y: float | None = None, state=None
     if surface_y is not None and state is not None:
         a, b = element_segments(state, model)
         r = model.host["element_radius"]
+        h = model.host["element_half_length"]
+        tip = model.tip_elements
+        axis = (b - a) / (2 * h[:, None])
+        b[tip] -= axis[tip] * np.minimum(r[tip], h[tip])[:, None]  # tip caps end at the filament end
         depth = np.maximum(surface_y - (np.minimum(a[:, 1], b[:, 1]) - r), 0.0)
         rep["workpiece_elements"] = int((depth > 0).sum())
         rep["workpiece_max_depth"] = float(depth.max()) if len(depth) else 0.0

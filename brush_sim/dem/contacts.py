@@ -173,6 +173,7 @@ class FilamentContacts:
         self.partner = wp.full((n, settings.slots), -1, dtype=wp.int32, device=self.device)
         self.delta0 = wp.zeros((n, settings.slots), dtype=float, device=self.device)
         self.xi = wp.zeros((n, settings.slots) if settings.friction else (1, 1), dtype=wp.vec3, device=self.device)
+        self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=self.device)
         self.launched: dict[str, int] = {}
 
     def _count(self, name):
@@ -199,7 +200,7 @@ class FilamentContacts:
         self._count("neighbor_rebuild_branch")
         wp.launch(kc.element_contact_kernel, dim=model.element_count,
                   inputs=[state.x, state.q, state.v, state.w, model.element_radius, model.element_half_length,
-                          model.element_mass, self.nbr, self.nbr_count, self.params, float(dt),
+                          model.element_mass, self.is_tip, self.nbr, self.nbr_count, self.params, float(dt),
                           self.partner, self.delta0, self.xi, self.workpiece.pose, self.sensors.arrays],
                   outputs=[state.f, state.t], device=self.device)
         self._count("element_contact")

@@ -331,8 +331,12 @@ def workpiece_contact_kernel(
     ax = element_axis(q[i])
     h = half_length[i]
     r = radius[i]
+    is_tip = element_is_tip[i] != 0
+    h_tip = h
+    if is_tip:
+        h_tip = h - wp.min(r, h)  # the tip cap ends at the filament end, not r beyond it
     a = wp.transform_point(Xi, x[i] - ax * h)
-    b = wp.transform_point(Xi, x[i] + ax * h)
+    b = wp.transform_point(Xi, x[i] + ax * h_tip)
     hit = False
     delta = float(0.0)
     n_l = wp.vec3(0.0, 1.0, 0.0)
@@ -341,7 +345,6 @@ def workpiece_contact_kernel(
         hit, delta, n_l, c_l = plane_contact(a, b, r, par.geometry, geom)
     else:
         hit, delta, n_l, c_l = mesh_contact(a, b, r, par.geometry, geom)
-    is_tip = element_is_tip[i] != 0
     if not hit:
         h_active[i] = 0
         if sens.tip_on != 0 and is_tip:
@@ -504,6 +507,14 @@ def project_radially(c: wp.vec3, X: wp.transform):
     return True, wp.vec2(pl[0], pl[2])
 
 
+@wp.func
+def tip_half_length(h: float, r: float, is_tip: wp.int32) -> float:
+    """Distal half length of the contact segment: a tip element's cap ends at the filament end."""
+    if is_tip != 0:
+        return h - wp.min(r, h)
+    return h
+
+
 @wp.kernel
 def element_contact_kernel(
     x: wp.array(dtype=wp.vec3),
@@ -513,6 +524,7 @@ def element_contact_kernel(
     radius: wp.array(dtype=float),
     half_length: wp.array(dtype=float),
     mass: wp.array(dtype=float),
+    element_is_tip: wp.array(dtype=wp.int32),
     nbr: wp.array(dtype=wp.int32, ndim=2),
     nbr_count: wp.array(dtype=wp.int32),
     par: ContactParams,
@@ -533,17 +545,17 @@ def element_contact_kernel(
     """
     i = wp.tid()
     slots = s_partner.shape[1]
-    ax_i = element_axis(q[i]) * half_length[i]
-    a_i = x[i] - ax_i
-    b_i = x[i] + ax_i
     r_i = radius[i] * par.radius_scale
+    ax_i = element_axis(q[i])
+    a_i = x[i] - ax_i * half_length[i]
+    b_i = x[i] + ax_i * tip_half_length(half_length[i], r_i, element_is_tip[i])
     m_i = mass[i]
     touched = int(0)
     for k in range(nbr_count[i]):
         j = nbr[i, k]
-        ax_j = element_axis(q[j]) * half_length[j]
-        a_j = x[j] - ax_j
-        b_j = x[j] + ax_j
+        ax_j = element_axis(q[j])
+        a_j = x[j] - ax_j * half_length[j]
+        b_j = x[j] + ax_j * tip_half_length(half_length[j], radius[j] * par.radius_scale, element_is_tip[j])
         p_i = b_i
         p_j = b_j
         if par.geometry == GEOM_CAPSULE:

@@ -285,7 +285,7 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
             done += n
             if bar is not None:
                 wall = _time.perf_counter() - wall0
-                bar.update(n * sim.dt)
+                bar.update(min(n * sim.dt, bar.total - bar.n))
                 bar.set_postfix_str(f"RTF {n * sim.dt / max(wall, 1e-9):.2e}")
         t_now += steps_total * sim.dt
     if bar is not None:

@@ -43,7 +43,8 @@ class Bodies:
             element_mass=wp.array(np.full(n, mass, np.float32), dtype=float, device=dev),
             element_filament=wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=dev),
             element_index=wp.zeros(n, dtype=wp.int32, device=dev),
-            filament_element_count=wp.array(np.ones(n, np.int32), dtype=wp.int32, device=dev),
+            # two elements per 'filament' so that no body is a tip element (tips end their cap at l_f)
+            filament_element_count=wp.array(np.full(n, 2, np.int32), dtype=wp.int32, device=dev),
         )
         q = np.array([quat_from_z(d) for d in np.asarray(directions, float).reshape(-1, 3)])
         self.state = SimpleNamespace(
