@@ -15,8 +15,9 @@ axial position [m] in ``[0, width]``. :func:`generate` makes one for a model:
 - ``measured``: read from a CSV of the vision pipeline (``u_m,v_m,radius_m,metric``).
 
 Every model is reproducible from ``seed`` and returns exactly ``count`` points
-(``measured``: the file's points). Parameters of each model are listed in
-:data:`MODEL_PARAMS` and documented in ``docs/patterns.md``.
+ordered by ``u`` (``measured``: the file's points in the file's order).
+Parameters of each model are listed in :data:`MODEL_PARAMS` and documented in
+``docs/patterns.md``.
 """
 
 from __future__ import annotations
@@ -104,6 +105,8 @@ def generate(model: str, *, count: int | None, circumference: float, width: floa
     uv = fn(count=count, c=float(circumference), w=float(width), rng=rng, **params)
     uv = np.ascontiguousarray(uv, dtype=np.float64).reshape(-1, 2)
     uv[:, 0] = wrap(uv[:, 0], float(circumference))
+    if model != "measured":  # neighbours get nearby indices: memory locality for the DEM's grids
+        uv = uv[np.argsort(uv[:, 0], kind="stable")]
     return uv
 
 

@@ -96,9 +96,16 @@ def test_hexagonal_noise_has_the_requested_spread():
     noise = 5e-5  # small against the pitch (~1 mm): no reflections at the edges, no hard core
     base = generate("hexagonal", count=400, circumference=C, width=W)
     uv = generate("hexagonal", count=400, circumference=C, width=W, seed=9, noise=noise)
-    du = uv[:, 0] - base[:, 0]
-    du -= C * np.round(du / C)
-    d = np.concatenate([du, uv[:, 1] - base[:, 1]])
+    # each point's own site: the nearest one (noise << pitch), found by brute force with the seam
+    du_all = uv[:, None, 0] - base[None, :, 0]
+    du_all -= C * np.round(du_all / C)
+    dv_all = uv[:, None, 1] - base[None, :, 1]
+    site = np.argmin(du_all**2 + dv_all**2, axis=1)
+    assert len(np.unique(site)) == 400
+    rows = np.arange(400)
+    du, dv = du_all[rows, site], dv_all[rows, site]
+    base = base[site]
+    d = np.concatenate([du, dv])
     inner = np.concatenate([np.ones(400, bool), (base[:, 1] > 4 * noise) & (base[:, 1] < W - 4 * noise)])
     # sample std of 800 Gaussian values: relative standard error 1/sqrt(2*800) = 2.5 %; allow 4 sigma
     assert np.std(d[inner]) == pytest.approx(noise, rel=0.10)
