@@ -46,12 +46,12 @@ class PreprocessConfig:
 
     pixels_per_diameter: float = 20.0
     min_samples_per_diameter: float = 5.0
-    garble_cell_rel: float = 3.0
-    blur_sigma_cells: float = 1.0
+    garble_cell_rel: float = 2.0
+    blur_sigma_cells: float = 0.5
     norm_low: float = -0.2e-3
     norm_high: float = 0.2e-3
     threshold_block_rel: float = 2.5
-    threshold_offset: float = 0.02
+    threshold_offset: float | None = 0.02
     min_contrast: float = 0.4
 
 
@@ -115,28 +115,46 @@ def trim_revolution(height: np.ndarray, dy: float, circumference: float | None, 
     return height[:n], True
 
 
+def _block_sums(blk: np.ndarray, ky: int, kx: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sums of finite values and their counts over ky x kx blocks of a chunk whose shape divides."""
+    valid = np.isfinite(blk)
+    filled = np.where(valid, blk, np.float32(0)).astype(np.float32, copy=False)
+    size = (blk.shape[1] // kx, blk.shape[0] // ky)
+    # INTER_AREA with integer factors is the exact block mean; x (ky*kx) makes it a sum
+    s = cv2.resize(filled, size, interpolation=cv2.INTER_AREA) * (ky * kx)
+    n = cv2.resize(valid.astype(np.float32), size, interpolation=cv2.INTER_AREA) * (ky * kx)
+    return s, n
+
+
 def _bin_sums(height: np.ndarray, ky: int, kx: int, chunk_rows: int = 4096) -> tuple[np.ndarray, np.ndarray]:
-    """Sum of finite samples and their count over ky x kx blocks, in row chunks (cache-sized)."""
+    """Sum of finite samples and their count over ky x kx blocks, in row chunks (cache-sized).
+
+    The last partial block row/column is summed over the samples it has.
+    """
     rows, cols = height.shape
     nb_r, nb_c = -(-rows // ky), -(-cols // kx)
-    sums = np.empty((nb_r, nb_c), np.float32)
-    counts = np.empty((nb_r, nb_c), np.float32)
+    sums = np.zeros((nb_r, nb_c), np.float32)
+    counts = np.zeros((nb_r, nb_c), np.float32)
     step = max(chunk_rows // ky, 1) * ky
-    for r0 in range(0, rows, step):
-        blk = height[r0:r0 + step]
-        valid = np.isfinite(blk)
-        filled = np.where(valid, blk, np.float32(0)).astype(np.float32, copy=False)
-        if blk.shape[0] % ky or cols % kx:  # pad the last partial blocks with no data
-            pr, pc = -blk.shape[0] % ky, -cols % kx
-            filled = np.pad(filled, ((0, pr), (0, pc)))
-            valid = np.pad(valid, ((0, pr), (0, pc)))
-        b0 = r0 // ky
-        nr = filled.shape[0] // ky
-        size = (filled.shape[1] // kx, nr)
-        # INTER_AREA with integer factors is the exact block mean; x (ky*kx) makes it a sum
-        sums[b0:b0 + nr] = cv2.resize(filled, size, interpolation=cv2.INTER_AREA) * (ky * kx)
-        counts[b0:b0 + nr] = cv2.resize(valid.view(np.uint8).astype(np.float32), size,
-                                        interpolation=cv2.INTER_AREA) * (ky * kx)
+    full_r, full_c = (rows // ky) * ky, (cols // kx) * kx
+    for r0 in range(0, full_r, step):
+        r1 = min(r0 + step, full_r)
+        b0, b1 = r0 // ky, r1 // ky
+        if full_c:
+            sums[b0:b1, : full_c // kx], counts[b0:b1, : full_c // kx] = _block_sums(
+                height[r0:r1, :full_c], ky, kx)
+        if full_c < cols:  # remaining columns: one partial block per block row
+            tail = height[r0:r1, full_c:].reshape(b1 - b0, ky, cols - full_c)
+            ok = np.isfinite(tail)
+            sums[b0:b1, -1] = np.where(ok, tail, 0).sum((1, 2))
+            counts[b0:b1, -1] = ok.sum((1, 2))
+    if full_r < rows:  # remaining rows: one partial block row
+        tail = height[full_r:]
+        ok = np.isfinite(tail)
+        vals = np.where(ok, tail, 0)
+        idx = np.arange(cols) // kx
+        sums[-1] = np.bincount(idx, vals.sum(0), nb_c)
+        counts[-1] = np.bincount(idx, ok.sum(0), nb_c)
     return sums, counts
 
 
@@ -227,7 +245,7 @@ def normalize(diff: np.ndarray, low: float, high: float) -> np.ndarray:
     return np.clip((diff - low) / (high - low), 0.0, 1.0).astype(np.float32)
 
 
-def adaptive_binarize(norm: np.ndarray, block_px: int, offset: float, *,
+def adaptive_binarize(norm: np.ndarray, block_px: int, offset: float | None, *,
                       min_contrast: float = 0.4, nodata: np.ndarray | None = None) -> np.ndarray:
     """Adaptive threshold (step 5): 255 = clamp, uint8 (rows, cols).
 
@@ -238,9 +256,12 @@ def adaptive_binarize(norm: np.ndarray, block_px: int, offset: float, *,
     noise.
     """
     block = max(3, int(block_px) | 1)
-    u8 = np.round(norm * 255).astype(np.uint8)
-    binary = cv2.adaptiveThreshold(u8, 255, cv2.ADAPTIVE_THRESH_GAUSSIAN_C, cv2.THRESH_BINARY,
-                                   block, offset * 255.0)
+    if offset is None:
+        binary = np.full(norm.shape, 255, np.uint8)
+    else:
+        u8 = np.round(norm * 255).astype(np.uint8)
+        binary = cv2.adaptiveThreshold(u8, 255, cv2.ADAPTIVE_THRESH_GAUSSIAN_C, cv2.THRESH_BINARY,
+                                       block, offset * 255.0)
     if min_contrast > 0:
         smooth = cv2.GaussianBlur(norm, (5, 5), 1.0)
         kernel = np.ones((block, block), np.uint8)

@@ -63,3 +63,17 @@ def test_working_pixel_rejects_pitch_too_coarse_for_the_clamps():
         working_pixel(1.1e-3, (0.5e-3, 5e-6), cfg)  # d_f spans 2.2 profiles
     with pytest.warns(UserWarning, match="coarser than the working pixel"):
         assert working_pixel(1.1e-3, (100e-6, 5e-6), cfg) == 100e-6
+
+
+def test_block_sums_with_partial_blocks_match_a_loop():
+    from brush_sim.vision.preprocess import _bin_sums
+
+    rng = np.random.default_rng(0)
+    h = rng.normal(size=(103, 47)).astype(np.float32)
+    h[rng.uniform(size=h.shape) < 0.1] = np.nan
+    s, n = _bin_sums(h, 5, 11, chunk_rows=20)  # several chunks, a partial last row and column
+    assert s.shape == (21, 5)
+    for i in range(21):
+        for j in range(5):
+            b = h[5 * i:5 * i + 5, 11 * j:11 * j + 11]
+            assert np.isclose(s[i, j], np.nansum(b), atol=1e-4) and n[i, j] == np.isfinite(b).sum()
