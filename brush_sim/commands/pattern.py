@@ -23,7 +23,9 @@ def register(sub) -> None:
     p = sub.add_parser("pattern", help="generate, compare or fit filament clamp patterns (CSV, statistics, plots)")
     psub = p.add_subparsers(dest="pattern_cmd", metavar="MODEL|compare|fit")
     for model in MODELS:
-        g = psub.add_parser(model, help=f"generate a {model} pattern for the scene's round brush")
+        what = ("load a measured clamp CSV (tool.pattern.file or --param file=...) onto" if model == "measured"
+                else f"generate a {model} pattern for")
+        g = psub.add_parser(model, help=f"{what} the scene's round brush")
         _scene_args(g)
         g.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                        help="model parameter [SI], e.g. --param min_distance=0.001 (repeatable; "
@@ -139,9 +141,18 @@ def run_generate(args) -> int:
     base_dir = Path(args.scene).parent if Path(args.scene).exists() else None  # relative tool.pattern.file
     uv = scene_pattern(tool, model=args.model, params=params, seed=args.seed, base_dir=base_dir)
     elapsed = time.perf_counter() - t0
-    write_pattern_csv(args.out, uv, radius=0.5 * tool.filament_diameter)
     shown = dict(tool.pattern.params)
     shown.update(params)
+    if args.model == "measured":  # keep the file's radii and metrics
+        from brush_sim.tool.clamps import resolve_file
+        from brush_sim.tool.patterns import read_pattern_csv
+
+        f = read_pattern_csv(resolve_file(str(shown.get("file") or tool.pattern.file), base_dir))
+        write_pattern_csv(args.out, uv, radius=f.radius, metric=f.metric)
+        if len(uv) != tool.filament_count:
+            print(f"note: the file has {len(uv)} clamps, the scene's tool.filament_count is {tool.filament_count}")
+    else:
+        write_pattern_csv(args.out, uv, radius=0.5 * tool.filament_diameter)
     print(f"{args.model} pattern: {len(uv)} clamps on a {c * 1e3:.2f} mm x {w * 1e3:.2f} mm mantle "
           f"(hub radius {tool.hub_radius * 1e3:.2f} mm), seed {tool.pattern.seed if args.seed is None else args.seed}, "
           f"params {shown or '{}'}, generated in {elapsed:.3f} s")

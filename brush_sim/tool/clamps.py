@@ -18,7 +18,7 @@ from brush_sim.errors import UserError
 from brush_sim.tool.layout import cup_brush_clamps, round_brush_clamps
 from brush_sim.tool.patterns import generate
 
-__all__ = ["mantle_size", "scene_pattern", "scene_clamps"]
+__all__ = ["mantle_size", "scene_pattern", "scene_clamps", "resolve_file"]
 
 
 def mantle_size(tool) -> tuple[float, float]:
@@ -26,7 +26,8 @@ def mantle_size(tool) -> tuple[float, float]:
     return 2.0 * math.pi * tool.hub_radius, float(tool.width)
 
 
-def _resolve(file: str, base_dir: str | Path | None) -> str:
+def resolve_file(file: str, base_dir: str | Path | None) -> str:
+    """``file`` looked up in ``base_dir`` first when relative (a scene's directory), else as given."""
     path = Path(file)
     if not path.is_absolute() and base_dir is not None and (Path(base_dir) / path).exists():
         return str(Path(base_dir) / path)
@@ -55,7 +56,7 @@ def scene_pattern(tool, *, model: str | None = None, params: dict | None = None,
         if not file:
             raise UserError("tool.pattern.file: the measured pattern needs a clamp CSV "
                             "(scene key tool.pattern.file or --param file=PATH)")
-        merged["file"] = _resolve(str(file), base_dir)
+        merged["file"] = resolve_file(str(file), base_dir)
         count = None
     else:
         count = tool.filament_count

@@ -93,3 +93,20 @@ def test_bench_patterns_runs_on_a_reduced_tool(tmp_path, capsys):
     assert f"| measured ({measured}) | 250 |" in text and "| hexagonal | noise = " in text
     for name in ("pattern_models.png", "pattern_fits.png"):
         assert (tmp_path / "img" / name).exists()
+
+
+def test_measured_keeps_radius_and_metric(tmp_path, capsys):
+    from brush_sim.tool import generate, write_pattern_csv
+
+    tool = load_scene("seed1_round_brush").tool
+    uv = generate("random", count=120, circumference=2 * math.pi * tool.hub_radius, width=tool.width,
+                  seed=2, min_distance=1e-3)
+    src = write_pattern_csv(tmp_path / "det.csv", uv, radius=np.linspace(4e-4, 6e-4, 120),
+                            metric=np.linspace(0.1, 0.9, 120))
+    out = tmp_path / "out.csv"
+    assert main(["pattern", "measured", "--param", f"file={src}", "--out", str(out)]) == 0
+    assert "the file has 120 clamps, the scene's tool.filament_count is 4094" in capsys.readouterr().out
+    a, b = read_pattern_csv(src), read_pattern_csv(out)
+    np.testing.assert_array_equal(a.uv, b.uv)
+    np.testing.assert_array_equal(a.radius, b.radius)
+    np.testing.assert_array_equal(a.metric, b.metric)
