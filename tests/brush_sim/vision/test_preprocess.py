@@ -76,4 +76,5 @@ def test_block_sums_with_partial_blocks_match_a_loop():
     for i in range(21):
         for j in range(5):
             b = h[5 * i:5 * i + 5, 11 * j:11 * j + 11]
-            assert np.isclose(s[i, j], np.nansum(b), atol=1e-4) and n[i, j] == np.isfinite(b).sum()
+            assert np.isclose(s[i, j], np.nansum(b), atol=1e-4)
+            assert np.isclose(n[i, j], np.isfinite(b).sum(), atol=1e-3)  # float32 mean x 55
