@@ -135,6 +135,10 @@ class Strip:
         """Mask of cells [x0, x0+hu] x [y0, y0+hv] lying inside one kept point's disk."""
         if len(self.pts) == 0 or len(x0) == 0:
             return np.zeros(len(x0), dtype=bool)
+        chunk = 65536  # bounds the (cells x neighbour cells) temporaries to a few tens of MB
+        if len(x0) > chunk:
+            return np.concatenate([self.covered(x0[k:k + chunk], y0[k:k + chunk], hu, hv)
+                                   for k in range(0, len(x0), chunk)])
         centre = np.column_stack([x0 + 0.5 * hu, y0 + 0.5 * hv])
         nb = self.neighbours(*self.cell_of(wrap_points(centre, self)))
         q = self.pts[np.maximum(nb, 0)]
