@@ -110,6 +110,11 @@ class Simulation:
         self.evaluators.append(self.sensors)
         for ev in self.evaluators:
             self.solver.add_force_evaluator(ev)
+        self.graph_note = "graphs as the solver decides"
+        if self.contact.inter_filament and wp.get_device(device).is_cuda and not wp.is_conditional_graph_supported():
+            # the neighbour rebuild is a conditional graph node (CUDA >= 12.4); without it step one by one
+            self.solver.use_graphs = False
+            self.graph_note = "CUDA graphs off: conditional graph nodes unsupported (needs CUDA 12.4+ driver)"
         self.steps = 0
         self.wall_time = 0.0
 
@@ -331,6 +336,7 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         "contact_stiffness_workpiece": sim.contact.k_workpiece,
         "contact_stiffness_filament": sim.contact.k_filament,
         "kernels_launched": sim.launched(),
+        "graphs": sim.graph_note if sim.solver.use_graphs else "off",
         "reduced": None if plan is None else {
             "sector_deg": float(sector_deg), "filaments": sim.model.filament_count,
             "of_full_tool": sim.layout.full_count,
