@@ -289,7 +289,7 @@ def _fit_space(model: str, count: int, area: float, width: float, rows0: int) ->
 
 
 def fit(model: str, target: np.ndarray, *, circumference: float, width: float, seed: int = 0,
-        grid: int = 9, refine: int = 2) -> FitResult:
+        grid: int = 9, refine: int = 2, max_points: int | None = 2000) -> FitResult:
     """Fit one model's free parameter so its NN-distance distribution matches ``target`` (N, 2) [m].
 
     The count is the target's. Free parameters: ``square`` rows; ``hexagonal``
@@ -297,6 +297,12 @@ def fit(model: str, target: np.ndarray, *, circumference: float, width: float, s
     grid of ``grid`` values over the parameter's range, refined ``refine``
     times around the best value (every candidate uses the same ``seed``, so
     the objective is a smooth function of the parameter, not of the noise).
+    With more than ``max_points`` target points (not for ``square``), the
+    candidates are generated on a periodic window ``u < circumference * f``
+    holding about ``max_points`` of them (same density and width) and compared
+    with the NN distances, taken in the whole target, of the target points in
+    that window: the statistics are local, and a window is several times
+    faster than the whole mantle.
     """
     from scipy.stats import wasserstein_distance
 
@@ -311,21 +317,26 @@ def fit(model: str, target: np.ndarray, *, circumference: float, width: float, s
         raise UserError("fit: the target pattern needs at least 2 points")
     nn_t = nn_distances(target, circumference=circumference)
     scale = float(nn_t.mean())
-    area = circumference * width
-    rows0 = max(1, int(round(width / math.sqrt(area / count))))
-    name, lo, hi = _fit_space(model, count, area, width, rows0)
+    c_fit, n_fit = circumference, count
+    if max_points is not None and count > max_points and model != "square":
+        c_fit = circumference * max_points / count
+        inside = target[:, 0] < c_fit
+        nn_t, n_fit = nn_t[inside], int(inside.sum())
+    area = c_fit * width
+    rows0 = max(1, int(round(width / math.sqrt(area / n_fit))))
+    name, lo, hi = _fit_space(model, n_fit, area, width, rows0)
     cache: dict[float, tuple[float, float]] = {}
 
     def objective(x: float) -> float:
         if x not in cache:
             value = int(round(x)) if name == "rows" else float(x)
             try:
-                uv = generate(model, count=count, circumference=circumference, width=width, seed=seed,
+                uv = generate(model, count=n_fit, circumference=c_fit, width=width, seed=seed,
                               **{name: value})
             except UserError:
                 cache[x] = (math.inf, math.nan)
             else:
-                nn = nn_distances(uv, circumference=circumference)
+                nn = nn_distances(uv, circumference=c_fit)
                 cache[x] = (wasserstein_distance(nn, nn_t) / scale, ks_distance(nn, nn_t))
         return cache[x][0]
 

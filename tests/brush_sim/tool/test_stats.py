@@ -110,6 +110,17 @@ def test_fit_recovers_known_parameters(model, name, value, rel):
     assert res.ks_nn < 0.15
 
 
+def test_fit_on_a_window_of_a_large_target():
+    # 1400 points, fitted on a window of ~400 of them: same answer as the whole within the scatter
+    c, w, n = 0.18, 0.012, 1400
+    target = generate("hexagonal", count=n, circumference=c, width=w, seed=5, noise=0.15e-3)
+    win = stats.fit("hexagonal", target, circumference=c, width=w, seed=7, max_points=400)
+    full = stats.fit("hexagonal", target, circumference=c, width=w, seed=7, max_points=None)
+    assert win.count == full.count == n
+    assert win.params["noise"] == pytest.approx(0.15e-3, rel=0.15)
+    assert win.params["noise"] == pytest.approx(full.params["noise"], rel=0.15)
+
+
 def test_fit_square_rows():
     target = generate("square", count=300, circumference=C, width=W, rows=6)
     res = stats.fit("square", target, circumference=C, width=W)
