@@ -30,7 +30,7 @@ from brush_msgs_py.qos_yaml import adapt_request_to_offers, profile_dict
 from brush_nodes.bag.writer import BagWriteError, BagWriter, WriterOptions
 from brush_sim.errors import UserError
 
-__all__ = ["RecorderConfig", "TopicStats", "Recorder"]
+__all__ = ["RecorderConfig", "TopicStats", "Recorder", "RecorderNode", "SPECS", "main"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -128,7 +128,7 @@ class Recorder:
     """
 
     def __init__(self, config: RecorderConfig, *, context: Any = None,
-                 node_name: str = "brush_recorder") -> None:
+                 node_name: str = "brush_recorder", node: Any = None) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
@@ -136,7 +136,8 @@ class Recorder:
         self.config = config
         self._ctx = context
         self.writer = BagWriter(config.output, config.writer, overwrite=config.overwrite)
-        self.node = rclpy.create_node(
+        self._own_node = node is None  # else an existing node (RecorderNode) spun elsewhere
+        self.node = node if node is not None else rclpy.create_node(
             node_name, context=context,
             parameter_overrides=[Parameter("use_sim_time", value=config.use_sim_time)])
         self.log = self.node.get_logger()
@@ -150,9 +151,16 @@ class Recorder:
         self._stopping = threading.Event()
         self._closed = False
         self.error: str | None = None
-        self._executor = SingleThreadedExecutor(context=context)
-        self._executor.add_node(self.node)
-        self._timer = self.node.create_timer(config.discovery_period, self._discover)
+        self._executor = None
+        if self._own_node:
+            self._executor = SingleThreadedExecutor(context=context)
+            self._executor.add_node(self.node)
+        from rclpy.clock import Clock, ClockType
+
+        # discovery runs on the steady clock: with use_sim_time and no /clock yet, a ROS-time
+        # timer would never fire and nothing would ever be recorded
+        self._timer = self.node.create_timer(config.discovery_period, self._discover,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._writer_thread = threading.Thread(target=self._write_loop, name="bag-writer",
                                                daemon=True)
         self._writer_thread.start()
@@ -281,6 +289,8 @@ class Recorder:
     # ---- running ---------------------------------------------------------------------------
     def spin(self, *, until: Any = None, duration: float | None = None) -> None:
         """Spin in this thread until ``until()`` is true, ``duration`` [s] passed, or stop."""
+        if self._executor is None:
+            raise RuntimeError("this recorder's node is spun by its owner's executor")
         t_end = None if duration is None else time.monotonic() + duration
         while not self._stopping.is_set() and self._ctx_ok():
             if until is not None and until():
@@ -306,7 +316,7 @@ class Recorder:
         while time.monotonic() < t_end:
             if all(n in self._topics for n in names):
                 return True
-            if self._spin_thread is None:
+            if self._spin_thread is None and self._executor is not None:
                 self._executor.spin_once(timeout_sec=0.05)
             else:
                 time.sleep(0.05)
@@ -321,6 +331,7 @@ class Recorder:
             for t in self._topics.values():
                 if t.sub is not None:
                     self.node.destroy_subscription(t.sub)
+            self.node.destroy_timer(self._timer)
             self._closed = True
             self._wake.set()
             self._writer_thread.join()
@@ -329,8 +340,9 @@ class Recorder:
                     self.writer.finish()
                 except BagWriteError as exc:
                     self._fail(str(exc))
-            self._executor.remove_node(self.node)
-            self.node.destroy_node()
+            if self._own_node:
+                self._executor.remove_node(self.node)
+                self.node.destroy_node()
         return self.stats()
 
     def stats(self) -> dict[str, TopicStats]:
@@ -348,3 +360,85 @@ class Recorder:
                 "files": [str(p) for p in self.writer.files()],
                 "topics": {k: {**asdict(v), "dropped": v.dropped} for k, v in self.stats().items()},
                 "skipped": self.skipped, "error": self.error}
+
+
+# ---- as a launcher node kind ('recorder') --------------------------------------------------
+def _specs() -> tuple:
+    from brush_nodes.params import ParamSpec
+
+    return (
+        ParamSpec(name="output", default="", read_only=True,
+                  description="bag directory; empty = rosbag2_YYYY_MM_DD-HH_MM_SS"),
+        ParamSpec(name="topics", default=[], element=str, read_only=True,
+                  description="topics: absolute names, or contract keys under the node namespace"),
+        ParamSpec(name="regex", default="", read_only=True, description="record names matching this"),
+        ParamSpec(name="all", default=False, read_only=True, description="record every topic"),
+        ParamSpec(name="exclude", default=[], element=str, read_only=True,
+                  description="topics to leave out (names or contract keys)"),
+        ParamSpec(name="exclude_regex", default="", read_only=True,
+                  description="leave out names matching this"),
+        ParamSpec(name="compression", default="zstd", choices=("zstd", "lz4", "none"),
+                  read_only=True, description="chunk compression"),
+        ParamSpec(name="zstd_level", default=1, low=1, high=19, read_only=True,
+                  description="zstd level (1 fastest)"),
+        ParamSpec(name="chunk_size", default=1048576, low=1024, high=2**31, unit="B",
+                  read_only=True, description="chunk size"),
+        ParamSpec(name="max_chunk_interval", default=0.5, low=0.01, high=60.0, unit="s",
+                  read_only=True, description="close a chunk after this long (bounds a crash loss)"),
+        ParamSpec(name="split_size", default=0, low=0, high=2**40, unit="B", read_only=True,
+                  description="new file after this size; 0 = never"),
+        ParamSpec(name="split_duration", default=0.0, low=0.0, high=1e6, unit="s",
+                  read_only=True, description="new file after this much log time; 0 = never"),
+        ParamSpec(name="overwrite", default=False, read_only=True,
+                  description="replace an existing bag directory"),
+    )
+
+
+SPECS = _specs()
+
+
+def _node_base() -> type:
+    from rclpy.node import Node
+
+    return Node
+
+
+class RecorderNode(_node_base()):  # type: ignore[misc]
+    """The recorder as a node of the launcher (kind ``recorder``); ``close()`` finishes the bag."""
+
+    def __init__(self, *, name: str = "recorder", **kwargs: Any) -> None:
+        import datetime as _dt
+
+        from brush_nodes.commands._common import resolve_topic
+        from brush_nodes.node_common import node_kwargs
+        from brush_nodes.params import declare
+
+        super().__init__(name, **node_kwargs(**kwargs))
+        p = declare(self, SPECS)
+        ns = self.get_namespace()
+        names = lambda items: tuple(resolve_topic(t, ns) for t in items if t)  # noqa: E731
+        output = p.output or _dt.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+        config = RecorderConfig(
+            output=Path(output), topics=names(p.topics), regex=p.regex or None,
+            all_topics=p.all, exclude=names(p.exclude), exclude_regex=p.exclude_regex or None,
+            use_sim_time=bool(self.get_parameter("use_sim_time").value), overwrite=p.overwrite,
+            writer=WriterOptions(compression=p.compression, zstd_level=p.zstd_level,
+                                 chunk_size=p.chunk_size, max_chunk_interval=p.max_chunk_interval,
+                                 split_size=p.split_size or None,
+                                 split_duration=p.split_duration or None))
+        self.recorder = Recorder(config, node=self)
+
+    def close(self) -> None:
+        """Finish the bag and log the per-topic counts."""
+        stats = self.recorder.stop()
+        for name, st in sorted(stats.items()):
+            self.get_logger().info(f"{name}: {st.written} written, {st.dropped} dropped "
+                                   f"(queue {st.queue}, lost {st.lost}, gaps {st.gaps}, "
+                                   f"failed {st.failed})")
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the recorder node (``brush-cell node recorder --ros-args -p topics:=[wrench]``)."""
+    from brush_nodes.node_common import run_node
+
+    return run_node(lambda: RecorderNode(), args)
