@@ -89,6 +89,7 @@ def generate(model: str, *, count: int | None, circumference: float, width: floa
     if unknown:
         raise UserError(f"pattern model {model!r} has no parameter {', '.join(unknown)}; "
                         f"it takes {', '.join(MODEL_PARAMS[model])}")
+    params = _coerce(model, params)
     if count is not None and density is not None:
         raise UserError(f"pattern: give count or density, not both (count {count}, density {density} 1/m^2)")
     if density is not None:
@@ -108,6 +109,27 @@ def generate(model: str, *, count: int | None, circumference: float, width: floa
     if model != "measured":  # neighbours get nearby indices: memory locality for the DEM's grids
         uv = uv[np.argsort(uv[:, 0], kind="stable")]
     return uv
+
+
+_INT_PARAMS = ("rows", "tries")
+_STR_PARAMS = ("file",)
+
+
+def _coerce(model: str, params: dict) -> dict:
+    """Parameters as numbers (scene YAML may give '1e-3' as a string); None stays None."""
+    out = {}
+    for key, value in params.items():
+        if value is None or key in _STR_PARAMS:
+            out[key] = value
+            continue
+        try:
+            out[key] = int(value) if key in _INT_PARAMS else float(value)
+        except (TypeError, ValueError):
+            raise UserError(f"pattern model {model!r}: parameter {key} = {value!r} is not "
+                            f"{'a whole number' if key in _INT_PARAMS else 'a number [m]'}") from None
+        if key in _INT_PARAMS and out[key] != float(value):
+            raise UserError(f"pattern model {model!r}: parameter {key} = {value!r} must be a whole number")
+    return out
 
 
 def max_min_distance(count: int, area: float, coverage: float = RSA_JAMMING_COVERAGE) -> float:

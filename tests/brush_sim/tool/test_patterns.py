@@ -148,6 +148,14 @@ def test_bad_input_is_a_user_error():
         generate("square", count=10, circumference=C, width=W, min_distance=1e-3)
     with pytest.raises(UserError, match="whole number"):
         generate("square", count=-3, circumference=C, width=W)
+    with pytest.raises(UserError, match="not a number"):
+        generate("random", count=10, circumference=C, width=W, min_distance="one mm")
+    with pytest.raises(UserError, match="whole number"):
+        generate("square", count=10, circumference=C, width=W, rows=2.5)
+    # scene YAML reads 1e-3 as a string: accepted as the number it spells
+    a = generate("random", count=30, circumference=C, width=W, seed=1, min_distance="1e-3")
+    np.testing.assert_array_equal(a, generate("random", count=30, circumference=C, width=W, seed=1,
+                                              min_distance=1e-3))
     with pytest.raises(UserError, match="lattice spacing"):
         generate("hexagonal", count=100, circumference=C, width=W, noise=1e-4, min_distance=5e-3)
 
