@@ -30,7 +30,9 @@ def quat_from_z(direction) -> np.ndarray:
 class Bodies:
     """``n`` free capsules: radius r [m], half length h [m], mass m [kg], one per filament."""
 
-    def __init__(self, *, x, directions, radius=0.55e-3, half_length=1.25e-3, mass=3.0e-6, device="cpu"):
+    def __init__(self, *, x, directions, radius=0.55e-3, half_length=1.25e-3, mass=3.0e-6, device="cpu",
+                 tips=False):
+        """``tips``: every body is a filament's tip element (its distal cap ends at the segment end)."""
         x = np.asarray(x, float).reshape(-1, 3)
         n = len(x)
         self.n = n
@@ -44,7 +46,7 @@ class Bodies:
             element_filament=wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=dev),
             element_index=wp.zeros(n, dtype=wp.int32, device=dev),
             # two elements per 'filament' so that no body is a tip element (tips end their cap at l_f)
-            filament_element_count=wp.array(np.full(n, 2, np.int32), dtype=wp.int32, device=dev),
+            filament_element_count=wp.array(np.full(n, 1 if tips else 2, np.int32), dtype=wp.int32, device=dev),
         )
         q = np.array([quat_from_z(d) for d in np.asarray(directions, float).reshape(-1, 3)])
         self.state = SimpleNamespace(

@@ -19,8 +19,9 @@ def test_static_contact_feeds_wrench_map_area_and_tip_forces():
 
     delta, k, dt, rate = 2e-6, 4e6, 1e-7, 1e5  # 100 steps per wrench sample
     grid = MapGrid.covering(x_range=(-0.005, 0.005), z_range=(-0.005, 0.005), pitch=0.25e-3)
-    # one vertical element (tip down) at a non-node point, one far away (no contact)
-    b = Bodies(x=[(0.00033, R + H - delta, -0.00071), (0.0, 0.01, 0.0)], directions=[(0, -1, 0), (0, -1, 0)])
+    # one vertical tip element (tip down; its cap ends at the segment end, x + H) at a non-node point,
+    # one far away (no contact)
+    b = Bodies(x=[(0.00033, H - delta, -0.00071), (0.0, 0.01, 0.0)], directions=[(0, -1, 0), (0, -1, 0)], tips=True)
     wpc = Workpiece(kind="plate", size=(0.02, 0.02), thickness=0.01)
     sens = sensors(2, dt=dt, grid=grid, total_contact_area=True, tip_forces=True, rate=rate)
     sens.pose = wpc.pose
