@@ -32,6 +32,8 @@ def register(sub) -> None:
     p.add_argument("--sector", type=float, default=None, metavar="DEG", help="reduced tool, see brush-sim run")
     p.add_argument("--max-time", type=float, default=None, metavar="S")
     p.add_argument("--no-plots", action="store_true", help="no per-run plots (the sweep plots are still made)")
+    p.add_argument("--results", default=None, metavar="MD",
+                   help="also append the table as a dated section to this results file (e.g. docs/benchmarks.md)")
     p.set_defaults(func=_sweep)
 
 
@@ -135,5 +137,15 @@ def _sweep(args) -> int:
         for row in table:
             fh.write(",".join("" if v is None else str(v) for v in row) + "\n")
     plot_sweep(rows, keys, out)
+    if args.results:
+        from brush_sim.bench._results import append_section
+
+        cmd = "brush-sim sweep " + args.scene + "".join(f" --grid {g}" for g in args.grid) + \
+            "".join(f" --set {o}" for o in args.overrides) + (f" --sector {args.sector:g}" if args.sector else "")
+        first = rows[0]["summary"]
+        note = (f"{first.get('filament_count')} filaments x {first.get('element_count') // max(first.get('filament_count'), 1)} "
+                f"elements, dt {first.get('time_step'):.3g} s" + (f"; reduced: {first['reduced']['note']}" if first.get("reduced") else ""))
+        append_section(f"Sweep {', '.join(keys)} ({args.scene})", f"{note}\n\n{md}", command=cmd,
+                       device=args.device, path=args.results)
     print(f"wrote {out}/sweep.md, sweep.csv, sweep.json, fn.png, ac.png")
     return 0
