@@ -128,3 +128,20 @@ def test_sector_against_plate_force_rises_with_infeed_and_cli_writes_outputs(tmp
         assert s["mean_normal_force"] > 0 and s["contact_area"] > 0
     assert (tmp_path / "r1" / "force.png").exists() and (tmp_path / "r1" / "pressure.png").exists()
     assert fn[1] > 1.5 * fn[0]
+
+
+def test_sweep_runs_the_grid_and_writes_table_and_plots(tmp_path):
+    from brush_sim.cli import main
+    from brush_sim.commands.sweep import parse_grid
+
+    assert parse_grid(["process.infeed=0.001,0.002", "a.b=x"]) == [("process.infeed", [0.001, 0.002]), ("a.b", ["x"])]
+    args = ["sweep", "seed1_round_brush", "--grid", "process.infeed=0.001,0.003", "--sector", "60",
+            "--no-plots", "--out", str(tmp_path)]
+    for o in SMALL + ["effects.inter_filament_contact=off"]:
+        args += ["--set", o]
+    assert main(args) == 0
+    rows = json.loads((tmp_path / "sweep.json").read_text())
+    assert [r["point"]["process.infeed"] for r in rows] == [0.001, 0.003]
+    assert (tmp_path / "fn.png").exists() and (tmp_path / "ac.png").exists()
+    assert "F_n,mu [N]" in (tmp_path / "sweep.md").read_text()
+    assert len((tmp_path / "sweep.csv").read_text().splitlines()) == 3
