@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from enum import Enum
 from importlib import resources
 from pathlib import Path
@@ -34,6 +35,21 @@ __all__ = [
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
+
+
+class _SceneLoader(yaml.SafeLoader):
+    """Safe YAML loader that also reads ``1e-3`` (no dot) as a float, as YAML 1.2 does."""
+
+
+_SceneLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"""),
+    list("-+0123456789"),
+)
+
+
+def _yaml_load(text: str) -> Any:
+    return yaml.load(text, Loader=_SceneLoader)  # noqa: S506 - a SafeLoader subclass
 
 
 class SceneError(UserError):
@@ -257,7 +273,7 @@ def _read_source(source: str | Path | dict) -> tuple[dict, str]:
         raise SceneError([f"no scene file {str(source)!r}; packaged scenes: "
                           f"{', '.join(reference_scene_names())}"], "scene")
     try:
-        data = yaml.safe_load(text) or {}
+        data = _yaml_load(text) or {}
     except yaml.YAMLError as exc:
         raise SceneError([f"not valid YAML: {exc}"], label) from None
     if not isinstance(data, dict):
@@ -274,7 +290,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     if not path:
         raise SceneError([f"override {text!r}: empty key"], "--set")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
+        value = _yaml_load(raw) if raw.strip() else None
     except yaml.YAMLError:
         value = raw
     return path, value

@@ -159,3 +159,12 @@ def test_derived_axial_limit_without_contact_stiffness_dominance():
     d = derive(load_scene("seed1_round_brush", ["model.contact_stiffness=1.0e4"]))
     assert d.binding_mode == "axial"
     assert math.isclose(d.critical_time_step, 0.00125 * math.sqrt(1250 / 3.3e9), rel_tol=1e-9)
+
+
+def test_exponent_without_dot_is_a_float(tmp_path):
+    # PyYAML (YAML 1.1) reads "1e-3" as a string; scene files and --set read it as a number.
+    path = tmp_path / "s.yaml"
+    path.write_text("tool:\n  pattern:\n    params: {min_distance: 1e-3}\nmodel:\n  time_step: 5e-8\n")
+    s = load_scene(path, ["tool.pattern.params.spacing=2E-3"])
+    assert s.tool.pattern.params == {"min_distance": 0.001, "spacing": 0.002}
+    assert s.model.time_step == 5e-8
