@@ -28,7 +28,8 @@ def register(sub) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--device", default="cpu")
     p.add_argument("--out", required=True)
-    p.add_argument("--jobs", type=int, default=1, help="parallel processes (local pool; default 1)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="parallel processes of the local pool (default: half the CPU cores on cpu, 1 on cuda)")
     p.add_argument("--sector", type=float, default=None, metavar="DEG", help="reduced tool, see brush-sim run")
     p.add_argument("--max-time", type=float, default=None, metavar="S")
     p.add_argument("--no-plots", action="store_true", help="no per-run plots (the sweep plots are still made)")
@@ -118,7 +119,11 @@ def _sweep(args) -> int:
     from tqdm import tqdm
 
     rows = []
-    if args.jobs > 1:
+    if args.jobs is None:
+        import os
+
+        args.jobs = 1 if str(args.device).startswith("cuda") else max(1, (os.cpu_count() or 2) // 2)
+    if args.jobs > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=args.jobs, mp_context=mp.get_context("spawn")) as pool:
             for r in tqdm(pool.map(_one, jobs), total=len(jobs), unit="run"):
                 rows.append(r)
