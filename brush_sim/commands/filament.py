@@ -55,7 +55,7 @@ class ClampedFilament:
 def clamped_filament(*, length: float, diameter: float, elements: int, material="pa612_sic",
                      damping_ratio: float = 0.0, safety_factor: float = 0.2, time_step=None,
                      hub_radius: float = 0.0, hub_speed: float = 0.0, device: str = "cpu",
-                     gravity=None, air_drag=None, fused=None) -> ClampedFilament:
+                     gravity=None, air_drag=None, plan=None) -> ClampedFilament:
     """Build one filament clamped at (hub_radius, 0, 0) along +x (SI units)."""
     from brush_sim.dem import FilamentBuilder, Solver
     from brush_sim.dem.references import Cantilever
@@ -73,7 +73,7 @@ def clamped_filament(*, length: float, diameter: float, elements: int, material=
         raise UserError(str(exc)) from None
     model = b.finalize(device)
     solver = Solver(model, dt=time_step, safety_factor=safety_factor, gravity=gravity,
-                    air_drag=air_drag, fused=fused)
+                    air_drag=air_drag, plan=plan)
     return ClampedFilament(model=model, solver=solver, state=model.state(hub_speed=hub_speed),
                            control=model.control(hub_speed=hub_speed, tip_loads=True),
                            reference=Cantilever(length=length, diameter=diameter, material=mat),

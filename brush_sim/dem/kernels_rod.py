@@ -7,18 +7,22 @@ and a child ``b`` at their common end point. With ``e`` the parent axis, lever a
   velocity of the two end points with the dashpots), ``F_a = -F_b``. The potential
   ``U = k_sh |g|^2 / 2 + (k_ax - k_sh)(g.e)^2 / 2`` also turns ``e`` and so the parent gets
   ``-(k_ax - k_sh)(g.e)(e x g)``: this keeps forces exactly conservative and angular momentum exact;
-- bending + torsion: ``q_r = conj(q_a) q_b = (s, u)`` (``s >= 0``), potential
-  ``U = 2 (k_b u_x^2 + k_b u_y^2 + k_t u_z^2)`` (= ``k theta^2 / 2`` for small angles); its exact
-  moment on ``b`` is ``-2 R_a (s K u + u x K u)``, on ``a`` the opposite; dashpots act on the
-  relative angular velocity in the parent frame.
+- bending + torsion: ``q_r = conj(q_a) q_b = (s, u)`` (``s >= 0``, ``u`` in the parent frame),
+  potential ``U = 2 (k_b u_x^2 + k_b u_y^2 + k_t u_z^2)`` (= ``k theta^2 / 2`` for small angles);
+  its exact moment on ``b`` is ``-2 R_a (s K u + u x K u)``, on ``a`` the opposite; dashpots act
+  on the relative angular velocity, bending and torsion components about the parent axis. The
+  kernels evaluate this in the world frame (``q_b conj(q_a)`` has the vector part ``R_a u``).
 
-Two launch plans, same functions, same results up to rounding:
+Three launch plans, same functions, same results up to rounding:
 - fused (``step_filaments``, the CUDA default): one thread per element evaluates the element's two
   joints (each joint is computed identically by both of its elements' threads, so action =
   reaction bit for bit) and integrates: one launch per substep, no atomics;
 - split (``joint_wrenches`` + ``integrate_filaments``, the CPU default): each joint is evaluated
-  once into joint arrays, then every element gathers its two joints and integrates; on one CPU
-  core this saves the duplicated joint work.
+  once into joint arrays, then every element gathers its two joints and integrates;
+- walk (``walk_filaments``, the CPU default): one thread per filament walks root to tip, each joint
+  evaluated once and handed from element to element in registers: one launch, no duplicated
+  work, no joint arrays (on CPU, where Warp runs a launch's threads one after another, this is
+  the cheapest; on a GPU it would leave most of the card idle).
 Integration: the forces accumulated in ``f``/``t`` by the evaluators are read and zeroed, the
 external tip loads (``tip_loads != 0``) added at each filament's tip end point; semi-implicit
 Euler (= leapfrog), rotation in the body frame with the gyroscopic term and a first-order
@@ -32,7 +36,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False, "optimization_level": 3, "fast_math": False})
 
 __all__ = ["RodArrays", "BodyArrays", "ControlArrays", "JointArrays", "joint_wrench", "hub_quat",
-           "wrap_angle", "step_filaments", "joint_wrenches", "integrate_filaments"]
+           "wrap_angle", "step_filaments", "joint_wrenches", "integrate_filaments", "walk_filaments"]
 
 FLAG_KINEMATIC = wp.constant(1)  #: element moves rigidly with the hub (fixed root element)
 FLAG_ROOT = wp.constant(2)  #: element index 0: its parent is the hub anchor
@@ -54,6 +58,8 @@ class RodArrays:
     element_half_length: wp.array(dtype=float)
     element_rest_x: wp.array(dtype=wp.vec3)
     element_rest_q: wp.array(dtype=wp.quat)
+    filament_start: wp.array(dtype=wp.int32)
+    filament_element_count: wp.array(dtype=wp.int32)
     filament_root: wp.array(dtype=wp.vec3)
     filament_root_q: wp.array(dtype=wp.quat)
     joint_stiffness: wp.array(dtype=wp.vec4)
@@ -139,15 +145,16 @@ def body_z(q: wp.quat):
 
 
 @wp.func
-def joint_wrench(d: wp.vec3, qa: wp.quat, va: wp.vec3, wa: wp.vec3, ha: float,
-                 qb: wp.quat, vb: wp.vec3, wb: wp.vec3, hb: float, k: wp.vec4, c: wp.vec4):
+def joint_core(d: wp.vec3, ea: wp.vec3, qa: wp.quat, va: wp.vec3, wa: wp.vec3, ha: float,
+               eb: wp.vec3, qb: wp.quat, vb: wp.vec3, wb: wp.vec3, hb: float, k: wp.vec4,
+               c: wp.vec4):
     """Force on ``b`` [N], moment on ``b`` [N m] (``a`` gets the opposite) and the extra moment on
-    ``a`` from the axial/shear split [N m]; ``d = x_b - x_a`` [m] (the centers' offset, computed
-    with the position residuals), ``k``/``c``: (axial, shear, bending, torsion)."""
-    ra_m = wp.quat_to_matrix(qa)
-    ea = wp.vec3(ra_m[0, 2], ra_m[1, 2], ra_m[2, 2])
+    ``a`` from the axial/shear split [N m]. ``d = x_b - x_a`` [m] (the centers' offset, computed
+    with the position residuals), ``ea``/``eb`` the element axes, ``k``/``c``: (axial, shear,
+    bending, torsion). Everything in the world frame: the relative rotation ``q_b conj(q_a)``
+    has the vector part ``R_a u``, and ``K = k_b 1 + (k_t - k_b) e_a e_a^T``."""
     ra = ea * ha
-    rb = body_z(qb) * (-hb)
+    rb = eb * (-hb)
     g = d + rb - ra
     u = (vb + wp.cross(wb, rb)) - (va + wp.cross(wa, ra))
     gax = wp.dot(g, ea)
@@ -155,17 +162,36 @@ def joint_wrench(d: wp.vec3, qa: wp.quat, va: wp.vec3, wa: wp.vec3, ha: float,
     dk = k[0] - k[1]
     f = -(k[1] * g + (dk * gax) * ea) - (c[1] * u + ((c[0] - c[1]) * uax) * ea)
     ta = wp.cross(ea, g) * (-dk * gax)
-    qr = wp.quat_inverse(qa) * qb
+    qr = qb * wp.quat_inverse(qa)
     s = qr[3]
     uv = wp.vec3(qr[0], qr[1], qr[2])
     if s < 0.0:
         s = -s
         uv = -uv
-    ku = wp.vec3(k[2] * uv[0], k[2] * uv[1], k[3] * uv[2])
-    wr = wp.transpose(ra_m) * (wb - wa)
-    cw = wp.vec3(c[2] * wr[0], c[2] * wr[1], c[3] * wr[2])
-    m_loc = (ku * s + wp.cross(uv, ku)) * (-2.0) - cw
-    return f, ra_m * m_loc, ta
+    ku = k[2] * uv + ((k[3] - k[2]) * wp.dot(uv, ea)) * ea
+    wr = wb - wa
+    cw = c[2] * wr + ((c[3] - c[2]) * wp.dot(wr, ea)) * ea
+    return f, (ku * s + wp.cross(uv, ku)) * (-2.0) - cw, ta
+
+
+@wp.func
+def joint_wrench(d: wp.vec3, qa: wp.quat, va: wp.vec3, wa: wp.vec3, ha: float,
+                 qb: wp.quat, vb: wp.vec3, wb: wp.vec3, hb: float, k: wp.vec4, c: wp.vec4):
+    """`joint_core` computing both axes from the orientations."""
+    return joint_core(d, body_z(qa), qa, va, wa, ha, body_z(qb), qb, vb, wb, hb, k, c)
+
+
+@wp.func
+def anchor_joint(rod: RodArrays, fil: int, theta: wp.float64, w_hub: wp.vec3, xb: wp.vec3,
+                 rb: wp.vec3, eb: wp.vec3, qb: wp.quat, vb: wp.vec3, wb: wp.vec3, hb: float,
+                 j: int):
+    """Joint ``j`` between the hub anchor of filament ``fil`` and its root element ``b``
+    (position ``xb - rb``, anchor in float64)."""
+    xa = hub_point(theta, rod.filament_root[fil])
+    d = to_vec3((to_vec3d(xb) - to_vec3d(rb)) - xa)
+    qa = hub_quat(theta) * rod.filament_root_q[fil]
+    return joint_core(d, body_z(qa), qa, wp.cross(w_hub, to_vec3(xa)), w_hub, 0.0,
+                      eb, qb, vb, wb, hb, rod.joint_stiffness[j], rod.joint_damping[j])
 
 
 @wp.func
@@ -207,16 +233,16 @@ def advance_hub(s: BodyArrays, c: ControlArrays, i: int, dt: float, out: BodyArr
 
 
 @wp.func
-def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, flags: int, fi: wp.vec3,
-                      ti: wp.vec3, dt: float, w_hub: wp.vec3, out: BodyArrays):
-    """Semi-implicit Euler update of element ``i`` under joint force ``fi`` [N] and torque ``ti``
-    [N m] (world), plus the evaluators' accumulators and the tip load; zeroes the accumulators."""
+def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, flags: int,
+                      fi: wp.vec3, ti: wp.vec3, xi: wp.vec3, ri: wp.vec3, qi: wp.quat, rm: wp.mat33,
+                      vi: wp.vec3, wi: wp.vec3, dt: float, w_hub: wp.vec3, out: BodyArrays):
+    """Semi-implicit Euler update of element ``i`` (its loaded x, x_residual, q, rotation matrix,
+    v, w) under joint force ``fi`` [N] and torque ``ti`` [N m] (world), plus the evaluators'
+    accumulators and the tip load; zeroes the accumulators."""
     fi = fi + s.f[i]
     ti = ti + s.t[i]
     s.f[i] = wp.vec3()
     s.t[i] = wp.vec3()
-    qi = s.q[i]
-    rm = wp.quat_to_matrix(qi)
     if c.tip_loads != 0:
         if (flags & FLAG_TIP) != 0:
             fil = rod.element_filament[i]
@@ -224,10 +250,9 @@ def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, f
             ei = wp.vec3(rm[0, 2], rm[1, 2], rm[2, 2])
             fi = fi + ft
             ti = ti + c.tip_torque[fil] + wp.cross(ei * rod.element_half_length[i], ft)
-    xi = s.x[i]
-    vn = s.v[i] + fi * (dt * rod.element_inv_mass[i])
+    vn = vi + fi * (dt * rod.element_inv_mass[i])
     rt = wp.transpose(rm)
-    wb = rt * s.w[i]
+    wb = rt * wi
     wb = wb + wp.cw_mul(rt * ti - wp.cross(wb, wp.cw_mul(rod.element_inertia[i], wb)),
                         rod.element_inv_inertia[i]) * dt
     cv = c.viscous_damping[0]
@@ -240,7 +265,7 @@ def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, f
         wb = wh + (wb - wh) * decay
     # compensated (Kahan) position update: x_residual is the rounding excess of float32 x (the
     # position is x - x_residual), so rounding does not random-walk energy into the stiff modes
-    dx = vn * dt - s.x_residual[i]
+    dx = vn * dt - ri
     xn = xi + dx
     out.x_residual[i] = (xn - xi) - dx
     out.x[i] = xn
@@ -248,6 +273,15 @@ def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, f
     half = wb * (0.5 * dt)
     out.q[i] = wp.normalize(qi * wp.quat(half[0], half[1], half[2], 1.0))
     out.w[i] = rm * wb
+
+
+@wp.func
+def integrate_loaded(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, flags: int,
+                     fi: wp.vec3, ti: wp.vec3, dt: float, w_hub: wp.vec3, out: BodyArrays):
+    """`integrate_element` loading element ``i`` itself."""
+    qi = s.q[i]
+    integrate_element(rod, s, c, i, flags, fi, ti, s.x[i], s.x_residual[i], qi,
+                      wp.quat_to_matrix(qi), s.v[i], s.w[i], dt, w_hub, out)
 
 
 @wp.func
@@ -285,7 +319,7 @@ def step_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, o
         fc, mc, ta = parent_joint(rod, s, i + 1, theta, w_hub)
         fi = fi - fc
         ti = ti - mc + ta - wp.cross(ei * hi, fc)
-    integrate_element(rod, s, c, i, flags, fi, ti, dt, w_hub, out)
+    integrate_loaded(rod, s, c, i, flags, fi, ti, dt, w_hub, out)
 
 
 @wp.kernel
@@ -319,4 +353,68 @@ def integrate_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, joints:
         fc = joints.force[i + 1]
         fi = fi - fc
         ti = ti - joints.moment[i + 1] + joints.parent_moment[i + 1] - wp.cross(ei * hi, fc)
-    integrate_element(rod, s, c, i, flags, fi, ti, dt, w_hub, out)
+    integrate_loaded(rod, s, c, i, flags, fi, ti, dt, w_hub, out)
+
+
+@wp.kernel
+def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, out: BodyArrays):
+    """Walk plan: one thread per filament, root to tip; each element is loaded once, each joint
+    evaluated once, both handed on in registers."""
+    fil = wp.tid()
+    theta = s.hub_angle[0]
+    theta_new = advance_hub(s, c, fil, dt, out)
+    w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
+    start = rod.filament_start[fil]
+    n = rod.filament_element_count[fil]
+    # current element
+    x = s.x[start]
+    r = s.x_residual[start]
+    q = s.q[start]
+    v = s.v[start]
+    w = s.w[start]
+    rm = wp.quat_to_matrix(q)
+    e = body_z(q)  # (same rounding as the other plans)
+    h = rod.element_half_length[start]
+    fb, mb, ta_root = anchor_joint(rod, fil, theta, w_hub, x, r, e, q, v, w, h, start)
+    for k in range(n):
+        i = start + k
+        fc = wp.vec3()
+        mc = wp.vec3()
+        tc = wp.vec3()
+        x2 = x
+        r2 = r
+        q2 = q
+        v2 = v
+        w2 = w
+        rm2 = rm
+        e2 = e
+        h2 = h
+        if k + 1 < n:
+            j = i + 1
+            x2 = s.x[j]
+            r2 = s.x_residual[j]
+            q2 = s.q[j]
+            v2 = s.v[j]
+            w2 = s.w[j]
+            rm2 = wp.quat_to_matrix(q2)
+            e2 = body_z(q2)
+            h2 = rod.element_half_length[j]
+            fc, mc, tc = joint_core((x2 - x) - (r2 - r), e, q, v, w, h, e2, q2, v2, w2, h2,
+                                    rod.joint_stiffness[j], rod.joint_damping[j])
+        flags = rod.element_flags[i]
+        if (flags & FLAG_KINEMATIC) != 0:
+            kinematic_element(rod, s, i, theta_new, w_hub, out)
+        else:
+            fi = fb - fc
+            ti = mb + wp.cross(e * (-h), fb) - mc + tc - wp.cross(e * h, fc)
+            integrate_element(rod, s, c, i, flags, fi, ti, x, r, q, rm, v, w, dt, w_hub, out)
+        fb = fc
+        mb = mc
+        x = x2
+        r = r2
+        q = q2
+        v = v2
+        w = w2
+        rm = rm2
+        e = e2
+        h = h2

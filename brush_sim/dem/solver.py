@@ -3,8 +3,8 @@
 ``step(state_in, state_out, control, dt)`` launches, in order:
 1. every registered force evaluator ``ev.eval(model, state_in, control, dt)`` (gravity, air drag,
    contacts...), each adding into ``state_in.f`` / ``state_in.t`` with ``wp.atomic_add``;
-2. the rod kernels (kernels_rod: ``step_filaments`` fused, or ``joint_wrenches`` +
-   ``integrate_filaments``): both joints of every element + the forces accumulated above + the
+2. the rod kernels (kernels_rod: ``step_filaments`` fused, ``walk_filaments``, or
+   ``joint_wrenches`` + ``integrate_filaments``): both joints of every element + the forces accumulated above + the
    control's tip loads (if it has them), integrated into ``state_out``; it zeroes ``state_in.f/t`` after reading them (so forces are
    clear at the start of every substep without a clearing launch);
 3. ``ev.post_step(model, state_out)`` for evaluators that have one (contact history).
@@ -29,11 +29,11 @@ from brush_sim.dem import kernels_rod
 from brush_sim.dem.effects import AirDrag, Gravity
 from brush_sim.dem.timestep import check_time_step, resolve_time_step
 
-__all__ = ["Solver", "mechanical_energy", "SPLIT_PLAN_MIN_ELEMENTS"]
+__all__ = ["Solver", "mechanical_energy", "PLANS"]
 
-#: On CPU, models with at least this many elements use the split plan (no duplicated joint work);
-#: smaller ones the fused plan (one launch per substep: launch cost dominates there).
-SPLIT_PLAN_MIN_ELEMENTS = 2000
+#: Launch plans of the rod kernels and the kernels each launches per substep (kernels_rod doc).
+PLANS = {"fused": ("step_filaments",), "split": ("joint_wrenches", "integrate_filaments"),
+         "walk": ("walk_filaments",)}
 
 
 class Solver:
@@ -41,15 +41,15 @@ class Solver:
 
     ``dt`` [s] (refused above dt_crit) or ``safety_factor`` x dt_crit; ``contact_unloading_stiffness``
     K_U [N/m] enters dt_crit when contacts are on. ``gravity``: None (off), True (standard, -z) or a
-    `Gravity`; ``air_drag``: None (off), True (defaults) or an `AirDrag`. ``fused``: launch plan
-    of the rod kernels (kernels_rod doc); None = fused on CUDA and for small CPU models, split
-    for large CPU models. ``use_graphs``: `simulate` replays captured graphs of ``graph_steps``
+    `Gravity`; ``air_drag``: None (off), True (defaults) or an `AirDrag`. ``plan``: launch plan of
+    the rod kernels, "fused", "split" or "walk" (kernels_rod doc); None = fused on CUDA, walk on
+    CPU. ``use_graphs``: `simulate` replays captured graphs of ``graph_steps``
     substeps (CUDA graphs; Warp's CPU graphs on CPU, which cut the Python cost per step ~3x).
     """
 
     def __init__(self, model, *, dt: float | None = None, safety_factor: float = 0.2,
                  contact_unloading_stiffness: float | None = None, gravity=None, air_drag=None,
-                 graph_steps: int = 32, fused: bool | None = None, use_graphs: bool = True) -> None:
+                 graph_steps: int = 32, plan: str | None = None, use_graphs: bool = True) -> None:
         self.model = model
         self.dt, self.limit = resolve_time_step(model, time_step=dt, safety_factor=safety_factor,
                                                 contact_unloading_stiffness=contact_unloading_stiffness)
@@ -63,13 +63,14 @@ class Solver:
         self._scratch = None
         self._cmd_cache: dict = {}
         self._no_tip_load = wp.zeros(1, dtype=wp.vec3, device=model.device)
-        if fused is None:
-            fused = wp.get_device(model.device).is_cuda or model.element_count < SPLIT_PLAN_MIN_ELEMENTS
-        self.fused = bool(fused)
-        self._plan_names = (("step_filaments",) if self.fused
-                            else ("joint_wrenches", "integrate_filaments"))
+        if plan is None:
+            plan = "fused" if wp.get_device(model.device).is_cuda else "walk"
+        if plan not in PLANS:
+            raise ValueError(f"plan {plan!r} is not one of {', '.join(PLANS)}")
+        self.plan = plan
+        self._plan_names = PLANS[plan]
         self._rod = _rod(model)
-        if not self.fused:
+        if plan == "split":
             j = kernels_rod.JointArrays()
             j.force = wp.zeros(model.element_count, dtype=wp.vec3, device=model.device)
             j.moment = wp.zeros(model.element_count, dtype=wp.vec3, device=model.device)
@@ -128,8 +129,12 @@ class Solver:
             self._cmd_cache.clear()
         m = self.model
         s_in, s_out, ctl = _body(state_in), _body(state_out), self._control_struct(control)
-        if self.fused:
+        if self.plan == "fused":
             cmds = (wp.launch(kernels_rod.step_filaments, dim=m.element_count,
+                              inputs=[self._rod, s_in, ctl, float(dt)], outputs=[s_out],
+                              device=m.device, record_cmd=True),)
+        elif self.plan == "walk":
+            cmds = (wp.launch(kernels_rod.walk_filaments, dim=m.filament_count,
                               inputs=[self._rod, s_in, ctl, float(dt)], outputs=[s_out],
                               device=m.device, record_cmd=True),)
         else:
@@ -167,7 +172,16 @@ class Solver:
             from tqdm import tqdm
 
             bar = tqdm(total=steps, unit="step", leave=False)
-        graph = self._graph(state, control) if self.use_graphs and steps >= self.graph_steps else None
+        graph = None
+        if self.use_graphs and steps >= self.graph_steps + 2:
+            if (id(state), id(control)) not in self._graphs:
+                # two plain substeps first: they load (compile) every module the step launches,
+                # which must not happen while a CUDA stream is being captured
+                for _ in range(2):
+                    self.step(a, b, control)
+                    a, b = b, a
+                done = 2
+            graph = self._graph(state, control)
         if graph is not None:
             graph, delta = graph
             while steps - done >= self.graph_steps:
@@ -218,7 +232,8 @@ def _rod(model):
     r = kernels_rod.RodArrays()
     for name in ("element_filament", "element_flags", "element_inv_mass", "element_inertia",
                  "element_inv_inertia", "element_half_length", "element_rest_x", "element_rest_q",
-                 "filament_root", "filament_root_q", "joint_stiffness", "joint_damping"):
+                 "filament_start", "filament_element_count", "filament_root", "filament_root_q",
+                 "joint_stiffness", "joint_damping"):
         setattr(r, name, getattr(model, name))
     return r
 

@@ -41,18 +41,20 @@ def test_builder_packs_filaments_contiguously_with_rest_geometry():
     assert k[26, 2] == pytest.approx(2 * k[27, 2])
 
 
-def test_fused_and_split_plans_agree():
+def test_launch_plans_agree():
     results = []
-    for fused in (True, False):
+    for plan in ("fused", "split", "walk"):
         model = _brush()
-        solver = Solver(model, fused=fused)
+        solver = Solver(model, plan=plan)
         state, ctl = model.state(hub_speed=100.0), model.control(hub_speed=100.0, tip_loads=True)
         ctl.set_tip_loads(force=(0.0, 0.0, 0.02), torque=(1e-5, 0.0, 0.0))
         solver.simulate(state, ctl, 300)
         results.append(state.numpy())
-    for key in ("x", "q", "v", "w"):
-        scale = np.abs(results[0][key]).max()
-        assert np.allclose(results[0][key], results[1][key], atol=2e-5 * scale, rtol=0), key
+    for other in results[1:]:
+        for key in ("x", "q", "v", "w"):
+            scale = np.abs(results[0][key]).max()
+            # bitwise equal on CPU today (same functions, same rounding); allow 1e-6 of the scale
+            assert np.allclose(results[0][key], other[key], atol=1e-6 * scale, rtol=0), key
 
 
 def test_graph_replay_equals_stepping_and_leaves_result_in_state():
@@ -63,7 +65,7 @@ def test_graph_replay_equals_stepping_and_leaves_result_in_state():
         state, ctl = model.state(hub_speed=50.0), model.control(hub_speed=50.0)
         solver.simulate(state, ctl, 37)  # 4 graph replays + 5 single steps (odd: result copied back)
         out.append(state.numpy())
-        assert solver.kernels_launched["step_filaments"] == 37
+        assert solver.kernels_launched["walk_filaments"] == 37
     for key in ("x", "q", "v", "w", "hub_angle"):
         assert np.array_equal(out[0][key], out[1][key]), key
 
@@ -142,7 +144,7 @@ def test_effects_that_are_off_launch_nothing():
     off = Solver(model)
     off.simulate(state, ctl, 40)
     assert off.effects == []
-    assert set(off.kernels_launched) == {"step_filaments"}
+    assert set(off.kernels_launched) == {"walk_filaments"}
     on = Solver(model, gravity=True, air_drag=True)
     on.simulate(state, ctl, 40)
     assert on.kernels_launched["gravity"] == 40 and on.kernels_launched["air_drag"] == 40
