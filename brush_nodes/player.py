@@ -38,6 +38,8 @@ class PlayerConfig:
     topics / regex / exclude / exclude_regex: selection (none = all topics).
     remap: (from, to) topic renames. clock_hz: /clock rate [Hz], None = no clock.
     delay: wait this long after creating publishers, for discovery [s].
+    wait_for_subscribers: then wait up to this long until every publisher has a
+    subscriber [s] (0 = do not wait).
     depth: history depth of each publisher [messages] (the recorded depth if larger;
     discovery records 0 = unknown).
     """
@@ -55,6 +57,7 @@ class PlayerConfig:
     clock_hz: float | None = None
     start_paused: bool = False
     delay: float = 0.0
+    wait_for_subscribers: float = 0.0
     depth: int = 10
 
     def __post_init__(self) -> None:
@@ -128,6 +131,7 @@ class Player:
             if note != "recorded QoS":
                 self.log.info(f"{name}: {note}")
         self._clock_pub = None
+        self._last_clock = -(2**63)
         if config.clock_hz:
             from rosgraph_msgs.msg import Clock
 
@@ -186,7 +190,10 @@ class Player:
 
     # ---- playing ---------------------------------------------------------------------------
     def _publish_clock(self, bag_ns: int) -> None:
-        sec, nsec = divmod(int(bag_ns), 1_000_000_000)
+        """Publish /clock = ``bag_ns``, never earlier than the last one published."""
+        bag_ns = max(int(bag_ns), self._last_clock)
+        self._last_clock = bag_ns
+        sec, nsec = divmod(bag_ns, 1_000_000_000)
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = sec, nsec
         self._clock_pub.publish(self._clock_msg)
 
@@ -199,13 +206,22 @@ class Player:
         return t0, t1
 
     def play(self) -> PlayStats:
-        """Play (and loop, if asked) until the end, or until :meth:`stop`; returns the stats."""
+        """Play (and loop, if asked) until the end, or until :meth:`stop`; returns the stats.
+
+        /clock restarts from the window's start on each pass of a loop (a jump back, as
+        when rosbag2 loops)."""
         if self.config.delay > 0:
             self._stop.wait(self.config.delay)
+        if self.config.wait_for_subscribers > 0:
+            t_end = time.monotonic() + self.config.wait_for_subscribers
+            while (not all(p.get_subscription_count() > 0 for p in self._pubs.values())
+                   and time.monotonic() < t_end and not self._stop.is_set()):
+                self._stop.wait(0.02)
         t0, t1 = self._window()
         topics = list(self._pubs)
         while not self._stop.is_set():
             if topics:
+                self._last_clock = -(2**63)
                 self._play_once(t0, t1, topics)
             self.stats.loops += 1
             if not self.config.loop or not topics:
@@ -240,7 +256,7 @@ class Player:
                     paused_at = now
                     while self._paused.is_set() and not self._stop.is_set():
                         if period is not None:
-                            self._publish_clock(bag_now(paused_at))
+                            self._publish_clock(min(bag_now(paused_at), msg.log_time))
                         self._pause_changed.wait(period / 1e9 if period else 0.1)
                         self._pause_changed.clear()
                     shift = time.perf_counter_ns() - paused_at
@@ -249,7 +265,9 @@ class Player:
                     next_clock += shift
                     continue
                 if period is not None and now >= next_clock:
-                    self._publish_clock(bag_now(now))
+                    # never ahead of the message about to go out (the clock must not step back
+                    # when the final tick names the last message's time)
+                    self._publish_clock(min(bag_now(now), msg.log_time))
                     next_clock += period * max(1, (now - next_clock) // period + 1)
                 wake = target if period is None else min(target, next_clock)
                 if now >= target - _EARLY_NS:  # a sleep this short would overshoot more

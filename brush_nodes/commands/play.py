@@ -32,6 +32,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--start-paused", action="store_true", help="start paused")
     p.add_argument("--delay", type=float, default=0.5,
                    help="wait after creating publishers, for discovery [s] (default 0.5)")
+    p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+                   help="then wait up to S seconds until every topic has a subscriber")
     p.add_argument("--namespace", default="/brush_cell", help="namespace of contract keys")
     p.set_defaults(func=run)
 
@@ -82,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
         duration=args.duration, topics=tuple(resolve_topic(t, args.namespace) for t in args.topics),
         regex=args.regex, exclude=tuple(resolve_topic(t, args.namespace) for t in args.exclude),
         exclude_regex=args.exclude_regex, remap=_remaps(args.remap, args.namespace),
-        clock_hz=args.clock, start_paused=args.start_paused, delay=args.delay)
+        clock_hz=args.clock, start_paused=args.start_paused, delay=args.delay,
+        wait_for_subscribers=args.wait_for_subscribers)
     ctx = init_rclpy()
     player = None
 

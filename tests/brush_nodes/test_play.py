@@ -89,24 +89,25 @@ def _wait_matched(player, timeout=60.0):
 
 @pytest.mark.parametrize("rate", [1.0, 2.0])
 def test_timing_follows_log_times(rclpy_context, tmp_path, rate):
-    from brush_nodes.player import Player, PlayerConfig
+    """`brush-cell play` in its own process, as it is used (in this test process the listener
+    thread would compete with the player for the GIL)."""
+    import subprocess
+    import sys
 
     times = _bag(tmp_path / "t")
     target = "/p/remapped"
     listener = _Listener(rclpy_context, target)
-    player = Player(PlayerConfig(bag=tmp_path / "t", rate=rate, remap=(("/p/w", target),)),
-                    context=rclpy_context, node_name=f"player_t{int(rate)}")
+    cmd = [sys.executable, "-m", "brush_nodes.cli", "play", str(tmp_path / "t"), "--rate",
+           str(rate), "--remap", f"/p/w:={target}", "--delay", "0", "--wait-for-subscribers", "60"]
     try:
-        assert _wait_matched(player)
-        time.sleep(0.2)
-        stats = player.play()
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
         t_end = time.monotonic() + 10
         while len(listener.got) < len(times) and time.monotonic() < t_end:
             time.sleep(0.01)
     finally:
-        player.close()
         listener.close()
-    assert stats.published == {"/p/w": len(times)}
+    assert proc.returncode == 0, proc.stderr
+    assert f"published {len(times)} messages" in proc.stderr
     ids = [i for i, *_ in listener.got]
     assert ids == list(range(len(times)))
     recv = np.array([t for _, t, _ in listener.got], dtype=np.int64)
