@@ -115,7 +115,7 @@ def run(args) -> int:
 
     from brush_sim.bench._results import append_section, markdown_table
 
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     device = args.device
     counts = ELEMENT_COUNTS[:2] if args.quick else ELEMENT_COUNTS
     fcounts = FILAMENT_COUNTS[:2] if args.quick else FILAMENT_COUNTS

@@ -161,9 +161,7 @@ def run_case(args) -> dict:
         fil.control.set_tip_loads(force=_to_world(fil, force), torque=_to_world(fil, torque))
         steps += settle(fil, max_periods=args.max_periods)
     elif args.hub_speed and args.release_deflection is None:
-        f1 = fil.reference.first_frequency()
         steps += _run(fil, int(args.revolutions * 2.0 * math.pi / abs(args.hub_speed) / fil.solver.dt))
-        del f1
     result.update({
         "tip_position": fil.tip().tolist(),
         "tip_rotation": fil.tip_rotation().tolist(),
@@ -202,6 +200,9 @@ def _to_world(fil: ClampedFilament, vec):
 
 
 def _main(args) -> int:
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_INFO if args.verbose else wp.LOG_WARNING  # clean stdout for --json
     for name in ("length", "diameter"):
         if not getattr(args, name) > 0:
             raise UserError(f"--{name} must be > 0 (got {getattr(args, name)})")
@@ -249,4 +250,5 @@ def register(sub) -> None:
     p.add_argument("--device", default="cpu", help="cpu or cuda")
     p.add_argument("--trace", action="store_true", help="include the release trace in --json")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--verbose", action="store_true", help="let Warp print its messages")
     p.set_defaults(func=_main)
