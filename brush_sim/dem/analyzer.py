@@ -139,7 +139,7 @@ def initial_overlaps(layout, tool, *, surface_y: float | None = None, state=None
 
 def closest_element_distance(state, model) -> float:
     """Smallest axis-to-axis distance [m] between elements that may touch (different filaments, or
-    one filament more than one joint apart) in ``state`` (host, scipy cKDTree + numpy)."""
+    one filament more than one joint apart; not two fixed root elements) in ``state`` (host)."""
     from scipy.spatial import cKDTree
 
     a, b = element_segments(state, model)
@@ -151,7 +151,8 @@ def closest_element_distance(state, model) -> float:
         return math.inf
     fil, idx = model.host["element_filament"], model.host["element_index"]
     i, j = pairs[:, 0], pairs[:, 1]
-    keep = (fil[i] != fil[j]) | (np.abs(idx[i] - idx[j]) > 1)
+    kin = model.host["element_kinematic"] != 0
+    keep = ((fil[i] != fil[j]) | (np.abs(idx[i] - idx[j]) > 1)) & ~(kin[i] & kin[j])
     i, j = i[keep], j[keep]
     if not len(i):
         return math.inf

@@ -183,7 +183,8 @@ class FilamentContacts:
         self.grid.build(self.centers_hub, self.query_radius)
         wp.launch(kc.build_neighbors_kernel, dim=model.element_count,
                   inputs=[self.grid.id, state.x, state.q, model.element_radius, model.element_half_length,
-                          model.element_filament, model.element_index, state.hub_angle, self.centers_hub,
+                          model.element_filament, model.element_index, model.element_kinematic, state.hub_angle,
+                          self.centers_hub,
                           float(self.query_radius), float(self.skin),
                           int(self.params.geometry), float(self.params.radius_scale)],
                   outputs=[self.nbr, self.nbr_count, self.ref_a, self.ref_b, self.sensors.arrays.counters],

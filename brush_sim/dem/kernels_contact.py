@@ -436,6 +436,7 @@ def build_neighbors_kernel(
     half_length: wp.array(dtype=float),
     element_filament: wp.array(dtype=wp.int32),
     element_index: wp.array(dtype=wp.int32),
+    element_kinematic: wp.array(dtype=wp.int32),
     hub_angle: wp.array(dtype=wp.float64),
     centers_hub: wp.array(dtype=wp.vec3),
     query_radius: float,
@@ -448,7 +449,8 @@ def build_neighbors_kernel(
     ref_b: wp.array(dtype=wp.vec3),
     counters: wp.array(dtype=wp.int32),
 ):
-    """Pairs (i, j > i) whose shapes are closer than the skin, excluding joint neighbours."""
+    """Pairs (i, j > i) whose shapes are closer than the skin, excluding joint neighbours and pairs of
+    fixed (kinematic) root elements."""
     i = wp.tid()
     rq = hub_rotation(hub_angle[0])
     ax_i = element_axis(q[i]) * half_length[i]
@@ -469,6 +471,8 @@ def build_neighbors_kernel(
             continue
         if element_filament[j] == fil and wp.abs(element_index[j] - idx) <= 1:
             continue
+        if element_kinematic[i] != 0 and element_kinematic[j] != 0:
+            continue  # both move rigidly with the hub: they never meet
         ax_j = element_axis(q[j]) * half_length[j]
         a_j = wp.quat_rotate(rq, x[j] - ax_j)
         b_j = wp.quat_rotate(rq, x[j] + ax_j)
