@@ -47,7 +47,7 @@ class DemoConfig:
     infeed: float = 0.001  #: a_e [m]
     feed_rate: float = 2.0  #: approach/retract speed [m/s]
     start_gap: float = 0.0002  #: [m]
-    elements_per_filament: int = 8
+    elements_per_filament: int | None = None  #: None: 8 on CPU (reduced), 20 on CUDA (seed 1)
     chunk: float = 0.0002  #: twin chunk [s sim]
     timeout: float = 900.0  #: wall-clock limit of the whole demo [s]
     extra_overrides: tuple[str, ...] = ()
@@ -64,14 +64,29 @@ def _contact_half_angle(infeed: float, r_tip: float = 0.075) -> float:
     return math.acos((r_tip - infeed) / r_tip)
 
 
+def _cuda(cfg: DemoConfig) -> bool:
+    return cfg.device.startswith("cuda")
+
+
+def elements(cfg: DemoConfig) -> int:
+    """Elements per filament of the demo twin."""
+    if cfg.elements_per_filament is not None:
+        return cfg.elements_per_filament
+    return 20 if _cuda(cfg) else 8
+
+
 def demo_timing(cfg: DemoConfig) -> dict[str, float]:
-    """Times of the demo program [s] and the spindle speed [rad/s]."""
+    """Times of the demo program [s] and the spindle speed [rad/s]. CPU (the scanned patch as the
+    tool): the dwell lasts while the patch passes the contact zone; CUDA (the full tool): one
+    revolution."""
     omega = cfg.brushing_velocity / 0.075
     t_dwell = (cfg.start_gap + cfg.infeed) / cfg.feed_rate
     phi = _contact_half_angle(cfg.infeed)
     span = cfg.patch_arc / R_BODY
     margin_in, margin_out = math.radians(3.0), math.radians(12.0)
     dwell = (span + 2 * phi + margin_in + margin_out) / omega
+    if _cuda(cfg):
+        dwell = 2 * math.pi / omega
     return {"omega": omega, "dwell_start": t_dwell, "dwell": dwell,
             "retract": t_dwell + dwell, "end": 2 * t_dwell + dwell}
 
@@ -90,7 +105,7 @@ def demo_scene_overrides(cfg: DemoConfig) -> list[str]:
     return [f"process.brushing_velocity={cfg.brushing_velocity}", f"process.infeed={cfg.infeed}",
             f"process.feed_rate={cfg.feed_rate}", f"process.start_gap={cfg.start_gap}",
             f"process.dwell={tm['dwell']:.9g}",
-            f"model.elements_per_filament={cfg.elements_per_filament}",
+            f"model.elements_per_filament={elements(cfg)}",
             "outputs.plots=true", *cfg.extra_overrides]
 
 
@@ -247,7 +262,7 @@ def _progress(ex: Any, twin: Any, end: float, budget: float) -> None:
     shown = -1.0
     with tqdm(total=end * 1e3, unit="ms(sim)", mininterval=1.0,
               bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} ms sim [{elapsed}<{remaining}{postfix}]") as bar:
-        while twin.error is None and twin.twin.sim_time < end - 1e-12:
+        while twin.error is None and twin.twin.sim_time < end - 0.5 * twin.twin.time_step:
             if time.monotonic() > t_end:
                 raise UserError(f"demo: the twin did not reach {end * 1e3:.2f} ms sim time in the "
                                 f"budget (at {twin.twin.sim_time * 1e3:.3f} ms); try --patch-arc smaller")
@@ -301,7 +316,7 @@ def _summary(cfg: DemoConfig, rep: dict, twin: Any, wrenches: list, metrics: lis
     print("\n## brush-cell demo summary")
     print(f"- vision: {s['clamps_found']} clamps found, {s['clamps_true']} true; "
           f"P {s['precision']:.1%}, R {s['recall']:.1%}, center RMS {s['center_rms_m'] * 1e6:.1f} um")
-    print(f"- twin ({cfg.device}): {s['filaments']} filaments x {cfg.elements_per_filament} elements, "
+    print(f"- twin ({cfg.device}): {s['filaments']} filaments x {elements(cfg)} elements, "
           f"dt {s['time_step_s']:.3g} s, {s['sim_time_s'] * 1e3:.3f} ms simulated")
     print(f"- dwell {w0 * 1e3:.3f}-{w1 * 1e3:.3f} ms: F_n,mu {fn:.4g} N, F_t,mu {ft:.4g} N "
           f"({s['wrench_samples_in_dwell']} samples); A_c {s['contact_area_m2'] * 1e6:.4g} mm^2")

@@ -234,8 +234,17 @@ class TwinNode(Node):
         if factory is None:
             from brush_sim.twin import Twin as factory
         kw: dict[str, Any] = {"device": self.params.device, "clamps": clamps}
+        params = inspect.signature(factory).parameters
+        if "limits" in params:
+            # The node's follower applies the limits; the twin's own follower gets permissive ones
+            # and exact stamped poses (see _apply_target), so it adds no second lag.
+            from brush_sim.process import MotionLimits
+
+            kw["limits"] = MotionLimits(max_velocity=100.0, max_acceleration=1e7, max_jump=1.0,
+                                        max_spindle_speed=1e5, max_spindle_acceleration=1e9)
+        if "chunk_s" in params:
+            kw["chunk_s"] = self.params.chunk
         if self.params.sector_deg > 0:
-            params = inspect.signature(factory).parameters
             if "sector" not in params:
                 raise RuntimeError("sector_deg is set but the twin takes no 'sector'")
             from brush_sim.dem.brush import Sector
@@ -292,8 +301,11 @@ class TwinNode(Node):
         if clamps is not None:
             twin.rebuild(clamps)
         t0 = twin.sim_time
-        t_end = min(t0 + p.chunk, self._end_time())
-        if t_end <= t0 + 1e-12:
+        # Chunk ends on the grid k * chunk, so whole-step rounding (sim time within dt/2 of a
+        # requested end) never accumulates over chunks.
+        k = math.floor((t0 + 0.5 * twin.time_step) / p.chunk) + 1
+        t_end = min(k * p.chunk, self._end_time())
+        if t_end - t0 < 0.5 * twin.time_step:
             return False
         h = t_end - t0
         if p.input == "program":
@@ -308,12 +320,30 @@ class TwinNode(Node):
             p0, p1, omega = s0.position, s1.position, s1.spindle_speed
             self.last_state = s1
         twin.set_spindle_speed(omega)
-        twin.set_workpiece_target(np.asarray(p0, float), (np.asarray(p1, float) - p0) / h)
+        self._apply_target(twin, t0, t_end, np.asarray(p0, float), np.asarray(p1, float))
         chunk = twin.advance(h)
         self.chunks += 1
         self._publish_chunk(chunk, twin.sim_time)
         self._throttle()
         return True
+
+    def _apply_target(self, twin: Any, t0: float, t1: float, p0: np.ndarray, p1: np.ndarray) -> None:
+        """Hand the followed motion of [t0, t1] to the twin.
+
+        A twin with its own follower (brush_sim.twin.Twin) gets the end pose stamped t1, which
+        it interpolates linearly from where it is (exact: its limits are permissive); otherwise
+        the contract call ``set_workpiece_target(p0, (p1 - p0) / (t1 - t0))``.
+        """
+        follower = getattr(twin, "follower", None)
+        if follower is None:
+            twin.set_workpiece_target(p0, (p1 - p0) / (t1 - t0))
+            return
+        sim = getattr(twin, "simulation", None)
+        if sim is not None and hasattr(sim, "check_clearance"):
+            sim.check_clearance(p1)  # UserError: the plate would cut into the hub
+        why = follower.command_pose(t1, p1)
+        if why is not None:
+            raise RuntimeError(f"the twin refused the followed pose at {t1:.9f} s: {why}")
 
     def _wait_for_commands(self, t_end: float) -> None:
         p = self.params

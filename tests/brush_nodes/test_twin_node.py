@@ -83,7 +83,8 @@ def test_command_to_wrench_within_one_chunk_and_sim_time_stamps(rclpy_context):
         assert np.all(np.diff(raw) >= 0)  # never backwards (repeated while waiting for commands)
         clocks = np.unique(raw)
         assert clocks.max() == pytest.approx(0.006, abs=1e-12)
-        np.testing.assert_allclose(clocks, np.arange(7) * 0.001, atol=1e-9)  # start + every chunk
+        # every chunk end (the start /clock may precede the probe's subscription)
+        np.testing.assert_allclose(clocks[clocks > 0], np.arange(1, 7) * 0.001, atol=1e-9)
         t = np.array([_stamp(m) for m in rig.wrench.msgs])
         fy = np.array([m.wrench.force.y for m in rig.wrench.msgs])
         assert np.all(np.diff(t) > 0)  # in order
