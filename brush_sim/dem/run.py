@@ -70,6 +70,11 @@ class Simulation:
 
         wp.config.quiet = True
         wp.init()
+        try:
+            wp.get_device(device)
+        except RuntimeError as exc:
+            raise UserError(f"--device {device}: {exc}; devices here: "
+                            f"{', '.join(d.alias for d in wp.get_devices())}") from None
         self.scene, self.device = scene, str(device)
         self.layout = tool_layout(scene, clamps=clamps, sector=sector, base_dir=base_dir)
         self.model = build_model(scene, self.layout, device=device)
