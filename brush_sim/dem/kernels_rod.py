@@ -271,7 +271,8 @@ def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, f
     out.x[i] = xn
     out.v[i] = vn
     half = wb * (0.5 * dt)
-    out.q[i] = wp.normalize(qi * wp.quat(half[0], half[1], half[2], 1.0))
+    qn = qi * wp.quat(half[0], half[1], half[2], 1.0)
+    out.q[i] = qn * (1.0 / wp.sqrt(wp.dot(qn, qn)))
     out.w[i] = rm * wb
 
 
