@@ -31,6 +31,10 @@ def register(sub) -> None:
                         "one pass through the contact zone at full infeed")
     p.add_argument("--max-time", type=float, default=None, metavar="S", help="stop after S seconds of sim time")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--clamps", default=None, metavar="NPZ",
+                   help="tool clamps instead of the scene's pattern: .npz with positions (N, 3) [m] and directions "
+                        "(N, 3) in brush_tool (e.g. made on a machine with the pattern engine's scipy)")
+    p.add_argument("--save-clamps", default=None, metavar="NPZ", help="write the tool's clamps to this .npz and exit")
     p.set_defaults(func=_run)
 
 
@@ -143,10 +147,33 @@ def _run(args) -> int:
 
     scene = load_scene(args.scene, overrides=args.overrides)
     base = Path(args.scene).parent if Path(args.scene).exists() else None
+    if args.save_clamps:
+        from brush_sim.dem.brush import tool_layout
+
+        lay = tool_layout(scene, base_dir=base)
+        np.savez(args.save_clamps, positions=lay.positions, directions=lay.directions)
+        print(f"wrote {lay.count} clamps to {args.save_clamps}")
+        return 0
+    clamps = None
+    if args.clamps:
+        from brush_sim.errors import UserError
+
+        try:
+            data = np.load(args.clamps)
+            clamps = (data["positions"], data["directions"])
+        except (OSError, KeyError, ValueError) as exc:
+            raise UserError(f"--clamps {args.clamps}: expected an .npz with 'positions' and 'directions' ({exc})") from None
     result = run_process(scene, device=args.device, sector_deg=args.sector, max_time=args.max_time,
-                         base_dir=base)
+                         base_dir=base, clamps=clamps)
     out = Path(args.out)
-    s = write_outputs(result, out, plots=scene.outputs.plots and not args.no_plots)
+    plots = scene.outputs.plots and not args.no_plots
+    if plots:
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            print("matplotlib is not installed: plots skipped")
+            plots = False
+    s = write_outputs(result, out, plots=plots)
     keys = ("mean_normal_force", "mean_tangential_force", "contact_area", "pressure_max", "pressure_mean",
             "contact_frequency", "time_step", "steps", "wall_time", "contact_slot_overflow")
     for k in keys:

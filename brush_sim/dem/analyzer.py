@@ -14,7 +14,8 @@ import numpy as np
 
 from brush_sim.materials import friction_coefficient, get_material
 
-__all__ = ["Decision", "Analysis", "analyze", "initial_overlaps", "element_segments"]
+__all__ = ["Decision", "Analysis", "analyze", "initial_overlaps", "element_segments", "nearest_neighbor_distances",
+           "close_pairs", "segment_distances"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -37,15 +38,39 @@ def _switch(value) -> str:
     return getattr(value, "value", value)
 
 
-def _nn_gap_at_tips(layout, tool) -> float:
-    """Smallest tip-to-tip surface gap [m] of straight filaments (negative: they overlap)."""
-    from scipy.spatial import cKDTree
+def nearest_neighbor_distances(points: np.ndarray, *, chunk: int = 512) -> np.ndarray:
+    """Distance [m] from each point (N, 3) to its nearest other point (numpy only, chunked)."""
+    p = np.asarray(points, dtype=float)
+    out = np.full(len(p), np.inf)
+    for s in range(0, len(p), chunk):
+        d = np.linalg.norm(p[s:s + chunk, None, :] - p[None, :, :], axis=2)
+        d[np.arange(len(d)), np.arange(s, s + len(d))] = np.inf
+        out[s:s + chunk] = d.min(axis=1)
+    return out
 
+
+def close_pairs(points: np.ndarray, distance: float, *, chunk: int = 512) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (K, 2), i < j, of points (N, 3) closer than ``distance`` [m], and their distances (K,)."""
+    p = np.asarray(points, dtype=float)
+    pairs, dists = [], []
+    for s in range(0, len(p), chunk):
+        d = np.linalg.norm(p[s:s + chunk, None, :] - p[None, :, :], axis=2)
+        i, j = np.nonzero(d < distance)
+        i = i + s
+        keep = i < j
+        pairs.append(np.column_stack([i[keep], j[keep]]))
+        dists.append(d[i[keep] - s, j[keep]])
+    if not pairs:
+        return np.zeros((0, 2), int), np.zeros(0)
+    return np.concatenate(pairs), np.concatenate(dists)
+
+
+def _nn_gap_at_tips(layout, tool) -> float:
+    """Median tip-to-tip surface gap [m] of the straight filaments (negative: they overlap)."""
     tips = layout.positions + layout.directions * tool.filament_length
     if len(tips) < 2:
         return math.inf
-    d, _ = cKDTree(tips).query(tips, k=2)
-    return float(np.median(d[:, 1])) - tool.filament_diameter
+    return float(np.median(nearest_neighbor_distances(tips))) - tool.filament_diameter
 
 
 def analyze(scene, layout) -> Analysis:
@@ -120,10 +145,9 @@ def element_segments(state, model) -> tuple[np.ndarray, np.ndarray]:
 def initial_overlaps(layout, tool, *, surface_y: float | None = None, state=None, model=None) -> dict:
     """Overlaps at t = 0: filament roots closer than d_f, and (round brush, plate below the tool at
     ``y = surface_y``) elements reaching into the plate. Returns counts and worst depths [m]."""
-    from brush_sim.tool.layout import root_overlaps
-
-    ro = root_overlaps(layout.positions, tool.filament_diameter)
-    rep = {"root_pairs": ro.count, "root_max_depth": ro.max_depth}
+    pairs, dist = close_pairs(layout.positions, tool.filament_diameter * (1 - 1e-12))
+    rep = {"root_pairs": int(len(pairs)),
+           "root_max_depth": float((tool.filament_diameter - dist).max()) if len(dist) else 0.0}
     if surface_y is not None and state is not None:
         a, b = element_segments(state, model)
         r = model.host["element_radius"]
@@ -135,28 +159,6 @@ def initial_overlaps(layout, tool, *, surface_y: float | None = None, state=None
         rep["workpiece_elements"] = int((depth > 0).sum())
         rep["workpiece_max_depth"] = float(depth.max()) if len(depth) else 0.0
     return rep
-
-
-def closest_element_distance(state, model) -> float:
-    """Smallest axis-to-axis distance [m] between elements that may touch (different filaments, or
-    one filament more than one joint apart; not two fixed root elements) in ``state`` (host)."""
-    from scipy.spatial import cKDTree
-
-    a, b = element_segments(state, model)
-    x = 0.5 * (a + b)
-    h = model.host["element_half_length"]
-    r = model.host["element_radius"]
-    pairs = cKDTree(x).query_pairs(2 * h.max() + 2 * r.max(), output_type="ndarray")
-    if not len(pairs):
-        return math.inf
-    fil, idx = model.host["element_filament"], model.host["element_index"]
-    i, j = pairs[:, 0], pairs[:, 1]
-    kin = model.host["element_kinematic"] != 0
-    keep = ((fil[i] != fil[j]) | (np.abs(idx[i] - idx[j]) > 1)) & ~(kin[i] & kin[j])
-    i, j = i[keep], j[keep]
-    if not len(i):
-        return math.inf
-    return float(segment_distances(a[i], b[i], a[j], b[j]).min())
 
 
 def segment_distances(p1, q1, p2, q2) -> np.ndarray:

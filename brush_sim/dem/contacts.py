@@ -176,6 +176,21 @@ class FilamentContacts:
         self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=self.device)
         self.launched: dict[str, int] = {}
 
+    def initial_min_distance(self, model, state) -> float:
+        """Smallest axis-to-axis distance [m] between elements that may touch, in ``state`` (host read:
+        call before running, not inside a graph)."""
+        out = wp.zeros(model.element_count, dtype=float, device=self.device)
+        self.grid.build(state.x, self.query_radius)
+        wp.launch(kc.min_distance_kernel, dim=model.element_count,
+                  inputs=[self.grid.id, state.x, state.q, model.element_half_length, model.element_filament,
+                          model.element_index, model.element_kinematic, float(self.query_radius)],
+                  outputs=[out], device=self.device)
+        return float(out.numpy().min()) if model.element_count else float("inf")
+
+    def set_radius_scale(self, scale: float) -> None:
+        """Element-element contact radius / element radius (before the first step)."""
+        self.params.radius_scale = float(scale)
+
     def _count(self, name):
         self.launched[name] = self.launched.get(name, 0) + 1
 

@@ -640,3 +640,38 @@ def element_contact_kernel(
     for sidx in range(slots):
         if (touched & (1 << sidx)) == 0:
             s_partner[i, sidx] = -1
+
+
+@wp.kernel
+def min_distance_kernel(
+    grid: wp.uint64,
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    half_length: wp.array(dtype=float),
+    element_filament: wp.array(dtype=wp.int32),
+    element_index: wp.array(dtype=wp.int32),
+    element_kinematic: wp.array(dtype=wp.int32),
+    query_radius: float,
+    out: wp.array(dtype=float),
+):
+    """Per element: smallest axis-to-axis distance [m] to a partner that may touch it (initial overlaps)."""
+    i = wp.tid()
+    ax_i = element_axis(q[i]) * half_length[i]
+    a_i = x[i] - ax_i
+    b_i = x[i] + ax_i
+    best = float(1.0e6)
+    query = wp.hash_grid_query(grid, x[i], query_radius)
+    j = int(0)
+    while wp.hash_grid_query_next(query, j):
+        if j == i:
+            continue
+        if element_filament[j] == element_filament[i] and wp.abs(element_index[j] - element_index[i]) <= 1:
+            continue
+        if element_kinematic[i] != 0 and element_kinematic[j] != 0:
+            continue
+        ax_j = element_axis(q[j]) * half_length[j]
+        a_j = x[j] - ax_j
+        b_j = x[j] + ax_j
+        s, u = closest_segment_segment(a_i, b_i, a_j, b_j)
+        best = wp.min(best, wp.length(a_i + (b_i - a_i) * s - a_j - (b_j - a_j) * u))
+    out[i] = best

@@ -107,11 +107,11 @@ class Simulation:
         self.state = self.model.state(hub_angle=hub_angle, hub_speed=self.omega)
         self.control = self.model.control(hub_speed=self.omega)
         self.initial_element_distance = None
-        if self.contact.inter_filament:
-            self._resolve_initial_filament_overlaps()
         self.evaluators = [self.driver, WorkpieceContacts(self.model, self.contact, self.workpiece, self.sensors)]
         if self.contact.inter_filament:
-            self.evaluators.append(FilamentContacts(self.model, self.contact, self.sensors, self.workpiece))
+            fc = FilamentContacts(self.model, self.contact, self.sensors, self.workpiece)
+            self._resolve_initial_filament_overlaps(fc)
+            self.evaluators.append(fc)
         self.evaluators.append(self.sensors)
         for ev in self.evaluators:
             self.solver.add_force_evaluator(ev)
@@ -123,20 +123,20 @@ class Simulation:
         self.steps = 0
         self.wall_time = 0.0
 
-    def _resolve_initial_filament_overlaps(self) -> None:
+    def _resolve_initial_filament_overlaps(self, fc) -> None:
         """Clamped filaments that overlap at t = 0 (dense or published patterns do) would push each
         other for ever: the element-element contact diameter is reduced to the smallest initial
         axis distance (reported in the summary as ``filament_contact_diameter``)."""
         import dataclasses
 
-        from brush_sim.dem.analyzer import closest_element_distance
-
-        d_min = closest_element_distance(self.state, self.model)
+        d_min = fc.initial_min_distance(self.model, self.state)
         self.initial_element_distance = d_min
         d_f = self.scene.tool.filament_diameter
         if d_min < d_f:
             scale = max(0.05, 0.999 * d_min / d_f)
             self.contact = dataclasses.replace(self.contact, filament_radius_scale=scale)
+            fc.settings = self.contact
+            fc.set_radius_scale(scale)
 
     # ------------------------------------------------------------ checks
     def check_clearance(self, position) -> None:
@@ -246,7 +246,7 @@ class RunResult:
 
 
 def run_process(scene, *, device="cpu", sector_deg: float | None = None, progress: bool = True,
-                base_dir=None, max_time: float | None = None) -> RunResult:
+                base_dir=None, max_time: float | None = None, clamps=None) -> RunResult:
     """Run the scene's program (or the reduced sector pass) and measure (module doc)."""
     from brush_sim.dem.sensors import contact_metrics
     from brush_sim.process import MotionProgram
@@ -263,9 +263,9 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
                              spindle_speed_rad_s=full.spindle_speed_rad_s, surface_normal=full.surface_normal,
                              orientation_xyzw=full.orientation_xyzw, tip_envelope=full.tip_envelope,
                              analysis_windows=(("dwell",) + plan.window,))
-        sim = Simulation(scene, device=device, sector=plan.sector, program=prog, base_dir=base_dir)
+        sim = Simulation(scene, device=device, sector=plan.sector, program=prog, base_dir=base_dir, clamps=clamps)
     else:
-        sim = Simulation(scene, device=device, base_dir=base_dir)
+        sim = Simulation(scene, device=device, base_dir=base_dir, clamps=clamps)
         prog = sim.program
     for pos in prog.positions:
         sim.check_clearance(pos)
@@ -276,9 +276,11 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
     w1 = min(w1, end)
     edges = sorted({0.0, min(w0, end), w1, end})
     bar = None
-    if progress:
+    try:
         from tqdm import tqdm
-
+    except ImportError:  # a bare GPU machine: no progress bar
+        progress = False
+    if progress:
         bar = tqdm(total=end, unit="s(sim)", bar_format="{l_bar}{bar}| {n:.4f}/{total:.4f} s sim "
                                                         "[{elapsed}<{remaining}{postfix}]")
     ts, fs, qs = [], [], []
