@@ -7,7 +7,8 @@ Euler-Bernoulli; wall time per case. Part 2 (speed): element-steps per second fo
 radial filaments x 20 elements on a 50 mm hub in steady rotation, no contacts (the rod kernels
 alone), after a warm-up; on CPU also per CPU second of this process (what one core does while
 other processes share the machine). Prints markdown and appends a dated section to
-docs/benchmarks.md.
+docs/benchmarks.md. On a GPU machine without the full environment:
+``PYTHONPATH=/tmp/site:$PWD python -m brush_sim.bench.mechanics --device cuda --skip-accuracy``.
 """
 
 from __future__ import annotations
@@ -105,8 +106,9 @@ def throughput_rows(counts, device: str, repeats: int = 3) -> list[list]:
             walls.append(time.perf_counter() - w0)
             cpus.append(time.process_time() - c0)
         wall, cpu = float(np.median(walls)), float(np.median(cpus))
+        per_cpu = model.element_count * steps / cpu if device == "cpu" else "n/a"
         rows.append([nf, model.element_count, solver.plan, steps, 1e6 * wall / steps,
-                     model.element_count * steps / wall, model.element_count * steps / cpu])
+                     model.element_count * steps / wall, per_cpu])
     return rows
 
 
@@ -121,6 +123,12 @@ def run(args) -> int:
     fcounts = FILAMENT_COUNTS[:2] if args.quick else FILAMENT_COUNTS
     load = os.getloadavg()[0]
     parts = []
+    if not args.skip_accuracy:
+        try:
+            import scipy  # noqa: F401  (the elastica reference; GPU machines may lack it)
+        except ImportError:
+            print("scipy is not installed: skipping the accuracy part (use --skip-accuracy)")
+            args.skip_accuracy = True
     if not args.skip_accuracy:
         acc = accuracy_rows(counts, device)
         parts.append("Accuracy, one clamped PA 6.12 filament l = 25 mm, d = 1.1 mm, dt = 0.5 dt_crit "
@@ -163,3 +171,13 @@ def _plot(rows, path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+if __name__ == "__main__":  # `python -m brush_sim.bench.mechanics --device cuda` (no CLI discovery)
+    import argparse
+    import sys
+
+    parser = argparse.ArgumentParser(prog="python -m brush_sim.bench.mechanics", description=HELP)
+    parser.add_argument("--results", default=None, help="results file (default docs/benchmarks.md)")
+    add_arguments(parser)
+    sys.exit(run(parser.parse_args()))

@@ -28,25 +28,37 @@ API (stable; the contacts code plugs into it):
   (rest pose, rigid rotation), ``model.control(hub_speed=, tip_loads=)``.
   Element body frame: local z along the element axis (root -> tip); element i spans
   ``x -+ half_length * axis``. World frame = brush_tool frame; the hub turns about z.
-- `State` (state.py): ``x`` vec3 [m], ``q`` quat body->world, ``v`` [m/s], ``w`` world [rad/s],
-  ``f`` [N], ``t`` [N m] accumulators (shape (element_count,)), ``hub_angle`` float64 (1,) [rad]
-  (a state variable: advanced on the device by ``hub_speed * dt``). Evaluators ADD into ``f``/``t``
-  with ``wp.atomic_add``; the integration kernel zeroes ``state_in.f/t`` after use.
+- `State` (state.py): ``x`` vec3 [m], ``x_residual`` vec3 [m] (rounding excess of x from the
+  compensated update: the position is ``x - x_residual``; contacts may read ``x`` alone), ``q``
+  quat body->world, ``v`` [m/s], ``w`` world [rad/s], ``f`` [N], ``t`` [N m] accumulators (shape
+  (element_count,)), ``hub_angle`` float64 (1,) [rad] (a state variable, not a Control field as
+  first sketched: advanced on the device by ``hub_speed * dt``, double-buffered with the rest).
+  Evaluators ADD into ``f``/``t`` with ``wp.atomic_add``; the rod kernel zeroes ``state_in.f/t``
+  after use. ``state.numpy()``, ``set_numpy(x=, q=, v=, w=)``, ``tip_points(model)``,
+  ``tip_rotations(model)``, ``bend_filament(model, f, angles, axis=)``, ``clone()``, ``assign()``.
 - `Control` (state.py): ``hub_speed`` float32 (1,) [rad/s], ``viscous_damping`` float32 (1,) [1/s]
   (settling aid, 0 = off), optional ``tip_force``/``tip_torque`` vec3 (filament_count,) [N, N m].
   Setters ``set_hub_speed``, ``set_viscous_damping``, ``set_tip_loads`` write the device arrays,
   so CUDA graphs replayed later see the new values.
 - `Solver(model, *, dt=None, safety_factor=0.2, contact_unloading_stiffness=None, gravity=None,
-  air_drag=None, graph_steps=32)` (solver.py): ``step(state_in, state_out, control, dt=None)``,
-  ``simulate(state, control, steps)`` (CUDA graph on CUDA), ``add_force_evaluator(ev)`` with
-  ``ev.eval(model, state_in, control, dt)`` (launch kernels that atomic_add into state_in.f/t; no
-  host reads: must be graph-capturable) and optional ``ev.post_step(model, state_out)``;
-  ``dt``, ``dt_crit``, ``limit`` (`TimeStepLimit`: binding mode), ``effects``,
-  ``kernels_launched`` (Counter of launches by name: a switched-off effect has no entry).
+  air_drag=None, graph_steps=32, plan=None, use_graphs=True)` (solver.py):
+  ``step(state_in, state_out, control, dt=None)`` = evaluators, then the rod kernel (joints +
+  integration; plans "fused" (CUDA default), "walk" (CPU default), "split");
+  ``simulate(state, control, steps)`` (2 warm-up substeps, then a captured graph of
+  ``graph_steps`` substeps replayed: CUDA graphs, Warp CPU graphs on CPU; result left in
+  ``state``); ``add_force_evaluator(ev)`` with ``ev.eval(model, state_in, control, dt)`` (launch
+  kernels that atomic_add into state_in.f/t; no host reads: must be graph-capturable) and
+  optional ``ev.post_step(model, state_out)``; ``dt``, ``dt_crit``, ``limit`` (`TimeStepLimit`:
+  binding mode, damping, ``dt_max``), ``effects``, ``kernels_launched`` (Counter of launches by
+  name: a switched-off effect has no entry), ``use_graphs`` (settable).
+  ``solver.mechanical_energy(model, state)``: kinetic + joint elastic energy [J] (host).
 - timestep.py: ``critical_time_step(model, contact_unloading_stiffness=None) -> TimeStepLimit``,
   ``resolve_time_step(model, time_step=None, safety_factor=0.2, ...) -> (dt, limit)``; a step
-  above dt_crit raises `brush_sim.errors.UnstableTimeStepError` naming the mode and the limit;
-  ``dt > 0.5 dt_crit`` warns with `StabilityWarning`.
+  above the limit (dt_crit, lowered by joint damping: ``dt_crit * damping_factor(zeta)``) raises
+  `brush_sim.errors.UnstableTimeStepError` naming the mode and the limit; ``dt > 0.5 dt_crit``
+  warns with `StabilityWarning`.
+- references.py: engine-independent references (cantilever formulas, scipy elastica).
+- docs/mechanics.md: the model, numerics, validation and figures.
 - effects.py: `Gravity`, `AirDrag` force evaluators (registered only when on).
 
 Warp is imported lazily: importing this package does not load it.
