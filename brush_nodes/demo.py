@@ -49,6 +49,7 @@ class DemoConfig:
     start_gap: float = 0.0002  #: [m]
     elements_per_filament: int | None = None  #: None: 8 on CPU (reduced), 20 on CUDA (seed 1)
     chunk: float = 0.0002  #: twin chunk [s sim]
+    wrench_sample_rate: float = 50_000.0  #: [Hz]: the pass lasts ~1.5 ms (seed default 10 kHz)
     timeout: float = 900.0  #: wall-clock limit of the whole demo [s]
     extra_overrides: tuple[str, ...] = ()
     twin_factory: Any = None  #: tests: a stand-in for brush_sim.twin.Twin
@@ -83,7 +84,7 @@ def demo_timing(cfg: DemoConfig) -> dict[str, float]:
     t_dwell = (cfg.start_gap + cfg.infeed) / cfg.feed_rate
     phi = _contact_half_angle(cfg.infeed)
     span = cfg.patch_arc / R_BODY
-    margin_in, margin_out = math.radians(3.0), math.radians(12.0)
+    margin_in, margin_out = math.radians(3.0), math.radians(5.0)  # deflected tips trail a little
     dwell = (span + 2 * phi + margin_in + margin_out) / omega
     if _cuda(cfg):
         dwell = 2 * math.pi / omega
@@ -106,6 +107,7 @@ def demo_scene_overrides(cfg: DemoConfig) -> list[str]:
             f"process.feed_rate={cfg.feed_rate}", f"process.start_gap={cfg.start_gap}",
             f"process.dwell={tm['dwell']:.9g}",
             f"model.elements_per_filament={elements(cfg)}",
+            f"outputs.wrench_sample_rate={cfg.wrench_sample_rate}",
             "outputs.plots=true", *cfg.extra_overrides]
 
 
@@ -353,9 +355,16 @@ def _plots(out: Path, cfg: DemoConfig, wrenches: list, maps: list, rep: dict, tr
         ax[1].legend(fontsize=8)
     if maps:
         arr = image_to_array(maps[-1])
-        im = ax[2].imshow(arr, origin="lower", cmap="viridis")
+        rows, cols = np.nonzero(arr > 0)
+        r0, c0 = (rows.min(), cols.min()) if len(rows) else (0, 0)
+        r1, c1 = (rows.max() + 1, cols.max() + 1) if len(rows) else arr.shape
+        pad = 8  # nodes around the touched region
+        r0, c0 = max(r0 - pad, 0), max(c0 - pad, 0)
+        r1, c1 = min(r1 + pad, arr.shape[0]), min(c1 + pad, arr.shape[1])
+        im = ax[2].imshow(arr[r0:r1, c0:c1], origin="lower", cmap="viridis",
+                          extent=(c0 - 0.5, c1 - 0.5, r0 - 0.5, r1 - 0.5))
         fig.colorbar(im, ax=ax[2], label="mean normal force per node [N]")
-        ax[2].set(title="twin/contact_map", xlabel="x node", ylabel="z node")
+        ax[2].set(title="twin/contact_map (touched region)", xlabel="x node", ylabel="z node")
     fig.tight_layout()
     fig.savefig(out / "demo.png", dpi=110)
     plt.close(fig)

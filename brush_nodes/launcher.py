@@ -9,7 +9,7 @@ Launch file (YAML)::
     duration: 0             # wall seconds to run; 0 = until SIGINT/SIGTERM
     nodes:
       twin:                 # node name
-        kind: twin          # twin | vision | robot_emulator | llts_emulator | recorder | module:Class
+        kind: twin          # twin | vision | robot_emulator | llts_emulator | module:Class
         parameters: {scene: seed1_round_brush, device: cpu}
         params_file: twin_params.yaml   # optional, ROS 2 params file, relative to this file
         ros_args: []        # optional extra --ros-args for this node
@@ -48,7 +48,6 @@ NODE_KINDS: dict[str, str] = {
     "vision": "brush_nodes.vision_node:VisionNode",
     "robot_emulator": "brush_nodes.robot_emulator:RobotEmulator",
     "llts_emulator": "brush_nodes.llts_emulator:LltsEmulator",
-    "recorder": "brush_nodes.recorder:RecorderNode",
 }
 """Node kind -> 'module:Class'. Every module also has ``SPECS`` (its parameters) and ``main``."""
 
