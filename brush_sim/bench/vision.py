@@ -38,16 +38,24 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-write", action="store_true", help="do not append to the results file")
 
 
+def _hwm_mb() -> float:
+    """Peak resident memory of this process [MB] (VmHWM; ru_maxrss would carry the parent's over fork)."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
 def _child(spec: dict) -> dict:
     """Runs in a fresh process: load the scans, detect, save clamps; report times and peak RSS."""
-    import resource
     import warnings
 
     t0 = time.perf_counter()
     from brush_sim.vision.io import load_scan, save_clamps
     from brush_sim.vision.pipeline import DetectConfig, detect_clamps
     t_import = time.perf_counter() - t0
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    rss0 = _hwm_mb()
     t0 = time.perf_counter()
     scans = [load_scan(p) for p in spec["scans"]]
     t_load = time.perf_counter() - t0
@@ -61,8 +69,7 @@ def _child(spec: dict) -> dict:
     save_clamps(spec["out"], rep.clamps)
     st = rep.stitch
     return {"import_s": t_import, "load_s": t_load, "detect_s": t_detect,
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "rss_after_import_mb": rss0 / 1024, "count": len(rep.clamps),
+            "peak_rss_mb": _hwm_mb(), "rss_after_import_mb": rss0, "count": len(rep.clamps),
             "stitch_du": st.offset_u if st else None, "stitch_dv": st.offset_v if st else None,
             "warnings": [str(w.message) for w in caught][:5],
             "circumference": rep.circumference}
@@ -122,6 +129,8 @@ def _evaluate(out_csv: str, truth, geom, d_f: float, arc: float | None):
 
 
 def run(args) -> int:
+    import numpy as np
+
     from brush_sim.bench._results import append_section, markdown_table
 
     presets = [p for p in args.presets.split(",") if p]
@@ -155,6 +164,7 @@ def run(args) -> int:
                                                       and res["peak_rss_mb"] <= 4096 else "time/mem over")
                 rows.append([label, d_mm, method, m.true_positives + m.false_negatives,
                              f"{m.precision:.2%}", f"{m.recall:.2%}", round(m.center_rms * 1e6, 1),
+                             round(float(np.median(m.center_errors)) * 1e6, 1) if len(m.center_errors) else "-",
                              round(res["load_s"], 2), round(res["detect_s"], 2),
                              round(res["peak_rss_mb"]), ok])
                 print(f"  {method}: {m.summary()}; load {res['load_s']:.2f} s, detect "
@@ -166,7 +176,7 @@ def run(args) -> int:
     finally:
         if tmp is not None:
             tmp.cleanup()
-    header = ["scan", "d_f [mm]", "method", "true clamps", "P", "R", "center RMS [um]",
+    header = ["scan", "d_f [mm]", "method", "true clamps", "P", "R", "center RMS [um]", "median [um]",
               "load [s]", "detect [s]", "peak RSS [MB]", "target met"]
     table = markdown_table(header, rows)
     print(table)

@@ -9,7 +9,7 @@ assignment but stays cheap for tens of thousands of clamps.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -27,7 +27,8 @@ class MatchResult:
     """Outcome of matching. pairs: (K, 2) int indices (detection, truth) of true positives.
 
     Counts only consider points inside the region of interest (if one was given).
-    center_rms / center_bias_u / center_bias_v [m] over the matched pairs in the region.
+    center_rms / center_bias_u / center_bias_v [m] over the matched pairs in the region;
+    center_errors: (K,) distance of each of those pairs [m] (for percentiles).
     """
 
     true_positives: int
@@ -37,6 +38,7 @@ class MatchResult:
     center_rms: float
     center_bias_u: float
     center_bias_v: float
+    center_errors: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def precision(self) -> float:
@@ -107,12 +109,14 @@ def match_clamps(detected: Clamps, truth: Clamps, *, tolerance: float,
     p_in = pairs[m_in]
     if len(p_in):
         d = _delta(det[p_in[:, 0]], tru[p_in[:, 1]], circumference)
-        rms = float(np.sqrt(np.mean(np.sum(d ** 2, axis=1))))
+        errors = np.hypot(d[:, 0], d[:, 1])
+        rms = float(np.sqrt(np.mean(errors ** 2)))
         bu, bv = float(d[:, 0].mean()), float(d[:, 1].mean())
     else:
         rms = bu = bv = float("nan")
+        errors = np.zeros(0)
     return MatchResult(true_positives=tp, false_positives=fp, false_negatives=fn, pairs=p_in,
-                       center_rms=rms, center_bias_u=bu, center_bias_v=bv)
+                       center_rms=rms, center_bias_u=bu, center_bias_v=bv, center_errors=errors)
 
 
 def _inside(p: np.ndarray, roi_u, roi_v) -> np.ndarray:

@@ -51,8 +51,8 @@ class PreprocessConfig:
     norm_low: float = -0.2e-3
     norm_high: float = 0.2e-3
     threshold_block_rel: float = 2.5
-    threshold_offset: float | None = 0.02
-    min_contrast: float = 0.4
+    threshold_offset: float | None = 0.04
+    min_contrast: float = 0.375
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -246,7 +246,7 @@ def normalize(diff: np.ndarray, low: float, high: float) -> np.ndarray:
 
 
 def adaptive_binarize(norm: np.ndarray, block_px: int, offset: float | None, *,
-                      min_contrast: float = 0.4, nodata: np.ndarray | None = None) -> np.ndarray:
+                      min_contrast: float = 0.375, nodata: np.ndarray | None = None) -> np.ndarray:
     """Adaptive threshold (step 5): 255 = clamp, uint8 (rows, cols).
 
     A pixel is a clamp where it is brighter than its Gaussian local mean minus
