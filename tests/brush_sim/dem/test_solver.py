@@ -175,3 +175,22 @@ def test_gravity_evaluator_adds_weight():
     Gravity(acceleration=(0.0, -9.81, 0.0)).eval(model, state, model.control(), 1e-7)
     f = state.f.numpy()
     assert np.allclose(f[:, 1], -9.81 * model.host["element_mass"], rtol=1e-6)
+
+
+def test_rod_kernels_compile_for_cuda(tmp_path_factory):
+    # the CUDA path cannot run here; compile it (NVRTC -> PTX for sm_90, H100/H200) so that a
+    # construct valid only on CPU fails in CI, not first on the GPU machine
+    import os
+
+    import warp as wp
+
+    from brush_sim.dem import effects, kernels_rod
+
+    wp.init()
+    out_dir = os.path.join(wp.config.kernel_cache_dir or str(tmp_path_factory.mktemp("aot")), "aot_sm90")
+    for module in (kernels_rod, effects):
+        try:
+            paths = wp.compile_aot_module(module, device=None, arch=90, module_dir=out_dir, use_ptx=True)
+        except RuntimeError as exc:  # pragma: no cover - a Warp build without NVRTC
+            pytest.skip(f"no CUDA compiler in this Warp build: {exc}")
+        assert paths and all(os.path.getsize(p) > 0 for p in paths)
