@@ -45,6 +45,7 @@ class Bodies:
             element_mass=wp.array(np.full(n, mass, np.float32), dtype=float, device=dev),
             element_filament=wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=dev),
             element_index=wp.zeros(n, dtype=wp.int32, device=dev),
+            element_kinematic=wp.zeros(n, dtype=wp.int32, device=dev),
             # two elements per 'filament' so that no body is a tip element (tips end their cap at l_f)
             filament_element_count=wp.array(np.full(n, 1 if tips else 2, np.int32), dtype=wp.int32, device=dev),
         )
