@@ -31,7 +31,7 @@ def test_demo_chain_with_stand_in_twin(tmp_path):
     over = cfg.feed_rate ** 2 / (2 * 1e5)
     assert K * cfg.infeed <= s["F_n_mu_N"] <= K * (cfg.infeed + over)
     # wrench is best effort (sensor QoS): a loaded machine may drop a few samples, never reorder
-    n = int(tm["retract"] * 10000) + 1
+    n = int(tm["retract"] * cfg.wrench_sample_rate) + 1
     assert 0.8 * n <= s["wrench_samples"] <= n
     assert json.loads((tmp_path / "demo" / "summary.json").read_text())["clamps_found"] == s["clamps_found"]
     assert (tmp_path / "demo" / "demo.png").stat().st_size > 10_000
