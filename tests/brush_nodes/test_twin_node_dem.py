@@ -47,6 +47,7 @@ def test_twin_node_on_the_dem(rclpy_context):
     clock = Collector(probe, "clock", depth=10000)
     maps = Collector(probe, "contact_map", depth=100)
     infos = Collector(probe, "contact_map_info")
+    markers = Collector(probe, "filaments")
     ex = MultiThreadedExecutor(num_threads=3, context=rclpy_context)
     ex.add_node(node)
     ex.add_node(probe)
@@ -90,6 +91,11 @@ def test_twin_node_on_the_dem(rclpy_context):
         arr = image_to_array(maps.msgs[-1])
         assert arr.shape == (grid.height, grid.width) and grid.resolution == pytest.approx(5e-4)
         assert arr.sum() > 0
+        # filament markers (someone subscribes): every 10th filament, 4 segments each
+        assert spin_until(ex, lambda: bool(markers.msgs), 5.0)
+        m = markers.msgs[-1].markers[0]
+        assert m.header.frame_id == "brush_tool" and len(m.points) == 20 * 4 * 2
+        assert _stamp(m) < 0.01  # sim time (wall time would be ~1.8e9 s)
         # a clamp pattern rebuilds the tool; time carries over
         from brush_msgs_py.geometry import directions_to_quaternions, poses_to_pose_array
 
