@@ -23,6 +23,7 @@ import numpy as np
 import warp as wp
 
 from brush_sim.dem import kernels_contact as kc
+from brush_sim.dem import kernels_workpiece as kw
 from brush_sim.errors import UserError
 
 __all__ = [
@@ -132,7 +133,7 @@ class WorkpieceContacts:
 
     def eval(self, model, state, control, dt):
         wpc = self.workpiece
-        wp.launch(kc.workpiece_contact_kernel, dim=model.element_count,
+        wp.launch(kw.workpiece_contact_kernel, dim=model.element_count,
                   inputs=[state.x, state.q, state.v, state.w, model.element_radius, model.element_half_length,
                           model.element_mass, model.element_filament, self.is_tip, wpc.pose, wpc.velocity,
                           wpc.geometry, self.params, float(dt), self.active, self.delta0, self.xi,

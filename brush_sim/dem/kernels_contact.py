@@ -10,15 +10,15 @@ Conventions (all SI):
   ``LAW_SPRING_DASHPOT`` (seed 2 eq. 5-6). History per contact: ``delta0`` [m] (hysteretic) and the
   tangential spring ``xi`` [m] (only allocated when friction is on).
 
-Kernels here are geometry + law; the workpiece kernels live in :mod:`kernels_wp_contact` (this file)
-below, the sensor bookkeeping they call into in :mod:`brush_sim.dem.kernels_sensor`.
+Here: laws, segment geometry, the neighbour list and the element-element kernel; the workpiece
+kernels are in :mod:`brush_sim.dem.kernels_workpiece`, the sensor bookkeeping in
+:mod:`brush_sim.dem.kernels_sensor`.
 """
 
 import warp as wp
 
 from brush_sim.dem.kernels_sensor import (
-    C_EE_CONTACTS, C_NBR_OVERFLOW, C_ONSETS, C_REBUILDS, C_SLOT_OVERFLOW, C_WP_CONTACTS, WRENCH_F, WRENCH_T,
-    SensorArrays, deposit_bilinear, deposit_nearest,
+    C_EE_CONTACTS, C_NBR_OVERFLOW, C_ONSETS, C_REBUILDS, C_SLOT_OVERFLOW, SensorArrays, deposit_nearest,
 )
 
 __all__ = [
@@ -162,236 +162,12 @@ class ContactParams:
     radius_scale: float  # element-element contact radius = radius_scale * element radius [-]
 
 
-@wp.struct
-class WorkpieceGeometry:
-    """Workpiece shape in its local frame (brush_sim.process: x brushing direction, y = surface normal
-    into the tool, z across; surface at y = 0)."""
-
-    kind: int  # WP_PLANE or WP_MESH
-    mesh: wp.uint64  # wp.Mesh id (WP_MESH), vertices in the local frame [m]
-    half_x: float  # plane: half length along local x [m]
-    half_z: float  # plane: half width along local z [m]
-    thickness: float  # [m]; elements deeper than this below the surface are ignored
-    lo: wp.vec3  # local bounding box of the surface (mesh) [m]
-    hi: wp.vec3
-
-
-WP_PLANE = wp.constant(0)
-WP_MESH = wp.constant(1)
 RELEASE_GAP = wp.constant(0.1)  # element-element slot kept while the gap is below 0.1 r (onset counting)
-MESH_SAMPLES = wp.constant(3)  # points along the segment tried before refining (ends and middle)
 
 
 @wp.func
 def damping_coefficient(zeta: float, m_eff: float, k: float) -> float:
     return 2.0 * zeta * wp.sqrt(m_eff * k)
-
-
-@wp.func
-def plane_contact(a: wp.vec3, b: wp.vec3, r: float, geometry: int, g: WorkpieceGeometry):
-    """Capsule (or distal sphere) against the plane y = 0 in local coordinates.
-
-    Returns ``(hit, delta, n_local, c_local)``: overlap = deepest end, contact point on the surface
-    under the overlap-weighted mean of the penetrating ends (continuous from one end touching to a
-    line contact).
-    """
-    da = r - a[1]
-    db = r - b[1]
-    if geometry == GEOM_SPHERE:
-        da = -1.0
-    delta = wp.max(da, db)
-    n = wp.vec3(0.0, 1.0, 0.0)
-    if delta <= 0.0 or delta > r + g.thickness:
-        return False, 0.0, n, wp.vec3(0.0)
-    wa = wp.max(da, 0.0)
-    wb = wp.max(db, 0.0)
-    p = (a * wa + b * wb) / (wa + wb)
-    c = wp.vec3(p[0], 0.0, p[2])
-    if wp.abs(c[0]) > g.half_x or wp.abs(c[2]) > g.half_z:
-        return False, 0.0, n, c
-    return True, delta, n, c
-
-
-@wp.func
-def mesh_distance(mesh: wp.uint64, p: wp.vec3, max_dist: float):
-    """Signed distance [m] from ``p`` to the mesh surface, closest point and face normal."""
-    qr = wp.mesh_query_point_sign_normal(mesh, p, max_dist)
-    if not qr.result:
-        return False, max_dist, p, wp.vec3(0.0, 1.0, 0.0)
-    cp = wp.mesh_eval_position(mesh, qr.face, qr.u, qr.v)
-    d = wp.length(p - cp)
-    if qr.sign < 0.0:
-        d = -d
-    return True, d, cp, wp.mesh_eval_face_normal(mesh, qr.face)
-
-
-@wp.func
-def mesh_contact(a: wp.vec3, b: wp.vec3, r: float, geometry: int, g: WorkpieceGeometry):
-    """Capsule (or distal sphere) against a triangle mesh: one contact per element.
-
-    The point of the segment nearest to the mesh is found from a few samples and two alternating
-    projections; the normal is the direction from the closest surface point to that axis point
-    (smooth across edges and vertices, so a face, edge or vertex is one contact, never two). The
-    contact point is then placed like :func:`plane_contact` in the tangent plane there, so a flat
-    mesh gives exactly the plane result.
-    """
-    n = wp.vec3(0.0, 1.0, 0.0)
-    # bounding box reject
-    lo = wp.min(a, b) - wp.vec3(r)
-    hi = wp.max(a, b) + wp.vec3(r)
-    if geometry == GEOM_SPHERE:
-        lo = b - wp.vec3(r)
-        hi = b + wp.vec3(r)
-    if lo[0] > g.hi[0] or lo[1] > g.hi[1] or lo[2] > g.hi[2] or hi[0] < g.lo[0] or hi[1] < g.lo[1] or hi[2] < g.lo[2]:
-        return False, 0.0, n, wp.vec3(0.0)
-    max_dist = r + g.thickness
-    best_d = max_dist
-    best_s = b
-    best_c = b
-    best_fn = n
-    found = False
-    if geometry == GEOM_SPHERE:
-        ok, d, cp, fn = mesh_distance(g.mesh, b, max_dist)
-        if ok:
-            found = True
-            best_d = d
-            best_c = cp
-            best_fn = fn
-    else:
-        for k in range(MESH_SAMPLES):
-            s = a + (b - a) * (float(k) / float(MESH_SAMPLES - 1))
-            ok, d, cp, fn = mesh_distance(g.mesh, s, max_dist)
-            if ok and d < best_d:
-                found = True
-                best_d = d
-                best_s = s
-                best_c = cp
-                best_fn = fn
-        if found:
-            for it in range(2):
-                s = a + (b - a) * closest_point_segment(a, b, best_c)
-                ok, d, cp, fn = mesh_distance(g.mesh, s, max_dist)
-                if ok and d < best_d:
-                    best_d = d
-                    best_s = s
-                    best_c = cp
-                    best_fn = fn
-    if not found:
-        return False, 0.0, n, wp.vec3(0.0)
-    delta = r - best_d
-    if delta <= 0.0:
-        return False, 0.0, n, wp.vec3(0.0)
-    if wp.abs(best_d) > 1.0e-9:
-        n = (best_s - best_c) / best_d
-    else:
-        n = best_fn
-    c = best_c
-    if geometry == GEOM_CAPSULE:
-        da = r - wp.dot(a - best_c, n)
-        db = r - wp.dot(b - best_c, n)
-        wa = wp.max(da, 0.0)
-        wb = wp.max(db, 0.0)
-        if wa + wb > 0.0:
-            p = (a * wa + b * wb) / (wa + wb)
-            c = p - wp.dot(p - best_c, n) * n
-    return True, delta, n, c
-
-
-# --------------------------------------------------------------------------------------------
-# element - workpiece
-
-
-@wp.kernel
-def workpiece_contact_kernel(
-    x: wp.array(dtype=wp.vec3),
-    q: wp.array(dtype=wp.quat),
-    v: wp.array(dtype=wp.vec3),
-    w: wp.array(dtype=wp.vec3),
-    radius: wp.array(dtype=float),
-    half_length: wp.array(dtype=float),
-    mass: wp.array(dtype=float),
-    element_filament: wp.array(dtype=wp.int32),
-    element_is_tip: wp.array(dtype=wp.int32),
-    pose: wp.array(dtype=wp.transform),
-    pose_vel: wp.array(dtype=wp.vec3),
-    geom: WorkpieceGeometry,
-    par: ContactParams,
-    dt: float,
-    h_active: wp.array(dtype=wp.int32),
-    h_delta0: wp.array(dtype=float),
-    h_xi: wp.array(dtype=wp.vec3),
-    sens: SensorArrays,
-    f: wp.array(dtype=wp.vec3),
-    t: wp.array(dtype=wp.vec3),
-):
-    """One thread per element: contact with the workpiece, force on both, history and sensors."""
-    i = wp.tid()
-    X = pose[0]
-    Xi = wp.transform_inverse(X)
-    ax = element_axis(q[i])
-    h = half_length[i]
-    r = radius[i]
-    is_tip = element_is_tip[i] != 0
-    h_tip = h
-    if is_tip:
-        h_tip = h - wp.min(r, h)  # the tip cap ends at the filament end, not r beyond it
-    a = wp.transform_point(Xi, x[i] - ax * h)
-    b = wp.transform_point(Xi, x[i] + ax * h_tip)
-    hit = False
-    delta = float(0.0)
-    n_l = wp.vec3(0.0, 1.0, 0.0)
-    c_l = wp.vec3(0.0)
-    if geom.kind == WP_PLANE:
-        hit, delta, n_l, c_l = plane_contact(a, b, r, par.geometry, geom)
-    else:
-        hit, delta, n_l, c_l = mesh_contact(a, b, r, par.geometry, geom)
-    if not hit:
-        h_active[i] = 0
-        if sens.tip_on != 0 and is_tip:
-            sens.tip_force[element_filament[i]] = wp.vec2(0.0)
-        return
-    n = wp.transform_vector(X, n_l)
-    c = wp.transform_point(X, c_l)
-    v_rel = v[i] + wp.cross(w[i], c - x[i]) - pose_vel[0]
-    rate = -wp.dot(v_rel, n)
-    m = mass[i]
-    delta0 = float(0.0)
-    xi = wp.vec3(0.0)
-    if h_active[i] != 0:
-        delta0 = h_delta0[i]
-        if par.friction != 0:
-            xi = h_xi[i]
-    c_n = damping_coefficient(par.zeta, m, par.k_load)
-    fn, delta0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
-    force = fn * n
-    ft_mag = float(0.0)
-    if par.friction != 0:
-        k_t = par.t_ratio * par.k_load
-        c_t = float(0.0)
-        if par.law == LAW_SPRING_DASHPOT:
-            c_t = damping_coefficient(par.zeta, m, k_t)
-        ft, xi, slip = tangential_force(xi, n, v_rel, dt, k_t, c_t, par.mu, fn)
-        h_xi[i] = xi
-        force = force + ft
-        ft_mag = wp.length(ft)
-        if sens.slip_on != 0:
-            wp.atomic_add(sens.slip_acc, 0, slip)
-    h_active[i] = 1
-    h_delta0[i] = delta0
-    wp.atomic_add(f, i, force)
-    wp.atomic_add(t, i, wp.cross(c - x[i], force))
-    o = wp.transform_point(X, sens.dyn_origin_local)
-    wp.atomic_add(sens.wrench, WRENCH_F, -force)
-    wp.atomic_add(sens.wrench, WRENCH_T, wp.cross(c - o, -force))
-    wp.atomic_add(sens.counters, C_WP_CONTACTS, 1)
-    if sens.map_on != 0:
-        if sens.window_on[0] != 0:
-            deposit_bilinear(sens.force_map, sens.map_origin, sens.map_pitch, c_l[0], c_l[2], fn)
-    if sens.area_on != 0:
-        if sens.sample_flag[0] != 0:
-            wp.atomic_add(sens.area_acc, 0, wp.pi * (2.0 * r * delta - delta * delta))
-    if sens.tip_on != 0 and is_tip:
-        sens.tip_force[element_filament[i]] = wp.vec2(fn, ft_mag)
 
 
 # --------------------------------------------------------------------------------------------

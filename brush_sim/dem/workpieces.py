@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from brush_sim.dem import kernels_contact as kc
+from brush_sim.dem import kernels_workpiece as kw
 from brush_sim.errors import UserError
 
 __all__ = ["Workpiece", "WorkpieceDriver", "heightfield_from_features", "heightfield_mesh", "plate_mesh",
@@ -140,7 +140,7 @@ class Workpiece:
         self.size = (float(size[0]), float(size[1]))
         self.thickness = float(thickness)
         self.orientation_xyzw = tuple(float(v) for v in orientation_xyzw)
-        g = kc.WorkpieceGeometry()
+        g = kw.WorkpieceGeometry()
         g.half_x, g.half_z, g.thickness = 0.5 * self.size[0], 0.5 * self.size[1], self.thickness
         self.mesh = None
         if kind == "plate":
