@@ -139,9 +139,27 @@ def wrap_angle(a: wp.float64):
 
 @wp.func
 def body_z(q: wp.quat):
-    """Body z axis of ``q`` in world coordinates."""
-    return wp.vec3(2.0 * (q[0] * q[2] + q[3] * q[1]), 2.0 * (q[1] * q[2] - q[3] * q[0]),
-                   1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]))
+    """Body z axis of ``q`` in world coordinates (exactly unit length for any |q|, see
+    `rot_matrix`)."""
+    s = 2.0 / wp.dot(q, q)
+    return wp.vec3(s * (q[0] * q[2] + q[3] * q[1]), s * (q[1] * q[2] - q[3] * q[0]),
+                   1.0 - s * (q[0] * q[0] + q[1] * q[1]))
+
+
+@wp.func
+def rot_matrix(q: wp.quat):
+    """Rotation matrix of ``q``, orthogonal for any |q|: float32 renormalization leaves |q| a
+    few 1e-8 above 1 on average, and the unit-quaternion formula would then scale vectors by
+    that much at every body <-> world transform (a spinning element gained 1 % of w in 40000
+    steps)."""
+    s = 2.0 / wp.dot(q, q)
+    x = q[0]
+    y = q[1]
+    z = q[2]
+    w = q[3]
+    return wp.mat33(1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y),
+                    s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x),
+                    s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y))
 
 
 @wp.func
@@ -282,7 +300,7 @@ def integrate_loaded(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, fl
     """`integrate_element` loading element ``i`` itself."""
     qi = s.q[i]
     integrate_element(rod, s, c, i, flags, fi, ti, s.x[i], s.x_residual[i], qi,
-                      wp.quat_to_matrix(qi), s.v[i], s.w[i], dt, w_hub, out)
+                      rot_matrix(qi), s.v[i], s.w[i], dt, w_hub, out)
 
 
 @wp.func
@@ -373,7 +391,7 @@ def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, o
     q = s.q[start]
     v = s.v[start]
     w = s.w[start]
-    rm = wp.quat_to_matrix(q)
+    rm = rot_matrix(q)
     e = body_z(q)  # (same rounding as the other plans)
     h = rod.element_half_length[start]
     fb, mb, ta_root = anchor_joint(rod, fil, theta, w_hub, x, r, e, q, v, w, h, start)
@@ -397,7 +415,7 @@ def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, o
             q2 = s.q[j]
             v2 = s.v[j]
             w2 = s.w[j]
-            rm2 = wp.quat_to_matrix(q2)
+            rm2 = rot_matrix(q2)
             e2 = body_z(q2)
             h2 = rod.element_half_length[j]
             fc, mc, tc = joint_core((x2 - x) - (r2 - r), e, q, v, w, h, e2, q2, v2, w2, h2,

@@ -194,3 +194,39 @@ def test_rod_kernels_compile_for_cuda(tmp_path_factory):
         except RuntimeError as exc:  # pragma: no cover - a Warp build without NVRTC
             pytest.skip(f"no CUDA compiler in this Warp build: {exc}")
         assert paths and all(os.path.getsize(p) > 0 for p in paths)
+
+
+def test_torque_free_element_precesses_as_euler_equations_say():
+    # one free element (joint stiffness and damping zeroed): a torque-free axisymmetric rigid
+    # body. Body-frame w_z stays, (w_x, w_y) turns at Omega = (I_ax - I_perp)/I_perp w_z
+    # (Euler's equations); world angular momentum is conserved. Without the gyroscopic term
+    # w_b would not precess at all.
+    from brush_sim.dem.builder import quat_conjugate, quat_rotate
+    from brush_sim.dem.model import Model
+
+    b = FilamentBuilder()
+    b.add_filament(root=(0, 0, 0), direction=(0, 0, 1), length=1e-3, diameter=2e-3, element_count=1,
+                   material="steel_16mncr5")
+    arrays = b.pack()
+    arrays["joint_stiffness"][:] = 0.0
+    model = Model.from_arrays(arrays, specs=tuple(b.specs), device="cpu")
+    solver = Solver(model)
+    state, ctl = model.state(), model.control()
+    wb0 = np.array([2000.0, 0.0, 10000.0])  # body = world at t = 0
+    state.set_numpy(w=wb0[None, :])
+    steps = 40000
+    solver.simulate(state, ctl, steps)
+    st = state.numpy()
+    q, w = st["q"], st["w"]
+    wb = quat_rotate(quat_conjugate(q), w)[0]
+    I_perp, _, I_ax = model.host["element_inertia"][0]
+    t = steps * np.float32(solver.dt)
+    om = (I_ax - I_perp) / I_perp * wb0[2]
+    assert om * t > 5.0  # several radians of precession
+    expect = np.array([wb0[0] * np.cos(om * t), wb0[0] * np.sin(om * t), wb0[2]])
+    assert np.allclose(wb, expect, atol=2e-3 * wb0[0]), (wb, expect)
+    L0 = model.host["element_inertia"][0] * wb0
+    L = quat_rotate(q, model.host["element_inertia"][0] * wb)[0]
+    # the explicit gyroscopic update grows the precessing part by N (Omega dt)^2 / 2 = 5e-4
+    # (x |L_perp| / |L| = 0.13); a missing or wrong gyroscopic term is off by O(1)
+    assert np.allclose(L, L0, rtol=0, atol=1e-4 * np.linalg.norm(L0))
