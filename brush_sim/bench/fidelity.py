@@ -5,7 +5,7 @@ geometry capsule vs sphere, inter-filament contact on/off), each run a sector pa
 round brush at full infeed (brush_sim.dem.run, reduced tool). For every level: wall time, steps,
 F_n,mu and A_c, and their change against the finest level of that factor. Prints a markdown
 table, appends it to docs/benchmarks.md and writes a plot (``--plot``, default
-docs/img/fidelity.png).
+docs/img/seed1_fidelity.png).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def add_arguments(p) -> None:
                    help="filaments of the whole tool the sector is cut from (default 1000; seed 1: 4094)")
     p.add_argument("--brushing-velocity", type=float, default=30.0, help="v_b [m/s] (default 30)")
     p.add_argument("--infeed", type=float, default=0.002, help="a_e [m] (default 0.002)")
-    p.add_argument("--plot", default="docs/img/fidelity.png", help="plot file ('' for none)")
+    p.add_argument("--plot", default="docs/img/seed1_fidelity.png", help="plot file ('' for none)")
 
 
 def _overrides(args, level: dict) -> list[str]:
