@@ -392,7 +392,7 @@ def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, o
     v = s.v[start]
     w = s.w[start]
     rm = rot_matrix(q)
-    e = body_z(q)  # (same rounding as the other plans)
+    e = wp.vec3(rm[0, 2], rm[1, 2], rm[2, 2])  # = body_z(q), same expressions
     h = rod.element_half_length[start]
     fb, mb, ta_root = anchor_joint(rod, fil, theta, w_hub, x, r, e, q, v, w, h, start)
     for k in range(n):
@@ -416,7 +416,7 @@ def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, o
             v2 = s.v[j]
             w2 = s.w[j]
             rm2 = rot_matrix(q2)
-            e2 = body_z(q2)
+            e2 = wp.vec3(rm2[0, 2], rm2[1, 2], rm2[2, 2])
             h2 = rod.element_half_length[j]
             fc, mc, tc = joint_core((x2 - x) - (r2 - r), e, q, v, w, h, e2, q2, v2, w2, h2,
                                     rod.joint_stiffness[j], rod.joint_damping[j])
