@@ -92,25 +92,28 @@ def run(args) -> int:
 
 
 def _plot(rows, path: Path) -> None:
+    """Two panels: |change of F_n,mu| and |change of A_c| vs finest, over relative wall time."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    markers = dict(zip(FACTORS, "osD^"))
-    for factor, lv, wall, d_fn, d_ac in rows:
-        ax.scatter(wall, abs(d_fn), marker=markers[factor], s=50, label=factor)
-        ax.annotate(lv, (wall, abs(d_fn)), textcoords="offset points", xytext=(4, 4), fontsize=7)
-    handles, labels = ax.get_legend_handles_labels()
-    uniq = dict(zip(labels, handles))
-    ax.legend(uniq.values(), uniq.keys(), fontsize=8)
-    ax.set_xscale("log")
-    ax.set_xlabel("wall time / wall time of the finest level")
-    ax.set_ylabel("|F_n,mu change vs finest| [%]")
-    ax.set_title("DEM fidelity: cost vs accuracy")
-    ax.grid(alpha=0.3)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharex=True)
+    style = {f: (m, c) for f, m, c in zip(FACTORS, "osD^", ("C0", "C1", "C2", "C3"))}
+    for ax, col, label in ((axes[0], 3, "|F_n,mu change vs finest| [%]"), (axes[1], 4, "|A_c change vs finest| [%]")):
+        for factor in FACTORS:
+            pts = [r for r in rows if r[0] == factor]
+            m, c = style[factor]
+            ax.scatter([r[2] for r in pts], [abs(r[col]) for r in pts], marker=m, color=c, s=50, label=factor)
+            for r in pts:
+                ax.annotate(r[1], (r[2], abs(r[col])), textcoords="offset points", xytext=(4, 4), fontsize=7)
+        ax.set_xscale("log")
+        ax.set_xlabel("wall time / wall time of the finest level")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("DEM fidelity: cost vs accuracy (one factor at a time)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
