@@ -182,21 +182,39 @@ def spin_until_signal(nodes: Iterable[Any], *, threads: int = 2, context: Any = 
                       duration: float = 0.0, until: Callable[[], bool] | None = None,
                       stop: threading.Event | None = None) -> str:
     """Spin ``nodes`` on a MultiThreadedExecutor until a signal, ``duration`` [s wall], ``until()``
-    or ``stop``; returns why it stopped ('signal', 'duration', 'until', 'shutdown')."""
+    or ``stop``; returns why it stopped ('signal', 'duration', 'until', 'shutdown').
+
+    The executor spins in a helper thread (``executor.spin()``); this thread watches the stop
+    conditions (signals are delivered here) and shuts the executor down, which waits for the
+    running callbacks.
+    """
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 
     stop = stop or threading.Event()
     executor = MultiThreadedExecutor(num_threads=max(int(threads), 1), context=context)
-    nodes = list(nodes)
     for n in nodes:
         executor.add_node(n)
+    failure: list[BaseException] = []
+
+    def spin() -> None:
+        try:
+            executor.spin()
+        except ExternalShutdownException:
+            pass
+        except BaseException as exc:  # a callback raised: stop everything, re-raise below
+            failure.append(exc)
+        finally:
+            stop.set()
+
+    spinner = threading.Thread(target=spin, name="brush-executor", daemon=True)
     t_end = time.monotonic() + duration if duration > 0 else None
     why = "shutdown"
-    try:
-        with _StopOnSignal(stop):
-            while executor.context.ok():
-                if stop.is_set():
-                    why = "signal"
+    with _StopOnSignal(stop):
+        spinner.start()
+        try:
+            while True:
+                if stop.wait(0.05):
+                    why = "signal" if executor.context.ok() and not failure else "shutdown"
                     break
                 if t_end is not None and time.monotonic() >= t_end:
                     why = "duration"
@@ -204,13 +222,13 @@ def spin_until_signal(nodes: Iterable[Any], *, threads: int = 2, context: Any = 
                 if until is not None and until():
                     why = "until"
                     break
-                executor.spin_once(timeout_sec=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        why = "signal"
-    finally:
-        for n in nodes:
-            executor.remove_node(n)
-        executor.shutdown(timeout_sec=2.0)
+        except KeyboardInterrupt:
+            why = "signal"
+        finally:
+            executor.shutdown(timeout_sec=5.0)
+            spinner.join(timeout=5.0)
+    if failure:
+        raise failure[0]
     return why
 
 

@@ -92,3 +92,11 @@ def test_launch_starts_and_stops_cleanly(rclpy_context, tmp_path, mode, sig):
             with pytest.raises(ProcessLookupError):
                 os.kill(pid, 0)
     assert "Traceback" not in out, out
+
+
+@pytest.mark.parametrize("name", ["twin_robot.yaml", "vision_llts.yaml"])
+def test_example_launch_files_are_valid(name):
+    from brush_nodes.launcher import load_launch_config
+
+    cfg = load_launch_config(ROOT / "brush_nodes" / "launch" / name)
+    assert len(cfg.nodes) == 2 and cfg.mode == "single"
