@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -116,7 +117,7 @@ def _spin(ex: Any, cond: Any, timeout: float, what: str) -> None:
     while not cond():
         if time.monotonic() > t_end:
             raise UserError(f"demo: timed out after {timeout:.0f} s waiting for {what}")
-        ex.spin_once(timeout_sec=0.05)
+        time.sleep(0.05)
 
 
 def run_demo(cfg: DemoConfig) -> dict[str, Any]:
@@ -139,6 +140,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     ctx = Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     ex = MultiThreadedExecutor(num_threads=4, context=ctx)
+    spinner = threading.Thread(target=_spin_forever, args=(ex,), name="demo-executor", daemon=True)
     nodes: list[Any] = []
     recorder = None
     P = Parameter  # noqa: N806
@@ -164,6 +166,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         nodes.append(vision)
         for n in nodes:
             ex.add_node(n)
+        spinner.start()
         print(f"demo: scanning a {cfg.patch_arc * 1e3:.0f} mm x {LINE * 1e3:.0f} mm patch of the "
               f"brush body ({llts.scan.shape[0]} profiles at 2 kHz) ...", flush=True)
         _spin(ex, lambda: vision.scans_done >= 1, 120.0, "the vision node's clamps")
@@ -204,13 +207,15 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         _progress(ex, twin, end, cfg.timeout - (time.monotonic() - t_start))
         spin_until = time.monotonic() + 1.0
         while time.monotonic() < spin_until:  # let the last messages arrive
-            ex.spin_once(timeout_sec=0.05)
+            time.sleep(0.05)
         summary = _summary(cfg, rep, twin, wrenches, metrics, tm, time.monotonic() - t_start)
         _plots(out, cfg, wrenches, maps, rep, truth_csv, tm)
     finally:
         for n in reversed(nodes):
             getattr(n, "close", lambda: None)()
-        ex.shutdown()
+        ex.shutdown(timeout_sec=5.0)
+        if spinner.is_alive():
+            spinner.join(timeout=5.0)
         if recorder is not None:
             stats = recorder.stop()
             written = sum(st.written for st in stats.values())
@@ -224,6 +229,15 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     summary["bag"] = str(out / "bag") if recorder is not None else None
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     return summary
+
+
+def _spin_forever(ex: Any) -> None:
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        ex.spin()
+    except ExternalShutdownException:
+        pass
 
 
 def _filaments(twin: Any) -> str:
@@ -268,7 +282,7 @@ def _progress(ex: Any, twin: Any, end: float, budget: float) -> None:
             if time.monotonic() > t_end:
                 raise UserError(f"demo: the twin did not reach {end * 1e3:.2f} ms sim time in the "
                                 f"budget (at {twin.twin.sim_time * 1e3:.3f} ms); try --patch-arc smaller")
-            ex.spin_once(timeout_sec=0.1)
+            time.sleep(0.1)
             now = twin.twin.sim_time * 1e3
             if now > shown:
                 bar.update(now - max(shown, 0.0))
