@@ -61,14 +61,14 @@ def _child(spec: dict) -> dict:
     t_load = time.perf_counter() - t0
     cfg = DetectConfig(filament_diameter=spec["d_f"], method=spec["method"],
                        expect_full_revolution=spec["full"])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         rep = detect_clamps(scans, cfg)
-    t_detect = time.perf_counter() - t0
+    t_detect, cpu_detect = time.perf_counter() - t0, time.process_time() - c0
     save_clamps(spec["out"], rep.clamps)
     st = rep.stitch
-    return {"import_s": t_import, "load_s": t_load, "detect_s": t_detect,
+    return {"import_s": t_import, "load_s": t_load, "detect_s": t_detect, "cpu_s": cpu_detect,
             "peak_rss_mb": _hwm_mb(), "rss_after_import_mb": rss0, "count": len(rep.clamps),
             "stitch_du": st.offset_u if st else None, "stitch_dv": st.offset_v if st else None,
             "warnings": [str(w.message) for w in caught][:5],
@@ -165,7 +165,7 @@ def run(args) -> int:
                 rows.append([label, d_mm, method, m.true_positives + m.false_negatives,
                              f"{m.precision:.2%}", f"{m.recall:.2%}", round(m.center_rms * 1e6, 1),
                              round(float(np.median(m.center_errors)) * 1e6, 1) if len(m.center_errors) else "-",
-                             round(res["load_s"], 2), round(res["detect_s"], 2),
+                             round(res["load_s"], 2), round(res["detect_s"], 2), round(res["cpu_s"], 2),
                              round(res["peak_rss_mb"]), ok])
                 print(f"  {method}: {m.summary()}; load {res['load_s']:.2f} s, detect "
                       f"{res['detect_s']:.2f} s, peak RSS {res['peak_rss_mb']:.0f} MB", flush=True)
@@ -177,14 +177,15 @@ def run(args) -> int:
         if tmp is not None:
             tmp.cleanup()
     header = ["scan", "d_f [mm]", "method", "true clamps", "P", "R", "center RMS [um]", "median [um]",
-              "load [s]", "detect [s]", "peak RSS [MB]", "target met"]
+              "load [s]", "detect [s]", "detect CPU [s]", "peak RSS [MB]", "target met"]
     table = markdown_table(header, rows)
     print(table)
     body = (table + "\n\nPatches: two 16 mm half scans of the seed-1 body (R 50 mm, 20 mm wide) at "
             "5 x 10.47 um, arc " + f"{args.arc*1e3:.0f} mm x d_f/1.1 mm" + ", counted inside the common arc "
             "minus 1 d_f at each end. Full mantle: paper preset, 4094 clamps, two halves of "
             "one revolution + 1 %. Detection in a fresh process per row (peak RSS includes the "
-            "interpreter, libraries and both loaded scans; detect time excludes loading). "
+            "interpreter, libraries and both loaded scans; detect time excludes loading; detect CPU is "
+            "the process's CPU time over both threads, which other agents' load does not inflate). "
             "Tolerance 0.25 d_f, one-to-one matching. Other agents were using the same 2 cores.")
     if notes:
         body += "\n\nWarnings:\n" + "\n".join(f"- {n}" for n in sorted(set(notes))[:12])

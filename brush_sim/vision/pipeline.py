@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -139,22 +140,19 @@ def _disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -
     return ok.sum(1) / np.maximum(inside.sum(1), 1)
 
 
-def detect_scan(scan: Scan, cfg: DetectConfig) -> HalfResult:
-    """Steps 1-7 on one scan -> clamps in that scan's frame."""
+def _detect_one(scan: Scan, cfg: DetectConfig) -> tuple[HalfResult, list[str]]:
+    """Steps 1-7 on one scan, warnings returned as messages (safe in a worker thread)."""
     d_f = _filament_diameter(scan, cfg)
     circ = cfg.circumference or scan.circumference
     if not np.isfinite(scan.height).any():
         raise UserError(f"{scan.source}: no valid height samples (all NaN); nothing to detect")
+    notes: list[str] = []
     t0 = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            work = prepare(scan.height, scan.pitch, d_f, cfg.preprocess, circumference=circ,
-                           expect_full=cfg.expect_full_revolution)
-        except UserError as exc:
-            raise UserError(f"{scan.source}: {exc}") from None
-    for w in caught:
-        warnings.warn(f"{scan.source}: {w.message}", w.category, stacklevel=2)
+    try:
+        work = prepare(scan.height, scan.pitch, d_f, cfg.preprocess, circumference=circ,
+                       expect_full=cfg.expect_full_revolution, notes=notes)
+    except UserError as exc:
+        raise UserError(f"{scan.source}: {exc}") from None
     t1 = time.perf_counter()
     c = _circles(work, d_f, cfg)
     t2 = time.perf_counter()
@@ -169,21 +167,40 @@ def detect_scan(scan: Scan, cfg: DetectConfig) -> HalfResult:
     clamps = suppress_close(clamps, cfg.suppression_rel * d_f, circumference=circ if full else None)
     t3 = time.perf_counter()
     if len(clamps) == 0:
-        warnings.warn(f"{scan.source}: no clamps found (d_f {d_f*1e3:.3g} mm, method {cfg.method}); "
-                      "check --filament-diameter and the scan's pitch", stacklevel=2)
-    return HalfResult(clamps=clamps, working=work, full_revolution=full,
-                      seconds={"preprocess": t1 - t0, "detect": t2 - t1, "suppress": t3 - t2})
+        notes.append(f"no clamps found (d_f {d_f*1e3:.3g} mm, method {cfg.method}); "
+                     "check --filament-diameter and the scan's pitch")
+    return (HalfResult(clamps=clamps, working=work, full_revolution=full,
+                       seconds={"preprocess": t1 - t0, "detect": t2 - t1, "suppress": t3 - t2}),
+            [f"{scan.source}: {n}" for n in notes])
 
 
-def detect_clamps(scans: list[Scan], cfg: DetectConfig) -> DetectionReport:
-    """One or two half scans -> clamps; two are ordered by axial_offset (else as given) and stitched."""
+def detect_scan(scan: Scan, cfg: DetectConfig) -> HalfResult:
+    """Steps 1-7 on one scan -> clamps in that scan's frame (warnings for reduced results)."""
+    result, notes = _detect_one(scan, cfg)
+    for n in notes:
+        warnings.warn(n, UserWarning, stacklevel=2)
+    return result
+
+
+def detect_clamps(scans: list[Scan], cfg: DetectConfig, *, threads: bool = True) -> DetectionReport:
+    """One or two half scans -> clamps; two are ordered by axial_offset (else as given) and stitched.
+
+    threads: process two halves in two threads (same result, ~2x faster on two free cores).
+    """
     if not 1 <= len(scans) <= 2:
         raise UserError(f"need one or two half scans, got {len(scans)}")
     if len(scans) == 2 and all(s.axial_offset is not None for s in scans):
         scans = sorted(scans, key=lambda s: s.axial_offset)
     d_f = _filament_diameter(scans[0], cfg)
     cfg_d = DetectConfig(**{**cfg.__dict__, "filament_diameter": d_f})
-    halves = [detect_scan(s, cfg_d) for s in scans]
+    if len(scans) == 2 and threads:  # numpy and OpenCV release the GIL: one half per core
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            outs = list(pool.map(lambda s: _detect_one(s, cfg_d), scans))
+    else:
+        outs = [_detect_one(s, cfg_d) for s in scans]
+    halves = [o[0] for o in outs]
+    for n in (n for o in outs for n in o[1]):
+        warnings.warn(n, UserWarning, stacklevel=2)
     circ = cfg.circumference or scans[0].circumference
     if len(scans) == 1:
         return DetectionReport(clamps=halves[0].clamps, halves=halves, stitch=None,
@@ -204,7 +221,3 @@ def detect_clamps(scans: list[Scan], cfg: DetectConfig) -> DetectionReport:
                            circumference=circ if full else None, filament_diameter=d_f,
                            axial_offset=left.axial_offset)
 
-
-def radius_px(d_f: float, pixel: float) -> float:
-    """Clamp radius in working pixels (for messages)."""
-    return 0.5 * d_f / pixel if pixel > 0 else math.nan

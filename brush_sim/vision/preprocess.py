@@ -78,8 +78,16 @@ class WorkingImage:
     pad_rows: int
 
 
+def _warn(message: str, notes: list[str] | None) -> None:
+    """Warn, or collect the message when the caller runs us in a worker thread."""
+    if notes is None:
+        warnings.warn(message, UserWarning, stacklevel=3)
+    else:
+        notes.append(message)
+
+
 def working_pixel(filament_diameter: float, pitch: tuple[float, float],
-                  cfg: PreprocessConfig) -> float:
+                  cfg: PreprocessConfig, *, notes: list[str] | None = None) -> float:
     """Working pixel size [m]: d_f / pixels_per_diameter, never finer than the coarser pitch."""
     coarse = max(pitch)
     samples = filament_diameter / coarse
@@ -89,15 +97,15 @@ def working_pixel(filament_diameter: float, pitch: tuple[float, float],
                         f">= {cfg.min_samples_per_diameter:g} (check 'pitch' [m] and --filament-diameter)")
     pixel = filament_diameter / cfg.pixels_per_diameter
     if pixel < coarse:
-        warnings.warn(f"scan pitch {coarse*1e6:.3g} um is coarser than the working pixel "
-                      f"{pixel*1e6:.3g} um; working at {filament_diameter/coarse:.1f} px per d_f "
-                      "(reduced accuracy)", stacklevel=2)
+        _warn(f"scan pitch {coarse*1e6:.3g} um is coarser than the working pixel "
+              f"{pixel*1e6:.3g} um; working at {filament_diameter/coarse:.1f} px per d_f "
+              "(reduced accuracy)", notes)
         pixel = coarse
     return pixel
 
 
 def trim_revolution(height: np.ndarray, dy: float, circumference: float | None, *,
-                    expect_full: bool = True) -> tuple[np.ndarray, bool]:
+                    expect_full: bool = True, notes: list[str] | None = None) -> tuple[np.ndarray, bool]:
     """Rows covering one revolution (step 1). Returns (view, is_full_revolution).
 
     A scan shorter than the circumference is kept whole as a partial scan (a
@@ -108,9 +116,9 @@ def trim_revolution(height: np.ndarray, dy: float, circumference: float | None, 
     n = int(round(circumference / dy))
     if height.shape[0] < n:
         if expect_full:
-            warnings.warn(f"scan covers {height.shape[0]*dy*1e3:.1f} mm of the {circumference*1e3:.1f} mm "
-                          "circumference (less than one revolution); treating it as a partial scan, "
-                          "clamps across the seam are not joined", stacklevel=2)
+            _warn(f"scan covers {height.shape[0]*dy*1e3:.1f} mm of the {circumference*1e3:.1f} mm "
+                  "circumference (less than one revolution); treating it as a partial scan, "
+                  "clamps across the seam are not joined", notes)
         return height, False
     return height[:n], True
 
@@ -277,17 +285,20 @@ def adaptive_binarize(norm: np.ndarray, block_px: int, offset: float | None, *,
 
 def prepare(height: np.ndarray, pitch: tuple[float, float], filament_diameter: float,
             cfg: PreprocessConfig, *, circumference: float | None = None,
-            expect_full: bool = True) -> WorkingImage:
-    """Steps 1-5 for one scan: raw heights [m] -> normalized and binary working images."""
-    pixel = working_pixel(filament_diameter, pitch, cfg)
-    trimmed, full = trim_revolution(height, pitch[0], circumference, expect_full=expect_full)
+            expect_full: bool = True, notes: list[str] | None = None) -> WorkingImage:
+    """Steps 1-5 for one scan: raw heights [m] -> normalized and binary working images.
+
+    notes: if a list, warnings are appended to it instead of raised (worker threads).
+    """
+    pixel = working_pixel(filament_diameter, pitch, cfg, notes=notes)
+    trimmed, full = trim_revolution(height, pitch[0], circumference, expect_full=expect_full,
+                                    notes=notes)
     img, frac, (py, px) = resize_equal_axes(trimmed, pitch, pixel)
     if not np.isfinite(img).any():
         raise UserError("scan has no valid height samples (all NaN); nothing to detect")
     missing = float(np.isnan(img).mean())
     if missing > 0.5:
-        warnings.warn(f"{missing:.0%} of the scan has no data; detections cover the rest only",
-                      stacklevel=2)
+        _warn(f"{missing:.0%} of the scan has no data; detections cover the rest only", notes)
     d_px = filament_diameter / max(py, px)
     cell = max(int(round(cfg.garble_cell_rel * d_px)), 2)
     diff = img - background(img, cell, cfg.blur_sigma_cells, wrap=full)

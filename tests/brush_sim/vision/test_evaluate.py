@@ -21,6 +21,7 @@ def test_one_to_one_counts_and_rms():
     assert (m.true_positives, m.false_positives, m.false_negatives) == (2, 2, 1)
     assert np.isclose(m.precision, 0.5) and np.isclose(m.recall, 2 / 3)
     assert np.isclose(m.center_rms, np.sqrt((10e-6 ** 2 + 30e-6 ** 2) / 2))  # the closer duplicate wins
+    np.testing.assert_allclose(np.sort(m.center_errors), [10e-6, 30e-6])
 
 
 def test_assignment_prefers_full_matching_over_greedy():
