@@ -43,6 +43,11 @@ SPECS = (
               description="scene file or packaged scene name"),
     ParamSpec(name="overrides", default=[], element=str, read_only=True,
               description="scene overrides 'a.b=value' (fidelity: model.elements_per_filament=8, ...)"),
+    ParamSpec(name="fidelity", default="scene", choices=("scene", "coarse", "medium", "fine"),
+              read_only=True,
+              description="preset of scene.model applied before overrides: coarse = 4 elements per "
+                          "filament and sphere contacts, medium = 10 elements, fine = 20 elements "
+                          "(seed 1) with capsules; scene = as the scene file says"),
     ParamSpec(name="device", default="cpu", read_only=True,
               check=lambda v: None if v == "cpu" or v.startswith("cuda") else
               f"device = {v!r}: expected cpu, cuda or cuda:N",
@@ -91,6 +96,15 @@ SPECS = (
 )
 
 
+FIDELITY: dict[str, list[str]] = {
+    "scene": [],
+    "coarse": ["model.elements_per_filament=4", "model.contact_geometry=sphere"],
+    "medium": ["model.elements_per_filament=10"],
+    "fine": ["model.elements_per_filament=20", "model.contact_geometry=capsule"],
+}
+"""Fidelity presets of the twin node (scene overrides applied before the ``overrides`` parameter)."""
+
+
 def _quat_ok(q: Any) -> str | None:
     v = np.array([q.x, q.y, q.z, q.w], float)
     if not np.all(np.isfinite(v)):
@@ -114,7 +128,7 @@ class TwinNode(Node):
 
         self.params = p = declare(self, SPECS)
         self.rejects = RejectLog(self.get_logger())
-        self.scene = load_scene(p.scene, overrides=list(p.overrides))
+        self.scene = load_scene(p.scene, overrides=FIDELITY[p.fidelity] + list(p.overrides))
         self.program = program_from_scene(self.scene)
         self.workspace = workspace_from_scene(self.scene, margin=p.workspace_margin)
         self._limits = lambda: MotionLimits(

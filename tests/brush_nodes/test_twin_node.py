@@ -218,3 +218,13 @@ def test_twist_commands_and_their_bad_values(rclpy_context):
         assert s.position[1] - (-(R_TIP + GAP)) == pytest.approx(0.5 * 0.004 - 0.5 * 5e-5 * 0.5, abs=1e-8)
     finally:
         rig.close()
+
+
+def test_fidelity_preset_and_overrides(rclpy_context):
+    rig = Rig(rclpy_context, fidelity="coarse", overrides=["model.elements_per_filament=6"])
+    try:
+        m = rig.node.scene.model
+        assert m.contact_geometry == "sphere"  # from the preset
+        assert m.elements_per_filament == 6  # the overrides parameter wins over the preset
+    finally:
+        rig.close()
