@@ -52,8 +52,6 @@ SPECS = (
               check=lambda v: None if v == "cpu" or v.startswith("cuda") else
               f"device = {v!r}: expected cpu, cuda or cuda:N",
               description="Warp device: cpu, cuda, cuda:N"),
-    ParamSpec(name="sector_deg", default=0.0, low=0.0, high=360.0, unit="deg", read_only=True,
-              description="reduced round tool: keep the filaments of this angular sector (0 = all)"),
     ParamSpec(name="input", default="pose", choices=("pose", "twist", "program"),
               description="workpiece motion: follow pose or twist commands, or the scene's program"),
     ParamSpec(name="chunk", default=0.001, low=1e-5, high=1.0, unit="s",
@@ -258,13 +256,6 @@ class TwinNode(Node):
                                         max_spindle_speed=1e5, max_spindle_acceleration=1e9)
         if "chunk_s" in params:
             kw["chunk_s"] = self.params.chunk
-        if self.params.sector_deg > 0:
-            if "sector" not in params:
-                raise RuntimeError("sector_deg is set but the twin takes no 'sector'")
-            from brush_sim.dem.brush import Sector
-
-            span = math.radians(self.params.sector_deg)
-            kw["sector"] = Sector(start=-0.5 * math.pi - 0.5 * span, angle=span)
         return factory(self.scene, **kw)
 
     def _first_clamps(self) -> Any:
