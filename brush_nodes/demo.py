@@ -332,7 +332,9 @@ def _summary(cfg: DemoConfig, rep: dict, twin: Any, wrenches: list, metrics: lis
     print("\n## brush-cell demo summary")
     print(f"- vision: {s['clamps_found']} clamps found, {s['clamps_true']} true; "
           f"P {s['precision']:.1%}, R {s['recall']:.1%}, center RMS {s['center_rms_m'] * 1e6:.1f} um")
-    print(f"- twin ({cfg.device}): {s['filaments']} filaments x {elements(cfg)} elements, "
+    tool = ("the scanned patch as a reduced tool" if not _cuda(cfg)
+            else "the scene's full tool (its own pattern)")
+    print(f"- twin ({cfg.device}, {tool}): {s['filaments']} filaments x {elements(cfg)} elements, "
           f"dt {s['time_step_s']:.3g} s, {s['sim_time_s'] * 1e3:.3f} ms simulated")
     print(f"- dwell {w0 * 1e3:.3f}-{w1 * 1e3:.3f} ms: F_n,mu {fn:.4g} N, F_t,mu {ft:.4g} N "
           f"({s['wrench_samples_in_dwell']} samples); A_c {s['contact_area_m2'] * 1e6:.4g} mm^2")
