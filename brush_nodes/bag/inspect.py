@@ -171,11 +171,13 @@ def check_bag(path: str | Path, *, max_reports: int = 10) -> CheckResult:
 
 
 def recover_bag(path: str | Path, output: str | Path, *, overwrite: bool = False,
-                options: WriterOptions | None = None) -> tuple[int, list[Problem]]:
+                options: WriterOptions | None = None,
+                select: Any = None) -> tuple[int, list[Problem]]:
     """Copy every readable message of ``path`` into a finished bag ``output``.
 
-    Returns (messages written, problems met while reading). Schemas, QoS offers
-    and type hashes are copied from the source, not from installed types.
+    ``select(topic) -> bool`` keeps only some topics (default: all). Returns
+    (messages written, problems met while reading). Schemas, QoS offers, type
+    hashes and log/publish times are copied from the source, not from installed types.
     """
     src = BagReader(path)
     summary = src.summary()
@@ -187,10 +189,12 @@ def recover_bag(path: str | Path, output: str | Path, *, overwrite: bool = False
     with BagWriter(out, options, overwrite=overwrite) as w:
         handles = {}
         for name, t in summary.topics.items():
+            if select is not None and not select(name):
+                continue
             handles[name] = w.add_topic(name, t.type_name, offered_qos=t.offered_qos,
                                         type_hash=t.type_hash,
                                         schema=(t.schema_encoding, t.schema_text))
-        for m in src.messages(problems=problems):
+        for m in src.messages(topics=list(handles), problems=problems):
             w.write(handles[m.topic.name], m.log_time, m.data, m.publish_time)
             n += 1
     return n, problems

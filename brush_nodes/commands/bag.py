@@ -25,6 +25,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rec.add_argument("-o", "--output", type=Path, help="new bag (default BAG_recovered)")
     rec.add_argument("--overwrite", action="store_true", help="replace an existing output")
     rec.set_defaults(func=run_recover)
+    cp = sub.add_parser("copy", help="copy a bag, leaving out topics (e.g. to make a sample)")
+    cp.add_argument("bag", type=Path, help="source bag directory or .mcap file")
+    cp.add_argument("-o", "--output", type=Path, required=True, help="new bag directory")
+    cp.add_argument("--exclude", nargs="+", default=[], metavar="TOPIC", help="topics to leave out")
+    cp.add_argument("-x", "--exclude-regex", help="leave out topics matching this regex")
+    cp.add_argument("--namespace", default="/brush_cell", help="namespace of contract keys")
+    cp.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    cp.set_defaults(func=run_copy)
     sample = sub.add_parser("sample", help="remake a sample bag of bags/ (see bags/README.md)")
     sample.add_argument("kind", choices=["llts"], help="llts: a synthetic LLTS scan")
     sample.add_argument("-o", "--output", type=Path, default=Path("bags/llts_scan"))
@@ -79,4 +87,23 @@ def run_recover(args: argparse.Namespace) -> int:
     for p in problems:
         print(f"damage: {p}", file=sys.stderr)
     print(f"recovered {n} messages into {out}/")
+    return 0
+
+
+def run_copy(args: argparse.Namespace) -> int:
+    import re
+
+    from brush_nodes.bag.inspect import recover_bag
+    from brush_nodes.commands._common import resolve_topic
+
+    drop = {resolve_topic(t, args.namespace) for t in args.exclude}
+    rx = re.compile(args.exclude_regex) if args.exclude_regex else None
+
+    def keep(name: str) -> bool:
+        return name not in drop and not (rx and rx.fullmatch(name))
+
+    n, problems = recover_bag(args.bag, args.output, overwrite=args.overwrite, select=keep)
+    for p in problems:
+        print(f"damage: {p}", file=sys.stderr)
+    print(f"copied {n} messages into {args.output}/")
     return 0

@@ -5,9 +5,12 @@ The bag (a rosbag2 MCAP directory or file, e.g. from `brush-cell record`) is rea
 messages are decoded with the bag's own schemas (mcap_ros2). Commands on the contract topics
 ``robot/workpiece_pose`` (position [m] in brush_tool; orientation ignored: the twin moves the
 plate by translation), ``robot/workpiece_twist`` (linear velocity [m/s]) and
-``spindle/speed_cmd`` [rad/s] are applied to :class:`brush_sim.twin.Twin` at their times
+``spindle/speed_cmd`` [rad/s] are applied to :class:`brush_sim.twin.Twin` (the scene's tool, or
+with ``--clamps-from-bag`` the bag's ``vision/clamps`` pattern) at their times
 (header stamps, or log times with ``--time-source log``), relative to the first command, and the
-twin is advanced between them. The recorded ``dynamometer/wrench`` on the same time base is the
+twin is advanced between them; its follower's limits are permissive by default, so the plate
+follows the recorded poses (give ``--max-velocity``/``--max-acceleration`` to mimic a live twin's
+follower). The recorded ``dynamometer/wrench`` on the same time base is the
 reference: F_n = -F_y, F_t = F_x in the dynamometer frame (the twin's convention).
 
 Writes ``replay_summary.json`` (mean and RMS difference sim - recorded of F_n and F_t [N] over
@@ -44,6 +47,15 @@ def register(sub) -> None:
                    help="replay at most S seconds of command time")
     p.add_argument("--window-fraction", type=float, default=0.1,
                    help="brushing window: recorded F_n above this fraction of its max (0.1)")
+    p.add_argument("--max-velocity", type=float, default=100.0, metavar="M_S",
+                   help="follower velocity limit [m/s] (default 100: follow the recorded poses; "
+                        "give the live twin's limit to mimic it)")
+    p.add_argument("--max-acceleration", type=float, default=1.0e7, metavar="M_S2",
+                   help="follower acceleration limit [m/s^2] (default 1e7)")
+    p.add_argument("--max-jump", type=float, default=0.01, metavar="M",
+                   help="pose commands further than this from the last are refused [m] (0.01)")
+    p.add_argument("--clamps-from-bag", action="store_true",
+                   help="use the bag's vision/clamps (last PoseArray) as the tool pattern")
     p.add_argument("--no-plots", action="store_true", help="skip forces.png")
     p.set_defaults(func=_run)
 
@@ -61,6 +73,7 @@ class Recording:
     spindle: tuple[np.ndarray, np.ndarray]
     wrench: tuple[np.ndarray, np.ndarray]
     t_ref_ns: int
+    clamps: tuple[np.ndarray, np.ndarray] | None = None  # positions (N, 3) [m], directions (N, 3)
     notes: list[str] = field(default_factory=list)
 
 
@@ -85,9 +98,10 @@ def read_recording(path: str | Path, *, namespace: str = "/brush_cell",
     from brush_sim.errors import UserError
 
     keys = {"workpiece_pose": "pose", "workpiece_twist": "twist",
-            "spindle_speed_cmd": "spindle", "wrench": "wrench"}
+            "spindle_speed_cmd": "spindle", "wrench": "wrench", "clamps": "clamps"}
     names = {topic_name(k, namespace): v for k, v in keys.items()}
     rows: dict[str, list] = {v: [] for v in keys.values()}
+    stamped: list[tuple[int, int]] = []  # (log time, header stamp) [ns]
     path = Path(path)
     for f in _files(path):
         with open(f, "rb") as fh:
@@ -97,6 +111,9 @@ def read_recording(path: str | Path, *, namespace: str = "/brush_cell",
                     kind = names[ch.topic]
                     if time_source == "header" and hasattr(dec, "header"):
                         t = int(dec.header.stamp.sec) * 10**9 + int(dec.header.stamp.nanosec)
+                        stamped.append((int(msg.log_time), t))
+                    elif time_source == "header":  # no header (Float64): mapped below
+                        t = -int(msg.log_time) - 1
                     else:
                         t = int(msg.log_time)
                     if kind == "pose":
@@ -107,12 +124,18 @@ def read_recording(path: str | Path, *, namespace: str = "/brush_cell",
                         rows[kind].append((t, (v.x, v.y, v.z)))
                     elif kind == "spindle":
                         rows[kind].append((t, float(dec.data)))
+                    elif kind == "clamps":
+                        rows[kind].append((t, [((q.position.x, q.position.y, q.position.z),
+                                                (q.orientation.x, q.orientation.y,
+                                                 q.orientation.z, q.orientation.w))
+                                               for q in dec.poses]))
                     else:
                         fo = dec.wrench.force
                         rows[kind].append((t, (fo.x, fo.y, fo.z)))
             except Exception as exc:  # noqa: BLE001 - say which file and why
                 raise UserError(f"replay-twin: cannot read {f}: {type(exc).__name__}: {exc}; "
                                 "if the bag is damaged, run `brush-cell bag recover` first") from None
+    _map_unstamped(rows, stamped)
     commands = rows["pose"] + rows["twist"] + rows["spindle"]
     if not commands:
         raise UserError(f"replay-twin: {path} has no commands on {sorted(n for n, k in names.items() if k != 'wrench')}")
@@ -125,11 +148,34 @@ def read_recording(path: str | Path, *, namespace: str = "/brush_cell",
             np.array([x[1] for x in r], dtype=float)
         return t, v
 
+    clamps = None
+    if rows["clamps"]:
+        from brush_msgs_py.geometry import quaternions_to_directions
+
+        last = max(rows["clamps"], key=lambda x: x[0])[1]
+        if last:
+            pos = np.array([c[0] for c in last], dtype=float)
+            clamps = (pos, quaternions_to_directions(np.array([c[1] for c in last], dtype=float)))
     rec = Recording(pose=arrays("pose", 3), twist=arrays("twist", 3), spindle=arrays("spindle", 1),
-                    wrench=arrays("wrench", 3), t_ref_ns=t_ref)
+                    wrench=arrays("wrench", 3), t_ref_ns=t_ref, clamps=clamps)
     if not len(rec.wrench[0]):
         rec.notes.append("no recorded wrenches: the comparison is empty")
     return rec
+
+
+def _map_unstamped(rows: dict[str, list], stamped: list[tuple[int, int]]) -> None:
+    """Header-less messages (spindle speed, Float64) carry their log time as -(log + 1); put
+    them on the header time base by interpolating log time -> stamp over the stamped messages
+    (clamped at the ends: a command logged before the session applies at its start). In a
+    sim-time session the two clocks run at different rates, so no constant offset would do."""
+    if not stamped:
+        for kind, r in rows.items():
+            rows[kind] = [(-t - 1 if t < 0 else t, v) for t, v in r]
+        return
+    pairs = np.array(sorted(stamped), dtype=np.float64)
+    for kind, r in rows.items():
+        rows[kind] = [(int(round(np.interp(-t - 1, pairs[:, 0], pairs[:, 1]))) if t < 0 else t, v)
+                      for t, v in r]
 
 
 def replay(twin, rec: Recording, *, duration: float | None = None, progress: bool = True):
@@ -156,7 +202,8 @@ def replay(twin, rec: Recording, *, duration: float | None = None, progress: boo
             chunk = twin.advance(dt)
             times.append(chunk.times)
             forces.append(chunk.force)
-            bar.update(dt)
+            bar.n = min(twin.sim_time, t_stop)
+            bar.refresh()
 
     with tqdm(total=t_stop, unit="s sim", disable=not progress, desc="replay-twin") as bar:
         for t, kind, value in events:
@@ -244,7 +291,17 @@ def _run(args) -> int:
         raise UserError(f"replay-twin: --window-fraction {args.window_fraction}: expected in (0, 1)")
     scene = load_scene(args.scene, overrides=args.overrides)
     rec = read_recording(Path(args.bag), namespace=args.namespace, time_source=args.time_source)
-    twin = Twin(scene, device=args.device)
+    clamps = None
+    if args.clamps_from_bag:
+        if rec.clamps is None:
+            raise UserError(f"replay-twin: --clamps-from-bag, but {args.bag} has no vision/clamps")
+        clamps = rec.clamps
+    from brush_sim.process import MotionLimits
+
+    limits = MotionLimits(max_velocity=args.max_velocity, max_acceleration=args.max_acceleration,
+                          max_jump=args.max_jump, max_spindle_speed=1e5,
+                          max_spindle_acceleration=1e9)
+    twin = Twin(scene, device=args.device, clamps=clamps, limits=limits)
     t_sim, f_sim, refused = replay(twin, rec, duration=args.duration)
     cmp = compare_wrenches(t_sim, f_sim, *rec.wrench, window_fraction=args.window_fraction)
     out = Path(args.out)
@@ -254,6 +311,8 @@ def _run(args) -> int:
                     "commands": {"pose": len(rec.pose[0]), "twist": len(rec.twist[0]),
                                  "spindle": len(rec.spindle[0])},
                     "recorded_wrenches": len(rec.wrench[0]), "simulated_samples": len(t_sim),
+                    "tool": (f"{len(clamps[0])} clamps from the bag" if clamps is not None
+                             else "the scene's tool"),
                     "sim_time": float(twin.sim_time), "refused_commands": len(refused),
                     "refused_examples": refused[:5], "notes": rec.notes,
                     "time_source": args.time_source, "t_ref_ns": rec.t_ref_ns})
