@@ -38,3 +38,24 @@ def test_llts_sample_bag():
     assert float(meta["custom_data"]["line_rate_hz"]) == pytest.approx(rate, rel=1e-3)
     truth = load_clamps(BAGS / "llts_scan_truth.csv")
     assert len(truth) == 31 and np.all(np.isfinite(truth.uv))
+
+
+def test_twin_session_sample_bag():
+    from brush_msgs_py.contract import topic_name
+    from brush_nodes.bag.inspect import check_bag
+    from brush_sim.commands.replay_twin import read_recording
+
+    bag = BAGS / "twin_session"
+    if not bag.is_dir():
+        pytest.fail("bags/twin_session missing: remake it as bags/README.md says")
+    res = check_bag(bag)
+    assert res.ok, res.problems
+    assert res.read[topic_name("wrench")] == 118 and res.read[topic_name("clamps")] == 1
+    rec = read_recording(bag)
+    assert len(rec.pose[0]) > 10 and rec.pose[0][0] == 0.0
+    assert rec.spindle[1][0] == pytest.approx(400.0)  # v_b 30 m/s at r = 75 mm
+    # the header-less spindle command lands inside the session's sim-time span
+    assert 0.0 <= rec.spindle[0][0] <= rec.pose[0][-1]
+    assert rec.wrench[0][-1] == pytest.approx(0.00236, abs=5e-5)  # 2.37 ms of sim time
+    assert rec.clamps is not None and rec.clamps[0].shape == (172, 3)
+    assert np.allclose(np.linalg.norm(rec.clamps[1], axis=1), 1.0)
