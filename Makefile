@@ -7,7 +7,7 @@ STAMP   = $(VENV)/.installed
 .PHONY: demo test venv clean bench-mechanics help
 
 help:
-	@echo "make demo   - create $(VENV), install, run the demo on the embedded default"
+	@echo "make demo   - create $(VENV), install, run the whole chain (LLTS -> vision -> twin -> bag) on the embedded default"
 	@echo "make test   - create $(VENV), install, run the test suite"
 	@echo "make clean  - remove $(VENV) and build outputs"
 
@@ -30,7 +30,7 @@ test: $(STAMP)
 	$(PY) -m pytest
 
 demo: $(STAMP)
-	$(VENV)/bin/brush-sim demo
+	$(VENV)/bin/brush-cell demo
 
 clean:
 	rm -rf $(VENV) build *.egg-info
