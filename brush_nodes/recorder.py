@@ -362,7 +362,7 @@ class Recorder:
                 "skipped": self.skipped, "error": self.error}
 
 
-# ---- as a launcher node kind ('recorder') --------------------------------------------------
+# ---- as a launcher node (kind 'brush_nodes.recorder:RecorderNode') ----------------------------
 def _specs() -> tuple:
     from brush_nodes.params import ParamSpec
 
@@ -404,7 +404,8 @@ def _node_base() -> type:
 
 
 class RecorderNode(_node_base()):  # type: ignore[misc]
-    """The recorder as a node of the launcher (kind ``recorder``); ``close()`` finishes the bag."""
+    """The recorder as a node of the launcher (kind ``brush_nodes.recorder:RecorderNode``);
+    ``close()`` finishes the bag."""
 
     def __init__(self, *, name: str = "recorder", **kwargs: Any) -> None:
         import datetime as _dt
@@ -438,7 +439,13 @@ class RecorderNode(_node_base()):  # type: ignore[misc]
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the recorder node (``brush-cell node recorder --ros-args -p topics:=[wrench]``)."""
+    """Run the recorder node (``python -m brush_nodes.recorder --ros-args -p topics:=[wrench]``)."""
     from brush_nodes.node_common import run_node
 
     return run_node(lambda: RecorderNode(), args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+
+    sys.exit(main())

@@ -1,4 +1,4 @@
-"""The recorder as a launcher node (kind 'recorder'): parameters, contract keys, finished bag."""
+"""The recorder as a launcher node (RecorderNode): parameters, contract keys, finished bag."""
 
 from __future__ import annotations
 
@@ -21,7 +21,8 @@ def test_recorder_node_in_launcher(rclpy_context, tmp_path):
 
     ns = f"/rn{os.getpid()}"
     bag = tmp_path / "node_bag"
-    cfg = load_launch_config({"namespace": ns, "nodes": {"rec": {"kind": "recorder", "parameters": {
+    kind = "brush_nodes.recorder:RecorderNode"  # the launcher's module:Class form
+    cfg = load_launch_config({"namespace": ns, "nodes": {"rec": {"kind": kind, "parameters": {
         "output": str(bag), "topics": ["wrench"], "max_chunk_interval": 0.2}}}})
     nodes = build_nodes(cfg, context=rclpy_context)
     pub_node = rclpy.create_node("rn_pub", context=rclpy_context)
