@@ -48,6 +48,7 @@ NODE_KINDS: dict[str, str] = {
     "vision": "brush_nodes.vision_node:VisionNode",
     "robot_emulator": "brush_nodes.robot_emulator:RobotEmulator",
     "llts_emulator": "brush_nodes.llts_emulator:LltsEmulator",
+    "recorder": "brush_nodes.recorder:RecorderNode",
 }
 """Node kind -> 'module:Class'. Every module also has ``SPECS`` (its parameters) and ``main``."""
 
