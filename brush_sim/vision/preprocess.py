@@ -199,10 +199,11 @@ def garble(image: np.ndarray, cell: int) -> np.ndarray:
     R, C = -(-r // cell), -(-c // cell)
     padded = np.full((R * cell, C * cell), np.nan, dtype=np.float32)
     padded[:r, :c] = image
-    blocks = padded.reshape(R, cell, C, cell).transpose(0, 2, 1, 3).reshape(R, C, cell * cell)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN cells stay NaN
-        return np.nanmedian(blocks, axis=-1).astype(np.float32)
+    blocks = padded.reshape(R, cell, C, cell).transpose(0, 2, 1, 3).reshape(R * C, cell * cell)
+    out = np.full(R * C, np.nan, dtype=np.float32)
+    has = np.isfinite(blocks).any(axis=1)  # all-NaN cells stay NaN (no warning: threads share filters)
+    out[has] = np.nanmedian(blocks[has], axis=1)
+    return out.reshape(R, C)
 
 
 def _nan_gaussian(image: np.ndarray, sigma: float, mode: str = "nearest") -> np.ndarray:
