@@ -17,6 +17,7 @@ score (higher is better; 1.0 for ground truth).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -196,8 +197,10 @@ def load_clamps(path: str | Path) -> Clamps:
     if cols[:2] != ["u_m", "v_m"]:
         raise UserError(f"{path}: header must start with 'u_m,v_m' (full clamp header: "
                         f"'{CLAMP_HEADER}'), got '{header}'")
-    try:
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    try:  # empty fields (no radius / metric) read as NaN
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "Empty input file"
+            table = np.genfromtxt(path, delimiter=",", skip_header=1, ndmin=2, invalid_raise=True)
     except ValueError as exc:
         raise UserError(f"{path}: could not parse numbers ({exc})") from exc
     if table.size == 0:

@@ -50,6 +50,12 @@ def test_clamp_csv_round_trip_and_header(tmp_path):
     (tmp_path / "uv.csv").write_text("u_m,v_m\n0.1,0.2\n")
     uv = load_clamps(tmp_path / "uv.csv")
     assert len(uv) == 1 and np.isnan(uv.radius[0]) and uv.metric[0] == 1.0
+    (tmp_path / "empty_fields.csv").write_text("u_m,v_m,radius_m,metric\n0.1,0.2,,\n0.3,0.4,5e-4,0.5\n")
+    ef = load_clamps(tmp_path / "empty_fields.csv")
+    assert len(ef) == 2 and np.isnan(ef.radius[0]) and np.isnan(ef.metric[0]) and ef.metric[1] == 0.5
+    (tmp_path / "junk.csv").write_text("u_m,v_m\n0.1,abc\n")
+    with pytest.raises(UserError):
+        load_clamps(tmp_path / "junk.csv")
     (tmp_path / "bad.csv").write_text("x,y\n1,2\n")
     with pytest.raises(UserError, match="u_m,v_m"):
         load_clamps(tmp_path / "bad.csv")
