@@ -172,21 +172,24 @@ class FilamentContacts:
         self.nbr = wp.zeros((n, settings.neighbor_capacity), dtype=wp.int32, device=self.device)
         self.nbr_count = wp.zeros(n, dtype=wp.int32, device=self.device)
         self.partner = wp.full((n, settings.slots), -1, dtype=wp.int32, device=self.device)
+        self.offset = wp.zeros((n, settings.slots), dtype=float, device=self.device)  # pinned initial overlaps [m]
         self.delta0 = wp.zeros((n, settings.slots), dtype=float, device=self.device)
         self.xi = wp.zeros((n, settings.slots) if settings.friction else (1, 1), dtype=wp.vec3, device=self.device)
         self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=self.device)
         self.launched: dict[str, int] = {}
 
-    def initial_min_distance(self, model, state) -> float:
-        """Smallest axis-to-axis distance [m] between elements that may touch, in ``state`` (host read:
-        call before running, not inside a graph)."""
-        out = wp.zeros(model.element_count, dtype=float, device=self.device)
-        self.grid.build(state.x, self.query_radius)
-        wp.launch(kc.min_distance_kernel, dim=model.element_count,
-                  inputs=[self.grid.id, state.x, state.q, model.element_half_length, model.element_filament,
-                          model.element_index, model.element_kinematic, float(self.query_radius)],
-                  outputs=[out], device=self.device)
-        return float(out.numpy().min()) if model.element_count else float("inf")
+    def pin_initial_overlaps(self, model, state) -> dict:
+        """Give every pair that overlaps in ``state`` a pinned slot with that overlap as offset (host
+        call before running). Returns ``{"pinned_pairs", "unpinned_pairs", "pinned_max_overlap" [m]}``."""
+        self._rebuild(model, state)
+        counts = wp.zeros(2, dtype=wp.int32, device=self.device)
+        worst = wp.zeros(1, dtype=float, device=self.device)
+        wp.launch(kc.pin_initial_overlaps_kernel, dim=model.element_count,
+                  inputs=[state.x, state.q, model.element_radius, model.element_half_length, self.is_tip,
+                          self.nbr, self.nbr_count, self.params],
+                  outputs=[self.partner, self.offset, counts, worst], device=self.device)
+        c = counts.numpy()
+        return {"pinned_pairs": int(c[0]), "unpinned_pairs": int(c[1]), "pinned_max_overlap": float(worst.numpy()[0])}
 
     def set_radius_scale(self, scale: float) -> None:
         """Element-element contact radius / element radius (before the first step)."""
@@ -218,6 +221,6 @@ class FilamentContacts:
         wp.launch(kc.element_contact_kernel, dim=model.element_count,
                   inputs=[state.x, state.q, state.v, state.w, model.element_radius, model.element_half_length,
                           model.element_mass, self.is_tip, self.nbr, self.nbr_count, self.params, float(dt),
-                          self.partner, self.delta0, self.xi, self.workpiece.pose, self.sensors.arrays],
+                          self.partner, self.offset, self.delta0, self.xi, self.workpiece.pose, self.sensors.arrays],
                   outputs=[state.f, state.t], device=self.device)
         self._count("element_contact")

@@ -295,6 +295,85 @@ def tip_half_length(h: float, r: float, is_tip: wp.int32) -> float:
     return h
 
 
+@wp.func
+def pair_geometry(x: wp.array(dtype=wp.vec3), q: wp.array(dtype=wp.quat), radius: wp.array(dtype=float),
+                  half_length: wp.array(dtype=float), element_is_tip: wp.array(dtype=wp.int32),
+                  par: ContactParams, i: int, j: int):
+    """Overlap ``delta`` [m] (negative: gap), axis distance [m], normal (j -> i) and the contact point
+    between the surfaces of elements ``i`` and ``j`` (capsules, or distal spheres)."""
+    r_i = radius[i] * par.radius_scale
+    r_j = radius[j] * par.radius_scale
+    ax_i = element_axis(q[i])
+    ax_j = element_axis(q[j])
+    a_i = x[i] - ax_i * half_length[i]
+    b_i = x[i] + ax_i * tip_half_length(half_length[i], r_i, element_is_tip[i])
+    a_j = x[j] - ax_j * half_length[j]
+    b_j = x[j] + ax_j * tip_half_length(half_length[j], r_j, element_is_tip[j])
+    p_i = b_i
+    p_j = b_j
+    if par.geometry == GEOM_CAPSULE:
+        s, u = closest_segment_segment(a_i, b_i, a_j, b_j)
+        p_i = a_i + (b_i - a_i) * s
+        p_j = a_j + (b_j - a_j) * u
+    dvec = p_i - p_j
+    dist = wp.length(dvec)
+    n = wp.vec3(1.0, 0.0, 0.0)
+    if dist > 1.0e-12:
+        n = dvec / dist
+    delta = r_i + r_j - dist
+    return delta, dist, n, p_i - n * (r_i - 0.5 * delta)
+
+
+@wp.func
+def find_slot(s_partner: wp.array(dtype=wp.int32, ndim=2), i: int, j: int) -> int:
+    slot = int(-1)
+    for sidx in range(s_partner.shape[1]):
+        if s_partner[i, sidx] == j:
+            slot = sidx
+    return slot
+
+
+@wp.func
+def free_slot(s_partner: wp.array(dtype=wp.int32, ndim=2), i: int) -> int:
+    slot = int(-1)
+    for sidx in range(s_partner.shape[1]):
+        if slot < 0 and s_partner[i, sidx] < 0:
+            slot = sidx
+    return slot
+
+
+@wp.kernel
+def pin_initial_overlaps_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    radius: wp.array(dtype=float),
+    half_length: wp.array(dtype=float),
+    element_is_tip: wp.array(dtype=wp.int32),
+    nbr: wp.array(dtype=wp.int32, ndim=2),
+    nbr_count: wp.array(dtype=wp.int32),
+    par: ContactParams,
+    s_partner: wp.array(dtype=wp.int32, ndim=2),
+    s_offset: wp.array(dtype=float, ndim=2),
+    pinned: wp.array(dtype=wp.int32),
+    max_offset: wp.array(dtype=float),
+):
+    """Pairs that overlap in the initial state get a pinned slot whose offset is that overlap: the pair
+    starts force-free and pushes only beyond it (clamped roots of dense patterns touch at t = 0)."""
+    i = wp.tid()
+    for k in range(nbr_count[i]):
+        j = nbr[i, k]
+        delta, dist, n, c = pair_geometry(x, q, radius, half_length, element_is_tip, par, i, j)
+        if delta > 0.0:
+            slot = free_slot(s_partner, i)
+            if slot >= 0:
+                s_partner[i, slot] = j
+                s_offset[i, slot] = delta
+                wp.atomic_add(pinned, 0, 1)
+                wp.atomic_max(max_offset, 0, delta)
+            else:
+                wp.atomic_add(pinned, 1, 1)  # could not pin: counted
+
+
 @wp.kernel
 def element_contact_kernel(
     x: wp.array(dtype=wp.vec3),
@@ -310,6 +389,7 @@ def element_contact_kernel(
     par: ContactParams,
     dt: float,
     s_partner: wp.array(dtype=wp.int32, ndim=2),
+    s_offset: wp.array(dtype=float, ndim=2),
     s_delta0: wp.array(dtype=float, ndim=2),
     s_xi: wp.array(dtype=wp.vec3, ndim=2),
     pose: wp.array(dtype=wp.transform),
@@ -320,58 +400,39 @@ def element_contact_kernel(
     """One thread per element ``i``: contacts with its listed partners ``j > i`` (each pair once).
 
     History lives in ``i``'s slots keyed by partner id, so it survives neighbour-list rebuilds;
-    slots of partners no longer in contact are freed at the end; a contact that finds no free slot
-    is computed without history and counted in ``C_SLOT_OVERFLOW``.
+    slots of partners no longer in contact are freed at the end (pinned initial overlaps never are);
+    a contact that finds no free slot is computed without history and counted in ``C_SLOT_OVERFLOW``.
+    The overlap used is the geometric one minus the slot's pinned offset.
     """
     i = wp.tid()
-    slots = s_partner.shape[1]
     r_i = radius[i] * par.radius_scale
-    ax_i = element_axis(q[i])
-    a_i = x[i] - ax_i * half_length[i]
-    b_i = x[i] + ax_i * tip_half_length(half_length[i], r_i, element_is_tip[i])
     m_i = mass[i]
     touched = int(0)
     for k in range(nbr_count[i]):
         j = nbr[i, k]
-        ax_j = element_axis(q[j])
-        a_j = x[j] - ax_j * half_length[j]
-        b_j = x[j] + ax_j * tip_half_length(half_length[j], radius[j] * par.radius_scale, element_is_tip[j])
-        p_i = b_i
-        p_j = b_j
-        if par.geometry == GEOM_CAPSULE:
-            s, u = closest_segment_segment(a_i, b_i, a_j, b_j)
-            p_i = a_i + (b_i - a_i) * s
-            p_j = a_j + (b_j - a_j) * u
-        dvec = p_i - p_j
-        dist = wp.length(dvec)
-        delta = r_i + radius[j] * par.radius_scale - dist
-        if dist <= 1.0e-12:
+        delta, dist, n, c = pair_geometry(x, q, radius, half_length, element_is_tip, par, i, j)
+        if dist <= 1.0e-12 or delta <= -RELEASE_GAP * r_i:
             continue
+        slot = find_slot(s_partner, i, j)
+        offset = float(0.0)
+        if slot >= 0:
+            offset = s_offset[i, slot]
+        delta = delta - offset
         if delta <= 0.0:
-            # separated: a pair still within the release gap keeps its slot (history reset), so a
-            # chattering contact is one onset, not one per touch
-            if delta > -RELEASE_GAP * r_i:
-                for sidx in range(slots):
-                    if s_partner[i, sidx] == j:
-                        touched = touched | (1 << sidx)
-                        s_delta0[i, sidx] = 0.0
-                        if par.friction != 0:
-                            s_xi[i, sidx] = wp.vec3(0.0)
+            # separated (or within a pinned overlap): a pair still within the release gap keeps its
+            # slot (history reset), so a chattering contact is one onset, not one per touch
+            if slot >= 0:
+                touched = touched | (1 << slot)
+                s_delta0[i, slot] = 0.0
+                if par.friction != 0:
+                    s_xi[i, slot] = wp.vec3(0.0)
             continue
-        n = dvec / dist
-        c = p_i - n * (r_i - 0.5 * delta)
-        # history slot of partner j
-        slot = int(-1)
-        for sidx in range(slots):
-            if s_partner[i, sidx] == j:
-                slot = sidx
-        onset = slot < 0
-        if onset:
-            for sidx in range(slots):
-                if slot < 0 and s_partner[i, sidx] < 0:
-                    slot = sidx
+        c = c - n * (0.5 * offset)
+        if slot < 0:
+            slot = free_slot(s_partner, i)
             if slot >= 0:
                 s_partner[i, slot] = j
+                s_offset[i, slot] = 0.0
                 s_delta0[i, slot] = 0.0
                 if par.friction != 0:
                     s_xi[i, slot] = wp.vec3(0.0)
@@ -413,41 +474,6 @@ def element_contact_kernel(
         wp.atomic_add(f, j, -force)
         wp.atomic_add(t, i, wp.cross(c - x[i], force))
         wp.atomic_add(t, j, wp.cross(c - x[j], -force))
-    for sidx in range(slots):
-        if (touched & (1 << sidx)) == 0:
+    for sidx in range(s_partner.shape[1]):
+        if (touched & (1 << sidx)) == 0 and s_offset[i, sidx] <= 0.0:
             s_partner[i, sidx] = -1
-
-
-@wp.kernel
-def min_distance_kernel(
-    grid: wp.uint64,
-    x: wp.array(dtype=wp.vec3),
-    q: wp.array(dtype=wp.quat),
-    half_length: wp.array(dtype=float),
-    element_filament: wp.array(dtype=wp.int32),
-    element_index: wp.array(dtype=wp.int32),
-    element_kinematic: wp.array(dtype=wp.int32),
-    query_radius: float,
-    out: wp.array(dtype=float),
-):
-    """Per element: smallest axis-to-axis distance [m] to a partner that may touch it (initial overlaps)."""
-    i = wp.tid()
-    ax_i = element_axis(q[i]) * half_length[i]
-    a_i = x[i] - ax_i
-    b_i = x[i] + ax_i
-    best = float(1.0e6)
-    query = wp.hash_grid_query(grid, x[i], query_radius)
-    j = int(0)
-    while wp.hash_grid_query_next(query, j):
-        if j == i:
-            continue
-        if element_filament[j] == element_filament[i] and wp.abs(element_index[j] - element_index[i]) <= 1:
-            continue
-        if element_kinematic[i] != 0 and element_kinematic[j] != 0:
-            continue
-        ax_j = element_axis(q[j]) * half_length[j]
-        a_j = x[j] - ax_j
-        b_j = x[j] + ax_j
-        s, u = closest_segment_segment(a_i, b_i, a_j, b_j)
-        best = wp.min(best, wp.length(a_i + (b_i - a_i) * s - a_j - (b_j - a_j) * u))
-    out[i] = best

@@ -106,7 +106,7 @@ class Simulation:
         self.driver = WorkpieceDriver(self.workpiece, self.sensors.arrays.time, clearance_check=self.check_clearance)
         self.state = self.model.state(hub_angle=hub_angle, hub_speed=self.omega)
         self.control = self.model.control(hub_speed=self.omega)
-        self.initial_element_distance = None
+        self.pinned = {"pinned_pairs": 0, "unpinned_pairs": 0, "pinned_max_overlap": 0.0}
         self.evaluators = [self.driver, WorkpieceContacts(self.model, self.contact, self.workpiece, self.sensors)]
         if self.contact.inter_filament:
             fc = FilamentContacts(self.model, self.contact, self.sensors, self.workpiece)
@@ -125,18 +125,9 @@ class Simulation:
 
     def _resolve_initial_filament_overlaps(self, fc) -> None:
         """Clamped filaments that overlap at t = 0 (dense or published patterns do) would push each
-        other for ever: the element-element contact diameter is reduced to the smallest initial
-        axis distance (reported in the summary as ``filament_contact_diameter``)."""
-        import dataclasses
-
-        d_min = fc.initial_min_distance(self.model, self.state)
-        self.initial_element_distance = d_min
-        d_f = self.scene.tool.filament_diameter
-        if d_min < d_f:
-            scale = max(0.05, 0.999 * d_min / d_f)
-            self.contact = dataclasses.replace(self.contact, filament_radius_scale=scale)
-            fc.settings = self.contact
-            fc.set_radius_scale(scale)
+        other for ever: each such pair gets a pinned history slot whose offset is its initial overlap,
+        so it starts force-free and pushes only beyond it (reported under ``initial_overlaps``)."""
+        self.pinned = fc.pin_initial_overlaps(self.model, self.state)
 
     # ------------------------------------------------------------ checks
     def check_clearance(self, position) -> None:
@@ -160,7 +151,9 @@ class Simulation:
         surface = None
         if self.scene.tool.kind == "round" and self.program.orientation_xyzw == (0.0, 0.0, 0.0, 1.0):
             surface = float(self.workpiece.position[1])
-        return initial_overlaps(self.layout, self.scene.tool, surface_y=surface, state=self.state, model=self.model)
+        rep = initial_overlaps(self.layout, self.scene.tool, surface_y=surface, state=self.state, model=self.model)
+        rep.update({f"element_{k}": v for k, v in self.pinned.items()})
+        return rep
 
     # ------------------------------------------------------------ stepping
     @property
@@ -335,7 +328,6 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         "neighbor_overflow": cnt["neighbor_overflow"],
         "neighbor_rebuilds": cnt["neighbor_rebuilds"],
         "initial_overlaps": overlaps,
-        "filament_contact_diameter": sim.contact.filament_radius_scale * scene.tool.filament_diameter,
         "window": [w0, w1],
         "program": prog.name,
         "filament_count": sim.model.filament_count,

@@ -52,3 +52,21 @@ def test_full_slot_table_is_counted_not_hidden():
     c = sens.counters()
     assert c["slot_overflow"] == 2 and c["element_contact_steps"] == 3
     assert np.linalg.norm(f.sum(axis=0)) < 1e-6 * np.abs(f).sum()  # forces still applied, balanced
+
+
+def test_initial_overlap_is_pinned_force_free_and_pushes_beyond_it():
+    """Clamped neighbours that start 5 um into each other: no force at t = 0, K_L * (extra overlap) after."""
+    d0, extra = 5e-6, 2e-6
+    b = Bodies(x=[(0.0, 0.0, 0.0), (2 * R - d0, 0.0, 0.0)], directions=[(0, 1, 0), (0, 1, 0)])
+    fc, sens = _pair_contacts(b, friction=False)
+    rep = fc.pin_initial_overlaps(b.model, b.state)
+    assert rep["pinned_pairs"] == 1 and rep["pinned_max_overlap"] == pytest.approx(d0, rel=1e-3)
+    f = b.forces([fc], 1e-7)
+    assert np.abs(f).max() == 0.0
+    b.set(x=[(0.0, 0.0, 0.0), (2 * R - d0 - extra, 0.0, 0.0)])
+    f = b.forces([fc], 1e-7)
+    assert f[1, 0] == pytest.approx(2.0e6 * extra, rel=2e-3)  # K_L (filament) * extra overlap
+    b.set(x=[(0.0, 0.0, 0.0), (2 * R + 1e-3, 0.0, 0.0)])  # far apart: the pinned slot stays
+    b.forces([fc], 1e-7)
+    assert fc.partner.numpy()[0, 0] == 1 and fc.offset.numpy()[0, 0] == pytest.approx(d0, rel=1e-3)
+    assert sens.counters()["onsets"] == 0  # a pinned pair pushing again is not a new contact
