@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Model"]
+__all__ = ["Model", "warp_device"]
 
 _DTYPES = {
     "element_filament": "int32", "element_index": "int32", "element_mass": "float32",
@@ -36,6 +36,24 @@ _DTYPES = {
     "filament_element_count": "int32", "filament_root": "vec3", "filament_root_q": "quat",
     "filament_direction": "vec3", "filament_length": "float32",
 }
+
+
+def warp_device(device: str | None):
+    """The Warp device named ``device`` ("cpu", "cuda", "cuda:1"; None = Warp's default).
+
+    Raises `UserError` (not Warp's RuntimeError/ValueError) for an unknown name or a device
+    this machine lacks, naming the devices it has.
+    """
+    import warp as wp
+
+    from brush_sim.errors import UserError
+
+    wp.init()
+    try:
+        return wp.get_device(device)
+    except (RuntimeError, ValueError) as exc:
+        raise UserError(f"--device {device}: {exc}; devices here: "
+                        f"{', '.join(d.alias for d in wp.get_devices())}") from None
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -72,8 +90,7 @@ class Model:
     def from_arrays(cls, arrays: dict[str, np.ndarray], *, specs: tuple, device: str | None) -> "Model":
         import warp as wp
 
-        wp.init()
-        dev = wp.get_device(device)
+        dev = warp_device(device)
         dtypes = {"int32": wp.int32, "float32": wp.float32, "vec3": wp.vec3, "vec4": wp.vec4,
                   "quat": wp.quat}
         dev_arrays = {}

@@ -40,6 +40,10 @@ def test_filament_bad_input_exits_2(capsys):
     assert "--length" in capsys.readouterr().err
     assert main(["filament", "--time-step", "1e-3"]) == 2
     assert "stability limit" in capsys.readouterr().err
+    # a device name Warp does not know, or one this machine lacks: a UserError, not a traceback
+    assert main(["filament", "--device", "tpu"]) == 2
+    err = capsys.readouterr().err
+    assert "--device tpu" in err and "devices here: cpu" in err  # cpu is always listed first
 
 
 def test_bench_mechanics_quick_writes_a_section(tmp_path, capsys):
