@@ -268,7 +268,12 @@ def _read_source(source: str | Path | dict) -> tuple[dict, str]:
         text = resources.files("brush_sim.scenes").joinpath(f"{source}.yaml").read_text()
         label = f"scene {source}"
     elif path.exists():
-        text, label = path.read_text(), str(path)
+        label = str(path)
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise SceneError([f"cannot read the scene file ({exc}); expected a YAML file"],
+                             label) from None
     else:
         raise SceneError([f"no scene file {str(source)!r}; packaged scenes: "
                           f"{', '.join(reference_scene_names())}"], "scene")

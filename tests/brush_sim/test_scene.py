@@ -96,6 +96,12 @@ def test_missing_file_and_bad_yaml(tmp_path):
     bad.write_text("tool: [unclosed\n")
     with pytest.raises(SceneError, match="not valid YAML"):
         load_scene(bad)
+    with pytest.raises(SceneError, match="cannot read the scene file"):
+        load_scene(tmp_path)  # a directory, not a file
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"\xf4\x90\x80\x80")
+    with pytest.raises(SceneError, match="cannot read the scene file"):
+        load_scene(binary)
 
 
 def test_override_every_key_round_trips():
