@@ -30,7 +30,7 @@ def register(sub) -> None:
         g.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                        help="model parameter [SI], e.g. --param min_distance=0.001 (repeatable; "
                             "overrides tool.pattern.params)")
-        g.add_argument("--seed", type=int, default=None, help="random seed (default tool.pattern.seed)")
+        g.add_argument("--seed", type=_seed, default=None, help="random seed (default tool.pattern.seed)")
         g.add_argument("--out", required=True, help="output CSV (u_m,v_m,radius_m,metric)")
         g.add_argument("--plot", default=None, help="also write a PNG of the pattern and its statistics")
         g.set_defaults(func=run_generate, model=model)
@@ -45,10 +45,23 @@ def register(sub) -> None:
     _mantle_args(f)
     f.add_argument("--models", default="square,hexagonal,random,poisson",
                    help="comma-separated models to fit (default all but measured)")
-    f.add_argument("--seed", type=int, default=0, help="seed of the fitted models' patterns")
+    f.add_argument("--seed", type=_seed, default=0, help="seed of the fitted models' patterns")
     f.add_argument("--plot", default=None, help="PNG comparing the measured and the fitted patterns")
     f.set_defaults(func=run_fit)
     p.set_defaults(func=lambda args: p.print_help() or 2)
+
+
+def _seed(text: str) -> int:
+    """argparse type: a random seed, an integer >= 0 (numpy's generators refuse negatives)."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
 
 
 def _scene_args(p) -> None:

@@ -48,6 +48,11 @@ def test_bad_input_exits_2(tmp_path, capsys):
     assert main(["pattern", "measured", *SMALL, "--out", out]) == 2
     assert main(["pattern", "square", "--scene", "seed2_cup_brush", "--out", out]) == 2
     assert main(["pattern", "compare", out, out, "--width", "0.02"]) == 2
+    # argparse refuses a negative seed (numpy's generators would raise ValueError)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["pattern", "random", *SMALL, "--seed", "-1", "--out", out])
+    assert exit_info.value.code == 2
+    assert "--seed: expected an integer >= 0, got -1" in capsys.readouterr().err
 
 
 def test_scene_clamps_round_and_cup():
