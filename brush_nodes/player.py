@@ -72,6 +72,12 @@ class PlayerConfig:
         for a, b in self.remap:
             if not a.startswith("/") or not b.startswith("/"):
                 raise UserError(f"play: --remap {a}:={b}: both names must be absolute")
+        for label, pattern in (("--regex", self.regex), ("--exclude-regex", self.exclude_regex)):
+            if pattern is not None:
+                try:
+                    re.compile(pattern)
+                except re.error as exc:
+                    raise UserError(f"play: {label} {pattern!r} is not a valid regex: {exc}") from None
 
     def selects(self, name: str) -> bool:
         if name in self.exclude or (self.exclude_regex and re.fullmatch(self.exclude_regex, name)):

@@ -144,7 +144,10 @@ class BagWriter:
                 raise UserError(f"bag path {self.path} exists and is not a directory")
             for old in list(self.path.glob("*.mcap")) + [self.path / "metadata.yaml"]:
                 old.unlink(missing_ok=True)
-        self.path.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"bag path {self.path}: cannot create the directory ({exc.strerror})") from None
         self._opener = opener or (lambda p: open(p, "wb"))
         self._zstd = _zstd_proxy() if self.options.compression == "zstd" else None
         self._custom = custom_data

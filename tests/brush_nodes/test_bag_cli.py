@@ -40,3 +40,16 @@ def test_bad_paths_are_user_errors(tmp_path, capsys):
     assert "holds no .mcap file" in capsys.readouterr().err
     (tmp_path / "x.txt").write_text("hi")
     assert main(["bag", "info", str(tmp_path / "x.txt")]) == 2
+
+
+def test_play_and_record_bad_options_are_user_errors(tmp_path, capsys):
+    bag = tmp_path / "cli"
+    write_sample_bag(bag)
+    assert main(["play", str(bag), "-e", "["]) == 2
+    assert "--regex '[' is not a valid regex" in capsys.readouterr().err
+    assert main(["play", str(bag), "-x", "("]) == 2
+    assert "--exclude-regex '(' is not a valid regex" in capsys.readouterr().err
+    (tmp_path / "a_file").write_text("not a directory")
+    out = tmp_path / "a_file" / "bag"
+    assert main(["record", "-o", str(out), "--duration", "0.1", "/x"]) == 2
+    assert f"bag path {out}: cannot create the directory" in capsys.readouterr().err
