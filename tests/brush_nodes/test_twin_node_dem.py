@@ -9,7 +9,6 @@ import pytest
 from tests.brush_nodes._ros_helpers import Collector, spin_until
 
 pytestmark = pytest.mark.ros
-pytest.importorskip("brush_sim.twin")
 
 TINY = ["tool.filament_count=200", "model.elements_per_filament=4",
         "model.contact_stiffness_factor=0.1", "process.brushing_velocity=30",

@@ -82,7 +82,7 @@ def test_bad_program_values():
 
 
 def test_program_from_reference_scenes():
-    scene_mod = pytest.importorskip("brush_sim.scene")
+    from brush_sim import scene as scene_mod
     s1 = scene_mod.load_scene("seed1_round_brush")
     p1 = program_from_scene(s1)
     assert p1.dwell_window[1] - p1.dwell_window[0] == pytest.approx(s1.process.dwell)
