@@ -109,9 +109,7 @@ class Simulation:
         self.pinned = {"pinned_pairs": 0, "unpinned_pairs": 0, "pinned_max_overlap": 0.0}
         self.evaluators = [self.driver, WorkpieceContacts(self.model, self.contact, self.workpiece, self.sensors)]
         if self.contact.inter_filament:
-            fc = FilamentContacts(self.model, self.contact, self.sensors, self.workpiece)
-            self._resolve_initial_filament_overlaps(fc)
-            self.evaluators.append(fc)
+            self.evaluators.append(self._filament_contacts(FilamentContacts))
         self.evaluators.append(self.sensors)
         for ev in self.evaluators:
             self.solver.add_force_evaluator(ev)
@@ -123,11 +121,25 @@ class Simulation:
         self.steps = 0
         self.wall_time = 0.0
 
-    def _resolve_initial_filament_overlaps(self, fc) -> None:
-        """Clamped filaments that overlap at t = 0 (dense or published patterns do) would push each
+    def _filament_contacts(self, cls):
+        """Element-element contacts with the initial overlaps pinned.
+
+        Clamped filaments that overlap at t = 0 (dense or published patterns do) would push each
         other for ever: each such pair gets a pinned history slot whose offset is its initial overlap,
-        so it starts force-free and pushes only beyond it (reported under ``initial_overlaps``)."""
-        self.pinned = fc.pin_initial_overlaps(self.model, self.state)
+        so it starts force-free and pushes only beyond it (reported under ``initial_overlaps``). If a
+        slot table is too small to pin them all, the slots are doubled (up to 31) and it starts over.
+        """
+        import dataclasses
+
+        while True:
+            fc = cls(self.model, self.contact, self.sensors, self.workpiece)
+            self.pinned = fc.pin_initial_overlaps(self.model, self.state)
+            if self.pinned["unpinned_pairs"] == 0 or self.contact.slots >= 31:
+                break
+            self.contact = dataclasses.replace(self.contact, slots=min(31, 2 * self.contact.slots))
+        self.sensors.arrays.counters.zero_()  # the pinning rebuild is not a run rebuild
+        self.pinned["slots"] = self.contact.slots
+        return fc
 
     # ------------------------------------------------------------ checks
     def check_clearance(self, position) -> None:
@@ -325,6 +337,7 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         "device": sim.device,
         "effects": sim.analysis.as_dict(),
         "contact_slot_overflow": cnt["slot_overflow"],
+        "contact_slots": sim.contact.slots,
         "neighbor_overflow": cnt["neighbor_overflow"],
         "neighbor_rebuilds": cnt["neighbor_rebuilds"],
         "initial_overlaps": overlaps,
