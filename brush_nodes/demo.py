@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from brush_msgs_py.contract import NAMESPACE
 from brush_sim.errors import UserError
 
 __all__ = ["DemoConfig", "run_demo", "demo_scene_overrides", "patch_angle_offset"]
@@ -146,7 +147,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     P = Parameter  # noqa: N806
     try:
         recorder = _start_recorder(cfg, out, ctx)
-        probe = rclpy.create_node("demo_probe", context=ctx, namespace="/brush_cell")
+        probe = rclpy.create_node("demo_probe", context=ctx, namespace=NAMESPACE)
         nodes.append(probe)
         wrenches, metrics, maps = _probe(probe)
         # 1. scan -> clamps

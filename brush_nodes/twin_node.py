@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from brush_msgs_py.contract import TOOL_FRAME, WORKPIECE_FRAME
+from brush_msgs_py.contract import TOOL_FRAME, TOPICS, WORKPIECE_FRAME
 from brush_msgs_py.stamps import to_stamp
 from brush_nodes.node_common import (RejectLog, diagnostic_status, make_publisher,
                                      make_subscription, node_kwargs, run_node, sim_seconds)
@@ -185,7 +185,7 @@ class TwinNode(Node):
         return True
 
     def _on_pose(self, msg: Any) -> None:
-        src = "robot/workpiece_pose"
+        src = TOPICS["workpiece_pose"].name
         if self.params.input != "pose" or not self._frame_ok(src, msg.header.frame_id):
             return
         if (why := _quat_ok(msg.pose.orientation)) is not None:
@@ -202,7 +202,7 @@ class TwinNode(Node):
             self.rejects.reject(src, why)
 
     def _on_twist(self, msg: Any) -> None:
-        src = "robot/workpiece_twist"
+        src = TOPICS["workpiece_twist"].name
         if self.params.input != "twist" or not self._frame_ok(src, msg.header.frame_id):
             return
         lin = msg.twist.linear
@@ -219,7 +219,7 @@ class TwinNode(Node):
         with self._lock:
             why = self.follower.command_spindle_speed(msg.data)
         if why:
-            self.rejects.reject("spindle/speed_cmd", why)
+            self.rejects.reject(TOPICS["spindle_speed_cmd"].name, why)
 
     def _on_clamps(self, msg: Any) -> None:
         if not self.params.use_clamps and (self.twin is not None or not self.params.wait_for_clamps):
@@ -234,7 +234,7 @@ class TwinNode(Node):
                 raise ValueError("non-finite clamp position or orientation")
             dirs = quaternions_to_directions(quat)
         except ValueError as exc:
-            self.rejects.reject("vision/clamps", str(exc))
+            self.rejects.reject(TOPICS["clamps"].name, str(exc))
             return
         with self._lock:
             self._pending_clamps = (pos, dirs)

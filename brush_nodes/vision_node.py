@@ -185,10 +185,10 @@ class VisionNode(Node):
         try:
             fields = pointcloud_to_arrays(msg)
         except Exception as exc:  # malformed cloud: the converter says what is wrong
-            self.rejects.reject("llts/profile", f"unreadable PointCloud2: {exc}")
+            self.rejects.reject(TOPICS["llts_profile"].name, f"unreadable PointCloud2: {exc}")
             return
         if "x" not in fields or "z" not in fields:
-            self.rejects.reject("llts/profile", f"profile needs fields x and z, has {sorted(fields)}")
+            self.rejects.reject(TOPICS["llts_profile"].name, f"profile needs fields x and z, has {sorted(fields)}")
             return
         x = np.asarray(fields["x"], float).ravel()
         z = np.asarray(fields["z"], float).ravel()
@@ -197,14 +197,14 @@ class VisionNode(Node):
             if why is None and self._scan_complete():
                 self._start_detection(self._take_scan())
         if why:
-            self.rejects.reject("llts/profile", why)
+            self.rejects.reject(TOPICS["llts_profile"].name, why)
 
     def _on_joint(self, msg: Any) -> None:
         if self.params.rotation_source != "joint" or not len(msg.position):
             return
         angle = float(msg.position[0])
         if not math.isfinite(angle):
-            self.rejects.reject("llts/joint_state", f"joint angle {angle!r} is not finite")
+            self.rejects.reject(TOPICS["llts_joint_state"].name, f"joint angle {angle!r} is not finite")
             return
         with self._lock:
             self._joint.append((sim_seconds(msg.header.stamp), angle))
@@ -214,22 +214,22 @@ class VisionNode(Node):
         from brush_sim.vision.io import Scan
 
         if msg.encoding != "32FC1":
-            self.rejects.reject("llts/heightmap", f"encoding {msg.encoding!r}; expected 32FC1 [m]")
+            self.rejects.reject(TOPICS["llts_heightmap"].name, f"encoding {msg.encoding!r}; expected 32FC1 [m]")
             return
         rows, cols = int(msg.height), int(msg.width)
         if rows < 2 or cols < 2 or rows * cols > self.params.max_pixels:
-            self.rejects.reject("llts/heightmap", f"size {rows} x {cols}; expected at least 2 x 2 "
+            self.rejects.reject(TOPICS["llts_heightmap"].name, f"size {rows} x {cols}; expected at least 2 x 2 "
                                 f"and at most {self.params.max_pixels} pixels")
             return
         try:
             height = image_to_array(msg)
         except ValueError as exc:
-            self.rejects.reject("llts/heightmap", str(exc))
+            self.rejects.reject(TOPICS["llts_heightmap"].name, str(exc))
             return
         p = self.params
         scan = Scan(height=height.astype(np.float32), pitch=tuple(p.heightmap_pitch),
                     body_radius=p.body_radius, filament_diameter=p.filament_diameter,
-                    source="llts/heightmap")
+                    source=TOPICS["llts_heightmap"].name)
         self._start_detection((scan, 0))
 
     def _on_timer(self) -> None:
@@ -269,9 +269,9 @@ class VisionNode(Node):
         try:
             height, dy, missing = acc.build(self._u_of(acc.stamps))
             scan = Scan(height=height, pitch=(dy, acc.dx), body_radius=p.body_radius,
-                        filament_diameter=p.filament_diameter, source="llts/profile scan")
+                        filament_diameter=p.filament_diameter, source=f"{TOPICS['llts_profile'].name} scan")
         except Exception as exc:
-            self.rejects.reject("llts/profile", f"cannot build a scan: {exc}")
+            self.rejects.reject(TOPICS["llts_profile"].name, f"cannot build a scan: {exc}")
             scan = None
         acc.clear()
         self._joint.clear()

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from brush_msgs_py.contract import NAMESPACE
+
 __all__ = ["register"]
 
 
@@ -30,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cp.add_argument("-o", "--output", type=Path, required=True, help="new bag directory")
     cp.add_argument("--exclude", nargs="+", default=[], metavar="TOPIC", help="topics to leave out")
     cp.add_argument("-x", "--exclude-regex", help="leave out topics matching this regex")
-    cp.add_argument("--namespace", default="/brush_cell", help="namespace of contract keys")
+    cp.add_argument("--namespace", default=NAMESPACE, help="namespace of contract keys")
     cp.add_argument("--overwrite", action="store_true", help="replace an existing output")
     cp.set_defaults(func=run_copy)
     sample = sub.add_parser("sample", help="remake a sample bag of bags/ (see bags/README.md)")

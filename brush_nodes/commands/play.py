@@ -8,6 +8,8 @@ import sys
 import threading
 from pathlib import Path
 
+from brush_msgs_py.contract import NAMESPACE
+
 __all__ = ["register", "run"]
 
 
@@ -34,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="wait after creating publishers, for discovery [s] (default 0.5)")
     p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
                    help="then wait up to S seconds until every topic has a subscriber")
-    p.add_argument("--namespace", default="/brush_cell", help="namespace of contract keys")
+    p.add_argument("--namespace", default=NAMESPACE, help="namespace of contract keys")
     p.set_defaults(func=run)
 
 

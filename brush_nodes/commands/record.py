@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+from brush_msgs_py.contract import NAMESPACE
+
 __all__ = ["register", "run"]
 
 
@@ -29,7 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", type=Path,
                    help="bag directory (default rosbag2_YYYY_MM_DD-HH_MM_SS)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
-    p.add_argument("--namespace", default="/brush_cell", help="namespace of contract keys")
+    p.add_argument("--namespace", default=NAMESPACE, help="namespace of contract keys")
     p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
     p.add_argument("--zstd-level", type=int, default=1,
                    help="zstd level 1 (fastest, default) .. 19 (smallest)")

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from brush_msgs_py.contract import NAMESPACE
+
 __all__ = ["register", "Recording", "read_recording", "compare_wrenches", "replay"]
 
 
@@ -39,7 +41,7 @@ def register(sub) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene key (repeatable)")
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--namespace", default="/brush_cell", help="namespace of the bag's topics")
+    p.add_argument("--namespace", default=NAMESPACE, help="namespace of the bag's topics")
     p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
     p.add_argument("--time-source", choices=["header", "log"], default="header",
                    help="command and wrench times from header stamps (default) or log times")
@@ -88,7 +90,7 @@ def _files(path: Path) -> list[Path]:
     return files
 
 
-def read_recording(path: str | Path, *, namespace: str = "/brush_cell",
+def read_recording(path: str | Path, *, namespace: str = NAMESPACE,
                    time_source: str = "header") -> Recording:
     """Decode the command and wrench topics of a bag (mcap_ros2, the bag's own schemas)."""
     from mcap.reader import make_reader
