@@ -57,7 +57,7 @@ def contact_unloading_stiffness(scene: Scene) -> float:
     """Stiffest contact spring: K_U = K_L / e^2 (hysteretic) or k_n (spring-dashpot) [N/m]."""
     k_l = contact_loading_stiffness(scene)
     if scene.model.contact_law == "hysteretic":
-        return k_l / scene.model.restitution**2
+        return mechanics.unloading_stiffness(loading_stiffness=k_l, restitution=scene.model.restitution)
     return k_l
 
 

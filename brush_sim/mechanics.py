@@ -30,6 +30,7 @@ __all__ = [
     "critical_time_step",
     "cantilever_first_frequency",
     "contact_stiffness",
+    "unloading_stiffness",
     "equivalent_modulus",
 ]
 
@@ -134,3 +135,13 @@ def equivalent_modulus(E1: float, nu1: float, E2: float, nu2: float) -> float:
 def contact_stiffness(*, E_eq: float, diameter: float, factor: float) -> float:
     """Loading stiffness ``K_L = f_K E_eq d_f`` [N/m] (PHYSICS.md section 3)."""
     return factor * E_eq * diameter
+
+
+def unloading_stiffness(*, loading_stiffness: float, restitution: float) -> float:
+    """Walton-Braun unloading/reloading stiffness ``K_U = K_L / e^2`` [N/m] (PHYSICS.md section 3).
+
+    ``loading_stiffness`` K_L [N/m]; ``restitution`` e in (0, 1].
+    """
+    if not 0.0 < restitution <= 1.0:
+        raise ValueError(f"restitution e = {restitution}: expected 0 < e <= 1")
+    return loading_stiffness / restitution**2

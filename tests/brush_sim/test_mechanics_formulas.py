@@ -75,3 +75,12 @@ def test_materials_library():
         assert m.source
     with pytest.raises(KeyError, match="known"):
         get_material("unobtainium")
+
+
+def test_unloading_stiffness_is_k_load_over_e_squared():
+    # PHYSICS.md section 3: K_U = K_L / e^2; e = 0.5 quadruples the spring, e = 1 keeps it
+    assert mechanics.unloading_stiffness(loading_stiffness=2.0e5, restitution=0.5) == pytest.approx(8.0e5, rel=1e-15)
+    assert mechanics.unloading_stiffness(loading_stiffness=2.0e5, restitution=1.0) == 2.0e5
+    for bad in (0.0, -0.5, 1.5):
+        with pytest.raises(ValueError, match="restitution"):
+            mechanics.unloading_stiffness(loading_stiffness=2.0e5, restitution=bad)
