@@ -13,7 +13,6 @@ cover, minus one d_f at its ends (a patch's cut edge); the full mantle counts al
 from __future__ import annotations
 
 import json
-import math
 import subprocess
 import sys
 import tempfile

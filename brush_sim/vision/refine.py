@@ -12,7 +12,6 @@ the circle and moves the center by less than a third of the radius.
 
 from __future__ import annotations
 
-import math
 
 import cv2
 import numpy as np

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from brush_sim.vision.synth import random_pattern, reference_count, render_scans

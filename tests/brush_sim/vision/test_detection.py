@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import math
-import warnings
 
-import cv2
 import numpy as np
 import pytest
 
@@ -16,7 +14,7 @@ from brush_sim.vision.io import Clamps, Scan
 from brush_sim.vision.stitch import suppress_close
 from brush_sim.vision.pipeline import DetectConfig, detect_clamps, detect_scan
 
-from .conftest import D_F, make_patch
+from .conftest import D_F
 
 
 def _roi(geom, d_f=D_F):
