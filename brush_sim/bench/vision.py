@@ -35,6 +35,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workdir", default=None, help="where scans are written (default a temp dir)")
     parser.add_argument("--no-write", action="store_true", help="do not append to the results file")
+    parser.add_argument("--plot", default=None, metavar="PNG", help="also plot P and R per scan and method")
 
 
 def _hwm_mb() -> float:
@@ -175,6 +176,9 @@ def run(args) -> int:
     finally:
         if tmp is not None:
             tmp.cleanup()
+    if args.plot:
+        _plot(rows, args.plot)
+        print(f"wrote {args.plot}")
     header = ["scan", "d_f [mm]", "method", "true clamps", "P", "R", "center RMS [um]", "median [um]",
               "load [s]", "detect [s]", "detect CPU [s]", "peak RSS [MB]", "target met"]
     table = markdown_table(header, rows)
@@ -194,6 +198,41 @@ def run(args) -> int:
                               path=args.results)
         print(f"appended to {path}")
     return 0
+
+
+def _plot(rows: list[list], path: str) -> None:
+    """Missed (100 - R) as bars and false (100 - P) as dots per scan and method, log scale [%]."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scans = list(dict.fromkeys(f"{r[0]}\n{r[1]} mm" for r in rows))
+    methods = list(dict.fromkeys(r[2] for r in rows))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(scans)), 4.4))
+    width = 0.8 / len(methods)
+    floor = 0.03  # zero misses drawn at the floor of the log axis
+    for k, m in enumerate(methods):
+        xs, miss, false = [], [], []
+        for r in rows:
+            if r[2] == m:
+                xs.append(scans.index(f"{r[0]}\n{r[1]} mm") + (k - (len(methods) - 1) / 2) * width)
+                miss.append(max(100 - float(r[5].rstrip("%")), floor))
+                false.append(max(100 - float(r[4].rstrip("%")), floor))
+        bars = ax.bar(xs, miss, width * 0.9, label=f"{m}: missed (100 - R)")
+        ax.plot(xs, false, "o", ms=4, color=bars.patches[0].get_facecolor(), markeredgecolor="k",
+                label=f"{m}: false (100 - P)")
+    ax.set_yscale("log")
+    ax.set_ylim(floor * 0.8, 100)
+    ax.set_xticks(range(len(scans)), scans, fontsize=8)
+    ax.set_ylabel("% (log)")
+    ax.set_title("synthetic LLTS scans: missed and false clamps (lower is better)", fontsize=9)
+    ax.grid(axis="y", alpha=0.3, which="both")
+    fig.legend(fontsize=7, loc="lower center", ncol=3)
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 if __name__ == "__main__":  # child mode: python -m brush_sim.bench.vision '<json spec>'
