@@ -10,6 +10,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from brush_sim import mechanics
+from brush_sim.dem.timestep import damping_factor
 from brush_sim.materials import get_material
 from brush_sim.scene import RoundBrush, Scene
 
@@ -32,6 +33,7 @@ class Derived:
     contact_unloading_stiffness: float  #: K_U [N/m]
     critical_time_step: float  #: dt_crit [s]
     binding_mode: str
+    stable_time_step: float  #: dt_max: dt_crit lowered for the joint damping (brush_sim.dem.timestep) [s]
     time_step: float  #: chosen dt [s]
     time_step_source: str
     steps_per_second: float  #: steps per simulated second
@@ -93,6 +95,7 @@ def derive(scene: Scene) -> Derived:
         contact_unloading_stiffness=k_u,
         critical_time_step=dt_crit,
         binding_mode=mode,
+        stable_time_step=dt_crit * damping_factor(model.damping_ratio),
         time_step=dt,
         time_step_source=src,
         steps_per_second=1.0 / dt,

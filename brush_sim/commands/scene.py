@@ -13,7 +13,7 @@ _UNITS = {
     "hub_radius": "m", "tip_radius": "m", "spindle_speed": "rad/s", "spindle_rpm": "1/min",
     "tip_speed": "m/s", "revolution_time": "s", "element_length": "m", "element_mass": "kg",
     "bending_stiffness": "N m^2", "first_bending_frequency": "Hz", "contact_stiffness": "N/m",
-    "contact_unloading_stiffness": "N/m", "critical_time_step": "s", "time_step": "s",
+    "contact_unloading_stiffness": "N/m", "critical_time_step": "s", "stable_time_step": "s", "time_step": "s",
     "steps_per_second": "1/s",
 }
 
@@ -50,10 +50,11 @@ def run_show(args) -> int:
 
     scene = load_scene(args.scene, args.overrides)
     d = derive(scene)
-    if scene.model.time_step is not None and scene.model.time_step > d.critical_time_step:
+    if scene.model.time_step is not None and scene.model.time_step > d.stable_time_step:
         raise UserError(f"model.time_step = {scene.model.time_step:.4g} s is above the stability limit "
-                        f"dt_crit = {d.critical_time_step:.4g} s (binding mode: {d.binding_mode}); "
-                        f"use at most {d.critical_time_step:.4g} s or set model.safety_factor")
+                        f"{d.stable_time_step:.4g} s (dt_crit = {d.critical_time_step:.4g} s, binding mode: "
+                        f"{d.binding_mode}, lowered for joint damping zeta = {scene.model.damping_ratio:g}); "
+                        f"use at most {d.stable_time_step:.4g} s or set model.safety_factor")
     if args.json:
         json.dump({"scene": scene_to_dict(scene), "derived": d.as_dict()}, sys.stdout, indent=2)
         print()

@@ -157,6 +157,8 @@ def test_derived_quantities_seed1_by_hand():
     assert d.binding_mode == "contact (K_U)"
     assert math.isclose(d.critical_time_step, 2.98263e-7, rel_tol=1e-5)
     assert math.isclose(d.time_step, 0.2 * 2.98263e-7, rel_tol=1e-5)
+    # damped limit, zeta = 0.05, c = 1.9: sqrt(1 + 0.095^2) - 0.095 = 0.909502 -> 2.71271e-7 s
+    assert math.isclose(d.stable_time_step, 2.71271e-7, rel_tol=1e-5)
     assert d.element_count == 81880
 
 
