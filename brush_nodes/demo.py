@@ -30,6 +30,7 @@ import numpy as np
 
 from brush_msgs_py.contract import NAMESPACE
 from brush_sim.errors import UserError
+from brush_sim.outputs import output_dir
 
 __all__ = ["DemoConfig", "run_demo", "demo_scene_overrides", "patch_angle_offset"]
 
@@ -134,8 +135,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     from brush_nodes.twin_node import TwinNode
     from brush_nodes.vision_node import VisionNode
 
-    out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(cfg.out, what="--out")
     truth_csv = out / "truth_clamps.csv"
     t_start = time.monotonic()
     ctx = Context()

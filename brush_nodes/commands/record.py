@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from brush_msgs_py.contract import NAMESPACE
+from brush_sim.outputs import output_file
 
 __all__ = ["register", "run"]
 
@@ -56,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
     from brush_nodes.commands._common import init_rclpy, parse_size, resolve_topic
     from brush_nodes.recorder import Recorder, RecorderConfig
 
+    if args.stats_json:  # found now, not after the recording
+        output_file(args.stats_json, what="--stats-json")
     output = args.output or Path(_dt.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S"))
     writer = WriterOptions(compression=args.compression, zstd_level=args.zstd_level,
                            chunk_size=parse_size(args.chunk_size),

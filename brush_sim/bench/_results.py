@@ -7,6 +7,8 @@ import os
 import platform
 from pathlib import Path
 
+from brush_sim.outputs import output_file
+
 __all__ = ["machine_description", "markdown_table", "append_section", "DEFAULT_RESULTS"]
 
 DEFAULT_RESULTS = Path("docs/benchmarks.md")
@@ -52,7 +54,7 @@ def append_section(title: str, body: str, *, command: str, device: str = "cpu",
                    path: Path | str | None = None) -> Path:
     """Append a dated section (title, machine, command, body) to the results file."""
     path = Path(path) if path else DEFAULT_RESULTS
-    path.parent.mkdir(parents=True, exist_ok=True)
+    output_file(path, what="results file")
     stamp = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
     text = (f"\n## {title} ({stamp})\n\nMachine: {machine_description(device)}  \n"
             f"Command: `{command}`\n\n{body}\n")

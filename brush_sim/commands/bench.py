@@ -18,5 +18,19 @@ def register(sub) -> None:
         p = bsub.add_parser(module.NAME, help=module.HELP)
         p.add_argument("--results", default=None, help="results file (default docs/benchmarks.md)")
         module.add_arguments(p)
-        p.set_defaults(func=module.run)
+        p.set_defaults(func=_results_checked(module.run))
     parser.set_defaults(func=lambda args: parser.print_help() or 2)
+
+
+def _results_checked(run):
+    """``run`` after checking that an explicit ``--results`` file can be written (found before
+    the benchmark, not after it)."""
+
+    def checked(args):
+        if args.results:
+            from brush_sim.outputs import output_file
+
+            output_file(args.results, what="--results")
+        return run(args)
+
+    return checked

@@ -286,12 +286,14 @@ def _plot(cmp: dict, path: Path) -> None:
 
 def _run(args) -> int:
     from brush_sim.errors import UserError
+    from brush_sim.outputs import output_dir
     from brush_sim.scene import load_scene
     from brush_sim.twin import Twin
 
     if not 0 < args.window_fraction < 1:
         raise UserError(f"replay-twin: --window-fraction {args.window_fraction}: expected in (0, 1)")
     scene = load_scene(args.scene, overrides=args.overrides)
+    output_dir(args.out, what="--out")  # before the replay, not after it
     rec = read_recording(Path(args.bag), namespace=args.namespace, time_source=args.time_source)
     clamps = None
     if args.clamps_from_bag:
@@ -307,7 +309,6 @@ def _run(args) -> int:
     t_sim, f_sim, refused = replay(twin, rec, duration=args.duration)
     cmp = compare_wrenches(t_sim, f_sim, *rec.wrench, window_fraction=args.window_fraction)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     summary = {k: v for k, v in cmp.items() if not isinstance(v, np.ndarray)}
     summary.update({"bag": str(args.bag), "scene": scene.name if hasattr(scene, "name") else str(args.scene),
                     "commands": {"pose": len(rec.pose[0]), "twist": len(rec.twist[0]),

@@ -323,7 +323,9 @@ def write_pattern_csv(path: str | Path, uv: np.ndarray, *, radius: np.ndarray | 
     n = len(uv)
     rad = np.broadcast_to(np.nan if radius is None else np.asarray(radius, dtype=float), (n,))
     met = np.broadcast_to(1.0 if metric is None else np.asarray(metric, dtype=float), (n,))
-    path.parent.mkdir(parents=True, exist_ok=True)
+    from brush_sim.outputs import output_file
+
+    output_file(path, what="pattern CSV")
     with path.open("w", newline="") as fh:
         wr = csv.writer(fh)
         wr.writerow(_HEADER)

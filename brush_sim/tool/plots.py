@@ -33,8 +33,9 @@ def plot_patterns(path: str | Path, patterns: dict[str, np.ndarray], *, circumfe
     import matplotlib.pyplot as plt
     from matplotlib.collections import EllipseCollection
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    from brush_sim.outputs import output_file
+
+    path = output_file(path, what="plot")
     n = len(patterns)
     u_window = min(circumference, 4 * width) if u_window is None else u_window
     fig = plt.figure(figsize=(12.0, 2.4 * n + 4.0), layout="constrained")

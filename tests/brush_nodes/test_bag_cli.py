@@ -53,3 +53,8 @@ def test_play_and_record_bad_options_are_user_errors(tmp_path, capsys):
     out = tmp_path / "a_file" / "bag"
     assert main(["record", "-o", str(out), "--duration", "0.1", "/x"]) == 2
     assert f"bag path {out}: cannot create the directory" in capsys.readouterr().err
+    # --stats-json is checked before recording, not after
+    stats = tmp_path / "a_file" / "stats.json"
+    assert main(["record", "-o", str(tmp_path / "r"), "--duration", "0.1", "--stats-json", str(stats), "/x"]) == 2
+    assert f"--stats-json {stats}: cannot create its folder" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()

@@ -78,7 +78,7 @@ def test_replay_twin_compares_with_recorded_wrenches(tmp_path, capsys):
     assert "Delta F_n,mu" in capsys.readouterr().out
 
 
-def test_replay_twin_bag_without_commands(tmp_path):
+def test_replay_twin_bag_without_commands(tmp_path, capsys):
     from rclpy.serialization import serialize_message
 
     from brush_msgs_py.contract import topic_name
@@ -91,3 +91,8 @@ def test_replay_twin_bag_without_commands(tmp_path):
         w.write(h, 1, serialize_message(wrench_to_msg([0, 0, 0])))
     assert main(["replay-twin", str(tmp_path / "b"), "--scene", "seed1_round_brush",
                  "--out", str(tmp_path / "o")]) == 2
+    # an --out that cannot be made is refused before the bag is read
+    (tmp_path / "a_file").write_text("x")
+    assert main(["replay-twin", str(tmp_path / "b"), "--scene", "seed1_round_brush",
+                 "--out", str(tmp_path / "a_file" / "o")]) == 2
+    assert f"--out {tmp_path / 'a_file' / 'o'}: cannot create the folder" in capsys.readouterr().err
