@@ -9,7 +9,7 @@ __all__ = ["register"]
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "demo", help="run the whole cell on an embedded default (about 3 min on 2 CPU cores)",
+        "demo", help="run the whole cell on an embedded default (about 1 min on 2 CPU cores, docs/nodes.md)",
         description="LLTS emulator -> vision node -> clamps -> twin node (reduced tool on CPU, the "
                     "scene's full tool with --device cuda) driven by the robot emulator, every topic "
                     "recorded to an MCAP bag; prints a summary and writes plots.")
