@@ -133,6 +133,13 @@ def run_record(args: argparse.Namespace) -> int:
         map_w, map_h = (int(v) for v in args.map_size.lower().split("x"))
     except ValueError:
         raise UserError(f"--map-size {args.map_size!r}: expected WIDTHxHEIGHT, e.g. 640x400")
+    for option, value in (("--duration", args.duration), ("--wrench-rate", args.wrench_rate),
+                          ("--map-rate", args.map_rate), ("--profile-rate", args.profile_rate)):
+        if not value > 0:
+            raise UserError(f"{option} {value}: expected > 0")
+    if args.profile_points < 1 or map_w < 1 or map_h < 1:
+        raise UserError(f"--profile-points {args.profile_points}, --map-size {args.map_size}: "
+                        f"expected at least 1 point and 1x1 px")
     ns = f"/bench_{os.getpid()}"
     work = Path(tempfile.mkdtemp(prefix="brush_bench_record_"))
     bag = args.keep or work / "bench"
