@@ -208,6 +208,15 @@ def _main(args) -> int:
             raise UserError(f"--{name} must be > 0 (got {getattr(args, name)})")
     if args.elements < 1:
         raise UserError(f"--elements must be >= 1 (got {args.elements})")
+    for name in ("revolutions", "periods", "max_periods"):
+        if not getattr(args, name) > 0:
+            raise UserError(f"--{name.replace('_', '-')} must be > 0 (got {getattr(args, name)})")
+    if not args.hub_radius >= 0:
+        raise UserError(f"--hub-radius must be >= 0 m (got {args.hub_radius})")
+    d = args.release_deflection
+    if d is not None and not 0 < abs(d) < args.length:
+        raise UserError(f"--release-deflection {d} m: expected non-zero and smaller than the "
+                        f"filament length {args.length} m")
     result = run_case(args)
     if args.json:
         print(json.dumps(result, indent=2))

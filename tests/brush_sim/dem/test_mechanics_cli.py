@@ -44,6 +44,13 @@ def test_filament_bad_input_exits_2(capsys):
     assert main(["filament", "--device", "tpu"]) == 2
     err = capsys.readouterr().err
     assert "--device tpu" in err and "devices here: cpu" in err  # cpu is always listed first
+    for argv, message in ((["--revolutions", "-1", "--hub-speed", "100"], "--revolutions must be > 0"),
+                          (["--periods", "0"], "--periods must be > 0"),
+                          (["--max-periods", "-2"], "--max-periods must be > 0"),
+                          (["--hub-radius", "-0.01"], "--hub-radius must be >= 0 m"),
+                          (["--release-deflection", "0.03"], "smaller than the filament length 0.025 m")):
+        assert main(["filament", *argv]) == 2, argv
+        assert message in capsys.readouterr().err
 
 
 def test_bench_mechanics_quick_writes_a_section(tmp_path, capsys):
