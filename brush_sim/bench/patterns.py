@@ -113,6 +113,8 @@ def run(args) -> int:
     from brush_sim.tool.patterns import RSA_JAMMING_COVERAGE, generate, max_min_distance
     from brush_sim.tool.plots import plot_patterns
 
+    if args.repeat < 1:  # the recorded command must say how many runs the medians are of
+        raise UserError(f"--repeat {args.repeat}: expected >= 1 runs per model")
     tool = load_scene(args.scene, overrides=args.overrides).tool
     if tool.kind != "round":
         raise UserError(f"bench patterns needs a round brush; {args.scene} has tool.kind = {tool.kind!r}")
@@ -121,7 +123,7 @@ def run(args) -> int:
     rows, kept = [], {}
     for label, model, params in tqdm(_cases(df), desc="patterns", unit="model"):
         times, cpu, uv = [], [], None
-        for _ in range(max(1, args.repeat)):
+        for _ in range(args.repeat):
             t0, c0 = time.perf_counter(), time.process_time()
             uv = generate(model, count=n, circumference=c, width=w, seed=args.seed, **params)
             times.append(time.perf_counter() - t0)

@@ -98,6 +98,9 @@ def test_bench_patterns_runs_on_a_reduced_tool(tmp_path, capsys):
     assert f"| measured ({measured}) | 250 |" in text and "| hexagonal | noise = " in text
     for name in ("pattern_models.png", "pattern_fits.png"):
         assert (tmp_path / "img" / name).exists()
+    # zero runs per model would be recorded as "--repeat 0" for medians of one run
+    assert main(["bench", "patterns", *small, "--repeat", "0", "--results", str(results)]) == 2
+    assert "--repeat 0: expected >= 1" in capsys.readouterr().err
 
 
 def test_measured_keeps_radius_and_metric(tmp_path, capsys):
