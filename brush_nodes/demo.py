@@ -134,7 +134,9 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
     from brush_nodes.robot_emulator import RobotEmulator
     from brush_nodes.twin_node import TwinNode
     from brush_nodes.vision_node import VisionNode
+    from brush_sim.dem.model import warp_device
 
+    warp_device(cfg.device)  # an unknown or absent device is refused now, not after the scan
     out = output_dir(cfg.out, what="--out")
     truth_csv = out / "truth_clamps.csv"
     t_start = time.monotonic()

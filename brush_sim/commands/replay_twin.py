@@ -285,6 +285,7 @@ def _plot(cmp: dict, path: Path) -> None:
 
 
 def _run(args) -> int:
+    from brush_sim.dem.model import warp_device
     from brush_sim.errors import UserError
     from brush_sim.outputs import output_dir
     from brush_sim.scene import load_scene
@@ -294,6 +295,7 @@ def _run(args) -> int:
         raise UserError(f"replay-twin: --window-fraction {args.window_fraction}: expected in (0, 1)")
     scene = load_scene(args.scene, overrides=args.overrides)
     output_dir(args.out, what="--out")  # before the replay, not after it
+    warp_device(args.device)
     rec = read_recording(Path(args.bag), namespace=args.namespace, time_source=args.time_source)
     clamps = None
     if args.clamps_from_bag:

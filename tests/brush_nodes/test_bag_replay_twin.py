@@ -96,3 +96,6 @@ def test_replay_twin_bag_without_commands(tmp_path, capsys):
     assert main(["replay-twin", str(tmp_path / "b"), "--scene", "seed1_round_brush",
                  "--out", str(tmp_path / "a_file" / "o")]) == 2
     assert f"--out {tmp_path / 'a_file' / 'o'}: cannot create the folder" in capsys.readouterr().err
+    assert main(["replay-twin", str(tmp_path / "b"), "--scene", "seed1_round_brush",
+                 "--out", str(tmp_path / "o"), "--device", "tpu"]) == 2
+    assert "--device tpu: " in capsys.readouterr().err

@@ -42,3 +42,15 @@ def test_demo_chain_with_stand_in_twin(tmp_path):
     assert 0.8 * n <= counts["/brush_cell/dynamometer/wrench"] <= n
     assert counts["/brush_cell/vision/clamps"] == 1 and counts["/clock"] >= 2
     assert counts["/brush_cell/robot/workpiece_pose"] > 0
+
+
+def test_demo_refuses_a_bad_device_or_out_before_starting(tmp_path):
+    from brush_nodes.demo import DemoConfig, run_demo
+    from brush_sim.errors import UserError
+
+    with pytest.raises(UserError, match="--device tpu: .*devices here: cpu"):
+        run_demo(DemoConfig(out=tmp_path / "d", device="tpu"))
+    (tmp_path / "a_file").write_text("x")
+    with pytest.raises(UserError, match="--out .*: cannot create the folder"):
+        run_demo(DemoConfig(out=tmp_path / "a_file" / "d"))
+    assert not (tmp_path / "d").exists()  # nothing was started or written
