@@ -9,12 +9,11 @@ Note: PyElastica's first run compiles its numba kernels (~30 s CPU, cached after
 
 from __future__ import annotations
 
+import elastica  # pinned in the [test] extra: a missing peer must fail, not skip
 import numpy as np
 import pytest
 
 from brush_sim.commands.filament import clamped_filament, release
-
-elastica = pytest.importorskip("elastica")
 
 L, D, N = 0.0165, 1.1e-3, 20
 AMP = 0.01 * L
