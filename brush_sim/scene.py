@@ -57,7 +57,10 @@ class SceneError(UserError):
 
     def __init__(self, problems: list[str], source: str = "scene"):
         self.problems = problems
-        super().__init__(f"{source}: {len(problems)} problem(s):\n  " + "\n  ".join(problems))
+        if len(problems) == 1:  # one line, as the CLIs print errors
+            super().__init__(f"{source}: {problems[0]}")
+        else:
+            super().__init__(f"{source}: {len(problems)} problems:\n  " + "\n  ".join(problems))
 
 
 class _Frozen(BaseModel):
@@ -280,10 +283,17 @@ def _read_source(source: str | Path | dict) -> tuple[dict, str]:
     try:
         data = _yaml_load(text) or {}
     except yaml.YAMLError as exc:
-        raise SceneError([f"not valid YAML: {exc}"], label) from None
+        raise SceneError([f"not valid YAML: {_yaml_problem(exc)}"], label) from None
     if not isinstance(data, dict):
         raise SceneError([f"top level must be a mapping, got {type(data).__name__}"], label)
     return data, label
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """A YAML error as one line: what, with line and column (1-based) where PyYAML knows them."""
+    mark = getattr(exc, "problem_mark", None)
+    what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    return f"{what} at line {mark.line + 1}, column {mark.column + 1}" if mark else what
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:

@@ -72,6 +72,12 @@ def test_enum_lists_allowed_values():
 
 def test_every_problem_reported_at_once():
     assert len(_problems(["tool.bogus=1", "tool.width=-1", "process.dwell=-2"])) == 3
+    with pytest.raises(SceneError) as info:
+        load_scene("seed1_round_brush", ["tool.bogus=1", "tool.width=-1"])
+    assert str(info.value).startswith("scene seed1_round_brush: 2 problems:\n  ")
+    with pytest.raises(SceneError) as info:
+        load_scene("seed1_round_brush", ["tool.bogus=1"])
+    assert str(info.value) == "scene seed1_round_brush: tool.bogus = 1: unknown key"  # one line
 
 
 def test_filament_longer_than_brush_radius():
@@ -94,8 +100,11 @@ def test_missing_file_and_bad_yaml(tmp_path):
         load_scene(tmp_path / "nope.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("tool: [unclosed\n")
-    with pytest.raises(SceneError, match="not valid YAML"):
+    with pytest.raises(SceneError, match="not valid YAML") as info:
         load_scene(bad)
+    # one problem, one line (as the CLIs print it), with the place in the file
+    assert str(info.value).startswith(f"{bad}: not valid YAML: ")
+    assert "\n" not in str(info.value) and str(info.value).endswith("at line 2, column 1")
     with pytest.raises(SceneError, match="cannot read the scene file"):
         load_scene(tmp_path)  # a directory, not a file
     binary = tmp_path / "binary.yaml"
