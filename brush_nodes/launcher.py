@@ -116,7 +116,9 @@ def load_launch_config(source: str | Path | dict, *, mode: str | None = None,
         try:
             data = yaml.safe_load(path.read_text()) or {}
         except yaml.YAMLError as exc:
-            raise UserError(f"launch file {path}: not valid YAML ({exc})") from None
+            from brush_sim.scene import yaml_problem
+
+            raise UserError(f"launch file {path}: not valid YAML: {yaml_problem(exc)}") from None
         base, where = path.parent, str(path)
     if not isinstance(data, dict):
         raise UserError(f"{where}: expected a mapping with 'nodes'")

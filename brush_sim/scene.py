@@ -30,7 +30,7 @@ from brush_sim.materials import MATERIALS
 __all__ = [
     "Scene", "RoundBrush", "CupBrush", "Circle", "Pattern", "Workpiece", "Process", "ModelConfig",
     "Effects", "Outputs", "Switch", "SceneError", "load_scene", "apply_overrides", "parse_override",
-    "reference_scene_names", "scene_to_dict", "leaf_paths",
+    "reference_scene_names", "scene_to_dict", "leaf_paths", "yaml_problem",
 ]
 
 Positive = Annotated[float, Field(gt=0)]
@@ -283,13 +283,13 @@ def _read_source(source: str | Path | dict) -> tuple[dict, str]:
     try:
         data = _yaml_load(text) or {}
     except yaml.YAMLError as exc:
-        raise SceneError([f"not valid YAML: {_yaml_problem(exc)}"], label) from None
+        raise SceneError([f"not valid YAML: {yaml_problem(exc)}"], label) from None
     if not isinstance(data, dict):
         raise SceneError([f"top level must be a mapping, got {type(data).__name__}"], label)
     return data, label
 
 
-def _yaml_problem(exc: yaml.YAMLError) -> str:
+def yaml_problem(exc: yaml.YAMLError) -> str:
     """A YAML error as one line: what, with line and column (1-based) where PyYAML knows them."""
     mark = getattr(exc, "problem_mark", None)
     what = getattr(exc, "problem", None) or str(exc).splitlines()[0]

@@ -47,6 +47,11 @@ def test_launch_config_errors(tmp_path):
         load_launch_config({"mode": "both", "nodes": {"r": {"kind": "robot_emulator"}}})
     with pytest.raises(UserError, match="needs a 'kind'"):
         load_launch_config({"nodes": {"r": {}}})
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("nodes: [\n")
+    with pytest.raises(UserError, match="not valid YAML: .* at line 2, column 1$") as info:
+        load_launch_config(bad)
+    assert "\n" not in str(info.value)  # one line
     cfg = load_launch_config(_config(tmp_path, "single"), mode="multi", duration=2)
     assert cfg.mode == "multi" and cfg.duration == 2.0
     robot = next(n for n in cfg.nodes if n.name == "robot")
