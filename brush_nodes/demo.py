@@ -286,7 +286,7 @@ def _progress(ex: Any, twin: Any, end: float, budget: float) -> None:
                 raise UserError(f"demo: the twin did not reach {end * 1e3:.2f} ms sim time in the "
                                 f"budget (at {twin.twin.sim_time * 1e3:.3f} ms); try --patch-arc smaller")
             time.sleep(0.1)
-            now = twin.twin.sim_time * 1e3
+            now = min(twin.twin.sim_time, end) * 1e3  # the last chunk may end past `end`
             if now > shown:
                 bar.update(now - max(shown, 0.0))
                 bar.set_postfix_str(f"RTF {twin.rtf:.2e}", refresh=False)
