@@ -277,11 +277,11 @@ def launch_single(cfg: LaunchConfig, *, ros_args: list[str] | None = None,
     """All nodes in this process on one MultiThreadedExecutor; returns the exit code."""
     import rclpy
     from rclpy.context import Context
-    from rclpy.signals import SignalHandlerOptions
+
+    from brush_nodes.node_common import init_ros
 
     context = Context()
-    rclpy.init(args=["brush-cell"] + list(ros_args or []), context=context,
-               signal_handler_options=SignalHandlerOptions.NO)
+    init_ros(["brush-cell"] + list(ros_args or []), context=context)
     nodes: list[Any] = []
     try:
         nodes = build_nodes(cfg, context=context)

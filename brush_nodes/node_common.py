@@ -17,7 +17,7 @@ from brush_msgs_py.contract import (NAMESPACE, TOPICS, message_class, qos_profil
                                     qos_profile_for_class)
 
 __all__ = ["node_kwargs", "make_publisher", "make_subscription", "RejectLog", "diagnostic_status",
-           "run_node", "sim_seconds"]
+           "run_node", "sim_seconds", "init_ros"]
 
 
 def node_kwargs(*, context: Any = None, namespace: str | None = None,
@@ -110,6 +110,21 @@ def diagnostic_status(*, name: str, hardware_id: str, level: int, message: str,
     return st
 
 
+def init_ros(args: list[str] | None, *, context: Any = None) -> None:
+    """``rclpy.init`` with rclpy's signal handlers off; ``--ros-args`` rcl cannot parse (a missing
+    ``--params-file``, a bad remap) become a one-line `UserError` instead of rcl's RCLError."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from brush_sim.errors import UserError
+
+    try:
+        rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as exc:  # rclpy._rclpy_pybind11.RCLError
+        what = str(exc).split(", at /")[0]  # drop rcl's C source locations
+        raise UserError(f"--ros-args: {what}") from None
+
+
 def run_node(factory: Callable[..., Any], args: list[str] | None = None, *,
              threads: int = 2) -> int:
     """``main()`` of a node's console script: init, spin until SIGINT/SIGTERM, close, shutdown.
@@ -121,10 +136,13 @@ def run_node(factory: Callable[..., Any], args: list[str] | None = None, *,
     from brush_sim.errors import UserError
 
     import rclpy
-    from rclpy.signals import SignalHandlerOptions
 
     argv = list(sys.argv if args is None else args)
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        init_ros(argv)
+    except UserError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     node = None
     try:
         node = factory()

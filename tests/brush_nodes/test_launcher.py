@@ -105,3 +105,16 @@ def test_example_launch_files_are_valid(name):
 
     cfg = load_launch_config(ROOT / "brush_nodes" / "launch" / name)
     assert len(cfg.nodes) == 2 and cfg.mode == "single"
+
+
+def test_unparsable_ros_args_are_one_line_errors(tmp_path, capsys):
+    from brush_nodes.launcher import LaunchConfig, launch_single
+    from brush_nodes.node_common import run_node
+
+    missing = tmp_path / "missing.yaml"
+    built = []
+    assert run_node(lambda: built.append(1), ["brush-twin", "--ros-args", "--params-file", str(missing)]) == 2
+    err = capsys.readouterr().err
+    assert "error: --ros-args: " in err and "Couldn't parse params file" in err and not built
+    with pytest.raises(UserError, match="--ros-args: .*Couldn't parse params file"):
+        launch_single(LaunchConfig(nodes=()), ros_args=["--ros-args", "--params-file", str(missing)])
