@@ -22,6 +22,7 @@ from typing import Any
 from brush_msgs_py.contract import import_message_type, qos_profile, topic_name
 from brush_msgs_py.qos_yaml import adapt_offer_to_recorded
 from brush_nodes.bag.reader import BagReader, Problem
+from brush_nodes.bag.selection import check_regexes
 from brush_sim.errors import UserError
 
 __all__ = ["PlayerConfig", "PlayStats", "Player"]
@@ -72,12 +73,7 @@ class PlayerConfig:
         for a, b in self.remap:
             if not a.startswith("/") or not b.startswith("/"):
                 raise UserError(f"play: --remap {a}:={b}: both names must be absolute")
-        for label, pattern in (("--regex", self.regex), ("--exclude-regex", self.exclude_regex)):
-            if pattern is not None:
-                try:
-                    re.compile(pattern)
-                except re.error as exc:
-                    raise UserError(f"play: {label} {pattern!r} is not a valid regex: {exc}") from None
+        check_regexes("play", {"--regex": self.regex, "--exclude-regex": self.exclude_regex})
 
     def selects(self, name: str) -> bool:
         if name in self.exclude or (self.exclude_regex and re.fullmatch(self.exclude_regex, name)):

@@ -27,6 +27,7 @@ from typing import Any
 
 from brush_msgs_py.contract import import_message_type
 from brush_msgs_py.qos_yaml import adapt_request_to_offers, profile_dict
+from brush_nodes.bag.selection import check_regexes
 from brush_nodes.bag.writer import BagWriteError, BagWriter, WriterOptions
 from brush_sim.errors import UserError
 
@@ -67,12 +68,7 @@ class RecorderConfig:
         for name in self.topics:
             if not name.startswith("/"):
                 raise UserError(f"record: topic {name!r} must be absolute (start with '/')")
-        for label, pattern in (("--regex", self.regex), ("--exclude-regex", self.exclude_regex)):
-            if pattern is not None:
-                try:
-                    re.compile(pattern)
-                except re.error as exc:
-                    raise UserError(f"record: {label} {pattern!r} is not a valid regex: {exc}")
+        check_regexes("record", {"--regex": self.regex, "--exclude-regex": self.exclude_regex})
         if self.depth < 1 or self.max_queue_bytes < 1 or not self.discovery_period > 0:
             raise UserError("record: depth and max_queue_bytes must be >= 1, discovery_period > 0 s")
 
