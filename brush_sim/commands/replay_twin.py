@@ -86,7 +86,7 @@ def _files(path: Path) -> list[Path]:
         return [path]
     files = sorted(path.glob("*.mcap"), key=lambda f: (len(f.name), f.name))
     if not files:
-        raise UserError(f"replay-twin: {path} is not a .mcap file or a bag directory with one")
+        raise UserError(f"{path} is not a .mcap file or a bag directory with one")
     return files
 
 
@@ -135,12 +135,12 @@ def read_recording(path: str | Path, *, namespace: str = NAMESPACE,
                         fo = dec.wrench.force
                         rows[kind].append((t, (fo.x, fo.y, fo.z)))
             except Exception as exc:  # noqa: BLE001 - say which file and why
-                raise UserError(f"replay-twin: cannot read {f}: {type(exc).__name__}: {exc}; "
+                raise UserError(f"cannot read {f}: {type(exc).__name__}: {exc}; "
                                 "if the bag is damaged, run `brush-cell bag recover` first") from None
     _map_unstamped(rows, stamped)
     commands = rows["pose"] + rows["twist"] + rows["spindle"]
     if not commands:
-        raise UserError(f"replay-twin: {path} has no commands on {sorted(n for n, k in names.items() if k != 'wrench')}")
+        raise UserError(f"{path} has no commands on {sorted(n for n, k in names.items() if k != 'wrench')}")
     t_ref = min(t for t, _ in commands)
 
     def arrays(kind: str, width: int):
@@ -292,7 +292,7 @@ def _run(args) -> int:
     from brush_sim.twin import Twin
 
     if not 0 < args.window_fraction < 1:
-        raise UserError(f"replay-twin: --window-fraction {args.window_fraction}: expected in (0, 1)")
+        raise UserError(f"--window-fraction {args.window_fraction}: expected in (0, 1)")
     scene = load_scene(args.scene, overrides=args.overrides)
     output_dir(args.out, what="--out")  # before the replay, not after it
     warp_device(args.device)
@@ -300,7 +300,7 @@ def _run(args) -> int:
     clamps = None
     if args.clamps_from_bag:
         if rec.clamps is None:
-            raise UserError(f"replay-twin: --clamps-from-bag, but {args.bag} has no vision/clamps")
+            raise UserError(f"--clamps-from-bag, but {args.bag} has no vision/clamps")
         clamps = rec.clamps
     from brush_sim.process import MotionLimits
 
