@@ -48,7 +48,12 @@ def warp_device(device: str | None):
 
     from brush_sim.errors import UserError
 
-    wp.init()
+    # no start-up banner on stdout (--json, tables); Warp 1.19 has no config.quiet
+    level, wp.config.log_level = wp.config.log_level, max(wp.config.log_level, wp.LOG_WARNING)
+    try:
+        wp.init()
+    finally:
+        wp.config.log_level = level
     try:
         return wp.get_device(device)
     except (RuntimeError, ValueError) as exc:
