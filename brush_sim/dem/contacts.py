@@ -191,6 +191,15 @@ class FilamentContacts:
         c = counts.numpy()
         return {"pinned_pairs": int(c[0]), "unpinned_pairs": int(c[1]), "pinned_max_overlap": float(worst.numpy()[0])}
 
+    def after_graph(self, model, state) -> None:
+        """Between CUDA graph replays: rebuild the neighbour list if any substep flagged it (one
+        host read per graph). Only graphs captured on CUDA defer the rebuild (see `eval`)."""
+        if not wp.get_device(self.device).is_cuda:
+            return
+        if int(self.flag.numpy()[0]):
+            self._rebuild(model, state)
+            self.flag.zero_()
+
     def set_radius_scale(self, scale: float) -> None:
         """Element-element contact radius / element radius (before the first step)."""
         self.params.radius_scale = float(scale)
@@ -210,13 +219,22 @@ class FilamentContacts:
                   device=self.device)
 
     def eval(self, model, state, control, dt):
-        self.flag.zero_()
+        # While a CUDA graph is captured the rebuild cannot be a conditional node: HashGrid.build
+        # sorts with temporary device memory, and memory-allocation nodes are not allowed inside
+        # conditional bodies (graph instantiation fails with "invalid argument"). There the flag
+        # accumulates over the graph's substeps and `after_graph` rebuilds between replays, if
+        # needed; the skin covers the lag (relative motion in the hub frame over one graph is far
+        # below skin/2 at seed-1 speeds: 32 x 60 ns x 30 m/s = 58 um vs 100 um).
+        deferred = wp.get_device(self.device).is_cuda and wp.get_device(self.device).is_capturing
+        if not deferred:
+            self.flag.zero_()
         wp.launch(kc.hub_frame_check_kernel, dim=model.element_count,
                   inputs=[state.x, state.q, model.element_half_length, state.hub_angle, self.ref_a, self.ref_b,
                           0.5 * self.skin],
                   outputs=[self.centers_hub, self.flag], device=self.device)
         self._count("hub_frame_check")
-        wp.capture_if(self.flag, on_true=self._rebuild, model=model, state=state)
+        if not deferred:
+            wp.capture_if(self.flag, on_true=self._rebuild, model=model, state=state)
         self._count("neighbor_rebuild_branch")
         wp.launch(kc.element_contact_kernel, dim=model.element_count,
                   inputs=[state.x, state.q, state.v, state.w, model.element_radius, model.element_half_length,

@@ -184,9 +184,12 @@ class Solver:
             graph = self._graph(state, control)
         if graph is not None:
             graph, delta = graph
+            hooks = [h for h in (getattr(ev, "after_graph", None) for ev in self.force_evaluators) if h]
             while steps - done >= self.graph_steps:
                 wp.capture_launch(graph)
                 self.kernels_launched.update(delta)
+                for hook in hooks:  # host work an evaluator defers out of the graph (e.g. a rebuild)
+                    hook(self.model, state)
                 done += self.graph_steps
                 if bar is not None:
                     bar.update(self.graph_steps)
