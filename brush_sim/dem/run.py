@@ -25,7 +25,7 @@ import numpy as np
 
 from brush_sim.errors import UserError
 
-__all__ = ["Simulation", "RunResult", "run_process", "sector_plan"]
+__all__ = ["Simulation", "RunResult", "run_process", "sector_plan", "check_max_time"]
 
 CHUNK_STEPS = 20000
 
@@ -68,13 +68,9 @@ class Simulation:
         from brush_sim.dem.workpieces import WorkpieceDriver, workpiece_from_scene
         from brush_sim.process import program_from_scene
 
-        wp.config.quiet = True
-        wp.init()
-        try:
-            wp.get_device(device)
-        except RuntimeError as exc:
-            raise UserError(f"--device {device}: {exc}; devices here: "
-                            f"{', '.join(d.alias for d in wp.get_devices())}") from None
+        from brush_sim.dem.model import warp_device
+
+        warp_device(device)  # UserError naming the devices here for a bad or missing one
         self.scene, self.device = scene, str(device)
         self.layout = tool_layout(scene, clamps=clamps, sector=sector, base_dir=base_dir)
         self.model = build_model(scene, self.layout, device=device)
@@ -238,6 +234,12 @@ def sector_plan(scene, sector_deg: float, *, entry_margin_deg: float = 3.0, exit
                       contact_half_angle=phi_c)
 
 
+def check_max_time(max_time: float | None) -> None:
+    """`UserError` unless ``max_time`` [s] is None or a positive finite sim time (``--max-time``)."""
+    if max_time is not None and not (math.isfinite(max_time) and max_time > 0):
+        raise UserError(f"--max-time {max_time:g}: expected a positive sim time in seconds")
+
+
 @dataclass(kw_only=True)
 class RunResult:
     summary: dict
@@ -256,6 +258,7 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
     from brush_sim.dem.sensors import contact_metrics
     from brush_sim.process import MotionProgram
 
+    check_max_time(max_time)
     plan = sector_plan(scene, sector_deg) if sector_deg else None
     if plan is not None:
         from brush_sim.process import program_from_scene
