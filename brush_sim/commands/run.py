@@ -50,9 +50,12 @@ def _jsonable(v):
     return v
 
 
-def write_outputs(result, out: Path, *, plots: bool = True) -> dict:
-    """Write summary.json, wrench.npz, maps.npz and (optionally) the plots of a RunResult."""
+def write_outputs(result, out: Path, *, plots: bool = True, written: list | None = None) -> dict:
+    """Write summary.json, wrench.npz, maps.npz and (optionally) the plots of a RunResult.
+
+    The paths of the files written are appended to ``written`` when given."""
     out.mkdir(parents=True, exist_ok=True)
+    files = [out / "summary.json", out / "wrench.npz"]
     summary = _jsonable(result.summary)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     np.savez_compressed(out / "wrench.npz", times=result.times, force=result.force, torque=result.torque)
@@ -65,8 +68,11 @@ def write_outputs(result, out: Path, *, plots: bool = True) -> dict:
         maps["contact_frequency"] = result.contact_frequency_map.astype(np.float32)
     if maps:
         np.savez_compressed(out / "maps.npz", pitch=g.pitch, origin=np.asarray(g.origin), **maps)
+        files.append(out / "maps.npz")
     if plots:
-        plot_run(result, out)
+        files += plot_run(result, out)
+    if written is not None:
+        written.extend(files)
     return summary
 
 
@@ -142,10 +148,13 @@ def plot_run(result, out: Path, *, prefix: str = "") -> list[Path]:
 
 
 def _run(args) -> int:
-    from brush_sim.dem.run import run_process
+    from brush_sim.dem.model import warp_device
+    from brush_sim.dem.run import check_max_time, run_process
+    from brush_sim.outputs import output_dir
     from brush_sim.scene import load_scene
 
     scene = load_scene(args.scene, overrides=args.overrides)
+    check_max_time(args.max_time)
     base = Path(args.scene).parent if Path(args.scene).exists() else None
     if args.save_clamps:
         from brush_sim.dem.brush import tool_layout
@@ -163,9 +172,14 @@ def _run(args) -> int:
             clamps = (data["positions"], data["directions"])
         except (OSError, KeyError, ValueError) as exc:
             raise UserError(f"--clamps {args.clamps}: expected an .npz with 'positions' and 'directions' ({exc})") from None
+    if args.sector:
+        from brush_sim.dem.run import sector_plan
+
+        sector_plan(scene, args.sector)  # a too-small sector fails now, not after building the tool
+    warp_device(args.device)  # an unknown or missing device fails now, before the output folder is made
+    out = output_dir(args.out)  # an unusable --out fails now, not after the whole simulation
     result = run_process(scene, device=args.device, sector_deg=args.sector, max_time=args.max_time,
                          base_dir=base, clamps=clamps)
-    out = Path(args.out)
     plots = scene.outputs.plots and not args.no_plots
     if plots:
         try:
@@ -173,10 +187,11 @@ def _run(args) -> int:
         except ImportError:
             print("matplotlib is not installed: plots skipped")
             plots = False
-    s = write_outputs(result, out, plots=plots)
+    written: list[Path] = []
+    s = write_outputs(result, out, plots=plots, written=written)
     keys = ("mean_normal_force", "mean_tangential_force", "contact_area", "pressure_max", "pressure_mean",
             "contact_frequency", "time_step", "steps", "wall_time", "contact_slot_overflow")
     for k in keys:
         print(f"{k:>24}: {s.get(k)}")
-    print(f"wrote {out}/summary.json, wrench.npz, maps.npz and plots")
+    print(f"wrote {out}/" + ", ".join(p.name for p in written))
     return 0

@@ -22,12 +22,14 @@ COLUMNS = (("mean_normal_force", "F_n,mu [N]", 1.0), ("mean_tangential_force", "
 
 def register(sub) -> None:
     p = sub.add_parser("sweep", help="run a grid of process parameters; table and plots of F_n,mu and A_c")
-    p.add_argument("scene")
+    p.add_argument("scene", help="scene YAML file or packaged scene name (e.g. seed1_round_brush)")
     p.add_argument("--grid", action="append", required=True, metavar="KEY=V1,V2,...",
-                   help="a scene key and its values (repeatable; all combinations run)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--out", required=True)
+                   help="a scene key and its values (repeatable; all combinations run), "
+                        "e.g. --grid process.infeed=1e-3,2e-3")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene key for every run (repeatable), e.g. --set tool.filament_count=800")
+    p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
+    p.add_argument("--out", required=True, help="output directory (the runs in DIR/run_NN)")
     p.add_argument("--jobs", type=int, default=None,
                    help="parallel processes of the local pool (default: half the CPU cores on cpu, 1 on cuda)")
     p.add_argument("--sector", type=float, default=None, metavar="DEG", help="reduced tool, see brush-sim run")
@@ -39,17 +41,19 @@ def register(sub) -> None:
 
 
 def parse_grid(items: list[str]) -> list[tuple[str, list]]:
-    """``["a.b=1,2"]`` -> ``[("a.b", [1, 2])]`` (values parsed as YAML scalars)."""
-    import yaml
-
+    """``["a.b=1,2"]`` -> ``[("a.b", [1, 2])]`` (values parsed as the scene's ``--set`` values are:
+    YAML scalars, ``1e-3`` a float)."""
     from brush_sim.errors import UserError
+    from brush_sim.scene import parse_override
 
     grid = []
     for item in items:
         if "=" not in item:
             raise UserError(f"--grid {item!r}: expected KEY=V1,V2,...")
         key, vals = item.split("=", 1)
-        values = [yaml.safe_load(v) for v in vals.split(",") if v.strip()]
+        if not key.strip():
+            raise UserError(f"--grid {item!r}: empty key; expected KEY=V1,V2,...")
+        values = [parse_override(f"{key}={v}")[1] for v in vals.split(",") if v.strip()]
         if not values:
             raise UserError(f"--grid {item!r}: no values")
         grid.append((key.strip(), values))
@@ -104,18 +108,32 @@ def _sweep(args) -> int:
     import multiprocessing as mp
 
     from brush_sim.bench._results import markdown_table
+    from brush_sim.dem.model import warp_device
+    from brush_sim.dem.run import check_max_time, sector_plan
+    from brush_sim.errors import UserError
+    from brush_sim.outputs import output_dir
+    from brush_sim.scene import load_scene
 
     grid = parse_grid(args.grid)
     keys = [k for k, _ in grid]
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    check_max_time(args.max_time)
+    if args.jobs is not None and args.jobs < 1:
+        raise UserError(f"--jobs {args.jobs}: expected at least 1")
     base = str(Path(args.scene).parent) if Path(args.scene).exists() else None
     jobs = []
     for n, values in enumerate(itertools.product(*[v for _, v in grid])):
         point = dict(zip(keys, values))
-        jobs.append({"scene": args.scene, "overrides": list(args.overrides) + [f"{k}={v}" for k, v in point.items()],
+        overrides = list(args.overrides) + [f"{k}={v}" for k, v in point.items()]
+        # every grid point is validated before anything is made or started: a bad key or value
+        # fails at once with the scene's message, not in a worker after the earlier runs
+        scene = load_scene(args.scene, overrides=overrides)
+        if args.sector:
+            sector_plan(scene, args.sector)
+        jobs.append({"scene": args.scene, "overrides": overrides,
                      "device": args.device, "sector": args.sector, "max_time": args.max_time, "base_dir": base,
-                     "out": str(out / f"run_{n:02d}"), "plots": not args.no_plots, "point": point})
+                     "out": str(Path(args.out) / f"run_{n:02d}"), "plots": not args.no_plots, "point": point})
+    warp_device(args.device)
+    out = output_dir(args.out)
     from tqdm import tqdm
 
     rows = []

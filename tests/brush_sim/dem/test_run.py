@@ -103,7 +103,7 @@ def test_initial_overlaps_are_reported():
     assert rep["root_pairs"] > 0 and rep["root_max_depth"] > 0
 
 
-def test_sector_against_plate_force_rises_with_infeed_and_cli_writes_outputs(tmp_path):
+def test_sector_against_plate_force_rises_with_infeed_and_cli_writes_outputs(tmp_path, capsys):
     from brush_sim.cli import main
 
     fn = []
@@ -117,6 +117,9 @@ def test_sector_against_plate_force_rises_with_infeed_and_cli_writes_outputs(tmp
         if i == 0:
             args.append("--no-plots")
         assert main(args) == 0
+        wrote = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("wrote ")]
+        assert len(wrote) == 1 and "summary.json" in wrote[0] and "maps.npz" in wrote[0]
+        assert ("force.png" in wrote[0]) == (i == 1) and "plots" not in wrote[0]  # says what it wrote
         s = json.loads((out / "summary.json").read_text())
         for key in ("mean_normal_force", "mean_tangential_force", "contact_area", "pressure_max", "pressure_mean",
                     "contact_frequency", "slipped_length", "time_step", "steps", "wall_time", "device", "effects",
@@ -135,7 +138,8 @@ def test_sweep_runs_the_grid_and_writes_table_and_plots(tmp_path):
     from brush_sim.commands.sweep import parse_grid
 
     assert parse_grid(["process.infeed=0.001,0.002", "a.b=x"]) == [("process.infeed", [0.001, 0.002]), ("a.b", ["x"])]
-    args = ["sweep", "seed1_round_brush", "--grid", "process.infeed=0.001,0.003", "--sector", "60",
+    # written as 1e-3 (no dot): a float, as in the scene files, so the sweep plots can use it
+    args = ["sweep", "seed1_round_brush", "--grid", "process.infeed=1e-3,3e-3", "--sector", "60",
             "--no-plots", "--out", str(tmp_path)]
     for o in SMALL + ["effects.inter_filament_contact=off"]:
         args += ["--set", o]
