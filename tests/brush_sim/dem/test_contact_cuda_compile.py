@@ -16,11 +16,15 @@ def test_contact_kernels_compile_for_cuda(tmp_path_factory):
 
     from brush_sim.dem import kernels_contact, kernels_sensor, kernels_workpiece, workpieces
 
+    from warp._src import context as warp_context
+
     wp.init()
+    runtime = warp_context.runtime  # set by wp.init()
+    # skip only for a Warp build without NVRTC for sm_90; a kernel that fails to generate or compile
+    # raises RuntimeError (WarpCodegenError is one) and must fail this test, not skip it
+    if runtime.toolkit_version is None or 90 not in runtime.nvrtc_supported_archs:  # pragma: no cover
+        pytest.skip("this Warp build has no NVRTC for sm_90")
     out_dir = os.path.join(wp.config.kernel_cache_dir or str(tmp_path_factory.mktemp("aot")), "aot_sm90")
     for module in (kernels_contact, kernels_workpiece, kernels_sensor, workpieces):
-        try:
-            paths = wp.compile_aot_module(module, device=None, arch=90, module_dir=out_dir, use_ptx=True)
-        except RuntimeError as exc:  # pragma: no cover - a Warp build without NVRTC
-            pytest.skip(f"no CUDA compiler in this Warp build: {exc}")
+        paths = wp.compile_aot_module(module, device=None, arch=90, module_dir=out_dir, use_ptx=True)
         assert paths and all(os.path.getsize(p) > 0 for p in paths)
