@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from brush_sim.materials import friction_coefficient, get_material
+from brush_sim.mechanics import section
 
 __all__ = ["Decision", "Analysis", "analyze", "initial_overlaps", "element_segments", "nearest_neighbor_distances",
            "close_pairs", "segment_distances"]
@@ -105,7 +106,7 @@ def analyze(scene, layout) -> Analysis:
                                                  why=f"scene sets effects.inter_filament_contact = {s}")
     # gravity / air drag (M's effects): auto decided by the force ratio
     mat = get_material(tool.material)
-    w_el = mat.rho * math.pi * (tool.filament_diameter / 2) ** 2 * tool.filament_length * 9.81
+    w_el = mat.rho * section(tool.filament_diameter).area * tool.filament_length * 9.81
     s = _switch(eff.gravity)
     if s == "auto":
         out["gravity"] = Decision(on=False, why=f"auto: filament weight {w_el * 1e3:.3g} mN is negligible "

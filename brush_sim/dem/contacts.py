@@ -25,6 +25,7 @@ import warp as wp
 from brush_sim.dem import kernels_contact as kc
 from brush_sim.dem import kernels_workpiece as kw
 from brush_sim.errors import UserError
+from brush_sim.mechanics import unloading_stiffness
 
 __all__ = [
     "ContactLaw",
@@ -80,7 +81,7 @@ class ContactSettings:
         """The stiffest contact spring [N/m], for the critical time step (``sqrt(m / K_U)``)."""
         k = max(self.k_workpiece, self.k_filament)
         if self.law == ContactLaw.HYSTERETIC:
-            return k / self.restitution**2
+            return unloading_stiffness(loading_stiffness=k, restitution=self.restitution)
         return k
 
 
@@ -97,7 +98,7 @@ def make_params(s: ContactSettings, *, workpiece: bool) -> kc.ContactParams:
     p = kc.ContactParams()
     p.law = 0 if s.law == ContactLaw.HYSTERETIC else 1
     p.k_load = float(s.k_workpiece if workpiece else s.k_filament)
-    p.k_unload = p.k_load / s.restitution**2
+    p.k_unload = unloading_stiffness(loading_stiffness=p.k_load, restitution=s.restitution)
     p.zeta = restitution_damping_ratio(s.restitution)
     p.t_ratio = float(s.tangential_ratio)
     p.mu = float(s.mu_workpiece if workpiece else s.mu_filament)
