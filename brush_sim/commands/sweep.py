@@ -33,7 +33,8 @@ def register(sub) -> None:
     p.add_argument("--jobs", type=int, default=None,
                    help="parallel processes of the local pool (default: half the CPU cores on cpu, 1 on cuda)")
     p.add_argument("--sector", type=float, default=None, metavar="DEG", help="reduced tool, see brush-sim run")
-    p.add_argument("--max-time", type=float, default=None, metavar="S")
+    p.add_argument("--max-time", type=float, default=None, metavar="S",
+                   help="stop each run after S seconds of sim time (S > 0)")
     p.add_argument("--no-plots", action="store_true", help="no per-run plots (the sweep plots are still made)")
     p.add_argument("--results", default=None, metavar="MD",
                    help="also append the table as a dated section to this results file (e.g. docs/benchmarks.md)")
