@@ -109,11 +109,9 @@ class Simulation:
         self.evaluators.append(self.sensors)
         for ev in self.evaluators:
             self.solver.add_force_evaluator(ev)
+        # on CUDA the neighbour rebuild runs between graph replays (FilamentContacts.after_graph),
+        # so no conditional graph nodes are needed
         self.graph_note = "graphs as the solver decides"
-        if self.contact.inter_filament and wp.get_device(device).is_cuda and not wp.is_conditional_graph_supported():
-            # the neighbour rebuild is a conditional graph node (CUDA >= 12.4); without it step one by one
-            self.solver.use_graphs = False
-            self.graph_note = "CUDA graphs off: conditional graph nodes unsupported (needs CUDA 12.4+ driver)"
         self.steps = 0
         self.wall_time = 0.0
 
