@@ -213,7 +213,7 @@ class ModelConfig(_Frozen):
     node_pitch: Positive = 0.00025  #: s_t, workpiece node grid pitch [m]
     contact_slots: Annotated[int, Field(ge=1, le=64)] = 8  #: history slots per element
     verlet_skin: NonNegative = 0.0002  #: neighbour-list skin [m]
-    active_set: bool = False  #: far, resting filaments advance as rigid rotation
+    active_set: bool = False  #: far, resting filaments advance as rigid rotation (not implemented: refused)
 
 
 def _switch_from_bool(value: Any) -> Any:
@@ -430,6 +430,9 @@ def consistency_problems(scene: Scene) -> list[str]:
     if scene.workpiece.kind == "heightfield" and not (scene.workpiece.heightfield.file
                                                       or scene.workpiece.heightfield.features):
         p.append("workpiece.heightfield: kind 'heightfield' needs a file or at least one feature")
+    if model.active_set:
+        p.append("model.active_set = True: the active-set fidelity level (resting far filaments advanced as "
+                 "a rigid rotation) is not implemented yet; allowed: false")
     el_len = tool.filament_length / model.elements_per_filament
     if el_len < 0.25 * tool.filament_diameter:
         p.append(f"model.elements_per_filament = {model.elements_per_filament}: elements of "

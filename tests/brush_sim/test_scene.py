@@ -185,3 +185,8 @@ def test_exponent_without_dot_is_a_float(tmp_path):
     s = load_scene(path, ["tool.pattern.params.spacing=2E-3"])
     assert s.tool.pattern.params == {"min_distance": 0.001, "spacing": 0.002}
     assert s.model.time_step == 5e-8
+
+
+def test_unimplemented_fidelity_level_is_refused_not_ignored():
+    (p,) = _problems(["model.active_set=true"])
+    assert p.startswith("model.active_set = True") and "not implemented" in p
