@@ -167,8 +167,10 @@ def _sweep(args) -> int:
         cmd = "brush-sim sweep " + args.scene + "".join(f" --grid {g}" for g in args.grid) + \
             "".join(f" --set {o}" for o in args.overrides) + (f" --sector {args.sector:g}" if args.sector else "")
         first = rows[0]["summary"]
+        dts = sorted({r["summary"].get("time_step") for r in rows if r["summary"].get("time_step")})
+        dt_text = f"dt {dts[0]:.3g} s" if len(dts) == 1 else f"dt {dts[0]:.3g} to {dts[-1]:.3g} s (varies over the grid)"
         note = (f"{first.get('filament_count')} filaments x {first.get('element_count') // max(first.get('filament_count'), 1)} "
-                f"elements, dt {first.get('time_step'):.3g} s" + (f"; reduced: {first['reduced']['note']}" if first.get("reduced") else ""))
+                f"elements, {dt_text}" + (f"; reduced: {first['reduced']['note']}" if first.get("reduced") else ""))
         append_section(f"Sweep {', '.join(keys)} ({args.scene})", f"{note}\n\n{md}", command=cmd,
                        device=args.device, path=args.results)
     print(f"wrote {out}/sweep.md, sweep.csv, sweep.json, fn.png, ac.png")
