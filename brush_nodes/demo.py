@@ -163,7 +163,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         speed = llts.scan.pitch[0] * 2000.0 / R_BODY
         vision = VisionNode(context=ctx, parameter_overrides=[
             P("truth_csv", value=str(truth_csv)), P("rotation_speed", value=speed),
-            P("idle_timeout", value=0.5), P("body_radius", value=R_BODY),
+            P("idle_timeout", value=2.0), P("body_radius", value=R_BODY),
             P("body_width", value=BODY_WIDTH), P("axial_offset", value=LEFT),
             P("angle_offset", value=patch_angle_offset(cfg))])
         nodes.append(vision)

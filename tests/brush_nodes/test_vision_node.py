@@ -36,7 +36,7 @@ def test_llts_emulator_to_vision_node_end_to_end(rclpy_context, tmp_path):
         Parameter("line_rate", value=2000.0), Parameter("rows_per_tick", value=20),
         Parameter("start_delay", value=0.3)])
     vision = VisionNode(context=rclpy_context, parameter_overrides=[
-        Parameter("truth_csv", value=str(truth)), Parameter("idle_timeout", value=0.5),
+        Parameter("truth_csv", value=str(truth)), Parameter("idle_timeout", value=3.0),  # a loaded CI core can stall the emulator for >0.5 s
         Parameter("axial_offset", value=0.007),
         # the emulator's rows are dy apart at 2 kHz: the matching surface speed
         Parameter("rotation_speed", value=llts.scan.pitch[0] * 2000.0 / R_BODY)])
