@@ -7,6 +7,7 @@ the node namespace (default ``/brush_cell``) and ``--ros-args -r`` remaps apply;
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -125,6 +126,27 @@ def init_ros(args: list[str] | None, *, context: Any = None) -> None:
         raise UserError(f"--ros-args: {what}") from None
 
 
+SHUTDOWN_GRACE_S = 6.0  #: a node process exits at most this long after SIGINT/SIGTERM (launcher grace: 10 s)
+
+
+def _exit_if_shutdown_hangs(stop: threading.Event, grace: float) -> None:
+    """Bound a node process's shutdown: once ``stop`` is set, exit hard after ``grace`` seconds.
+
+    rclpy's executor/node teardown occasionally blocks when a callback races the destruction
+    ("cannot use Destroyable because destruction was requested"); a node process must still end,
+    saying so, rather than be SIGKILLed by its launcher. A daemon thread, so a normal exit is not delayed.
+    """
+
+    def watch() -> None:
+        stop.wait()
+        time.sleep(grace)
+        print(f"warning: node shutdown did not finish within {grace:g} s after the stop request; "
+              "exiting without waiting for rclpy teardown", file=sys.stderr, flush=True)
+        os._exit(0)
+
+    threading.Thread(target=watch, name="shutdown-watchdog", daemon=True).start()
+
+
 def run_node(factory: Callable[..., Any], args: list[str] | None = None, *,
              threads: int = 2) -> int:
     """``main()`` of a node's console script: init, spin until SIGINT/SIGTERM, close, shutdown.
@@ -144,9 +166,11 @@ def run_node(factory: Callable[..., Any], args: list[str] | None = None, *,
         print(f"error: {exc}", file=sys.stderr)
         return 2
     node = None
+    stop = threading.Event()
+    _exit_if_shutdown_hangs(stop, SHUTDOWN_GRACE_S)
     try:
         node = factory()
-        spin_until_signal([node], threads=threads)
+        spin_until_signal([node], threads=threads, stop=stop)
         return 0
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -160,10 +160,13 @@ def test_bad_inputs_are_refused_and_the_node_runs_on(rclpy_context):
         assert node.error is None
         # the follower kept its start pose
         np.testing.assert_allclose(node.follower.state.position, [0, y0, 0], atol=1e-12)
-        n0 = len(rig.metrics.msgs)
-        assert spin_until(rig.ex, lambda: len(rig.metrics.msgs) > n0, 10.0)
-        vals = {kv.key: kv.value for kv in rig.metrics.msgs[-1].status[0].values}
-        assert int(vals["rejected/robot/workpiece_pose"]) >= 5
+        def latest_metrics():
+            return {kv.key: kv.value for kv in rig.metrics.msgs[-1].status[0].values} if rig.metrics.msgs else {}
+
+        # a metrics message already in flight may predate the rejections: wait for one that counts them
+        assert spin_until(rig.ex, lambda: int(latest_metrics().get("rejected/robot/workpiece_pose", 0)) >= 5,
+                          20.0), latest_metrics()
+        vals = latest_metrics()
         assert "max_spindle_speed" in vals["rejected/spindle/speed_cmd/last_reason"]
         assert rig.metrics.msgs[-1].status[0].level in (1, b"\x01")
         # a good command after the bad ones is followed
