@@ -192,23 +192,19 @@ class TwinNode(Node):
             self.rejects.reject(src, why)
             return
         pos = msg.pose.position
-        stamp = sim_seconds(msg.header.stamp)
-        with self._cmd:
-            why = self.follower.command_pose(stamp, [pos.x, pos.y, pos.z])
-            if why is None:
-                self._last_cmd_stamp = max(self._last_cmd_stamp, stamp)
-                self._cmd.notify_all()
-        if why:
-            self.rejects.reject(src, why)
+        self._command(src, sim_seconds(msg.header.stamp), self.follower.command_pose, [pos.x, pos.y, pos.z])
 
     def _on_twist(self, msg: Any) -> None:
         src = TOPICS["workpiece_twist"].name
         if self.params.input != "twist" or not self._frame_ok(src, msg.header.frame_id):
             return
         lin = msg.twist.linear
-        stamp = sim_seconds(msg.header.stamp)
+        self._command(src, sim_seconds(msg.header.stamp), self.follower.command_twist, [lin.x, lin.y, lin.z])
+
+    def _command(self, src: str, stamp: float, command, value: list[float]) -> None:
+        """Hand a pose or twist command to the follower; wake a waiting chunk, or record the refusal."""
         with self._cmd:
-            why = self.follower.command_twist(stamp, [lin.x, lin.y, lin.z])
+            why = command(stamp, value)
             if why is None:
                 self._last_cmd_stamp = max(self._last_cmd_stamp, stamp)
                 self._cmd.notify_all()
