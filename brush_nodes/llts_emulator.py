@@ -1,6 +1,6 @@
 """LLTS emulator: publishes the profiles of a heightmap scan as a Keyence-style driver would.
 
-Each row of a scan (VISION.md ``.npz``: ``height`` [m] rows = profiles, cols =
+Each row of a scan (docs/vision.md ``.npz``: ``height`` [m] rows = profiles, cols =
 points along the line, ``pitch`` [dy, dx]) goes out as one ``llts/profile``
 PointCloud2 (height 1, width = cols, float32 fields x = position along the line
 [m], y = 0, z = height [m], NaN where the sensor saw nothing), stamped

@@ -1,4 +1,4 @@
-"""Material library (PHYSICS.md section 8), with sources and stated assumptions.
+"""Material library (docs/physics.md section 8), with sources and stated assumptions.
 
 All values SI: Young's modulus ``E`` [Pa], Poisson ratio ``nu`` [-], density
 ``rho`` [kg/m^3]. A scene names a material by key or gives its own values.

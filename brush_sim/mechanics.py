@@ -1,9 +1,9 @@
 """Filament mechanics formulas shared by the scene analyzer and the DEM builder (numpy only).
 
 One source of truth for section properties, discrete joint stiffnesses and the
-critical time step (PHYSICS.md sections 2 and 4). SI units throughout.
+critical time step (docs/physics.md sections 2 and 4). SI units throughout.
 
-Joint stiffness rule (PHYSICS.md section 2): each joint's stiffness is chosen
+Joint stiffness rule (docs/physics.md section 2): each joint's stiffness is chosen
 so that the rigid-element chain reproduces the continuum tip response to a tip
 load. Under a tip force the bending moment varies linearly along the filament;
 the sum over joints of ``moment * lever / k_b`` is a trapezoid rule of the
@@ -34,7 +34,7 @@ __all__ = [
     "equivalent_modulus",
 ]
 
-SHEAR_COEFFICIENT = 0.9  #: Timoshenko shear coefficient kappa of a solid circular section (PHYSICS.md)
+SHEAR_COEFFICIENT = 0.9  #: Timoshenko shear coefficient kappa of a solid circular section (docs/physics.md)
 EULER_BERNOULLI_ROOT = 1.8751040687119611  #: first root of cos(x) cosh(x) = -1
 
 
@@ -101,7 +101,7 @@ def joint_stiffness(*, E: float, nu: float, diameter: float, element_length: flo
 def critical_time_step(*, E: float, nu: float, density: float, length: float, diameter: float,
                        element_count: int, contact_unloading_stiffness: float | None = None
                        ) -> tuple[float, str]:
-    """``dt_crit`` of PHYSICS.md section 4 and the name of the mode that binds.
+    """``dt_crit`` of docs/physics.md section 4 and the name of the mode that binds.
 
     ``min(sqrt(m/k_ax), sqrt(m/k_sh), sqrt(I_perp/k_b), sqrt(I_ax/k_t), sqrt(m/K_U))`` over the
     stiffest joint (the clamp's bending joint is twice as stiff as an interior one).
@@ -133,12 +133,12 @@ def equivalent_modulus(E1: float, nu1: float, E2: float, nu2: float) -> float:
 
 
 def contact_stiffness(*, E_eq: float, diameter: float, factor: float) -> float:
-    """Loading stiffness ``K_L = f_K E_eq d_f`` [N/m] (PHYSICS.md section 3)."""
+    """Loading stiffness ``K_L = f_K E_eq d_f`` [N/m] (docs/physics.md section 3)."""
     return factor * E_eq * diameter
 
 
 def unloading_stiffness(*, loading_stiffness: float, restitution: float) -> float:
-    """Walton-Braun unloading/reloading stiffness ``K_U = K_L / e^2`` [N/m] (PHYSICS.md section 3).
+    """Walton-Braun unloading/reloading stiffness ``K_U = K_L / e^2`` [N/m] (docs/physics.md section 3).
 
     ``loading_stiffness`` K_L [N/m]; ``restitution`` e in (0, 1].
     """

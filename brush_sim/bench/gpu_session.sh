@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One GPU session (see ../shared/docs/GPU.md): checks the machine, then runs the GPU benchmarks and
+# One GPU session (see docs/gpu.md): checks the machine, then runs the GPU benchmarks and
 # full-size scenes, writing everything under $OUT (default ./out/gpu). Usage, on the GPU machine:
 #   bash .gpu/b/setup.sh && export PYTHONPATH=/tmp/site:$PWD && bash brush_sim/bench/gpu_session.sh STAGE...
 # Stages: check, mechanics, run-short, fidelity, grid. Each is time-limited so one hang cannot eat the lease.

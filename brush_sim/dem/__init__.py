@@ -7,7 +7,7 @@ Quick use::
     b.add_filament(root=(0.05, 0, 0), direction=(1, 0, 0), length=0.025, diameter=1.1e-3,
                    element_count=20, material="pa612_sic")
     model = b.finalize("cpu")                 # or "cuda"
-    solver = Solver(model, safety_factor=0.2)  # dt = 0.2 dt_crit (PHYSICS.md section 4)
+    solver = Solver(model, safety_factor=0.2)  # dt = 0.2 dt_crit (docs/physics.md section 4)
     state, control = model.state(), model.control(hub_speed=0.0, tip_loads=True)
     control.set_tip_loads(force=(0, 0.01, 0))
     solver.simulate(state, control, steps=1000)

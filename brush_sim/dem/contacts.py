@@ -1,4 +1,4 @@
-"""Contact laws, their coefficients and the contact force evaluators (PHYSICS.md section 3).
+"""Contact laws, their coefficients and the contact force evaluators (docs/physics.md section 3).
 
 Two evaluators plug into the solver (``solver.add_force_evaluator``):
 

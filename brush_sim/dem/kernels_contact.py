@@ -1,4 +1,4 @@
-"""Warp functions and kernels for contacts (PHYSICS.md section 3).
+"""Warp functions and kernels for contacts (docs/physics.md section 3).
 
 Conventions (all SI):
 - An element is a capsule: segment ``x +- h * (q * z)`` of half length ``h`` [m], radius ``r`` [m].

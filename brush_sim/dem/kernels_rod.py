@@ -1,6 +1,6 @@
 """Warp kernels of the filament chain: joint wrenches fused with the symplectic integration.
 
-Joint (PHYSICS.md section 2) between a parent ``a`` (the previous element, or the hub anchor)
+Joint (docs/physics.md section 2) between a parent ``a`` (the previous element, or the hub anchor)
 and a child ``b`` at their common end point. With ``e`` the parent axis, lever arms
 ``r_a = +h_a e_a`` and ``r_b = -h_b e_b``, gap ``g = (x_b + r_b) - (x_a + r_a)``:
 - axial + shear: ``F_b = -(k_sh g + (k_ax - k_sh)(g.e) e)`` (plus the same form in the relative

@@ -1,4 +1,4 @@
-"""Warp structs, functions and kernels of the sensors (PHYSICS.md section 6).
+"""Warp structs, functions and kernels of the sensors (docs/physics.md section 6).
 
 Every sensor has an ``*_on`` flag; when it is 0 its arrays are 1-element dummies and the code that
 feeds it is skipped, so a sensor nobody asked for costs a branch and no memory.

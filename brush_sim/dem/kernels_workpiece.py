@@ -1,4 +1,4 @@
-"""Warp kernels of element-workpiece contacts: plane fast path and triangle meshes (PHYSICS.md section 3).
+"""Warp kernels of element-workpiece contacts: plane fast path and triangle meshes (docs/physics.md section 3).
 
 Geometry in the workpiece frame (brush_sim.process: x brushing direction, y = surface normal into
 the tool, z across; surface at y = 0). Laws and conventions: :mod:`brush_sim.dem.kernels_contact`.

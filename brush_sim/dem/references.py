@@ -1,4 +1,4 @@
-"""Engine-independent references for the filament mechanics checks (PHYSICS.md section 7).
+"""Engine-independent references for the filament mechanics checks (docs/physics.md section 7).
 
 Closed-form cantilever results and a scipy ``solve_bvp`` elastica; none of this touches the DEM
 code, so tests and the mechanics benchmark can compare the engine against it. SI units.

@@ -8,7 +8,7 @@ workpiece at the program's start pose. ``advance(duration)`` runs in chunks (the
 wrench series between chunks; nothing inside a chunk returns to Python).
 
 :func:`run_process` runs the scene's motion program (brush_sim.process) and returns a
-:class:`RunResult` with the SI summary of PHYSICS.md section 6, the wrench series and the maps.
+:class:`RunResult` with the SI summary of docs/physics.md section 6, the wrench series and the maps.
 Reduced tool (``sector_deg``): only the filaments of an angular sector of the full pattern
 (density kept) are simulated, the plate sits at full infeed from t = 0 (the approach is skipped:
 no sector filament is near the plate during it) and the means are taken while the sector covers

@@ -1,4 +1,4 @@
-"""Sensors of a DEM run (PHYSICS.md section 6), host side.
+"""Sensors of a DEM run (docs/physics.md section 6), host side.
 
 :class:`Sensors` owns the device arrays of :class:`brush_sim.dem.kernels_sensor.SensorArrays`,
 is registered as the last force evaluator (its ``eval`` only launches the one-thread tick that

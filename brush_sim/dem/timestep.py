@@ -1,18 +1,18 @@
-"""Stable time step of a `Model` (PHYSICS.md section 4), wrapping `brush_sim.mechanics`.
+"""Stable time step of a `Model` (docs/physics.md section 4), wrapping `brush_sim.mechanics`.
 
 ``dt_crit`` is the minimum over the model's filament kinds of
 ``min(sqrt(m/k_ax), sqrt(m/k_sh), sqrt(I_perp/k_b), sqrt(I_ax/k_t), sqrt(m/K_U))``
 (:func:`brush_sim.mechanics.critical_time_step`, clamp bending joint ``2 E I / L``), with the
 contact unloading stiffness ``K_U`` [N/m] given by the contact code when contacts are on.
 
-Joint damping lowers the explicit stability limit (PHYSICS.md's formula is for the undamped
+Joint damping lowers the explicit stability limit (docs/physics.md's formula is for the undamped
 joints): for one damped oscillator, semi-implicit Euler is stable for
 ``omega dt < 2 (sqrt(1 + zeta^2) - zeta)``. Bisection on the chain (25 mm and 8.9 mm filaments,
 zeta = 0.1 ... 2, random initial velocities, see docs/mechanics.md) found the limit
 ``dt_max = dt_crit (sqrt(1 + (c zeta)^2) - c zeta)`` with c ~ sqrt(2) for small zeta (the
 highest axial chain mode sees zeta * sqrt(2)) up to c ~ 1.85; this module uses ``c = 1.9``
 (below every limit measured; undamped, the chain is stable up to ~0.98-1.0 dt_crit). A step above
-``dt_max`` is refused; safety factors stay relative to ``dt_crit`` as PHYSICS.md defines them.
+``dt_max`` is refused; safety factors stay relative to ``dt_crit`` as docs/physics.md defines them.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ class StabilityWarning(UserWarning):
 class TimeStepLimit:
     """The stability limit and where it comes from."""
 
-    dt_crit: float  #: PHYSICS.md section 4 limit of the binding filament kind [s]
+    dt_crit: float  #: docs/physics.md section 4 limit of the binding filament kind [s]
     mode: str  #: binding mode: axial, shear, bending, torsion or contact (K_U)
     filament_kind: int  #: index into `Model.specs` of the filament kind that binds
     damping_ratio: float = 0.0  #: joint damping ratio zeta of that kind

@@ -1,6 +1,6 @@
 """Clamp positions and filament directions of round and cup brushes in the ``brush_tool`` frame.
 
-Frame ``brush_tool`` (DESIGN.md): origin on the spindle axis, ``z`` along the
+Frame ``brush_tool`` (docs/design.md): origin on the spindle axis, ``z`` along the
 axis. Round brush: origin in the brush mid-plane; the mantle pattern's ``u``
 (arc length [m]) maps to the angle ``theta = u / hub_radius`` measured from
 ``+x`` towards ``+y`` (counter-clockwise about ``+z``), ``v`` (axial [m] from

@@ -1,4 +1,4 @@
-"""LLTS heightmaps -> filament clamp patterns (VISION.md), synthetic scans and evaluation.
+"""LLTS heightmaps -> filament clamp patterns (docs/vision.md), synthetic scans and evaluation.
 
 Public entry points:
 - :func:`load_scan` / :func:`save_scan`, :func:`load_clamps` / :func:`save_clamps` (file formats);

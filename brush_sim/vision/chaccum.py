@@ -1,6 +1,6 @@
 """Phase-coded circular Hough accumulator, written from imfindcircles' documented behaviour.
 
-Pixel units throughout; images are (rows, cols) = (y, x). Steps (VISION.md):
+Pixel units throughout; images are (rows, cols) = (y, x). Steps (docs/vision.md):
 Sobel gradients; edge pixels above an Otsu threshold of the gradient
 magnitude; each edge pixel votes along its gradient at radii every 0.5 px,
 weight ``1/(2 pi r)`` with a phase that codes ``log r`` over ``[-pi, pi]``; the

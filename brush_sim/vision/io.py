@@ -1,6 +1,6 @@
 """Heightmap (.npz) and clamp (.csv) files, validated on the way in.
 
-Heightmap ``.npz`` (VISION.md): ``height`` float32 [m], shape (rows, cols)
+Heightmap ``.npz`` (docs/vision.md): ``height`` float32 [m], shape (rows, cols)
 with rows = successive profiles = tangential direction and cols = points along
 the laser line = axial direction, NaN where the sensor saw nothing; ``pitch``
 float64 ``[dy, dx]`` [m] (tangential profile spacing, axial point spacing).

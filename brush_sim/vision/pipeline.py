@@ -1,4 +1,4 @@
-"""Heightmap(s) -> clamp pattern: the whole VISION.md pipeline behind one call.
+"""Heightmap(s) -> clamp pattern: the whole docs/vision.md pipeline behind one call.
 
 :func:`detect_scan` runs steps 1-7 on one half scan; :func:`detect_clamps`
 does both halves and stitches them (step 8). Results are in the left scan's

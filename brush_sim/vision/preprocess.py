@@ -1,4 +1,4 @@
-"""Heightmap pre-processing (VISION.md steps 1-5), each a pure function.
+"""Heightmap pre-processing (docs/vision.md steps 1-5), each a pure function.
 
 Arrays are (rows, cols) = (tangential u, axial v). Heights in m, NaN = no
 data. Order as in the seed: trim, trend removal ("garble" median cells,

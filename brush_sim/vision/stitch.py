@@ -1,4 +1,4 @@
-"""Suppression of close detections and stitching of two half scans (VISION.md steps 7-8).
+"""Suppression of close detections and stitching of two half scans (docs/vision.md steps 7-8).
 
 Coordinates (u, v) [m] in a scan's frame; u is periodic with the
 circumference for full-revolution scans.

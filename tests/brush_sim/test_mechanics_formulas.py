@@ -32,7 +32,7 @@ def test_bending_chain_error_is_half_over_n_squared(n):
     EI = E * mechanics.section(D).second_moment
     exact = P * LEN**3 / (3 * EI)
     rel = _chain_tip_deflection(n, P) / exact - 1.0
-    assert math.isclose(rel, 1.0 / (2 * n * n), rel_tol=1e-9)  # PHYSICS.md section 2
+    assert math.isclose(rel, 1.0 / (2 * n * n), rel_tol=1e-9)  # docs/physics.md section 2
 
 
 @pytest.mark.parametrize("n", [5, 20])
@@ -48,7 +48,7 @@ def test_axial_and_torsion_chain_compliance_is_exact(n):
 
 
 def test_critical_time_step_modes():
-    # reference round brush: L sqrt(rho/E) = 0.77 us (PHYSICS.md section 4) binds without contact
+    # reference round brush: L sqrt(rho/E) = 0.77 us (docs/physics.md section 4) binds without contact
     dt, mode = mechanics.critical_time_step(E=E, nu=NU, density=RHO, length=LEN, diameter=D, element_count=20)
     assert mode == "axial" and math.isclose(dt, 0.00125 * math.sqrt(RHO / E), rel_tol=1e-12)
     assert 0.76e-6 < dt < 0.78e-6
@@ -78,7 +78,7 @@ def test_materials_library():
 
 
 def test_unloading_stiffness_is_k_load_over_e_squared():
-    # PHYSICS.md section 3: K_U = K_L / e^2; e = 0.5 quadruples the spring, e = 1 keeps it
+    # docs/physics.md section 3: K_U = K_L / e^2; e = 0.5 quadruples the spring, e = 1 keeps it
     assert mechanics.unloading_stiffness(loading_stiffness=2.0e5, restitution=0.5) == pytest.approx(8.0e5, rel=1e-15)
     assert mechanics.unloading_stiffness(loading_stiffness=2.0e5, restitution=1.0) == 2.0e5
     for bad in (0.0, -0.5, 1.5):

@@ -1,7 +1,7 @@
 """Scene loading, validation errors, overrides and derived quantities.
 
 Derived values are checked against numbers computed by hand from the seed papers and
-PHYSICS.md (written out below), not against the code under test.
+docs/physics.md (written out below), not against the code under test.
 """
 
 from __future__ import annotations

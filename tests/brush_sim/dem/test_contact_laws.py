@@ -1,4 +1,4 @@
-"""Contact laws against analytic references (PHYSICS.md sections 3 and 7), CPU, free elements."""
+"""Contact laws against analytic references (docs/physics.md sections 3 and 7), CPU, free elements."""
 
 from __future__ import annotations
 

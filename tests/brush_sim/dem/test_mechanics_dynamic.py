@@ -1,4 +1,4 @@
-"""Dynamic filament checks: first frequency, energy conservation, steady rotation (PHYSICS.md 7)."""
+"""Dynamic filament checks: first frequency, energy conservation, steady rotation (docs/physics.md 7)."""
 
 from __future__ import annotations
 

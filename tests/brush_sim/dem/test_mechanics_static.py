@@ -1,4 +1,4 @@
-"""Static filament checks against engine-independent references (PHYSICS.md section 7).
+"""Static filament checks against engine-independent references (docs/physics.md section 7).
 
 One clamped PA 6.12 filament (l = 25 mm, d = 1.1 mm, the reference round brush filament),
 n = 20 elements, settled with critical damping of the first mode. References: closed-form

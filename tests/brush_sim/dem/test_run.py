@@ -97,7 +97,7 @@ def test_initial_overlaps_are_reported():
     sim = Simulation(_scene("effects.inter_filament_contact=off"), program=prog)
     rep = sim.initial_overlaps()
     assert rep["workpiece_elements"] > 0 and rep["workpiece_max_depth"] == pytest.approx(0.002, rel=0.05)
-    # the published cup brush has overlapping rods at the root (PHYSICS.md section 1)
+    # the published cup brush has overlapping rods at the root (docs/physics.md section 1)
     cup = load_scene("seed2_cup_brush")
     rep = initial_overlaps(tool_layout(cup), cup.tool)
     assert rep["root_pairs"] > 0 and rep["root_max_depth"] > 0

@@ -1,4 +1,4 @@
-"""Sensors (PHYSICS.md section 6) on a static contact with known force, against hand computations."""
+"""Sensors (docs/physics.md section 6) on a static contact with known force, against hand computations."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Stable time step (PHYSICS.md section 4): computed per model, refused above the limit, warned
+"""Stable time step (docs/physics.md section 4): computed per model, refused above the limit, warned
 about above half of it; and the limit holds in practice."""
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ def _model(zeta=0.0, *, brass=False):
 
 
 def test_dt_crit_is_the_minimum_over_modes_and_filament_kinds():
-    # independent evaluation of PHYSICS.md section 4 for both filament kinds
+    # independent evaluation of docs/physics.md section 4 for both filament kinds
     def modes(mat, l, d, n, clamp_bending=2.0):
         r = d / 2
         A, I, J = math.pi * r**2, math.pi * r**4 / 4, math.pi * r**4 / 2
