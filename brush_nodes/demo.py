@@ -55,7 +55,7 @@ class DemoConfig:
     wrench_sample_rate: float = 50_000.0  #: [Hz]: the pass lasts ~1.5 ms (seed default 10 kHz)
     timeout: float = 900.0  #: wall-clock limit of the whole demo [s]
     extra_overrides: tuple[str, ...] = ()
-    twin_factory: Any = None  #: tests: a stand-in for brush_sim.twin.Twin
+    backend_factory: Any = None  #: tests: a stand-in twin backend (brush_sim.twin.Backend)
 
 
 R_BODY = 0.050  # the seed-1 body radius; the synthetic scanner scans this body
@@ -179,8 +179,8 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         # 2. twin driven by the robot emulator
         overrides = demo_scene_overrides(cfg)
         tm = demo_timing(cfg)
-        twin = TwinNode(context=ctx, twin_factory=cfg.twin_factory, parameter_overrides=[
-            P("use_sim_time", value=False), P("overrides", value=overrides),
+        twin = TwinNode(context=ctx, backend_factory=cfg.backend_factory, parameter_overrides=[
+            P("use_sim_time", value=True), P("fidelity", value="scene"), P("overrides", value=overrides),
             P("device", value=cfg.device), P("wait_for_clamps", value=not cuda),
             P("chunk", value=cfg.chunk), P("duration", value=tm["retract"]),
             P("sync_commands", value=True), P("sync_timeout", value=30.0),
@@ -393,7 +393,7 @@ def _plots(out: Path, cfg: DemoConfig, wrenches: list, maps: list, rep: dict, tr
 def config_dict(cfg: DemoConfig) -> dict[str, Any]:
     d = asdict(cfg)
     d["out"] = str(cfg.out)
-    d.pop("twin_factory", None)
+    d.pop("backend_factory", None)
     return d
 
 

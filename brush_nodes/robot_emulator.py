@@ -1,7 +1,7 @@
 """Robot emulator: publishes the workpiece pose (or twist) commands of a motion program.
 
 Stands in for the robot controller so the twin can run alone: the program of a
-scene (:func:`brush_sim.process.program_from_scene`: seed-1 approach-dwell-retract,
+scene (:func:`brush_sim.motion.program_from_scene`: seed-1 approach-dwell-retract,
 seed-2 cup path) is sampled at ``rate`` [Hz] of sim time. With ``use_sim_time``
 the emulator follows ``/clock`` (the twin's): on every clock tick it publishes
 the commands stamped up to ``now + lookahead``, so a twin that waits for commands
@@ -62,7 +62,7 @@ class RobotEmulator(Node):
     """
 
     def __init__(self, *, name: str = "robot_emulator", **kwargs: Any):
-        from brush_sim.process import program_from_scene
+        from brush_sim.motion import program_from_scene
         from brush_sim.scene import load_scene
 
         super().__init__(name, **node_kwargs(**kwargs))

@@ -1,25 +1,31 @@
-"""Twin node: the DEM digital twin (:class:`brush_sim.twin.Twin`) as a ROS 2 node.
+"""Twin node: the digital twin (:class:`brush_sim.twin.Twin`) as a ROS 2 node.
 
-A worker thread advances the twin in chunks of ``chunk`` seconds of sim time so
-the executor stays responsive. Before each chunk the workpiece target comes from
-the live :class:`brush_sim.process.TargetFollower` (fed by ``robot/workpiece_pose``
-or ``robot/workpiece_twist`` and ``spindle/speed_cmd``; limits from parameters)
-or, with ``input:=program``, from the scene's own motion program. After each
-chunk it publishes every wrench sample of the chunk (stamped with its sim time,
-in order), ``/clock`` at the chunk end, and at their periods ``twin/metrics``,
-the contact maps (+ MapMetaData, + rgb8 preview) and ``twin/filaments`` markers;
-maps and markers are converted only while someone subscribes or the scene's
-outputs ask for them. ``vision/clamps`` (transient local) can replace the tool
-pattern (``use_clamps``): the twin is rebuilt between chunks.
+A worker thread advances the twin in chunks of ``chunk`` seconds so the executor stays
+responsive. Commands (``robot/workpiece_pose`` or ``robot/workpiece_twist``, ``spindle/speed_cmd``)
+go to the twin's one follower (``brush_sim.follower.TargetFollower``, limits from parameters);
+with ``input:=program`` the scene's own program is fed to it instead. After each chunk the node
+publishes every wrench sample of the chunk (in order, stamped on the twin's time base), ``/clock``
+at the chunk end (sim time only), and at their periods ``twin/metrics``, the contact maps (+
+MapMetaData, + rgb8 preview) and ``twin/filaments`` markers; maps and markers are converted only
+while someone subscribes or the scene's outputs ask for them. ``vision/clamps`` (transient local)
+can replace the tool pattern (``use_clamps``): the twin is rebuilt between chunks.
 
-Bad commands (NaN/inf, outside the workspace, a jump beyond ``max_jump``, a twist
-above ``max_velocity``, a foreign frame, unusable clamps) are refused with a
-throttled warning and a ``rejected/...`` entry in ``twin/metrics``; the node runs on.
+Time base (brush_sim.timebase): with ``use_sim_time`` true the twin is the sim clock (free
+running, capped by ``real_time_factor_max``, or waiting for commands with ``sync_commands``);
+with ``use_sim_time`` false it advances paced by the wall clock from the moment it is ready and
+stamps everything in wall time; a chunk whose wrench goes out more than one chunk after its end
+is a missed deadline (counted). A command stamped on the other base or more than
+``stamp_tolerance`` from the twin's clock is refused, naming both clocks.
+
+Bad commands (NaN/inf, outside the workspace, a jump beyond ``max_jump``, a twist above
+``max_velocity``, a foreign frame, a stamp on another time base, unusable clamps) are refused with
+a throttled warning and a ``rejected/...`` entry in ``twin/metrics``; the node runs on. Input that
+is only partly used (a twist while ``input`` is pose, an orientation other than the program's,
+which the follower ignores) is reported once and counted under ``ignored/...``.
 """
 
 from __future__ import annotations
 
-import inspect
 import math
 import sys
 import threading
@@ -33,7 +39,7 @@ from rclpy.node import Node
 from brush_msgs_py.contract import TOOL_FRAME, TOPICS, WORKPIECE_FRAME
 from brush_msgs_py.stamps import to_stamp
 from brush_nodes.node_common import (RejectLog, diagnostic_status, make_publisher,
-                                     make_subscription, node_kwargs, run_node, sim_seconds)
+                                     make_subscription, node_kwargs, run_node)
 from brush_nodes.params import ParamSpec, declare
 
 __all__ = ["TwinNode", "SPECS", "main"]
@@ -43,11 +49,12 @@ SPECS = (
               description="scene file or packaged scene name"),
     ParamSpec(name="overrides", default=[], element=str, read_only=True,
               description="scene overrides 'a.b=value' (fidelity: model.elements_per_filament=8, ...)"),
-    ParamSpec(name="fidelity", default="scene", choices=("scene", "coarse", "medium", "fine"),
-              read_only=True,
-              description="preset of scene.model applied before overrides: coarse = 4 elements per "
-                          "filament and sphere contacts, medium = 10 elements, fine = 20 elements "
-                          "(seed 1) with capsules; scene = as the scene file says"),
+    ParamSpec(name="fidelity", default="realtime",
+              choices=("realtime", "scene", "coarse", "medium", "fine"), read_only=True,
+              description="realtime = the reduced-order model (ready in seconds, keeps up with the "
+                          "wall clock); DEM: preset of scene.model applied before overrides: coarse "
+                          "= 4 elements per filament and sphere contacts, medium = 10 elements, "
+                          "fine = 20 elements (seed 1) with capsules; scene = as the scene file says"),
     ParamSpec(name="device", default="cpu", read_only=True,
               check=lambda v: None if v == "cpu" or v.startswith("cuda") else
               f"device = {v!r}: expected cpu, cuda or cuda:N",
@@ -63,7 +70,11 @@ SPECS = (
     ParamSpec(name="sync_timeout", default=1.0, low=0.0, high=60.0, unit="s",
               description="wall seconds a chunk waits for commands with sync_commands"),
     ParamSpec(name="real_time_factor_max", default=0.0, low=0.0, high=1e6,
-              description="never run faster than this x real time (0 = as fast as possible)"),
+              description="sim time: never run faster than this x real time (0 = as fast as "
+                          "possible); the wall clock paces at 1"),
+    ParamSpec(name="stamp_tolerance", default=1.0, low=1e-6, high=1e6, unit="s",
+              description="a command stamped further than this from the twin's clock (or on the "
+                          "other time base: sim vs wall) is refused"),
     ParamSpec(name="max_velocity", default=1.0, low=1e-4, high=100.0, unit="m/s",
               description="workpiece speed limit of the live follower"),
     ParamSpec(name="max_acceleration", default=200.0, low=1e-3, high=1e6, unit="m/s^2",
@@ -88,19 +99,15 @@ SPECS = (
               description="rebuild the tool from vision/clamps when a pattern arrives"),
     ParamSpec(name="wait_for_clamps", default=False, read_only=True,
               description="build the twin only once the first vision/clamps pattern arrived"),
-    ParamSpec(name="publish_clock", default=True, description="publish /clock (sim time)"),
+    ParamSpec(name="publish_clock", default=True,
+              description="publish /clock (sim time base only: on the wall clock there is none)"),
     ParamSpec(name="paused", default=False,
               description="hold sim time (the twin is built and answers, but does not advance)"),
 )
 
 
-FIDELITY: dict[str, list[str]] = {
-    "scene": [],
-    "coarse": ["model.elements_per_filament=4", "model.contact_geometry=sphere"],
-    "medium": ["model.elements_per_filament=10"],
-    "fine": ["model.elements_per_filament=20", "model.contact_geometry=capsule"],
-}
-"""Fidelity presets of the twin node (scene overrides applied before the ``overrides`` parameter)."""
+ORIENTATION_TOLERANCE = 1e-3
+"""[rad] a commanded orientation further than this from the program's is reported as ignored."""
 
 
 def _quat_ok(q: Any) -> str | None:
@@ -113,36 +120,66 @@ def _quat_ok(q: Any) -> str | None:
     return None
 
 
-class TwinNode(Node):
-    """The twin node. ``twin_factory(scene, device=..., clamps=..., **kw)`` builds the twin
-    (default :class:`brush_sim.twin.Twin`; tests pass a stand-in)."""
+def _quat_angle(a: Any, b: Any) -> float:
+    """Angle [rad] between two unit quaternions (x, y, z, w)."""
+    d = abs(float(np.dot(np.asarray(a, float), np.asarray(b, float))))
+    return 2.0 * math.acos(min(1.0, d))
 
-    def __init__(self, *, name: str = "twin", twin_factory: Callable[..., Any] | None = None,
+
+class NoticeLog:
+    """Input that is only partly used: counted per kind, reported once (the first time)."""
+
+    def __init__(self, logger: Any):
+        self._logger = logger
+        self._lock = threading.Lock()
+        self.counts: dict[str, int] = {}
+        self.last: dict[str, str] = {}
+
+    def note(self, kind: str, what: str) -> None:
+        with self._lock:
+            first = kind not in self.counts
+            self.counts[kind] = self.counts.get(kind, 0) + 1
+            self.last[kind] = what
+        if first:
+            self._logger.warning(f"{what} (reported once; counted under ignored/{kind} in twin/metrics)")
+
+    def values(self) -> list[tuple[str, str]]:
+        with self._lock:
+            out = []
+            for kind in sorted(self.counts):
+                out += [(f"ignored/{kind}", str(self.counts[kind])), (f"ignored/{kind}/what", self.last[kind])]
+            return out
+
+
+class TwinNode(Node):
+    """The twin node. ``backend_factory(scene, *, clamps, hub_angle)`` builds the twin's backend
+    instead of the ``fidelity`` level (tests pass a stand-in that satisfies
+    :class:`brush_sim.twin.Backend`)."""
+
+    def __init__(self, *, name: str = "twin", backend_factory: Callable[..., Any] | None = None,
                  **kwargs: Any):
         super().__init__(name, **node_kwargs(**kwargs))
-        from brush_sim.process import (MotionLimits, TargetFollower, program_from_scene,
-                                       workspace_from_scene)
+        from brush_sim.motion import program_from_scene
         from brush_sim.scene import load_scene
+        from brush_sim.timebase import TimeBase
+        from brush_sim.twin import Twin, fidelity_overrides
 
         self.params = p = declare(self, SPECS)
         self.rejects = RejectLog(self.get_logger())
-        self.scene = load_scene(p.scene, overrides=FIDELITY[p.fidelity] + list(p.overrides))
+        self.notices = NoticeLog(self.get_logger())
+        self.scene = load_scene(p.scene, overrides=fidelity_overrides(p.fidelity) + list(p.overrides))
         self.program = program_from_scene(self.scene)
-        self.workspace = workspace_from_scene(self.scene, margin=p.workspace_margin)
-        self._limits = lambda: MotionLimits(
-            max_velocity=p.max_velocity, max_acceleration=p.max_acceleration,
-            max_jump=p.max_jump, max_spindle_speed=max(p.max_spindle_speed, 1e-9),
-            extrapolation=p.extrapolation)
-        self.follower = TargetFollower(position=self.program.position(0.0), limits=self._limits(),
-                                       workspace=self.workspace,
-                                       spindle_speed=self.program.spindle_speed_rad_s)
+        self.wall_clock = not bool(self.get_parameter("use_sim_time").value)
+        self.timebase = TimeBase(kind="sim", tolerance=p.stamp_tolerance)
+        # the one follower of the session is the twin's; its backend is built on the worker thread
+        self.twin = Twin(self.scene, fidelity=p.fidelity, device=p.device, limits=self._limits(),
+                         workspace_margin=p.workspace_margin, chunk_s=p.chunk, backend=backend_factory,
+                         build=False, log=self.get_logger().info)
         for key in ("max_velocity", "max_acceleration", "max_jump", "max_spindle_speed",
                     "extrapolation"):
             p.on_change(key, lambda _v: self._update_limits())
-        self._factory = twin_factory
-        self.twin: Any = None
         self.error: str | None = None
-        self._lock = threading.Lock()  # follower + pending clamps
+        self._lock = threading.Lock()  # command stamps + pending clamps (the twin locks its follower)
         self._cmd = threading.Condition(self._lock)
         self._last_cmd_stamp = -math.inf
         self._pending_clamps: tuple[np.ndarray, np.ndarray] | None = None
@@ -150,15 +187,30 @@ class TwinNode(Node):
         self.ready = threading.Event()
         self.chunks = 0
         self.samples_published = 0
+        self.missed_deadlines = 0
+        self.lag = 0.0  #: [s] wall clock: how far the last published chunk end was behind its deadline
         self._next = {"metrics": 0.0, "map": 0.0, "markers": 0.0}
         self._grid_sent: dict[str, tuple] = {}
         self._wall0 = None
         self._sim0 = 0.0
         self.rtf = float("nan")
-        self.last_state = self.follower.state
+        self.last_state = self.twin.state
         self._make_io()
         self._worker = threading.Thread(target=self._run, name="twin-worker", daemon=True)
         self._worker.start()
+
+    @property
+    def follower(self) -> Any:
+        """The twin's follower (brush_sim.follower.TargetFollower)."""
+        return self.twin.follower
+
+    def _limits(self) -> Any:
+        from brush_sim.follower import MotionLimits
+
+        p = self.params
+        return MotionLimits(max_velocity=p.max_velocity, max_acceleration=p.max_acceleration,
+                            max_jump=p.max_jump, max_spindle_speed=max(p.max_spindle_speed, 1e-9),
+                            extrapolation=p.extrapolation)
 
     # -- ROS interface
     def _make_io(self) -> None:
@@ -175,8 +227,7 @@ class TwinNode(Node):
         make_subscription(self, "clamps", self._on_clamps)
 
     def _update_limits(self) -> None:
-        with self._lock:
-            self.follower.limits = self._limits()
+        self.twin.set_limits(self._limits())
 
     def _frame_ok(self, source: str, frame: str) -> bool:
         if frame not in ("", TOOL_FRAME):
@@ -186,39 +237,69 @@ class TwinNode(Node):
 
     def _on_pose(self, msg: Any) -> None:
         src = TOPICS["workpiece_pose"].name
-        if self.params.input != "pose" or not self._frame_ok(src, msg.header.frame_id):
+        if self.params.input != "pose":
+            self.notices.note("pose_while_" + self.params.input,
+                              f"{src}: a pose command while input is {self.params.input!r} is ignored")
             return
-        if (why := _quat_ok(msg.pose.orientation)) is not None:
+        if not self._frame_ok(src, msg.header.frame_id):
+            return
+        o = msg.pose.orientation
+        if (why := _quat_ok(o)) is not None:
             self.rejects.reject(src, why)
             return
+        want = self.program.orientation_xyzw
+        angle = _quat_angle((o.x, o.y, o.z, o.w), want)
+        if angle > ORIENTATION_TOLERANCE:
+            self.notices.note("orientation", f"{src}: orientation {tuple(round(v, 6) for v in (o.x, o.y, o.z, o.w))} "
+                              f"is {math.degrees(angle):.3g} deg from the workpiece's fixed orientation "
+                              f"{tuple(round(v, 6) for v in want)}: the follower moves the plate by "
+                              "translation only and ignores it")
         pos = msg.pose.position
-        self._command(src, sim_seconds(msg.header.stamp), self.follower.command_pose, [pos.x, pos.y, pos.z])
+        self._command(src, msg.header.stamp, self.twin.command_pose, [pos.x, pos.y, pos.z])
 
     def _on_twist(self, msg: Any) -> None:
         src = TOPICS["workpiece_twist"].name
-        if self.params.input != "twist" or not self._frame_ok(src, msg.header.frame_id):
+        if self.params.input != "twist":
+            self.notices.note("twist_while_" + self.params.input,
+                              f"{src}: a twist command while input is {self.params.input!r} is ignored "
+                              "(set input:=twist to follow twists)")
+            return
+        if not self._frame_ok(src, msg.header.frame_id):
             return
         lin = msg.twist.linear
-        self._command(src, sim_seconds(msg.header.stamp), self.follower.command_twist, [lin.x, lin.y, lin.z])
+        self._command(src, msg.header.stamp, self.twin.command_twist, [lin.x, lin.y, lin.z])
 
-    def _command(self, src: str, stamp: float, command, value: list[float]) -> None:
-        """Hand a pose or twist command to the follower; wake a waiting chunk, or record the refusal."""
+    def _command(self, src: str, stamp_msg: Any, command, value: list[float]) -> None:
+        """Check the stamp's time base, hand a pose or twist command to the twin's follower; wake a
+        waiting chunk, or record the refusal."""
+        stamp_ns = int(stamp_msg.sec) * 10**9 + int(stamp_msg.nanosec)
         with self._cmd:
-            why = command(stamp, value)
+            if self.wall_clock and not self.ready.is_set():
+                why = f"the twin is not ready yet (building the {self.params.fidelity} level)"
+            else:
+                why = self.timebase.check(stamp_ns, self._clock_now())
             if why is None:
-                self._last_cmd_stamp = max(self._last_cmd_stamp, stamp)
-                self._cmd.notify_all()
+                stamp = self.timebase.to_twin(stamp_ns)
+                why = command(stamp, value)
+                if why is None:
+                    self._last_cmd_stamp = max(self._last_cmd_stamp, stamp)
+                    self._cmd.notify_all()
         if why:
             self.rejects.reject(src, why)
 
+    def _clock_now(self) -> float:
+        """The twin's clock now [s, twin time]: sim time reached, or the wall clock since the origin."""
+        if self.wall_clock and self._wall0 is not None:
+            return time.monotonic() - self._wall0
+        return self.twin.sim_time
+
     def _on_spindle(self, msg: Any) -> None:
-        with self._lock:
-            why = self.follower.command_spindle_speed(msg.data)
+        why = self.twin.command_spindle_speed(msg.data)
         if why:
             self.rejects.reject(TOPICS["spindle_speed_cmd"].name, why)
 
     def _on_clamps(self, msg: Any) -> None:
-        if not self.params.use_clamps and (self.twin is not None or not self.params.wait_for_clamps):
+        if not self.params.use_clamps and (self.ready.is_set() or not self.params.wait_for_clamps):
             return
         from brush_msgs_py.geometry import pose_array_to_numpy, quaternions_to_directions
 
@@ -237,23 +318,6 @@ class TwinNode(Node):
         self.get_logger().info(f"clamp pattern with {len(pos)} clamps received; rebuilding the tool")
 
     # -- worker
-    def _build_twin(self, clamps: Any = None) -> Any:
-        factory = self._factory
-        if factory is None:
-            from brush_sim.twin import Twin as factory
-        kw: dict[str, Any] = {"device": self.params.device, "clamps": clamps}
-        params = inspect.signature(factory).parameters
-        if "limits" in params:
-            # The node's follower applies the limits; the twin's own follower gets permissive ones
-            # and exact stamped poses (see _apply_target), so it adds no second lag.
-            from brush_sim.process import MotionLimits
-
-            kw["limits"] = MotionLimits(max_velocity=100.0, max_acceleration=1e7, max_jump=1.0,
-                                        max_spindle_speed=1e5, max_spindle_acceleration=1e9)
-        if "chunk_s" in params:
-            kw["chunk_s"] = self.params.chunk
-        return factory(self.scene, **kw)
-
     def _first_clamps(self) -> Any:
         """With wait_for_clamps: block until a pattern arrives (or the node stops)."""
         if not self.params.wait_for_clamps:
@@ -268,16 +332,27 @@ class TwinNode(Node):
         return None
 
     def _run(self) -> None:
+        from brush_sim.timebase import TimeBase
+
         try:
             clamps = self._first_clamps()
             if self._stop.is_set():
                 return
-            self.twin = self._build_twin(clamps)
+            self.twin.build(clamps)
+            with self._lock:
+                self._wall0, self._sim0 = time.monotonic(), self.twin.sim_time
+                if self.wall_clock:  # twin time t is wall stamp origin + t from now on
+                    origin = time.time_ns() - int(round(self.twin.sim_time * 1e9))
+                    self.timebase = TimeBase(kind="wall", origin_ns=origin, tolerance=self.params.stamp_tolerance)
+                    self._wall0 -= self.twin.sim_time
             self.ready.set()
             self.get_logger().info(
-                f"twin ready: scene {self.scene.name}, device {self.params.device}, "
-                f"dt {self.twin.time_step:.3e} s, chunk {self.params.chunk:g} s, input {self.params.input}")
-            self._wall0, self._sim0 = time.monotonic(), self.twin.sim_time
+                f"twin ready: scene {self.scene.name}, fidelity {self.params.fidelity}, device "
+                f"{self.params.device}, dt {self.twin.time_step:.3e} s, chunk {self.params.chunk:g} s, "
+                f"input {self.params.input}, time base {self.timebase.label}")
+            if self.wall_clock and self.params.sync_commands:
+                self.get_logger().warning("sync_commands has no effect on the wall clock (the twin is "
+                                          "paced by it)")
             self._publish_clock(self.twin.sim_time)  # sim-time followers can start commanding
             while not self._stop.is_set():
                 if self.params.paused or not self._step():
@@ -302,49 +377,34 @@ class TwinNode(Node):
         if clamps is not None:
             twin.rebuild(clamps)
         t0 = twin.sim_time
-        # Chunk ends on the grid k * chunk, so whole-step rounding (sim time within dt/2 of a
+        # Chunk ends on the grid k * chunk, so whole-step rounding (twin time within dt/2 of a
         # requested end) never accumulates over chunks.
         k = math.floor((t0 + 0.5 * twin.time_step) / p.chunk) + 1
         t_end = min(k * p.chunk, self._end_time())
         if t_end - t0 < 0.5 * twin.time_step:
             return False
-        h = t_end - t0
-        if p.input == "program":
-            p0, p1 = self.program.position(t0), self.program.position(t_end)
-            omega = float(self.program.spindle_speed(t0))
-            self.last_state = None
-        else:
+        if self.wall_clock:  # the chunk is computed once the wall clock has passed its end
+            wait = t_end - (time.monotonic() - self._wall0)
+            if wait > 0:
+                self._stop.wait(wait)
+                return True
+        elif p.input != "program":
             self._wait_for_commands(t_end)
-            with self._lock:
-                s0 = self.follower.advance_to(t0) if self.follower.time < t0 else self.follower.state
-                s1 = self.follower.advance_to(t_end)
-            p0, p1, omega = s0.position, s1.position, s1.spindle_speed
-            self.last_state = s1
-        twin.set_spindle_speed(omega)
-        self._apply_target(twin, t0, t_end, np.asarray(p0, float), np.asarray(p1, float))
-        chunk = twin.advance(h)
+        if p.input == "program":  # the program through the same follower, one pose per chunk end
+            why = twin.command_pose(t_end, self.program.position(t_end))
+            if why:
+                raise RuntimeError(f"the program's pose at {t_end:.9f} s was refused: {why}")
+        twin.chunk_s = p.chunk
+        chunk = twin.advance_to(t_end)  # the twin locks its follower, not the backend's work
+        self.last_state = twin.state
         self.chunks += 1
         self._publish_chunk(chunk, twin.sim_time)
+        if self.wall_clock:
+            self.lag = (time.monotonic() - self._wall0) - twin.sim_time
+            if self.lag > p.chunk:
+                self.missed_deadlines += 1
         self._throttle()
         return True
-
-    def _apply_target(self, twin: Any, t0: float, t1: float, p0: np.ndarray, p1: np.ndarray) -> None:
-        """Hand the followed motion of [t0, t1] to the twin.
-
-        A twin with its own follower (brush_sim.twin.Twin) gets the end pose stamped t1, which
-        it interpolates linearly from where it is (exact: its limits are permissive); otherwise
-        the contract call ``set_workpiece_target(p0, (p1 - p0) / (t1 - t0))``.
-        """
-        follower = getattr(twin, "follower", None)
-        if follower is None:
-            twin.set_workpiece_target(p0, (p1 - p0) / (t1 - t0))
-            return
-        sim = getattr(twin, "simulation", None)
-        if sim is not None and hasattr(sim, "check_clearance"):
-            sim.check_clearance(p1)  # UserError: the plate would cut into the hub
-        why = follower.command_pose(t1, p1)
-        if why is not None:
-            raise RuntimeError(f"the twin refused the followed pose at {t1:.9f} s: {why}")
 
     def _wait_for_commands(self, t_end: float) -> None:
         p = self.params
@@ -369,10 +429,14 @@ class TwinNode(Node):
         cap = self.params.real_time_factor_max
         wall = time.monotonic() - self._wall0
         sim = self.twin.sim_time - self._sim0
-        if cap > 0 and sim / cap > wall:
+        if cap > 0 and not self.wall_clock and sim / cap > wall:
             self._stop.wait(sim / cap - wall)
             wall = time.monotonic() - self._wall0
         self.rtf = sim / wall if wall > 0 else float("nan")
+
+    def _stamp_ns(self, t: float) -> int:
+        """Stamp [ns] of twin time ``t`` [s] on the node's time base."""
+        return self.timebase.to_stamp_ns(t)
 
     # -- outputs
     def _publish_chunk(self, chunk: Any, t_end: float) -> None:
@@ -381,13 +445,13 @@ class TwinNode(Node):
         times = np.asarray(chunk.times, float)
         force, torque = np.asarray(chunk.force, float), np.asarray(chunk.torque, float)
         for t, f, m in zip(times, force, torque):
-            self.wrench_pub.publish(wrench_to_msg(f, m, stamp=int(round(t * 1e9))))
+            self.wrench_pub.publish(wrench_to_msg(f, m, stamp=self._stamp_ns(t)))
         self.samples_published += len(times)
         self._publish_clock(t_end)
         self._periodic(t_end)
 
     def _publish_clock(self, t: float) -> None:
-        if self.params.publish_clock:
+        if self.params.publish_clock and not self.wall_clock:
             from rosgraph_msgs.msg import Clock
 
             self.clock_pub.publish(Clock(clock=to_stamp(int(round(t * 1e9)))))
@@ -413,7 +477,7 @@ class TwinNode(Node):
         from brush_msgs_py.geometry import GridInfo, map_metadata
         from brush_msgs_py.image import array_to_image, colormap_rgb8
 
-        stamp = int(round(t * 1e9))
+        stamp = self._stamp_ns(t)
         for key, getter, pub, info_pub in (
                 ("contact_map", self.twin.contact_map, self.map_pub, self.map_info_pub),
                 ("contact_frequency", self.twin.contact_frequency_map, self.freq_pub,
@@ -442,9 +506,12 @@ class TwinNode(Node):
         from geometry_msgs.msg import Point
         from visualization_msgs.msg import Marker, MarkerArray
 
-        lines = np.asarray(self.twin.filament_centerlines(), float)[::self.params.marker_stride]
+        got = self.twin.filament_centerlines()
+        if got is None:  # a backend without filament geometry (the realtime level)
+            return
+        lines = np.asarray(got, float)[::self.params.marker_stride]
         m = Marker(type=Marker.LINE_LIST, action=Marker.ADD, ns="filaments", id=0)
-        m.header.stamp = to_stamp(int(round(t * 1e9)))
+        m.header.stamp = to_stamp(self._stamp_ns(t))
         m.header.frame_id = TOOL_FRAME
         m.pose.orientation.w = 1.0
         m.scale.x = float(self.scene.tool.filament_diameter)
@@ -454,11 +521,15 @@ class TwinNode(Node):
         self.markers_pub.publish(MarkerArray(markers=[m]))
 
     def metric_values(self) -> list[tuple[str, str]]:
-        """Key/values of twin/metrics: the twin's metrics, follower state, RTF, rejections."""
-        vals: list[tuple[str, str]] = []
-        if self.twin is not None:
+        """Key/values of twin/metrics: the twin's metrics, follower state, time base, RTF, deadlines,
+        rejections and ignored input."""
+        vals: list[tuple[str, str]] = [("time_base", self.timebase.kind),
+                                       ("stamp_tolerance_s", f"{self.timebase.tolerance:g}")]
+        if self.ready.is_set() and self.twin.ready:
             vals += [("sim_time_s", f"{self.twin.sim_time:.9f}"), ("chunks", str(self.chunks)),
                      ("real_time_factor_node", f"{self.rtf:.6g}")]
+            if self.wall_clock:
+                vals += [("missed_deadlines", str(self.missed_deadlines)), ("lag_s", f"{self.lag:.6g}")]
             for k, v in sorted(self.twin.metrics().items()):
                 vals.append((str(k), f"{v:.6g}" if isinstance(v, float) else str(v)))
         s = self.last_state
@@ -470,16 +541,17 @@ class TwinNode(Node):
             vals.append(("contact_map_preview_vmax_N", f"{self.map_vmax:.6g}"))
         if self.error:
             vals.append(("error", self.error))
-        return vals + self.rejects.values()
+        return vals + self.rejects.values() + self.notices.values()
 
     def _publish_metrics(self, force: bool = False) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
 
         arr = DiagnosticArray()
-        t = self.twin.sim_time if self.twin is not None else 0.0
-        arr.header.stamp = to_stamp(int(round(t * 1e9)))
+        ready = self.ready.is_set() and self.twin.ready
+        t = self.twin.sim_time if ready else 0.0
+        arr.header.stamp = to_stamp(self._stamp_ns(t))
         level = 2 if self.error else (1 if self.rejects.total else 0)
-        msg = self.error or ("running" if self.twin is not None else "loading")
+        msg = self.error or ("running" if ready else "loading")
         arr.status = [diagnostic_status(name=f"{self.get_name()}: twin", hardware_id=self.scene.name,
                                         level=level, message=msg, values=self.metric_values())]
         self.metrics_pub.publish(arr)

@@ -16,6 +16,7 @@ nodes:
       scene: seed1_round_brush
       overrides: ["tool.filament_count=200", "model.elements_per_filament=4",
                   "effects.inter_filament_contact=off", "process.brushing_velocity=30"]
+      fidelity: scene   # the DEM (the node's default is the realtime level)
       device: cpu
       chunk: 0.0002
       sync_commands: true

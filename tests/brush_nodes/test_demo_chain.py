@@ -11,7 +11,7 @@ import json
 
 import pytest
 
-from tests.brush_nodes._fake_twin import K, FakeTwin
+from tests.brush_nodes._fake_twin import K, FakeBackend
 
 pytestmark = pytest.mark.ros
 
@@ -19,13 +19,14 @@ pytestmark = pytest.mark.ros
 def test_demo_chain_with_stand_in_twin(tmp_path):
     from brush_nodes.demo import DemoConfig, demo_timing, run_demo
 
-    FakeTwin.instances.clear()
-    cfg = DemoConfig(out=tmp_path / "demo", twin_factory=FakeTwin, patch_arc=0.004, timeout=120.0)
+    FakeBackend.instances.clear()
+    cfg = DemoConfig(out=tmp_path / "demo", backend_factory=FakeBackend, patch_arc=0.004, timeout=120.0)
     s = run_demo(cfg)
-    twin = FakeTwin.instances[-1]
+    twin = FakeBackend.instances[-1]
     tm = demo_timing(cfg)
     assert s["clamps_found"] > 10 and s["precision"] >= 0.7 and s["recall"] >= 0.7
-    assert twin.kw == {} and s["sim_time_s"] == pytest.approx(tm["retract"], abs=1e-9)
+    assert twin.clamps is not None and len(twin.clamps[0]) == s["clamps_found"]  # the detected tool
+    assert s["sim_time_s"] == pytest.approx(tm["retract"], abs=1e-9)
     # the fake's force law: F_n = K a_e at full infeed; the demo's follower (1e5 m/s^2) stops the
     # 2 m/s approach with an overshoot of at most v^2 / (2 a) = 20 um, which decays in the dwell
     over = cfg.feed_rate ** 2 / (2 * 1e5)

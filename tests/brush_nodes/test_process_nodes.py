@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.brush_nodes._fake_twin import K, FakeTwin
+from tests.brush_nodes._fake_twin import K, FakeBackend
 from tests.brush_nodes._ros_helpers import Collector, spin_until
 
 pytestmark = pytest.mark.ros
@@ -21,8 +21,8 @@ def _run(ctx, scene, overrides, chunk, end, rate):
     from brush_nodes.robot_emulator import RobotEmulator
     from brush_nodes.twin_node import TwinNode
 
-    twin = TwinNode(context=ctx, twin_factory=FakeTwin, parameter_overrides=[
-        P("scene", value=scene), P("overrides", value=overrides), P("chunk", value=chunk),
+    twin = TwinNode(context=ctx, backend_factory=FakeBackend, parameter_overrides=[
+        P("use_sim_time", value=True), P("scene", value=scene), P("overrides", value=overrides), P("chunk", value=chunk),
         P("duration", value=end), P("sync_commands", value=True), P("sync_timeout", value=20.0),
         P("max_velocity", value=10.0), P("max_acceleration", value=1e6)])
     robot = RobotEmulator(context=ctx, parameter_overrides=[
@@ -49,7 +49,7 @@ def _run(ctx, scene, overrides, chunk, end, rate):
 
 
 def test_seed1_program_through_the_nodes(rclpy_context):
-    from brush_sim.process import program_from_scene
+    from brush_sim.motion import program_from_scene
     from brush_sim.scene import load_scene
 
     scene = load_scene("seed1_round_brush", overrides=["process.dwell=0.004"])
@@ -68,7 +68,7 @@ def test_seed1_program_through_the_nodes(rclpy_context):
 
 
 def test_seed2_cup_path_through_the_nodes(rclpy_context):
-    from brush_sim.process import program_from_scene
+    from brush_sim.motion import program_from_scene
     from brush_sim.scene import load_scene
 
     ov = ["outputs.wrench_sample_rate=1000", "process.dwell=0.01"]

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.brush_nodes._fake_twin import K, FakeTwin
+from tests.brush_nodes._fake_twin import K, FakeBackend
 from tests.brush_nodes._ros_helpers import Collector, spin_until
 
 pytestmark = pytest.mark.ros
@@ -22,7 +22,7 @@ def _stamp(msg):
 
 
 class Rig:
-    """Twin node with a FakeTwin + a probe node publishing commands and collecting outputs."""
+    """Twin node with a FakeBackend + a probe node publishing commands and collecting outputs."""
 
     def __init__(self, ctx, **params):
         import rclpy
@@ -32,7 +32,8 @@ class Rig:
         from brush_msgs_py.contract import TOPICS, message_class, qos_profile
         from brush_nodes.twin_node import TwinNode
 
-        self.node = TwinNode(context=ctx, twin_factory=FakeTwin, parameter_overrides=[
+        params.setdefault("use_sim_time", True)
+        self.node = TwinNode(context=ctx, backend_factory=FakeBackend, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
         self.probe = rclpy.create_node("probe", context=ctx, namespace="/brush_cell")
         self.pubs = {k: self.probe.create_publisher(message_class(k), TOPICS[k].name, qos_profile(k))
@@ -186,7 +187,8 @@ def test_clamps_rebuild_the_tool(rclpy_context):
         pos = np.column_stack([0.05 * np.cos(theta), 0.05 * np.sin(theta), np.zeros(12)])
         rig.pubs["clamps"].publish(poses_to_pose_array(pos, directions_to_quaternions(pos / 0.05),
                                                        frame_id="brush_tool"))
-        assert spin_until(rig.ex, lambda: rig.node.twin.rebuilt == [12], 20.0)
+        assert spin_until(rig.ex, lambda: rig.node.twin.backend.clamps is not None
+                          and len(rig.node.twin.backend.clamps[0]) == 12, 20.0)
     finally:
         rig.close()
 

@@ -32,11 +32,12 @@ def test_twin_node_on_the_dem(rclpy_context):
     from brush_msgs_py.image import image_to_array
     from brush_msgs_py.stamps import to_stamp
     from brush_nodes.twin_node import TwinNode
-    from brush_sim.process import MotionLimits, TargetFollower
+    from brush_sim.follower import MotionLimits, TargetFollower
 
     chunk, a_max, v_max = 2e-4, 1e5, 3.0
     node = TwinNode(context=rclpy_context, parameter_overrides=[
-        P("overrides", value=TINY), P("chunk", value=chunk), P("sync_commands", value=True),
+        P("use_sim_time", value=True), P("fidelity", value="scene"), P("overrides", value=TINY),
+        P("chunk", value=chunk), P("sync_commands", value=True),
         P("sync_timeout", value=60.0), P("max_acceleration", value=a_max),
         P("max_velocity", value=v_max), P("map_period", value=chunk)])
     probe = rclpy.create_node("probe", context=rclpy_context, namespace="/brush_cell")

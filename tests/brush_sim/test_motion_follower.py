@@ -1,4 +1,5 @@
-"""brush_sim.process: programs vs hand-computed waypoints, follower vs kinematic limits."""
+"""brush_sim.motion (programs vs hand-computed waypoints) and brush_sim.follower (follower vs
+kinematic limits)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,8 @@ import numpy as np
 import pytest
 
 from brush_sim.errors import UserError
-from brush_sim.process import (MotionLimits, TargetFollower, Workspace, approach_dwell_retract,
-                               cup_path, program_from_scene, workspace_from_scene)
+from brush_sim.follower import MotionLimits, TargetFollower, Workspace, workspace_from_scene
+from brush_sim.motion import approach_dwell_retract, cup_path, program_from_scene
 
 
 def seed1(**kw):
