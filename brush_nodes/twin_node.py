@@ -443,9 +443,18 @@ class TwinNode(Node):
         from brush_msgs_py.geometry import wrench_to_msg
 
         times = np.asarray(chunk.times, float)
-        force, torque = np.asarray(chunk.force, float), np.asarray(chunk.torque, float)
-        for t, f, m in zip(times, force, torque):
-            self.wrench_pub.publish(wrench_to_msg(f, m, stamp=self._stamp_ns(t)))
+        if len(times):
+            # one message refilled per sample (publish copies it): a third of the cost of a new one
+            # per sample, which matters at 10 kHz on the wall clock
+            msg = wrench_to_msg(np.zeros(3), np.zeros(3))
+            st, w = msg.header.stamp, msg.wrench
+            stamps = self.timebase.origin_ns + np.round(times * 1e9).astype(np.int64)
+            rows = np.column_stack([np.asarray(chunk.force, float), np.asarray(chunk.torque, float)]).tolist()
+            for ns, (fx, fy, fz, qx, qy, qz) in zip(stamps.tolist(), rows):
+                st.sec, st.nanosec = divmod(ns, 1_000_000_000)
+                w.force.x, w.force.y, w.force.z = fx, fy, fz
+                w.torque.x, w.torque.y, w.torque.z = qx, qy, qz
+                self.wrench_pub.publish(msg)
         self.samples_published += len(times)
         self._publish_clock(t_end)
         self._periodic(t_end)

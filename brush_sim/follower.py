@@ -21,6 +21,8 @@ import numpy as np
 from brush_sim.errors import UserError
 from brush_sim.motion import check_positive, cup_tip_reach, vec3
 
+_ZERO = (0.0, 0.0, 0.0)
+
 __all__ = [
     "MotionLimits",
     "Workspace",
@@ -147,7 +149,7 @@ class TargetFollower:
         self._omega = float(spindle_speed)
         self._omega_cmd = float(spindle_speed)
         self._mode: Literal["idle", "pose", "twist"] = "idle"
-        self._poses: deque[tuple[float, np.ndarray]] = deque(maxlen=history)
+        self._poses: deque[tuple[float, tuple[float, float, float]]] = deque(maxlen=history)
         self._twist: tuple[float, np.ndarray] | None = None
 
     # -- state
@@ -185,10 +187,10 @@ class TargetFollower:
             self._poses.clear()
             self._mode = "pose"
             if stamp > self._t:  # ramp from where the workpiece is now to the first command
-                self._poses.append((self._t, self._p.copy()))
+                self._poses.append((self._t, tuple(self._p.tolist())))
         if self._poses and stamp == self._poses[-1][0]:
             self._poses.pop()
-        self._poses.append((float(stamp), p))
+        self._poses.append((float(stamp), tuple(float(c) for c in p)))
         return None
 
     def command_twist(self, stamp: float, velocity: Any) -> str | None:
@@ -225,77 +227,116 @@ class TargetFollower:
 
     # -- reference
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Reference position [m] and velocity [m/s] at sim time ``t`` from the pose commands."""
-        poses = self._poses
-        if not poses:
+        """Reference position [m] and velocity [m/s] at time ``t`` from the pose commands."""
+        if not self._poses:
             return self._p.copy(), np.zeros(3)
-        if len(poses) == 1 or t < poses[0][0]:
-            return (poses[0][1].copy() if t < poses[0][0] else poses[-1][1].copy()), np.zeros(3)
+        p, v = self._ref(float(t), prune=False)
+        return np.array(p), np.array(v)
+
+    def _ref(self, t: float, *, prune: bool = True) -> tuple[tuple, tuple]:
+        """(position, velocity) of the pose reference at ``t`` as float tuples. With ``prune``,
+        commands before the segment holding ``t`` are dropped (``t`` only grows while integrating),
+        so each lookup is O(1)."""
+        poses = self._poses
+        if prune:
+            while len(poses) > 2 and poses[1][0] <= t:
+                poses.popleft()
+        t_first, p_first = poses[0]
+        if len(poses) == 1 or t < t_first:
+            return (tuple(p_first) if t < t_first else tuple(poses[-1][1])), _ZERO
         t_last, p_last = poses[-1]
         if t >= t_last:
             t_prev, p_prev = poses[-2]
-            v = (p_last - p_prev) / (t_last - t_prev)
-            dt = t - t_last
-            if dt < self.limits.extrapolation:
-                return p_last + v * dt, v
-            return p_last + v * self.limits.extrapolation, np.zeros(3)
-        stamps = [s for s, _ in poses]
-        j = int(np.searchsorted(stamps, t, side="right"))
+            k = 1.0 / (t_last - t_prev)
+            v = ((p_last[0] - p_prev[0]) * k, (p_last[1] - p_prev[1]) * k, (p_last[2] - p_prev[2]) * k)
+            dt = min(t - t_last, self.limits.extrapolation)
+            pos = (p_last[0] + v[0] * dt, p_last[1] + v[1] * dt, p_last[2] + v[2] * dt)
+            return pos, (v if t - t_last < self.limits.extrapolation else _ZERO)
+        if prune or len(poses) == 2:
+            j = 1
+        else:
+            j = int(np.searchsorted([s for s, _ in poses], t, side="right"))
         (t0, p0), (t1, p1) = poses[j - 1], poses[j]
-        v = (p1 - p0) / (t1 - t0)
-        return p0 + v * (t - t0), v
-
-    def _prune(self) -> None:
-        while len(self._poses) > 2 and self._poses[1][0] <= self._t:
-            self._poses.popleft()
+        k = 1.0 / (t1 - t0)
+        v = ((p1[0] - p0[0]) * k, (p1[1] - p0[1]) * k, (p1[2] - p0[2]) * k)
+        dt = t - t0
+        return (p0[0] + v[0] * dt, p0[1] + v[1] * dt, p0[2] + v[2] * dt), v
 
     # -- integration
     def advance_to(self, t: float) -> FollowerState:
-        """Move the workpiece and the spindle to sim time ``t`` [s] within the limits."""
+        """Move the workpiece and the spindle to time ``t`` [s] within the limits.
+
+        The loop runs on Python floats (a 3-vector in numpy costs more than its arithmetic); at
+        rest on a held reference (or idle at rest) it jumps to ``t``."""
         lim = self.limits
         t = float(t)
         if not math.isfinite(t):
             raise ValueError(f"advance_to({t!r}): time must be finite")
-        while self._t < t - 1e-15:
-            h = min(lim.step, t - self._t)
-            self._step(h)
-        self._prune()
-        return self.state
-
-    def _step(self, h: float) -> None:
-        lim = self.limits
-        t_next = self._t + h
-        if self._mode == "pose":
-            # error and feed-forward at the start of the step, so a reference within the
-            # limits is tracked without a lag
-            p_ref, v_ref = self.reference(self._t)
-            e = p_ref - self._p
-            dist = float(np.linalg.norm(e))
-            if dist > 0.0:
-                corr = min(lim.gain * dist, math.sqrt(2.0 * lim.max_acceleration * dist))
-                v_des = v_ref + e / dist * corr
+        t_start = self._t
+        if t_start >= t - 1e-15:
+            return self.state
+        px, py, pz = (float(c) for c in self._p)
+        vx, vy, vz = (float(c) for c in self._v)
+        tn, h0 = t_start, lim.step
+        vmax, amax, gain = lim.max_velocity, lim.max_acceleration, lim.gain
+        mode = self._mode
+        ws = self.workspace
+        lo, hi = (ws.lower, ws.upper) if ws is not None else (None, None)
+        twist = self._twist
+        sqrt = math.sqrt
+        while tn < t - 1e-15:
+            h = min(h0, t - tn)
+            if mode == "pose" and self._poses:
+                (rx, ry, rz), (fx, fy, fz) = self._ref(tn)
+                ex, ey, ez = rx - px, ry - py, rz - pz
+                dist = sqrt(ex * ex + ey * ey + ez * ez)
+                if dist > 0.0:
+                    corr = min(gain * dist, sqrt(2.0 * amax * dist)) / dist
+                    dx, dy, dz = fx + ex * corr, fy + ey * corr, fz + ez * corr
+                else:
+                    dx, dy, dz = fx, fy, fz
+                if (dist < 1e-12 and fx == fy == fz == 0.0 and vx * vx + vy * vy + vz * vz < 1e-24
+                        and tn >= self._poses[-1][0] and self.limits.extrapolation == 0.0):
+                    px, py, pz, vx, vy, vz, tn = rx, ry, rz, 0.0, 0.0, 0.0, t  # at rest on the held pose
+                    break
+            elif mode == "twist" and twist is not None:
+                stamp, (cx, cy, cz) = twist[0], twist[1]
+                dx, dy, dz = (cx, cy, cz) if tn + h - stamp <= lim.twist_timeout else (0.0, 0.0, 0.0)
             else:
-                v_des = v_ref
-        elif self._mode == "twist" and self._twist is not None:
-            stamp, v_cmd = self._twist
-            v_des = v_cmd if t_next - stamp <= lim.twist_timeout else np.zeros(3)
-        else:
-            v_des = np.zeros(3)
-        speed = float(np.linalg.norm(v_des))
-        if speed > lim.max_velocity:
-            v_des = v_des * (lim.max_velocity / speed)
-        dv = v_des - self._v
-        dv_norm = float(np.linalg.norm(dv))
-        dv_max = lim.max_acceleration * h
-        if dv_norm > dv_max:
-            dv *= dv_max / dv_norm
-        v_new = self._v + dv
-        p_new = self._p + 0.5 * (self._v + v_new) * h
-        if self.workspace is not None and self.workspace.problem(p_new):
-            clamped = self.workspace.clamp(p_new)
-            v_new = np.where(clamped != p_new, 0.0, v_new)
-            p_new = clamped
-        self._p, self._v, self._t = p_new, v_new, t_next
-        dw = np.clip(self._omega_cmd - self._omega, -lim.max_spindle_acceleration * h,
-                     lim.max_spindle_acceleration * h)
-        self._omega += float(dw)
+                dx = dy = dz = 0.0
+                if vx == vy == vz == 0.0:
+                    tn = t  # idle at rest
+                    break
+            speed = sqrt(dx * dx + dy * dy + dz * dz)
+            if speed > vmax:
+                k = vmax / speed
+                dx, dy, dz = dx * k, dy * k, dz * k
+            ax, ay, az = dx - vx, dy - vy, dz - vz
+            dvn = sqrt(ax * ax + ay * ay + az * az)
+            dv_max = amax * h
+            if dvn > dv_max:
+                k = dv_max / dvn
+                ax, ay, az = ax * k, ay * k, az * k
+            nx, ny, nz = vx + ax, vy + ay, vz + az
+            px, py, pz = px + 0.5 * (vx + nx) * h, py + 0.5 * (vy + ny) * h, pz + 0.5 * (vz + nz) * h
+            vx, vy, vz = nx, ny, nz
+            if lo is not None:
+                q = [px, py, pz]
+                v = [vx, vy, vz]
+                for i in range(3):
+                    if q[i] < lo[i] or q[i] > hi[i]:
+                        q[i] = min(max(q[i], lo[i]), hi[i])
+                        v[i] = 0.0
+                px, py, pz = q
+                vx, vy, vz = v
+            tn += h
+        self._p = np.array([px, py, pz])
+        self._v = np.array([vx, vy, vz])
+        self._t = t
+        # the spindle: stepwise clipping towards a constant command adds up to one clip of the span
+        span = self._t - t_start
+        a = lim.max_spindle_acceleration * span
+        self._omega += float(min(max(self._omega_cmd - self._omega, -a), a))
+        if self._poses:
+            self._ref(self._t)  # prune
+        return self.state
