@@ -2,11 +2,14 @@
 
 Stands in for the robot controller so the twin can run alone: the program of a
 scene (:func:`brush_sim.motion.program_from_scene`: seed-1 approach-dwell-retract,
-seed-2 cup path) is sampled at ``rate`` [Hz] of sim time. With ``use_sim_time``
+seed-2 cup path) is sampled at ``rate`` [Hz] of program time. With ``use_sim_time``
 the emulator follows ``/clock`` (the twin's): on every clock tick it publishes
 the commands stamped up to ``now + lookahead``, so a twin that waits for commands
-(``sync_commands``) never starves. Without sim time a wall timer drives it.
-Spindle speed commands go out at the start and every ``spindle_period`` seconds.
+(``sync_commands``) never starves. Without sim time it is a controller on the wall
+clock: a wall timer (``wall_rate``) publishes the commands due up to ``now + lookahead``,
+stamped in wall time (ns since 1970) from the moment the command topic has a subscriber
+(program time 0). Spindle speed commands go out at the start and every ``spindle_period``
+seconds.
 """
 
 from __future__ import annotations
@@ -45,7 +48,7 @@ SPECS = (
     ParamSpec(name="publish_spindle", default=True, description="publish spindle/speed_cmd"),
     ParamSpec(name="spindle_period", default=0.01, low=1e-4, high=60.0, unit="s",
               description="period of the spindle speed command in sim time"),
-    ParamSpec(name="wall_rate", default=100.0, low=1.0, high=1.0e4, unit="Hz",
+    ParamSpec(name="wall_rate", default=1000.0, low=1.0, high=1.0e4, unit="Hz",
               description="wall timer rate when use_sim_time is false"),
     ParamSpec(name="wait_for_subscriber", default=True,
               description="hold the program until the command topic has a subscriber"),
@@ -82,7 +85,9 @@ class RobotEmulator(Node):
         self.sent = 0
         self.finished = False
         self._t_wall0 = time.monotonic()
-        sim = self.get_parameter("use_sim_time").value
+        self.origin_ns = 0  #: [ns] stamp of program time 0 (wall clock: set when the program starts)
+        self.wall_clock = not self.get_parameter("use_sim_time").value
+        sim = not self.wall_clock
         if sim:
             self._clock_sub = make_subscription(self, "clock", self._on_clock)
         else:
@@ -96,13 +101,22 @@ class RobotEmulator(Node):
         self.tick(msg.clock.sec + 1e-9 * msg.clock.nanosec)
 
     def _on_wall(self) -> None:
+        if not self.origin_ns:
+            if self.params.wait_for_subscriber and self._pub().get_subscription_count() == 0:
+                return  # nobody listens yet: the program starts when someone does
+            self.origin_ns = time.time_ns()
+            self._t_wall0 = time.monotonic()
+            self.get_logger().info(f"program starts on the wall clock at {self.origin_ns * 1e-9:.6f} s")
         self.tick(time.monotonic() - self._t_wall0)
+
+    def _pub(self) -> Any:
+        return self.twist_pub if self.params.command == "twist" else self.pose_pub
 
     # -- publishing
     def tick(self, now: float) -> int:
         """Publish the commands due up to ``now + lookahead`` [s]; returns how many."""
         p = self.params
-        pub = self.twist_pub if p.command == "twist" else self.pose_pub
+        pub = self._pub()
         if p.wait_for_subscriber and pub.get_subscription_count() == 0:
             return 0  # nobody listens yet: keep the program at its start
         horizon = now + p.lookahead
@@ -118,7 +132,8 @@ class RobotEmulator(Node):
                     t_prog = math.fmod(t_prog, dur)
                 elif not self.finished:
                     self.finished = True
-                    self.get_logger().info(f"program finished at sim time {stamp:.6f} s")
+                    self.get_logger().info(f"program finished at {'wall' if self.wall_clock else 'sim'} "
+                                           f"time {self.origin_ns * 1e-9 + stamp:.6f} s")
             self._publish(stamp, t_prog)
             self._k += 1
             n += 1
@@ -136,7 +151,7 @@ class RobotEmulator(Node):
 
             v = self.program.velocity(t_prog)
             msg = TwistStamped()
-            msg.header.stamp = to_stamp(stamp)
+            msg.header.stamp = to_stamp(self.origin_ns + int(round(stamp * 1e9)))
             msg.header.frame_id = TOOL_FRAME
             msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z = (float(c) for c in v)
             self.twist_pub.publish(msg)
@@ -145,7 +160,7 @@ class RobotEmulator(Node):
 
         pos = self.program.position(t_prog)
         msg = PoseStamped()
-        msg.header.stamp = to_stamp(stamp)
+        msg.header.stamp = to_stamp(self.origin_ns + int(round(stamp * 1e9)))
         msg.header.frame_id = TOOL_FRAME
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(c) for c in pos)
         q = msg.pose.orientation

@@ -71,3 +71,41 @@ def test_twist_commands_and_start_time(rclpy_context):
     vy = [m.twist.linear.y for m in twists]
     # program time 0, 2, 4 ms: approach (0.5 m/s) until 3 ms, then dwell (0).
     np.testing.assert_allclose(vy, [0.5, 0.5, 0.0], atol=1e-12)
+
+
+def test_wall_clock_controller_stamps_in_wall_time(rclpy_context):
+    import time
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from brush_nodes.robot_emulator import RobotEmulator
+    from brush_sim.motion import program_from_scene
+    from brush_sim.scene import load_scene
+
+    emu = RobotEmulator(context=rclpy_context, parameter_overrides=[
+        Parameter("use_sim_time", value=False), Parameter("rate", value=1000.0),
+        Parameter("lookahead", value=0.0), Parameter("wall_rate", value=200.0)])
+    probe = rclpy.create_node("probe", context=rclpy_context, namespace="/brush_cell")
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(emu)
+    ex.add_node(probe)
+    try:
+        spin_until(ex, lambda: False, 0.2)
+        assert emu.sent == 0 and emu.origin_ns == 0  # nobody listens: the program waits
+        t_sub = time.time()
+        poses = Collector(probe, "workpiece_pose", depth=1000)
+        assert spin_until(ex, lambda: len(poses.msgs) >= 50, 10.0)
+        t_end = time.time()
+        stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in poses.msgs])
+        assert t_sub - 0.01 <= emu.origin_ns * 1e-9 <= t_end  # program time 0 when someone listens
+        np.testing.assert_array_equal(np.diff(stamps), 1_000_000)  # 1 kHz, integer ns
+        assert stamps[0] == emu.origin_ns and stamps[-1] * 1e-9 <= t_end + 1e-3  # never ahead
+        prog = program_from_scene(load_scene("seed1_round_brush"))
+        y = [m.pose.position.y for m in poses.msgs]
+        np.testing.assert_allclose(y, prog.position((stamps - stamps[0]) * 1e-9)[:, 1], atol=1e-12)
+    finally:
+        ex.shutdown()
+        emu.destroy_node()
+        probe.destroy_node()
