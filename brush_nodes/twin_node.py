@@ -30,6 +30,7 @@ import math
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -106,6 +107,8 @@ SPECS = (
 )
 
 
+CATCH_UP = 20
+"""Most chunks one worker step advances on the wall clock when the twin is behind it."""
 ORIENTATION_TOLERANCE = 1e-3
 """[rad] a commanded orientation further than this from the program's is reported as ignored."""
 
@@ -188,6 +191,7 @@ class TwinNode(Node):
         self.chunks = 0
         self.samples_published = 0
         self.missed_deadlines = 0
+        self._delays: deque[int] = deque(maxlen=100_000)  # wall clock: arrival - stamp of commands [ns]
         self.lag = 0.0  #: [s] wall clock: how far the last published chunk end was behind its deadline
         self._next = {"metrics": 0.0, "map": 0.0, "markers": 0.0}
         self._grid_sent: dict[str, tuple] = {}
@@ -279,6 +283,8 @@ class TwinNode(Node):
             else:
                 why = self.timebase.check(stamp_ns, self._clock_now())
             if why is None:
+                if self.wall_clock:
+                    self._delays.append(time.time_ns() - stamp_ns)
                 stamp = self.timebase.to_twin(stamp_ns)
                 why = command(stamp, value)
                 if why is None:
@@ -286,6 +292,13 @@ class TwinNode(Node):
                     self._cmd.notify_all()
         if why:
             self.rejects.reject(src, why)
+
+    def command_delay_ms(self, percentile: float) -> float:
+        """Wall clock: a percentile of arrival time - stamp of the accepted commands [ms] (the last
+        100,000); NaN before any or on sim time."""
+        with self._lock:
+            d = np.array(self._delays, dtype=np.float64)
+        return float(np.percentile(d, percentile)) * 1e-6 if len(d) else float("nan")
 
     def _clock_now(self) -> float:
         """The twin's clock now [s, twin time]: sim time reached, or the wall clock since the origin."""
@@ -384,17 +397,21 @@ class TwinNode(Node):
         if t_end - t0 < 0.5 * twin.time_step:
             return False
         if self.wall_clock:  # the chunk is computed once the wall clock has passed its end
-            wait = t_end - (time.monotonic() - self._wall0)
-            if wait > 0:
-                self._stop.wait(wait)
+            now = time.monotonic() - self._wall0
+            if t_end > now:
+                self._stop.wait(t_end - now)
                 return True
+            # behind the wall clock: catch up in one call (up to CATCH_UP chunks), whose fixed costs
+            # are paid once
+            k_now = math.floor((now + 0.5 * twin.time_step) / p.chunk)
+            t_end = min(max(t_end, min(k_now, k + CATCH_UP - 1) * p.chunk), self._end_time())
         elif p.input != "program":
             self._wait_for_commands(t_end)
         if p.input == "program":  # the program through the same follower, one pose per chunk end
             why = twin.command_pose(t_end, self.program.position(t_end))
             if why:
                 raise RuntimeError(f"the program's pose at {t_end:.9f} s was refused: {why}")
-        twin.chunk_s = p.chunk
+        twin.chunk_s = t_end - t0 if self.wall_clock else p.chunk  # one backend call per step
         chunk = twin.advance_to(t_end)  # the twin locks its follower, not the backend's work
         self.last_state = twin.state
         self.chunks += 1
@@ -538,7 +555,9 @@ class TwinNode(Node):
             vals += [("sim_time_s", f"{self.twin.sim_time:.9f}"), ("chunks", str(self.chunks)),
                      ("real_time_factor_node", f"{self.rtf:.6g}")]
             if self.wall_clock:
-                vals += [("missed_deadlines", str(self.missed_deadlines)), ("lag_s", f"{self.lag:.6g}")]
+                vals += [("missed_deadlines", str(self.missed_deadlines)), ("lag_s", f"{self.lag:.6g}"),
+                         ("command_delay_ms_p50", f"{self.command_delay_ms(50):.4g}"),
+                         ("command_delay_ms_max", f"{self.command_delay_ms(100):.4g}")]
             for k, v in sorted(self.twin.metrics().items()):
                 vals.append((str(k), f"{v:.6g}" if isinstance(v, float) else str(v)))
         s = self.last_state

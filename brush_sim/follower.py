@@ -22,6 +22,9 @@ from brush_sim.errors import UserError
 from brush_sim.motion import check_positive, cup_tip_reach, vec3
 
 _ZERO = (0.0, 0.0, 0.0)
+SNAP = 1e-9
+"""[m] the follower counts as on its reference within this distance (and within twice the feedback
+velocity of it, ``2 gain SNAP``): :meth:`TargetFollower.advance_to`."""
 
 __all__ = [
     "MotionLimits",
@@ -230,28 +233,32 @@ class TargetFollower:
         """Reference position [m] and velocity [m/s] at time ``t`` from the pose commands."""
         if not self._poses:
             return self._p.copy(), np.zeros(3)
-        p, v = self._ref(float(t), prune=False)
+        p, v, _ = self._ref(float(t), prune=False)
         return np.array(p), np.array(v)
 
-    def _ref(self, t: float, *, prune: bool = True) -> tuple[tuple, tuple]:
-        """(position, velocity) of the pose reference at ``t`` as float tuples. With ``prune``,
-        commands before the segment holding ``t`` are dropped (``t`` only grows while integrating),
-        so each lookup is O(1)."""
+    def _ref(self, t: float, *, prune: bool = True) -> tuple[tuple, tuple, float]:
+        """(position, velocity, end of the linear piece holding ``t``) of the pose reference at
+        ``t`` (float tuples; the end is inf for a held pose). With ``prune``, commands before the
+        piece holding ``t`` are dropped (``t`` only grows while integrating): each lookup is O(1)."""
         poses = self._poses
         if prune:
             while len(poses) > 2 and poses[1][0] <= t:
                 poses.popleft()
         t_first, p_first = poses[0]
         if len(poses) == 1 or t < t_first:
-            return (tuple(p_first) if t < t_first else tuple(poses[-1][1])), _ZERO
+            return (tuple(p_first) if t < t_first else tuple(poses[-1][1])), _ZERO, \
+                (t_first if t < t_first else math.inf)
         t_last, p_last = poses[-1]
         if t >= t_last:
             t_prev, p_prev = poses[-2]
             k = 1.0 / (t_last - t_prev)
             v = ((p_last[0] - p_prev[0]) * k, (p_last[1] - p_prev[1]) * k, (p_last[2] - p_prev[2]) * k)
-            dt = min(t - t_last, self.limits.extrapolation)
+            ext = self.limits.extrapolation
+            dt = min(t - t_last, ext)
             pos = (p_last[0] + v[0] * dt, p_last[1] + v[1] * dt, p_last[2] + v[2] * dt)
-            return pos, (v if t - t_last < self.limits.extrapolation else _ZERO)
+            if t - t_last < ext:
+                return pos, v, t_last + ext
+            return pos, _ZERO, math.inf
         if prune or len(poses) == 2:
             j = 1
         else:
@@ -260,14 +267,17 @@ class TargetFollower:
         k = 1.0 / (t1 - t0)
         v = ((p1[0] - p0[0]) * k, (p1[1] - p0[1]) * k, (p1[2] - p0[2]) * k)
         dt = t - t0
-        return (p0[0] + v[0] * dt, p0[1] + v[1] * dt, p0[2] + v[2] * dt), v
+        return (p0[0] + v[0] * dt, p0[1] + v[1] * dt, p0[2] + v[2] * dt), v, t1
 
     # -- integration
     def advance_to(self, t: float) -> FollowerState:
         """Move the workpiece and the spindle to time ``t`` [s] within the limits.
 
-        The loop runs on Python floats (a 3-vector in numpy costs more than its arithmetic); at
-        rest on a held reference (or idle at rest) it jumps to ``t``."""
+        The loop runs on Python floats (a 3-vector in numpy costs more than its arithmetic). On the
+        reference (within ``SNAP`` in position and velocity, at a speed within the limit) it stays
+        on it to the end of the reference's linear piece in one jump, so tracking commands that
+        respect the limits costs a few steps per command, not one per ``step``; idle at rest or
+        a twist held at its velocity likewise."""
         lim = self.limits
         t = float(t)
         if not math.isfinite(t):
@@ -284,24 +294,40 @@ class TargetFollower:
         lo, hi = (ws.lower, ws.upper) if ws is not None else (None, None)
         twist = self._twist
         sqrt = math.sqrt
+        snap_v2 = (2.0 * gain * SNAP) ** 2  # the feedback's velocity at SNAP of error, doubled
         while tn < t - 1e-15:
             h = min(h0, t - tn)
             if mode == "pose" and self._poses:
-                (rx, ry, rz), (fx, fy, fz) = self._ref(tn)
+                (rx, ry, rz), (fx, fy, fz), t_piece = self._ref(tn)
                 ex, ey, ez = rx - px, ry - py, rz - pz
                 dist = sqrt(ex * ex + ey * ey + ez * ez)
+                if (dist <= SNAP and (vx - fx) ** 2 + (vy - fy) ** 2 + (vz - fz) ** 2 <= snap_v2
+                        and fx * fx + fy * fy + fz * fz <= vmax * vmax):
+                    te = min(t, t_piece)
+                    if te > tn:  # on the reference: follow it exactly to the end of its piece
+                        d = te - tn
+                        px, py, pz, vx, vy, vz, tn = rx + fx * d, ry + fy * d, rz + fz * d, fx, fy, fz, te
+                        continue
                 if dist > 0.0:
                     corr = min(gain * dist, sqrt(2.0 * amax * dist)) / dist
                     dx, dy, dz = fx + ex * corr, fy + ey * corr, fz + ez * corr
                 else:
                     dx, dy, dz = fx, fy, fz
-                if (dist < 1e-12 and fx == fy == fz == 0.0 and vx * vx + vy * vy + vz * vz < 1e-24
-                        and tn >= self._poses[-1][0] and self.limits.extrapolation == 0.0):
-                    px, py, pz, vx, vy, vz, tn = rx, ry, rz, 0.0, 0.0, 0.0, t  # at rest on the held pose
-                    break
             elif mode == "twist" and twist is not None:
-                stamp, (cx, cy, cz) = twist[0], twist[1]
-                dx, dy, dz = (cx, cy, cz) if tn + h - stamp <= lim.twist_timeout else (0.0, 0.0, 0.0)
+                stamp, (cx, cy, cz) = twist[0], (float(c) for c in twist[1])
+                t_out = stamp + lim.twist_timeout
+                dx, dy, dz = (cx, cy, cz) if tn + h <= t_out else (0.0, 0.0, 0.0)
+                if (dx, dy, dz) == (vx, vy, vz) and dx * dx + dy * dy + dz * dz <= vmax * vmax:
+                    te = min(t, t_out - h) if (dx, dy, dz) != (0.0, 0.0, 0.0) else t
+                    if te > tn:  # held at the commanded velocity until the timeout
+                        d = te - tn
+                        px, py, pz, tn = px + vx * d, py + vy * d, pz + vz * d, te
+                        if lo is None or not any(q < a or q > b for q, a, b in zip((px, py, pz), lo, hi)):
+                            continue
+                        px, py, pz = (min(max(q, a), b) for q, a, b in zip((px, py, pz), lo, hi))
+                        vx, vy, vz = (0.0 if q in (a, b) else w for q, a, b, w in
+                                      zip((px, py, pz), lo, hi, (vx, vy, vz)))
+                        continue
             else:
                 dx = dy = dz = 0.0
                 if vx == vy == vz == 0.0:

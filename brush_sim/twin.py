@@ -239,6 +239,8 @@ class Twin:
     def _describe(self) -> str:
         tool, m = self.scene.tool, self.scene.model
         what = "realtime level" if self.fidelity == "realtime" else f"DEM ({self.fidelity})"
+        if self._factory is not None:
+            what = f"backend {getattr(self._factory, '__name__', type(self._factory).__name__)}"
         n = "the clamp pattern's" if self.clamps is not None else str(tool.filament_count)
         if self.fidelity == "realtime" or self._factory is not None:
             return f"{what}: {n} filaments"

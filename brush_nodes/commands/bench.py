@@ -28,7 +28,7 @@ STREAMS = ("wrench", "contact_map", "llts_profile")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("bench", help="benchmarks of the ROS side (bench record)")
+    p = subparsers.add_parser("bench", help="benchmarks of the ROS side (bench record, bench live)")
     sub = p.add_subparsers(dest="bench_name", metavar="NAME")
     r = sub.add_parser("record", help="recorder under load: offered/written/dropped, CPU, MB/s")
     r.add_argument("--duration", type=float, default=60.0, help="publishing time [s] (60)")
@@ -43,7 +43,64 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--no-results", action="store_true",
                    help="do not append to docs/benchmarks.md")
     r.set_defaults(func=run_record)
+    _register_live(sub)
     p.set_defaults(func=lambda _a: (p.print_help(), 2)[1])
+
+
+def _register_live(sub: argparse._SubParsersAction) -> None:
+    from brush_nodes.bench_live import LiveConfig
+
+    d = LiveConfig()
+    r = sub.add_parser("live", help="an outside controller (1 kHz poses, wall clock) against the twin: "
+                                    "RTF, missed deadlines, latency, CPU, error vs a DEM replay")
+    r.add_argument("--scene", default=d.scene, help=f"scene file or packaged name ({d.scene})")
+    r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene key (repeatable)")
+    r.add_argument("--fidelity", default=d.fidelity, help=f"the twin's level ({d.fidelity})")
+    r.add_argument("--device", default=d.device, help=f"the twin's device ({d.device})")
+    r.add_argument("--duration", type=float, default=d.duration, help=f"controller run [s] ({d.duration:g})")
+    r.add_argument("--rate", type=float, default=d.rate, help=f"pose commands [Hz] ({d.rate:g})")
+    r.add_argument("--chunk", type=float, default=d.chunk, help=f"the twin's chunk [s] ({d.chunk:g})")
+    r.add_argument("--wrench-rate", type=float, default=d.wrench_rate,
+                   help=f"wrench sample rate [Hz] (outputs.wrench_sample_rate; {d.wrench_rate:g})")
+    r.add_argument("--feed-rate", type=float, default=d.feed_rate, help=f"plunge speed [m/s] ({d.feed_rate:g})")
+    r.add_argument("--dwell", type=float, default=d.dwell, help=f"dwell per cycle [s] ({d.dwell:g})")
+    r.add_argument("--no-replay", action="store_true", help="skip the DEM replay")
+    r.add_argument("--replay-fidelity", default=d.replay_fidelity,
+                   help=f"DEM level of the replay ({d.replay_fidelity})")
+    r.add_argument("--replay-device", default=d.replay_device, help=f"({d.replay_device})")
+    r.add_argument("--replay-set", dest="replay_overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="scene override for the replay only (repeatable)")
+    r.add_argument("--replay-duration", type=float, default=d.replay_duration,
+                   help=f"commands replayed in the DEM from the first dwell [s] ({d.replay_duration:g})")
+    r.add_argument("--results", type=Path, default=Path("docs/benchmarks.md"),
+                   help="markdown file the table is appended to (docs/benchmarks.md)")
+    r.add_argument("--no-results", action="store_true", help="print only")
+    r.set_defaults(func=run_live_command)
+
+
+def run_live_command(args: argparse.Namespace) -> int:
+    from brush_nodes.bench_live import LiveConfig, run_live
+
+    parts = ["brush-cell bench live"]
+    for flag, value, default in (("--scene", args.scene, "seed1_round_brush"), ("--fidelity", args.fidelity, "realtime"),
+                                 ("--device", args.device, "cpu"), ("--duration", args.duration, 60.0),
+                                 ("--replay-duration", args.replay_duration, 0.01),
+                                 ("--replay-fidelity", args.replay_fidelity, "coarse")):
+        if value != default:
+            parts.append(f"{flag} {value:g}" if isinstance(value, float) else f"{flag} {value}")
+    parts += [f"--set {o}" for o in args.overrides] + [f"--replay-set {o}" for o in args.replay_overrides]
+    if args.no_replay:
+        parts.append("--no-replay")
+    cfg = LiveConfig(scene=args.scene, overrides=tuple(args.overrides), fidelity=args.fidelity,
+                     device=args.device, duration=args.duration, rate=args.rate, chunk=args.chunk,
+                     wrench_rate=args.wrench_rate, feed_rate=args.feed_rate, dwell=args.dwell,
+                     replay=not args.no_replay, replay_fidelity=args.replay_fidelity,
+                     replay_device=args.replay_device, replay_overrides=tuple(args.replay_overrides),
+                     replay_duration=args.replay_duration,
+                     results=None if args.no_results else args.results, command=" ".join(parts))
+    run_live(cfg)
+    return 0
 
 
 # ---- publisher process ---------------------------------------------------------------------
