@@ -1,17 +1,42 @@
-"""Shared helpers for benchmark output: machine description and results file."""
+"""Benchmark output: machine description, markdown tables and the results file.
+
+``docs/benchmarks.md`` holds the current figures per area (``## Area``), one ``### Title (date)``
+section per benchmark. :func:`append_section` puts a new run into its area and moves the section it
+supersedes (same area, same title) to ``benchmarks_history.md`` beside the results file, so the
+page stays current and no old run is lost.
+"""
 
 from __future__ import annotations
 
 import datetime as _dt
 import os
 import platform
+import re
 from pathlib import Path
 
 from brush_sim.outputs import output_file
 
-__all__ = ["machine_description", "markdown_table", "append_section", "DEFAULT_RESULTS"]
+__all__ = ["machine_description", "markdown_table", "append_section", "area_for", "provenance_line",
+           "DEFAULT_RESULTS", "AREAS"]
 
 DEFAULT_RESULTS = Path("docs/benchmarks.md")
+
+#: Areas of the results page, in page order, with the title prefixes that belong to each.
+AREAS: dict[str, tuple[str, ...]] = {
+    "Filament mechanics": ("Filament mechanics",),
+    "Fidelity": ("Fidelity",),
+    "Contacts and process (DEM)": ("Seed-1", "Sweep", "Influence", "Process"),
+    "GPU": ("GPU",),
+    "Filament patterns": ("Filament pattern",),
+    "Vision": ("Vision",),
+    "ROS: recording and replay": ("brush-cell bench", "ROS", "Recorder", "Replay"),
+}
+_OTHER = "Other"
+_HEADER = ("# Benchmarks\n\nCurrent figures per area. Every section names its date, machine and command; "
+           "compare only figures of one section. Superseded runs are kept in "
+           "[benchmarks_history.md](benchmarks_history.md). Bench commands (`brush-sim bench ...`, "
+           "`brush-cell bench record`, `brush-sim sweep --results`) write here.\n")
+_STAMP = re.compile(r"\s*\((\d{4}-\d{2}-\d{2}[^)]*)\)\s*$")
 
 
 def machine_description(device: str = "cpu") -> str:
@@ -37,6 +62,15 @@ def machine_description(device: str = "cpu") -> str:
     return text
 
 
+def provenance_line(device: str = "cpu") -> str:
+    """The provenance of a bench run in one line (version, commit, numpy, warp, device)."""
+    from brush_sim.provenance import provenance
+
+    p = provenance(device=device)
+    return (f"brush-cell {p['version']}, commit {p['git_commit'] or 'none'}, numpy {p['numpy']}, "
+            f"warp {p['warp']}, python {p['python']}, device {device}")
+
+
 def markdown_table(header: list[str], rows: list[list[object]]) -> str:
     """A GitHub markdown table; floats are written with 4 significant digits."""
 
@@ -50,17 +84,77 @@ def markdown_table(header: list[str], rows: list[list[object]]) -> str:
     return "\n".join(lines)
 
 
+def area_for(title: str) -> str:
+    """The area of :data:`AREAS` a section title belongs to (``Other`` when none matches)."""
+    for area, prefixes in AREAS.items():
+        if any(title.startswith(p) for p in prefixes):
+            return area
+    return _OTHER
+
+
+def _bare_title(heading: str) -> str:
+    return _STAMP.sub("", heading).strip()
+
+
+def _parse(text: str) -> tuple[str, list[tuple[str, list[str]]]]:
+    """(preamble, [(area, [section text, ...]), ...]) of a results page."""
+    parts = re.split(r"(?m)^## ", text)
+    preamble, areas = parts[0], []
+    for part in parts[1:]:
+        head, _, rest = part.partition("\n")
+        secs = re.split(r"(?m)^### ", rest)
+        areas.append((head.strip(), ["### " + s.rstrip() + "\n" for s in secs[1:]]))
+    return preamble, areas
+
+
+def _render(preamble: str, areas: list[tuple[str, list[str]]]) -> str:
+    out = preamble.rstrip() + "\n"
+    for area, secs in areas:
+        out += f"\n## {area}\n" + "".join("\n" + s for s in secs)
+    return out
+
+
 def append_section(title: str, body: str, *, command: str, device: str = "cpu",
-                   path: Path | str | None = None) -> Path:
-    """Append a dated section (title, machine, command, body) to the results file."""
+                   path: Path | str | None = None, area: str | None = None) -> Path:
+    """Put a dated section (title, machine, command, provenance, body) into its area of the results
+    file; the section it supersedes (same area and title) moves to ``benchmarks_history.md``."""
     path = Path(path) if path else DEFAULT_RESULTS
     output_file(path, what="results file")
+    area = area or area_for(title)
     stamp = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
-    text = (f"\n## {title} ({stamp})\n\nMachine: {machine_description(device)}  \n"
-            f"Command: `{command}`\n\n{body}\n")
-    if not path.exists():
-        path.write_text("# Benchmarks\n\nEvery figure names its machine and command. "
-                        "Compare only figures of one section.\n")
-    with path.open("a") as fh:
-        fh.write(text)
+    section = (f"### {title} ({stamp})\n\nMachine: {machine_description(device)}  \n"
+               f"Command: `{command}`  \nProvenance: {provenance_line(device)}\n\n{body.rstrip()}\n")
+    preamble, areas = _parse(path.read_text() if path.exists() else _HEADER)
+    if not preamble.strip():
+        preamble = _HEADER
+    names = [a for a, _ in areas]
+    if area not in names:
+        order = list(AREAS) + [_OTHER]
+        rank = order.index(area) if area in order else len(order)
+        at = next((i for i, a in enumerate(names) if (order.index(a) if a in order else len(order)) > rank),
+                  len(areas))
+        areas.insert(at, (area, []))
+        names.insert(at, area)
+    secs = areas[names.index(area)][1]
+    old = [s for s in secs if _bare_title(s.splitlines()[0][4:]) == title]
+    kept = [s for s in secs if s not in old]
+    areas[names.index(area)] = (area, kept + [section])
+    if old:
+        _to_history(path.with_name("benchmarks_history.md"), area, old)
+    path.write_text(_render(preamble, areas))
     return path
+
+
+def _to_history(history: Path, area: str, sections: list[str]) -> None:
+    """Append superseded sections (under their area) to the history file."""
+    if not history.exists():
+        history.write_text("# Benchmark history\n\nSuperseded runs from [benchmarks.md](benchmarks.md), "
+                           "oldest first within each area. Figures here may predate fixes; the current "
+                           "ones are on benchmarks.md.\n")
+    preamble, areas = _parse(history.read_text())
+    names = [a for a, _ in areas]
+    if area not in names:
+        areas.append((area, []))
+        names.append(area)
+    areas[names.index(area)][1].extend(sections)
+    history.write_text(_render(preamble, areas))

@@ -1,0 +1,22 @@
+"""brush_sim.bench._results: sections go to their area; a superseded run moves to the history file."""
+
+from brush_sim.bench._results import append_section, area_for
+
+
+def test_new_run_replaces_its_section_and_old_run_goes_to_history(tmp_path):
+    page = tmp_path / "benchmarks.md"
+    append_section("Filament mechanics (cpu)", "first run", command="brush-sim bench mechanics", path=page)
+    append_section("Vision: clamp detection", "vision run", command="brush-sim bench vision", path=page)
+    append_section("Filament mechanics (cpu)", "second run", command="brush-sim bench mechanics", path=page)
+    text = page.read_text()
+    assert "second run" in text and "first run" not in text and "vision run" in text
+    assert text.index("## Filament mechanics") < text.index("## Vision")
+    assert text.count("### Filament mechanics (cpu)") == 1
+    assert "Provenance: brush-cell" in text and "numpy" in text
+    history = (tmp_path / "benchmarks_history.md").read_text()
+    assert "first run" in history and "second run" not in history and "## Filament mechanics" in history
+
+
+def test_unknown_titles_land_in_other():
+    assert area_for("Something else entirely") == "Other"
+    assert area_for("Seed-1 grid v_b x a_e") == "Contacts and process (DEM)"
