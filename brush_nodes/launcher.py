@@ -30,7 +30,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,6 +38,7 @@ from typing import Any
 import yaml
 
 from brush_msgs_py.contract import NAMESPACE
+from brush_nodes.spin import spin_until_signal
 from brush_sim.errors import UserError
 
 __all__ = ["NODE_KINDS", "NodeEntry", "LaunchConfig", "load_launch_config", "node_class",
@@ -163,76 +164,7 @@ def load_launch_config(source: str | Path | dict, *, mode: str | None = None,
 
 
 # ----------------------------------------------------------------------------- spinning
-class _StopOnSignal:
-    """Sets ``event`` on SIGINT/SIGTERM while active (main thread only), restores handlers after."""
-
-    def __init__(self, event: threading.Event):
-        self.event = event
-        self._old: dict[int, Any] = {}
-
-    def __enter__(self) -> "_StopOnSignal":
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._old[sig] = signal.signal(sig, lambda *_: self.event.set())
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        for sig, handler in self._old.items():
-            signal.signal(sig, handler)
-
-
-def spin_until_signal(nodes: Iterable[Any], *, threads: int = 2, context: Any = None,
-                      duration: float = 0.0, until: Callable[[], bool] | None = None,
-                      stop: threading.Event | None = None) -> str:
-    """Spin ``nodes`` on a MultiThreadedExecutor until a signal, ``duration`` [s wall], ``until()``
-    or ``stop``; returns why it stopped ('signal', 'duration', 'until', 'shutdown').
-
-    The executor spins in a helper thread (``executor.spin()``); this thread watches the stop
-    conditions (signals are delivered here) and shuts the executor down, which waits for the
-    running callbacks.
-    """
-    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-
-    stop = stop or threading.Event()
-    executor = MultiThreadedExecutor(num_threads=max(int(threads), 1), context=context)
-    for n in nodes:
-        executor.add_node(n)
-    failure: list[BaseException] = []
-
-    def spin() -> None:
-        try:
-            executor.spin()
-        except ExternalShutdownException:
-            pass
-        except BaseException as exc:  # a callback raised: stop everything, re-raise below
-            failure.append(exc)
-        finally:
-            stop.set()
-
-    spinner = threading.Thread(target=spin, name="brush-executor", daemon=True)
-    t_end = time.monotonic() + duration if duration > 0 else None
-    why = "shutdown"
-    with _StopOnSignal(stop):
-        spinner.start()
-        try:
-            while True:
-                if stop.wait(0.05):
-                    why = "signal" if executor.context.ok() and not failure else "shutdown"
-                    break
-                if t_end is not None and time.monotonic() >= t_end:
-                    why = "duration"
-                    break
-                if until is not None and until():
-                    why = "until"
-                    break
-        except KeyboardInterrupt:
-            why = "signal"
-        finally:
-            executor.shutdown(timeout_sec=5.0)
-            spinner.join(timeout=5.0)
-    if failure:
-        raise failure[0]
-    return why
+# spin_until_signal lives in brush_nodes.spin (node_common uses it too); re-exported here.
 
 
 def _overrides(entry: NodeEntry, cfg: LaunchConfig) -> list:

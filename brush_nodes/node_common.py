@@ -154,7 +154,7 @@ def run_node(factory: Callable[..., Any], args: list[str] | None = None, *,
     ``factory(cli_args=...)`` builds the node; ``--ros-args`` in ``args`` (default
     sys.argv) reach rclpy. Returns the exit code (2 for a refused parameter).
     """
-    from brush_nodes.launcher import spin_until_signal
+    from brush_nodes.spin import spin_until_signal
     from brush_sim.errors import UserError
 
     import rclpy
