@@ -21,8 +21,8 @@ from typing import Any
 
 from brush_msgs_py.contract import import_message_type, qos_profile, topic_name
 from brush_msgs_py.qos_yaml import adapt_offer_to_recorded
-from brush_nodes.bag.reader import BagReader, Problem
-from brush_nodes.bag.selection import check_regexes
+from brush_msgs_py.bag.reader import BagReader, Problem
+from brush_msgs_py.bag.selection import check_regexes
 from brush_sim.errors import UserError
 
 __all__ = ["PlayerConfig", "PlayStats", "Player"]

@@ -1,4 +1,4 @@
-"""MCAP recorder node: raw subscriptions -> :class:`brush_nodes.bag.writer.BagWriter`.
+"""MCAP recorder node: raw subscriptions -> :class:`brush_msgs_py.bag.writer.BagWriter`.
 
 Topics are chosen by exact names, a regular expression or all, minus exclusions,
 and picked up whenever a publisher appears (discovery every ``discovery_period``).
@@ -27,8 +27,8 @@ from typing import Any
 
 from brush_msgs_py.contract import import_message_type
 from brush_msgs_py.qos_yaml import adapt_request_to_offers, profile_dict
-from brush_nodes.bag.selection import check_regexes
-from brush_nodes.bag.writer import BagWriteError, BagWriter, WriterOptions
+from brush_msgs_py.bag.selection import check_regexes
+from brush_msgs_py.bag.writer import BagWriteError, BagWriter, WriterOptions
 from brush_sim.errors import UserError
 
 __all__ = ["RecorderConfig", "TopicStats", "Recorder", "RecorderNode", "SPECS", "main"]

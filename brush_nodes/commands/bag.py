@@ -45,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_sample(args: argparse.Namespace) -> int:
-    from brush_nodes.bag.samples import make_llts_sample
+    from brush_nodes.bag_samples import make_llts_sample
 
     info = make_llts_sample(args.output, seed=args.seed, overwrite=args.overwrite)
     print(f"wrote {info['bag']}/ ({info['profiles']} profiles x {info['points']} points at "
@@ -55,8 +55,8 @@ def run_sample(args: argparse.Namespace) -> int:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from brush_nodes.bag.inspect import format_info
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.inspect import format_info
+    from brush_msgs_py.bag.reader import BagReader
 
     summary = BagReader(args.bag).summary()
     print(format_info(summary))
@@ -64,7 +64,7 @@ def run_info(args: argparse.Namespace) -> int:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    from brush_nodes.bag.inspect import check_bag
+    from brush_msgs_py.bag.inspect import check_bag
 
     res = check_bag(args.bag)
     total = sum(res.read.values())
@@ -81,7 +81,7 @@ def run_check(args: argparse.Namespace) -> int:
 
 
 def run_recover(args: argparse.Namespace) -> int:
-    from brush_nodes.bag.inspect import recover_bag
+    from brush_msgs_py.bag.inspect import recover_bag
 
     src = Path(args.bag)
     out = args.output or src.with_name(f"{src.stem if src.is_file() else src.name}_recovered")
@@ -95,7 +95,7 @@ def run_recover(args: argparse.Namespace) -> int:
 def run_copy(args: argparse.Namespace) -> int:
     import re
 
-    from brush_nodes.bag.inspect import recover_bag
+    from brush_msgs_py.bag.inspect import recover_bag
     from brush_nodes.commands._common import resolve_topic
 
     drop = {resolve_topic(t, args.namespace) for t in args.exclude}

@@ -53,7 +53,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import rclpy
 
-    from brush_nodes.bag.writer import WriterOptions
+    from brush_msgs_py.bag.writer import WriterOptions
     from brush_nodes.commands._common import init_rclpy, parse_size, resolve_topic
     from brush_nodes.recorder import Recorder, RecorderConfig
 

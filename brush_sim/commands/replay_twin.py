@@ -79,23 +79,13 @@ class Recording:
     notes: list[str] = field(default_factory=list)
 
 
-def _files(path: Path) -> list[Path]:
-    from brush_sim.errors import UserError
-
-    if path.is_file():
-        return [path]
-    files = sorted(path.glob("*.mcap"), key=lambda f: (len(f.name), f.name))
-    if not files:
-        raise UserError(f"{path} is not a .mcap file or a bag directory with one")
-    return files
-
-
 def read_recording(path: str | Path, *, namespace: str = NAMESPACE,
                    time_source: str = "header") -> Recording:
     """Decode the command and wrench topics of a bag (mcap_ros2, the bag's own schemas)."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
+    from brush_msgs_py.bag.reader import bag_files
     from brush_msgs_py.contract import topic_name
     from brush_sim.errors import UserError
 
@@ -105,7 +95,7 @@ def read_recording(path: str | Path, *, namespace: str = NAMESPACE,
     rows: dict[str, list] = {v: [] for v in keys.values()}
     stamped: list[tuple[int, int]] = []  # (log time, header stamp) [ns]
     path = Path(path)
-    for f in _files(path):
+    for f in bag_files(path):
         with open(f, "rb") as fh:
             try:
                 reader = make_reader(fh, decoder_factories=[DecoderFactory()])

@@ -43,7 +43,7 @@ def write_sample_bag(path: Path, **options):
     from rclpy.serialization import serialize_message
 
     from brush_msgs_py.contract import qos_profile_for_class
-    from brush_nodes.bag.writer import BagWriter, WriterOptions
+    from brush_msgs_py.bag.writer import BagWriter, WriterOptions
 
     msgs = sample_messages()
     with BagWriter(path, WriterOptions(**options)) as w:

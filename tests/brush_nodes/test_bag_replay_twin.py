@@ -24,7 +24,7 @@ def _bag(path, r_outer):
     from brush_msgs_py.contract import qos_profile, topic_name
     from brush_msgs_py.geometry import wrench_to_msg
     from brush_msgs_py.stamps import to_stamp
-    from brush_nodes.bag.writer import BagWriter
+    from brush_msgs_py.bag.writer import BagWriter
 
     with BagWriter(path) as w:
         hp = w.add_topic(topic_name("workpiece_pose"), "geometry_msgs/msg/PoseStamped",
@@ -83,7 +83,7 @@ def test_replay_twin_bag_without_commands(tmp_path, capsys):
 
     from brush_msgs_py.contract import topic_name
     from brush_msgs_py.geometry import wrench_to_msg
-    from brush_nodes.bag.writer import BagWriter
+    from brush_msgs_py.bag.writer import BagWriter
     from brush_sim.cli import main
 
     with BagWriter(tmp_path / "b") as w:

@@ -111,7 +111,7 @@ def test_split_by_size(tmp_path):
     from rclpy.serialization import serialize_message
 
     from brush_msgs_py.geometry import wrench_to_msg
-    from brush_nodes.bag.writer import BagWriter, WriterOptions
+    from brush_msgs_py.bag.writer import BagWriter, WriterOptions
 
     bag = tmp_path / "split"
     data = serialize_message(wrench_to_msg([1.0, 2.0, 3.0], frame_id="x" * 100))  # ~180 B
@@ -153,8 +153,8 @@ def test_disk_full_gives_clear_error_and_readable_file(tmp_path):
     from rclpy.serialization import serialize_message
 
     from brush_msgs_py.geometry import wrench_to_msg
-    from brush_nodes.bag.reader import BagReader
-    from brush_nodes.bag.writer import BagWriteError, BagWriter, WriterOptions
+    from brush_msgs_py.bag.reader import BagReader
+    from brush_msgs_py.bag.writer import BagWriteError, BagWriter, WriterOptions
 
     bag = tmp_path / "full"
     w = BagWriter(bag, WriterOptions(chunk_size=4096, compression="none"),
@@ -193,8 +193,8 @@ def _chunk_ends(file: Path):
 
 
 def test_truncated_file_recovers_complete_chunks(tmp_path):
-    from brush_nodes.bag.inspect import check_bag, recover_bag
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.inspect import check_bag, recover_bag
+    from brush_msgs_py.bag.reader import BagReader
 
     bag = tmp_path / "trunc"
     msgs = write_sample_bag(bag, chunk_size=4096)
@@ -218,7 +218,7 @@ def test_truncated_file_recovers_complete_chunks(tmp_path):
 
 
 def test_corrupt_chunk_is_reported_and_skipped(tmp_path):
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.reader import BagReader
 
     bag = tmp_path / "corrupt"
     msgs = write_sample_bag(bag, chunk_size=4096, compression="none")
@@ -245,7 +245,7 @@ def test_every_contract_type_reads_back_with_its_schema(tmp_path):
     from rosbags.highlevel import AnyReader
 
     from brush_msgs_py.contract import TOPICS, message_class, qos_profile, topic_name
-    from brush_nodes.bag.writer import BagWriter
+    from brush_msgs_py.bag.writer import BagWriter
 
     bag = tmp_path / "all"
     with BagWriter(bag) as w:
@@ -255,7 +255,7 @@ def test_every_contract_type_reads_back_with_its_schema(tmp_path):
     with AnyReader([bag]) as r:
         got = {c.topic: c.msgtype for c in r.connections}
     assert got == {topic_name(k): t.type_name for k, t in TOPICS.items()}
-    from brush_nodes.bag.inspect import check_bag
+    from brush_msgs_py.bag.inspect import check_bag
 
     res = check_bag(bag)
     assert res.ok, res.problems
@@ -267,7 +267,7 @@ def test_every_contract_type_reads_back_with_its_schema(tmp_path):
 def test_zstd_level(tmp_path):
     import mcap.writer as mw
 
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.reader import BagReader
 
     sizes = {}
     for level in (1, 19):
@@ -278,7 +278,7 @@ def test_zstd_level(tmp_path):
         assert got == [m[3] for m in msgs]
     assert sizes[19] < sizes[1]
     assert getattr(mw.zstandard.local, "level", 3) == 3  # other mcap users keep level 3
-    from brush_nodes.bag.writer import WriterOptions
+    from brush_msgs_py.bag.writer import WriterOptions
     from brush_sim.errors import UserError
 
     with pytest.raises(UserError, match="zstd_level"):

@@ -22,7 +22,7 @@ def _bag(path, *, extra=False, n_repeat=1):
 
     from brush_msgs_py.contract import qos_profile_for_class
     from brush_msgs_py.geometry import wrench_to_msg
-    from brush_nodes.bag.writer import BagWriter, WriterOptions
+    from brush_msgs_py.bag.writer import BagWriter, WriterOptions
 
     times = T0 + np.cumsum(np.tile(GAPS_MS, n_repeat)) * 1_000_000
     with BagWriter(path, WriterOptions(chunk_size=2048)) as w:
@@ -217,7 +217,7 @@ def test_pause_and_resume_services(rclpy_context, tmp_path):
 
 
 def test_unknown_type_skipped_and_damaged_bag_plays_readable_part(rclpy_context, tmp_path):
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.reader import BagReader
     from brush_nodes.player import Player, PlayerConfig
 
     _bag(tmp_path / "u", extra=True, n_repeat=4)

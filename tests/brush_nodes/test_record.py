@@ -124,8 +124,8 @@ def test_disk_full_stops_recording_with_counts(rclpy_context, tmp_path, monkeypa
     import brush_nodes.recorder as recorder_mod
     from brush_msgs_py.contract import qos_profile_for_class
     from brush_msgs_py.geometry import wrench_to_msg
-    from brush_nodes.bag.reader import BagReader
-    from brush_nodes.bag.writer import BagWriter
+    from brush_msgs_py.bag.reader import BagReader
+    from brush_msgs_py.bag.writer import BagWriter
     from geometry_msgs.msg import WrenchStamped
 
     class Filling(io.FileIO):
@@ -139,7 +139,7 @@ def test_disk_full_stops_recording_with_counts(rclpy_context, tmp_path, monkeypa
     topic = f"/full{os.getpid()}/w"
     node = rclpy.create_node("test_full_pub", context=rclpy_context)
     pub = node.create_publisher(WrenchStamped, topic, qos_profile_for_class("reliable"))
-    from brush_nodes.bag.writer import WriterOptions
+    from brush_msgs_py.bag.writer import WriterOptions
     from brush_nodes.recorder import Recorder, RecorderConfig
 
     rec = Recorder(RecorderConfig(output=tmp_path / "full", topics=(topic,),

@@ -16,7 +16,7 @@ def test_recorder_node_in_launcher(rclpy_context, tmp_path):
 
     from brush_msgs_py.contract import message_class, qos_profile, topic_name
     from brush_msgs_py.geometry import wrench_to_msg
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.reader import BagReader
     from brush_nodes.launcher import build_nodes, close_nodes, load_launch_config, spin_until_signal
 
     ns = f"/rn{os.getpid()}"

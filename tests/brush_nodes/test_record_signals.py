@@ -58,7 +58,7 @@ def _record_and_signal(ctx, tmp_path, sig):
 def _forces(path):
     from rclpy.serialization import deserialize_message
 
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.reader import BagReader
     from geometry_msgs.msg import WrenchStamped
 
     out = []
@@ -69,8 +69,8 @@ def _forces(path):
 
 
 def test_sigterm_finishes_the_file(rclpy_context, tmp_path):
-    from brush_nodes.bag.inspect import check_bag
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.inspect import check_bag
+    from brush_msgs_py.bag.reader import BagReader
 
     proc, _kill_ns, published, _topic = _record_and_signal(rclpy_context, tmp_path,
                                                            signal.SIGTERM)
@@ -92,8 +92,8 @@ def test_sigterm_finishes_the_file(rclpy_context, tmp_path):
 
 
 def test_sigkill_leaves_recoverable_file(rclpy_context, tmp_path):
-    from brush_nodes.bag.inspect import recover_bag
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.inspect import recover_bag
+    from brush_msgs_py.bag.reader import BagReader
     from rosbags.highlevel import AnyReader
 
     proc, kill_ns, published, _topic = _record_and_signal(rclpy_context, tmp_path,

@@ -27,7 +27,7 @@ from typing import Any, Callable, Literal
 
 from brush_msgs_py.qos_yaml import dump_offered_qos_profiles, profile_dict
 from brush_msgs_py.schema import SchemaNotFoundError, message_definition, type_hash as installed_hash
-from brush_nodes.bag.metadata import (FileRecord, TopicRecord, bag_metadata,
+from brush_msgs_py.bag.metadata import (FileRecord, TopicRecord, bag_metadata,
                                       dump_metadata_yaml, dump_serialized_metadata)
 from brush_sim.errors import UserError
 

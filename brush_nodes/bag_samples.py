@@ -33,7 +33,7 @@ def make_llts_sample(out: Path, *, seed: int = 0, preset: str = "easy",
 
     from brush_msgs_py.contract import NAMESPACE, qos_profile, topic_name
     from brush_msgs_py.pointcloud import arrays_to_pointcloud
-    from brush_nodes.bag.writer import BagWriter, WriterOptions
+    from brush_msgs_py.bag.writer import BagWriter, WriterOptions
     from brush_nodes.llts_emulator import LLTS_FRAME, synthetic_scan
     from brush_sim.vision.io import save_clamps
 
@@ -44,7 +44,7 @@ def make_llts_sample(out: Path, *, seed: int = 0, preset: str = "easy",
     line_rate = rotation_speed * scan.body_radius / dy
     x = (np.arange(cols) * px).astype(np.float32)
     y = np.zeros(cols, np.float32)
-    custom = {"content": "synthetic LLTS scan (brush_nodes.bag.samples.make_llts_sample)",
+    custom = {"content": "synthetic LLTS scan (brush_nodes.bag_samples.make_llts_sample)",
               "preset": preset, "seed": str(seed), "pitch_dy_m": repr(dy), "pitch_dx_m": repr(px),
               "body_radius_m": repr(scan.body_radius), "line_rate_hz": repr(line_rate)}
     name = topic_name("llts_profile", NAMESPACE)

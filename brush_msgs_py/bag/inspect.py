@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from brush_nodes.bag.reader import BagReader, BagSummary, Problem
-from brush_nodes.bag.writer import BagWriter, WriterOptions
+from brush_msgs_py.bag.reader import BagReader, BagSummary, Problem
+from brush_msgs_py.bag.writer import BagWriter, WriterOptions
 from brush_sim.errors import UserError
 
 __all__ = ["format_info", "CheckResult", "check_bag", "recover_bag"]
