@@ -375,8 +375,6 @@ def _specs() -> tuple:
                   description="leave out names matching this"),
         ParamSpec(name="compression", default="zstd", choices=("zstd", "lz4", "none"),
                   read_only=True, description="chunk compression"),
-        ParamSpec(name="zstd_level", default=1, low=1, high=19, read_only=True,
-                  description="zstd level (1 fastest)"),
         ParamSpec(name="chunk_size", default=1048576, low=1024, high=2**31, unit="B",
                   read_only=True, description="chunk size"),
         ParamSpec(name="max_chunk_interval", default=0.5, low=0.01, high=60.0, unit="s",
@@ -419,7 +417,7 @@ class RecorderNode(_node_base()):  # type: ignore[misc]
             output=Path(output), topics=names(p.topics), regex=p.regex or None,
             all_topics=p.all, exclude=names(p.exclude), exclude_regex=p.exclude_regex or None,
             use_sim_time=bool(self.get_parameter("use_sim_time").value), overwrite=p.overwrite,
-            writer=WriterOptions(compression=p.compression, zstd_level=p.zstd_level,
+            writer=WriterOptions(compression=p.compression,
                                  chunk_size=p.chunk_size, max_chunk_interval=p.max_chunk_interval,
                                  split_size=p.split_size or None,
                                  split_duration=p.split_duration or None))

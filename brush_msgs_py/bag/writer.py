@@ -12,6 +12,13 @@ Crash safety: a chunk is closed when it holds ``chunk_size`` bytes or is
 so a killed writer loses at most the open chunk. An OSError while writing (disk
 full) truncates the file back to the end of the last complete chunk, so it stays
 readable, and raises :class:`BagWriteError`.
+
+Why this is not rosbags' ``rosbag2.Writer`` or a bare ``mcap.writer.Writer``: the records
+themselves are written by mcap's Writer, but neither library closes chunks by age, flushes per
+chunk, cuts a failed file back to its last complete chunk, or counts the messages lost that way
+(:attr:`TopicHandle.lost`, which the recorder reports as drops). Schemas are the installed
+``.msg`` text (:mod:`brush_msgs_py.schema`, byte-identical to what rosbag2 writes, comments
+included), with the rosbags typestore's ``generate_msgdef`` for types that are not installed.
 """
 
 from __future__ import annotations
@@ -19,7 +26,6 @@ from __future__ import annotations
 import io
 import os
 import re
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,33 +44,18 @@ _NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 _RECORD_OVERHEAD = 31  # bytes of an MCAP Message record besides its data
 
 
-class _ZstdLevel:
-    """Stands in for the ``zstandard`` module inside ``mcap.writer`` so that each bag writer
-    chooses its zstd level: mcap 1.6 compresses chunks with ``zstandard.compress(data)`` (level
-    3) and has no option for it. The level is thread-local, set only around this module's
-    flushes; any other use of mcap in the process keeps level 3."""
+def _typestore_definition(type_name: str) -> tuple[str, str] | None:
+    """``ros2msg`` text of ``type_name`` from the rosbags Jazzy typestore (``generate_msgdef``), for
+    types whose ``.msg`` is not installed; None if rosbags does not know it either. Comments are
+    not kept (rosbags strips them), so installed definitions are preferred: they give the text
+    rosbag2 itself writes, byte for byte."""
+    try:
+        from rosbags.typesys import Stores, get_typestore
 
-    def __init__(self, module: Any) -> None:
-        self._module = module
-        self.local = threading.local()
-
-    def compress(self, data: bytes, level: int | None = None) -> bytes:
-        lvl = level if level is not None else getattr(self.local, "level", 3)
-        return self._module.ZstdCompressor(level=lvl).compress(data)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._module, name)
-
-
-def _zstd_proxy() -> _ZstdLevel | None:
-    import mcap.writer as mw
-
-    z = getattr(mw, "zstandard", None)
-    if z is None:
+        text, _md5 = get_typestore(Stores.ROS2_JAZZY).generate_msgdef(type_name, ros_version=2)
+    except Exception:  # noqa: BLE001 - unknown type (or no rosbags): the caller warns
         return None
-    if not isinstance(z, _ZstdLevel):
-        z = mw.zstandard = _ZstdLevel(z)
-    return z
+    return "ros2msg", text
 
 
 class BagWriteError(RuntimeError):
@@ -75,10 +66,8 @@ class BagWriteError(RuntimeError):
 class WriterOptions:
     """How files are written.
 
-    compression: chunk compression, ``zstd`` (default), ``lz4`` or ``none``.
-    zstd_level: 1 (fastest, default; rosbag2's ``zstd_fast``) to 19. Noisy float
-        data (LLTS profiles) compresses at ~80 MB/s per core at level 1 and half
-        that at level 3 on the benchmark machine.
+    compression: chunk compression, ``zstd`` (default; the mcap library's level 3), ``lz4``
+        (3.1x faster, 2.8x larger on LLTS-like float data: see docs/ros.md) or ``none``.
     chunk_size: uncompressed bytes after which a chunk is closed [B].
     max_chunk_interval: age after which an open chunk is closed [s] (bounds what a
         hard kill loses).
@@ -87,7 +76,6 @@ class WriterOptions:
     """
 
     compression: Literal["zstd", "lz4", "none"] = "zstd"
-    zstd_level: int = 1
     chunk_size: int = 1024 * 1024
     max_chunk_interval: float = 0.5
     split_size: int | None = None
@@ -96,8 +84,6 @@ class WriterOptions:
     def __post_init__(self) -> None:
         if self.compression not in ("zstd", "lz4", "none"):
             raise UserError(f"compression {self.compression!r}: expected zstd, lz4 or none")
-        if not 1 <= self.zstd_level <= 19:
-            raise UserError(f"zstd_level {self.zstd_level}: expected 1..19")
         if self.chunk_size < 1024:
             raise UserError(f"chunk_size {self.chunk_size} B: expected >= 1024 B")
         if not self.max_chunk_interval > 0:
@@ -149,7 +135,6 @@ class BagWriter:
         except OSError as exc:
             raise UserError(f"bag path {self.path}: cannot create the directory ({exc.strerror})") from None
         self._opener = opener or (lambda p: open(p, "wb"))
-        self._zstd = _zstd_proxy() if self.options.compression == "zstd" else None
         self._custom = custom_data
         self._topics: dict[str, TopicHandle] = {}
         self._files: list[FileRecord] = []
@@ -249,15 +234,8 @@ class BagWriter:
             h.chunk_count = 0
 
     def _flush_writer(self, fn: Callable[[], Any] | None = None) -> None:
-        """Run mcap's flush (or ``fn``) with this writer's zstd level in force."""
-        z = self._zstd
-        if z is not None:
-            z.local.level = self.options.zstd_level
-        try:
-            self._guard(fn or self._writer.flush)
-        finally:
-            if z is not None:
-                z.local.level = 3
+        """Run mcap's flush (or ``fn``), cutting the file back on failure."""
+        self._guard(fn or self._writer.flush)
 
     def flush_if_due(self) -> None:
         """Close the open chunk if it is older than ``max_chunk_interval`` (call when idle)."""
@@ -300,9 +278,11 @@ class BagWriter:
             try:
                 schema = message_definition(type_name)
             except (SchemaNotFoundError, ValueError) as exc:
-                self.warnings.append(f"topic {name}: no definition of {type_name} ({exc}); "
-                                     "schema left empty")
-                schema = ("", "")
+                schema = _typestore_definition(type_name)
+                if schema is None:
+                    self.warnings.append(f"topic {name}: no definition of {type_name} ({exc}); "
+                                         "schema left empty")
+                    schema = ("", "")
         if not type_hash:
             try:
                 type_hash = installed_hash(type_name)

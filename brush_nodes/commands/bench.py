@@ -38,7 +38,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--profile-rate", type=float, default=1000.0, help="[Hz] (1000)")
     r.add_argument("--profile-points", type=int, default=3200, help="points per profile (3200)")
     r.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
-    r.add_argument("--zstd-level", type=int, default=1, help="zstd level of the recorder (1)")
     r.add_argument("--keep", type=Path, help="keep the bag at this path (default: deleted)")
     r.add_argument("--no-results", action="store_true",
                    help="do not append to docs/benchmarks.md")
@@ -146,8 +145,8 @@ def run_record(args: argparse.Namespace) -> int:
     stats_json = work / "stats.json"
     load_before = os.getloadavg()
     rec_cmd = [sys.executable, "-m", "brush_nodes.cli", "record", *STREAMS, "--namespace", ns,
-               "-o", str(bag), "--compression", args.compression, "--zstd-level",
-               str(args.zstd_level), "--stats-json", str(stats_json),
+               "-o", str(bag), "--compression", args.compression,
+               "--stats-json", str(stats_json),
                "--overwrite"]
     rec = subprocess.Popen(rec_cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     rates = {"wrench": args.wrench_rate, "contact_map": args.map_rate,
@@ -207,7 +206,7 @@ def run_record(args: argparse.Namespace) -> int:
                  tot["offered"] - tot["written"] - tot["dropped"], offered_mb / elapsed])
     table = markdown_table(["topic", "offered", "received", "written",
                             "dropped (queue/lost/gaps)", "unaccounted", "offered MB/s"], rows)
-    comp = args.compression + (f" level {args.zstd_level}" if args.compression == "zstd" else "")
+    comp = args.compression + (" (mcap level 3)" if args.compression == "zstd" else "")
     body = (f"{table}\n\nRecorder CPU: {cpu_pct:.0f} % of one core (process time over the "
             f"publishing time, includes start-up). Bag: {bag_mb:.1f} MB ({comp} "
             f"chunks) = {bag_mb / elapsed:.1f} MB/s written for {offered_mb / elapsed:.1f} MB/s "

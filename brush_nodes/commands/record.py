@@ -33,9 +33,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="bag directory (default rosbag2_YYYY_MM_DD-HH_MM_SS)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     p.add_argument("--namespace", default=NAMESPACE, help="namespace of contract keys")
-    p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
-    p.add_argument("--zstd-level", type=int, default=1,
-                   help="zstd level 1 (fastest, default) .. 19 (smallest)")
+    p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd",
+                   help="chunk compression: zstd (mcap's level 3, default), lz4 (faster, larger), none")
     p.add_argument("--chunk-size", default="1M", help="chunk size, e.g. 768k, 1M (default 1M)")
     p.add_argument("--max-chunk-interval", type=float, default=0.5,
                    help="close a chunk after this many seconds [s] (default 0.5)")
@@ -60,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     if args.stats_json:  # found now, not after the recording
         output_file(args.stats_json, what="--stats-json")
     output = args.output or Path(_dt.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S"))
-    writer = WriterOptions(compression=args.compression, zstd_level=args.zstd_level,
+    writer = WriterOptions(compression=args.compression,
                            chunk_size=parse_size(args.chunk_size),
                            max_chunk_interval=args.max_chunk_interval,
                            split_size=parse_size(args.split_size) if args.split_size else None,

@@ -264,22 +264,44 @@ def test_every_contract_type_reads_back_with_its_schema(tmp_path):
     assert res.padded == {topic_name("llts_joint_state"): 1}
 
 
-def test_zstd_level(tmp_path):
+def test_compression_choices_use_the_mcap_library_as_is(tmp_path):
     import mcap.writer as mw
+    import zstandard
 
     from brush_msgs_py.bag.reader import BagReader
 
     sizes = {}
-    for level in (1, 19):
-        bag = tmp_path / f"z{level}"
-        msgs = write_sample_bag(bag, zstd_level=level)
-        sizes[level] = (bag / f"z{level}_0.mcap").stat().st_size
+    for comp in ("zstd", "lz4", "none"):
+        bag = tmp_path / comp
+        msgs = write_sample_bag(bag, compression=comp)
+        sizes[comp] = (bag / f"{comp}_0.mcap").stat().st_size
         got = [m.log_time for m in BagReader(bag).messages()]
         assert got == [m[3] for m in msgs]
-    assert sizes[19] < sizes[1]
-    assert getattr(mw.zstandard.local, "level", 3) == 3  # other mcap users keep level 3
+    assert sizes["zstd"] < sizes["none"] and sizes["lz4"] < sizes["none"]
+    assert mw.zstandard is zstandard  # no stand-in module patched into mcap
     from brush_msgs_py.bag.writer import WriterOptions
     from brush_sim.errors import UserError
 
-    with pytest.raises(UserError, match="zstd_level"):
-        WriterOptions(zstd_level=0)
+    with pytest.raises(UserError, match="compression"):
+        WriterOptions(compression="gzip")
+
+
+
+def test_type_without_installed_msg_gets_its_schema_from_the_rosbags_typestore(tmp_path):
+    from rosbags.highlevel import AnyReader
+
+    from brush_msgs_py.bag.writer import BagWriter
+    from brush_msgs_py.schema import SchemaNotFoundError, message_definition
+
+    try:
+        message_definition("tf2_msgs/msg/TFMessage")
+        pytest.skip("tf2_msgs is installed here; the fallback is not exercised")
+    except SchemaNotFoundError:
+        pass
+    bag = tmp_path / "tf"
+    with BagWriter(bag) as w:
+        h = w.add_topic("/tf", "tf2_msgs/msg/TFMessage")
+    assert w.warnings == []
+    assert h.schema_encoding == "ros2msg" and "MSG: geometry_msgs/TransformStamped" in h.schema_text
+    with AnyReader([bag]) as r:
+        assert [c.msgtype for c in r.connections] == ["tf2_msgs/msg/TFMessage"]
