@@ -57,10 +57,16 @@ class SceneError(UserError):
 
     def __init__(self, problems: list[str], source: str = "scene"):
         self.problems = problems
-        if len(problems) == 1:  # one line, as the CLIs print errors
-            super().__init__(f"{source}: {problems[0]}")
-        else:
-            super().__init__(f"{source}: {len(problems)} problems:\n  " + "\n  ".join(problems))
+        self.source = source
+        #: the core parameter at fault (``overrides``), which front ends rename (``--set``); None for a file
+        self.parameter = source if source == "overrides" else None
+        super().__init__(self.renamed(source))
+
+    def renamed(self, name: str) -> str:
+        """The message with the source shown as ``name``."""
+        if len(self.problems) == 1:  # one line, as the CLIs print errors
+            return f"{name}: {self.problems[0]}"
+        return f"{name}: {len(self.problems)} problems:\n  " + "\n  ".join(self.problems)
 
 
 class _Frozen(BaseModel):
@@ -299,11 +305,11 @@ def yaml_problem(exc: yaml.YAMLError) -> str:
 def parse_override(text: str) -> tuple[list[str], Any]:
     """``"tool.filament_count=1000"`` -> (["tool", "filament_count"], 1000)."""
     if "=" not in text:
-        raise SceneError([f"override {text!r}: expected KEY.PATH=VALUE"], "--set")
+        raise SceneError([f"override {text!r}: expected KEY.PATH=VALUE"], "overrides")
     key, raw = text.split("=", 1)
     path = [p for p in key.strip().split(".") if p]
     if not path:
-        raise SceneError([f"override {text!r}: empty key"], "--set")
+        raise SceneError([f"override {text!r}: empty key"], "overrides")
     try:
         value = _yaml_load(raw) if raw.strip() else None
     except yaml.YAMLError:
@@ -332,7 +338,7 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
                 node[part] = child
             elif not isinstance(child, (dict, list)):
                 raise SceneError([f"override {text!r}: {'.'.join(path[:i + 1])} is a value "
-                                  f"({child!r}), not a section"], "--set")
+                                  f"({child!r}), not a section"], "overrides")
             node = child
         last = path[-1]
         if isinstance(node, list):
@@ -344,7 +350,7 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
 
 def _index(part: str, node: list, path: list[str], text: str) -> int:
     if not part.isdigit() or int(part) >= len(node):
-        raise SceneError([f"override {text!r}: {part!r} is not an index of a list of {len(node)}"], "--set")
+        raise SceneError([f"override {text!r}: {part!r} is not an index of a list of {len(node)}"], "overrides")
     return int(part)
 
 

@@ -41,12 +41,12 @@ _DTYPES = {
 def warp_device(device: str | None):
     """The Warp device named ``device`` ("cpu", "cuda", "cuda:1"; None = Warp's default).
 
-    Raises `UserError` (not Warp's RuntimeError/ValueError) for an unknown name or a device
+    Raises `ParameterError` ("device"; not Warp's RuntimeError/ValueError) for an unknown name or a device
     this machine lacks, naming the devices it has.
     """
     import warp as wp
 
-    from brush_sim.errors import UserError
+    from brush_sim.errors import ParameterError
 
     # no start-up banner on stdout (--json, tables); Warp 1.19 has no config.quiet
     level, wp.config.log_level = wp.config.log_level, max(wp.config.log_level, wp.LOG_WARNING)
@@ -57,7 +57,7 @@ def warp_device(device: str | None):
     try:
         return wp.get_device(device)
     except (RuntimeError, ValueError) as exc:
-        raise UserError(f"--device {device}: {exc}; devices here: "
+        raise ParameterError("device", f"{device}: {exc}; devices here: "
                         f"{', '.join(d.alias for d in wp.get_devices())}") from None
 
 

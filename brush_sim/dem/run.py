@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from brush_sim.errors import UserError
+from brush_sim.errors import ParameterError, UserError
 
 __all__ = ["Simulation", "RunResult", "run_process", "sector_plan", "check_max_time"]
 
@@ -214,10 +214,10 @@ def sector_plan(scene, sector_deg: float, *, entry_margin_deg: float = 3.0, exit
 
     tool, proc = scene.tool, scene.process
     if tool.kind != "round":
-        raise UserError("--sector applies to round brushes only")
+        raise ParameterError("sector_deg", "applies to round brushes only")
     omega = proc.omega(tool.tip_radius)
     if omega <= 0:
-        raise UserError("--sector needs a positive spindle speed")
+        raise ParameterError("sector_deg", "needs a positive spindle speed")
     r = tool.tip_radius
     phi_c = math.acos(max(-1.0, (r - proc.infeed) / r))
     theta = math.radians(sector_deg)
@@ -226,16 +226,16 @@ def sector_plan(scene, sector_deg: float, *, entry_margin_deg: float = 3.0, exit
     t2 = theta / omega
     if t2 <= t1 * 1.1:
         need = math.degrees(2 * phi_c) + entry_margin_deg + exit_margin_deg
-        raise UserError(f"--sector {sector_deg:g} deg is too small for infeed {proc.infeed * 1e3:g} mm: the "
+        raise ParameterError("sector_deg", f"{sector_deg:g} deg is too small for infeed {proc.infeed * 1e3:g} mm: the "
                         f"contact zone and margins span {need:.1f} deg; use at least {1.2 * need:.0f} deg")
     return SectorPlan(sector=Sector(start=entry - theta, angle=theta), window=(t1, t2), end_time=t2,
                       contact_half_angle=phi_c)
 
 
 def check_max_time(max_time: float | None) -> None:
-    """`UserError` unless ``max_time`` [s] is None or a positive finite sim time (``--max-time``)."""
+    """`ParameterError` unless ``max_time`` [s] is None or a positive finite sim time."""
     if max_time is not None and not (math.isfinite(max_time) and max_time > 0):
-        raise UserError(f"--max-time {max_time:g}: expected a positive sim time in seconds")
+        raise ParameterError("max_time", f"{max_time:g}: expected a positive sim time in seconds")
 
 
 @dataclass(kw_only=True)

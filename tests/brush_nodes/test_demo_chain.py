@@ -48,7 +48,7 @@ def test_demo_refuses_a_bad_device_or_out_before_starting(tmp_path):
     from brush_nodes.demo import DemoConfig, run_demo
     from brush_sim.errors import UserError
 
-    with pytest.raises(UserError, match="--device tpu: .*devices here: cpu"):
+    with pytest.raises(UserError, match="device tpu: .*devices here: cpu"):  # the CLI shows it as --device
         run_demo(DemoConfig(out=tmp_path / "d", device="tpu"))
     (tmp_path / "a_file").write_text("x")
     with pytest.raises(UserError, match="--out .*: cannot create the folder"):
