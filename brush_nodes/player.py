@@ -171,6 +171,11 @@ class Player:
                 return
 
     @property
+    def publishers(self) -> list[str]:
+        """Topics this player publishes (selected, with an installed type)."""
+        return list(self._pubs)
+
+    @property
     def is_paused(self) -> bool:
         return self._paused.is_set()
 

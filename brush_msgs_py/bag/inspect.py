@@ -16,7 +16,7 @@ from typing import Any
 
 from brush_msgs_py.bag.reader import BagReader, BagSummary, Problem
 from brush_msgs_py.bag.writer import BagWriter, WriterOptions
-from brush_sim.errors import UserError
+from brush_sim.errors import Failure, UserError
 
 __all__ = ["format_info", "CheckResult", "check_bag", "recover_bag"]
 
@@ -57,15 +57,17 @@ def format_info(summary: BagSummary) -> str:
         f"Duration:    {s.duration_s:.6f} s",
         f"Start:       {_stamp(s.start_ns)}",
         f"End:         {_stamp(s.end_ns)}",
-        f"Messages:    {s.message_count}",
+        f"Messages:    {s.message_count}"
+        + (f" readable, {s.lost_count} lost in corrupted chunks" if s.lost_count else ""),
         "Topics:",
     ]
     width = max([len(n) for n in s.topics] + [5])
     for name, t in sorted(s.topics.items()):
         rate = f"{t.rate_hz:9.2f} Hz" if t.rate_hz else "        - Hz"
         size = _size(t.data_bytes) if t.data_bytes else "-"
+        lost = f"  ({t.lost} lost)" if t.lost else ""
         lines.append(f"  {name:<{width}}  {t.type_name:<40} {t.message_count:8d} msgs  {rate}  "
-                     f"{size:>10}  {t.message_encoding}  QoS {_qos_text(t.offered_qos)}")
+                     f"{size:>10}  {t.message_encoding}  QoS {_qos_text(t.offered_qos)}{lost}")
     if s.problems:
         lines.append("Problems:")
         lines += [f"  {p}" for p in s.problems]
@@ -178,14 +180,21 @@ def recover_bag(path: str | Path, output: str | Path, *, overwrite: bool = False
     ``select(topic) -> bool`` keeps only some topics (default: all). Returns
     (messages written, problems met while reading). Schemas, QoS offers, type
     hashes and log/publish times are copied from the source, not from installed types.
+    Raises :class:`Failure` (and writes nothing) when no message is readable.
     """
     src = BagReader(path)
     summary = src.summary()
     out = Path(output)
     if out.resolve() == Path(path).resolve():
         raise UserError(f"recover: output {out} must differ from the source bag")
+    wanted = [t for t in summary.topics if select is None or select(t)]
+    if not summary.readable or sum(summary.topics[t].message_count for t in wanted) == 0:
+        why = summary.problems[0] if summary.problems else "no messages"
+        raise Failure(f"bag {path}: no readable message{' of the selected topics' if select else ''} "
+                      f"({why}); nothing written")
     problems: list[Problem] = []
     n = 0
+    existed = out.exists()
     with BagWriter(out, options, overwrite=overwrite) as w:
         handles = {}
         for name, t in summary.topics.items():
@@ -197,4 +206,11 @@ def recover_bag(path: str | Path, output: str | Path, *, overwrite: bool = False
         for m in src.messages(topics=list(handles), problems=problems):
             w.write(handles[m.topic.name], m.log_time, m.data, m.publish_time)
             n += 1
+    if n == 0:  # the summary promised messages, but none could be read
+        import shutil
+
+        if not existed:
+            shutil.rmtree(out, ignore_errors=True)
+        raise Failure(f"bag {path}: no message could be read ({problems[0] if problems else 'no messages'}); "
+                      "nothing written")
     return n, problems

@@ -5,6 +5,15 @@ without a usable summary (a recorder killed hard, a truncated copy, a corrupt
 chunk) is read record by record from the start until the first damage; every
 complete chunk before it is recovered, and the damage is reported as a
 :class:`Problem` naming the file, the byte offset and what was wrong.
+
+Why not only ``mcap.reader.make_reader`` or rosbags' ``AnyReader`` (which ``bag check`` uses as the
+independent reader): both stop at the first corrupt chunk (``iter_messages`` raises; a file
+without a footer cannot be opened by rosbags), so everything after the damage is lost, and neither
+says how many messages the damage cost. Here the records are parsed by the mcap library
+(``StreamReader``, ``SeekingReader``, ``breakup_chunk``); the own code only walks the chunk
+index so that a corrupt chunk is skipped and the others still play, counts the messages lost per
+topic (summary statistics minus what was readable), and checks ``metadata.yaml`` against the
+files (tests/brush_nodes/test_bag_reader_damage.py measures both readers on one damaged bag).
 """
 
 from __future__ import annotations
@@ -33,6 +42,8 @@ class Problem:
     message: str
 
     def __str__(self) -> str:
+        if self.offset < 0:  # not tied to a position (metadata, counts)
+            return f"{self.file}: {self.message}"
         return f"{self.file} at byte {self.offset}: {self.message}"
 
 
@@ -51,6 +62,7 @@ class TopicInfo:
     first_ns: int | None = None
     last_ns: int | None = None
     data_bytes: int = 0  # serialized message bytes
+    lost: int = 0  # messages the file's statistics count but no readable chunk holds
 
     @property
     def rate_hz(self) -> float | None:
@@ -75,7 +87,18 @@ class BagSummary:
 
     @property
     def message_count(self) -> int:
+        """Readable messages (lost ones not included)."""
         return sum(t.message_count for t in self.topics.values())
+
+    @property
+    def lost_count(self) -> int:
+        """Messages counted by the files' statistics but lost in corrupted chunks."""
+        return sum(t.lost for t in self.topics.values())
+
+    @property
+    def readable(self) -> bool:
+        """False when no file of the bag could be opened as MCAP at all (e.g. random bytes)."""
+        return bool(self.topics) or not self.problems
 
     @property
     def start_ns(self) -> int | None:
@@ -104,39 +127,83 @@ class BagMessage:
     data: bytes
 
 
-def bag_files(path: str | Path) -> list[Path]:
-    """The .mcap files of a bag: a file itself, or a directory's (metadata.yaml order if any)."""
+def bag_files(path: str | Path, problems: list[Problem] | None = None) -> list[Path]:
+    """The .mcap files of a bag: a file itself, or a directory's (metadata.yaml order if any).
+
+    What is wrong with ``metadata.yaml`` (unparsable, not a rosbag2 one, naming files that are
+    missing, leaving out .mcap files that are there) is appended to ``problems``; the files are
+    then taken from the directory in split-index order.
+    """
     p = Path(path)
+    problems = problems if problems is not None else []
     if not p.exists():
         raise UserError(f"bag {p}: no such file or directory")
     if p.is_file():
         if p.suffix != ".mcap":
             raise UserError(f"bag {p}: expected a .mcap file or a rosbag2 directory")
         return [p]
+
+    def index(f: Path) -> tuple[int, str]:
+        tail = f.stem.rsplit("_", 1)[-1]
+        return (int(tail) if tail.isdigit() else 0, f.name)
+
+    present = sorted(p.glob("*.mcap"), key=index)
     meta = p / "metadata.yaml"
     files: list[Path] = []
     if meta.is_file():
-        try:
-            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-            files = [p / Path(x).name for x in info.get("relative_file_paths", [])]
-            files = [f for f in files if f.is_file()]
-        except (yaml.YAMLError, KeyError, TypeError):
-            files = []
+        listed = _listed_files(meta, problems)
+        missing = [f for f in listed if not (p / f).is_file()]
+        if missing:
+            problems.append(Problem("metadata.yaml", -1, f"lists files that are not there: {missing}"))
+        files = [p / f for f in listed if (p / f).is_file()]
+        extra = [f.name for f in present if f not in files]
+        if listed and extra:
+            problems.append(Problem("metadata.yaml", -1, f"does not list {extra} (read anyway)"))
+            files += [p / f for f in extra]
     if not files:
-        def index(f: Path) -> tuple[int, str]:
-            tail = f.stem.rsplit("_", 1)[-1]
-            return (int(tail) if tail.isdigit() else 0, f.name)
-        files = sorted(p.glob("*.mcap"), key=index)
+        files = present
     if not files:
         raise UserError(f"bag {p}: directory holds no .mcap file")
     return files
 
 
+def _listed_files(meta: Path, problems: list[Problem]) -> list[str]:
+    """``relative_file_paths`` of a metadata.yaml (names only), problems appended."""
+    try:
+        data = yaml.safe_load(meta.read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        problems.append(Problem("metadata.yaml", -1, f"unreadable{where}: "
+                                f"{getattr(exc, 'problem', None) or type(exc).__name__}"))
+        return []
+    info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+    if not isinstance(info, dict):
+        problems.append(Problem("metadata.yaml", -1, "has no rosbag2_bagfile_information mapping"))
+        return []
+    paths = info.get("relative_file_paths")
+    if not isinstance(paths, list) or not all(isinstance(x, str) for x in paths):
+        problems.append(Problem("metadata.yaml", -1, "relative_file_paths is not a list of file names"))
+        return []
+    return [Path(x).name for x in paths]
+
+
+def _metadata_count(path: Path) -> int | None:
+    """``message_count`` of a readable metadata.yaml, else None."""
+    try:
+        info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        return int(info["message_count"])
+    except Exception:  # noqa: BLE001 - unreadable metadata is reported by bag_files
+        return None
+
+
 def _describe(exc: BaseException) -> str:
-    from mcap.exceptions import EndOfFile
+    from mcap.exceptions import EndOfFile, InvalidMagic
 
     if isinstance(exc, EndOfFile):
         return "file ends before its footer (truncated, or the recorder was killed)"
+    if isinstance(exc, InvalidMagic):
+        return "not an MCAP file (it does not start with the MCAP magic bytes)"
     text = str(exc) or type(exc).__name__
     return f"{type(exc).__name__}: {text}"
 
@@ -146,7 +213,8 @@ class BagReader:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self.files = bag_files(self.path)
+        self.metadata_problems: list[Problem] = []
+        self.files = bag_files(self.path, self.metadata_problems)
         self._summary: BagSummary | None = None
 
     # ---- per-file access ---------------------------------------------------------------
@@ -204,7 +272,7 @@ class BagReader:
         from mcap.records import Channel, Header, Message, Metadata, Schema
 
         topics: dict[str, TopicInfo] = {}
-        problems: list[Problem] = []
+        problems: list[Problem] = list(self.metadata_problems)
         indexed = True
         first_meta: dict[str, Any] | None = None
         profile = ""
@@ -218,6 +286,7 @@ class BagReader:
                     st = summ.statistics
                     n = st.channel_message_counts.get(cid, 0)
                     t.message_count += n
+                    t.lost += n  # until a readable chunk shows the message
                 if first_meta is None:
                     first_meta = self._metadata_record(file)
                 self._times_from_index(file, summ, topics, problems)
@@ -243,6 +312,16 @@ class BagReader:
             if not problems or problems[-1].file != file.name:
                 problems.append(Problem(file.name, file.stat().st_size,
                                         "no summary section; read sequentially"))
+        for t in topics.values():
+            t.message_count -= t.lost
+        lost = sum(t.lost for t in topics.values())
+        if lost:
+            problems.append(Problem(self.files[0].name if len(self.files) == 1 else str(self.path), -1,
+                                    f"{lost} messages lost in corrupted chunks"))
+        expected = _metadata_count(self.path) if self.path.is_dir() else None
+        total = sum(t.message_count + t.lost for t in topics.values())
+        if expected is not None and indexed and expected != total:
+            problems.append(Problem("metadata.yaml", -1, f"message_count {expected}, the files hold {total}"))
         size = sum(f.stat().st_size for f in self.files)
         self._summary = BagSummary(path=self.path, files=self.files, topics=topics,
                                    size_bytes=size, problems=problems, indexed=indexed,
@@ -261,9 +340,14 @@ class BagReader:
         """First/last log time and bytes per topic, reading every chunk (damage reported).
 
         Files over ``FULL_SCAN_LIMIT`` bytes use the chunk indexes only (times per
-        chunk, no per-topic sizes, no CRC check) so that info on big bags stays fast.
+        chunk, no per-topic sizes, no CRC check, lost messages not counted) so that info on
+        big bags stays fast. ``TopicInfo.lost`` goes down by one per message read.
         """
         if file.stat().st_size > FULL_SCAN_LIMIT:
+            for cid, n in summ.statistics.channel_message_counts.items():
+                ch = summ.channels.get(cid)
+                if ch is not None:
+                    topics[ch.topic].lost -= n  # not verified for big files (no chunk read)
             for ci in summ.chunk_indexes:
                 for cid in ci.message_index_offsets:
                     ch = summ.channels.get(cid)
@@ -278,6 +362,7 @@ class BagReader:
         with open(file, "rb") as fh:
             for ch, _schema, msg in self._indexed_records(fh, summ, file, problems):
                 t = topics[ch.topic]
+                t.lost -= 1
                 t.data_bytes += len(msg.data)
                 t.first_ns = msg.log_time if t.first_ns is None else min(t.first_ns, msg.log_time)
                 t.last_ns = msg.log_time if t.last_ns is None else max(t.last_ns, msg.log_time)

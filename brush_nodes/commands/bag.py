@@ -1,4 +1,10 @@
-"""`brush-cell bag info|check|recover BAG`: inspect, verify (with rosbags) and repair bags."""
+"""`brush-cell bag info|check|recover BAG`: inspect, verify (with rosbags) and repair bags.
+
+Exit codes (one line on stderr for each failure): 0 the bag is sound / the copy is written;
+1 the bag has problems (damage, lost messages, metadata errors: info and check list them) or
+nothing of it is readable (recover and copy then write nothing); 2 bad arguments (no such path,
+not a .mcap file or a bag directory).
+"""
 
 from __future__ import annotations
 
@@ -58,14 +64,30 @@ def run_info(args: argparse.Namespace) -> int:
     from brush_msgs_py.bag.inspect import format_info
     from brush_msgs_py.bag.reader import BagReader
 
-    summary = BagReader(args.bag).summary()
+    summary = _readable_summary(BagReader(args.bag))
     print(format_info(summary))
+    if summary.problems:
+        print(f"problems: {args.bag} has {len(summary.problems)} problem(s), listed above"
+              + (f"; {summary.lost_count} messages lost" if summary.lost_count else ""), file=sys.stderr)
+        return 1
     return 0
+
+
+def _readable_summary(reader):
+    """The reader's summary; :class:`Failure` when no file of the bag is MCAP at all."""
+    from brush_sim.errors import Failure
+
+    summary = reader.summary()
+    if not summary.readable:
+        raise Failure(f"bag {reader.path}: nothing readable ({summary.problems[0]})")
+    return summary
 
 
 def run_check(args: argparse.Namespace) -> int:
     from brush_msgs_py.bag.inspect import check_bag
+    from brush_msgs_py.bag.reader import BagReader
 
+    _readable_summary(BagReader(args.bag))
     res = check_bag(args.bag)
     total = sum(res.read.values())
     for topic in sorted(res.read):
@@ -88,7 +110,8 @@ def run_recover(args: argparse.Namespace) -> int:
     n, problems = recover_bag(src, out, overwrite=args.overwrite)
     for p in problems:
         print(f"damage: {p}", file=sys.stderr)
-    print(f"recovered {n} messages into {out}/")
+    print(f"recovered {n} messages into {out}/" + (f" ({len(problems)} damaged part(s) left out, "
+                                                   "listed above)" if problems else ""))
     return 0
 
 

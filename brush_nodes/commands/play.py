@@ -1,4 +1,9 @@
-"""`brush-cell play BAG`: publish a bag's messages with their recorded timing."""
+"""`brush-cell play BAG`: publish a bag's messages with their recorded timing.
+
+Exit codes: 0 every selected message was published; 1 the bag is unreadable, nothing was
+selected to play, or messages were lost to damage (what played is still published); 2 bad
+arguments. Each failure ends with one line on stderr.
+"""
 
 from __future__ import annotations
 
@@ -98,6 +103,11 @@ def run(args: argparse.Namespace) -> int:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         player = Player(config, context=ctx)
+        try:
+            _check_playable(player, args.bag)
+        except BaseException:
+            player.close()  # its service thread must stop before rclpy shuts down
+            raise
         for p in player.summary.problems:
             print(f"warning: {p}", file=sys.stderr)
         s = player.summary
@@ -119,4 +129,24 @@ def run(args: argparse.Namespace) -> int:
     mean = stats.late_sum / stats.count * 1e3 if stats.count else 0.0
     print(f"published {stats.count} messages ({stats.loops} pass(es)); behind schedule: "
           f"mean {mean:.2f} ms, max {stats.late_max * 1e3:.2f} ms", file=sys.stderr)
+    if stats.problems:
+        lost = player.summary.lost_count
+        print(f"failed: {args.bag} is damaged ({len(stats.problems)} problem(s) above"
+              + (f", {lost} messages lost" if lost else "") + "); `brush-cell bag recover` rewrites "
+              "what is readable", file=sys.stderr)
+        return 1
     return 0
+
+
+def _check_playable(player, bag: Path) -> None:
+    """:class:`Failure` if the bag has nothing readable or nothing selected to publish."""
+    from brush_sim.errors import Failure
+
+    s = player.summary
+    if not s.readable:
+        raise Failure(f"bag {bag}: nothing readable ({s.problems[0]})")
+    if not player.publishers:
+        why = "; ".join(f"{n}: {w}" for n, w in player.stats.skipped.items()) or "no topic selected"
+        raise Failure(f"bag {bag}: nothing to play ({why})")
+    if sum(s.topics[n].message_count for n in player.publishers) == 0:
+        raise Failure(f"bag {bag}: the selected topics hold no readable message")
