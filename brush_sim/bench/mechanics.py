@@ -35,7 +35,7 @@ def add_arguments(p) -> None:
 
 def accuracy_rows(counts, device: str) -> list[list]:
     """Relative errors [-] and wall times [s] per element count (see module doc)."""
-    from brush_sim.commands.filament import clamped_filament, release, settle
+    from brush_sim.dem.clamped import clamped_filament, release, settle
     from brush_sim.dem.references import elastica_tip_load, zero_crossing_frequency
 
     L, d = 0.025, 1.1e-3

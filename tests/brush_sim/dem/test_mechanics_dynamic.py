@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from brush_sim.commands.filament import clamped_filament, release
+from brush_sim.dem.clamped import clamped_filament, release
 from brush_sim.dem.references import zero_crossing_frequency
 from brush_sim.dem.solver import mechanical_energy
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brush_sim.commands.filament import clamped_filament, settle
+from brush_sim.dem.clamped import clamped_filament, settle
 from brush_sim.dem.references import elastica_tip_load
 
 LENGTH, DIAMETER, N = 0.025, 1.1e-3, 20

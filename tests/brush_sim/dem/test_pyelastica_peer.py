@@ -13,7 +13,7 @@ import elastica  # pinned in the [test] extra: a missing peer must fail, not ski
 import numpy as np
 import pytest
 
-from brush_sim.commands.filament import clamped_filament, release
+from brush_sim.dem.clamped import clamped_filament, release
 
 L, D, N = 0.0165, 1.1e-3, 20
 AMP = 0.01 * L
