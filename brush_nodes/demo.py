@@ -6,7 +6,10 @@ twin node (the detected patch as a reduced tool on CPU; the scene's full tool
 with ``--device cuda``) driven by the robot emulator (seed-1 approach-dwell-retract
 in sim time, the twin waits for its commands) -> recorder (every topic to an
 MCAP bag in ``out/``) -> a summary (clamps, P/R, F_n,mu, F_t,mu, A_c, real-time
-factor) and plots.
+factor, command-to-wrench latency) and plots. Then a wall-time phase: a second twin node on
+the wall clock (``use_sim_time`` false) at the realtime level, the scene's full seed-1 tool,
+driven by the robot emulator on the wall clock (a slow plunge: approach, dwell, retract in
+about 1.5 s); its summary line gives the real-time factor, missed deadlines and latency.
 
 Embedded default (CPU): seed-1 round brush at v_b = 30 m/s (the seed's top speed:
 the shortest pass), a_e = 1 mm, 8 elements per filament, approach from a 0.2 mm
@@ -55,6 +58,11 @@ class DemoConfig:
     wrench_sample_rate: float = 50_000.0  #: [Hz]: the pass lasts ~1.5 ms (seed default 10 kHz)
     timeout: float = 900.0  #: wall-clock limit of the whole demo [s]
     extra_overrides: tuple[str, ...] = ()
+    wall_phase: bool = True  #: run the wall-time phase after the sim-time chain
+    wall_fidelity: str = "realtime"  #: level of the wall-time twin
+    wall_feed_rate: float = 0.01  #: [m/s] approach/retract of the wall-time plunge
+    wall_dwell: float = 1.0  #: [s] at full infeed in the wall-time phase
+    wall_wrench_rate: float = 1000.0  #: [Hz] wrench of the wall-time twin
     backend_factory: Any = None  #: tests: a stand-in twin backend (brush_sim.twin.Backend)
 
 
@@ -152,6 +160,7 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         probe = rclpy.create_node("demo_probe", context=ctx, namespace=NAMESPACE)
         nodes.append(probe)
         wrenches, metrics, maps = _probe(probe)
+        arrivals = _Arrivals(probe)
         # 1. scan -> clamps
         cuda = cfg.device.startswith("cuda")
         llts = LltsEmulator(context=ctx, parameter_overrides=[
@@ -211,27 +220,155 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         spin_until = time.monotonic() + 1.0
         while time.monotonic() < spin_until:  # let the last messages arrive
             time.sleep(0.05)
-        summary = _summary(cfg, rep, twin, wrenches, metrics, tm, time.monotonic() - t_start)
+        summary = _summary(cfg, rep, twin, wrenches, metrics, tm, time.monotonic() - t_start, arrivals)
         _plots(out, cfg, wrenches, maps, rep, truth_csv, tm)
+        recorder = _stop_recorder(recorder, out)  # the bag holds the sim-time chain
+        if cfg.wall_phase and (why := _wall_phase_unavailable(cfg)):
+            print(f"- wall-time phase skipped: {why}", flush=True)
+            summary["wall_phase"] = {"skipped": why}
+        elif cfg.wall_phase:
+            summary["wall_phase"] = _wall_phase(cfg, ctx, ex, nodes, out)
     finally:
         for n in reversed(nodes):
             getattr(n, "close", lambda: None)()
         ex.shutdown(timeout_sec=5.0)
         if spinner.is_alive():
             spinner.join(timeout=5.0)
-        if recorder is not None:
-            stats = recorder.stop()
-            written = sum(st.written for st in stats.values())
-            dropped = sum(st.dropped for st in stats.values())
-            print(f"demo: bag {out / 'bag'}: {written} messages on {len(stats)} topics "
-                  f"({dropped} dropped)", flush=True)
+        recorder = _stop_recorder(recorder, out)
         for n in reversed(nodes):
             n.destroy_node()
         if ctx.ok():
             rclpy.shutdown(context=ctx)
-    summary["bag"] = str(out / "bag") if recorder is not None else None
+    summary["bag"] = str(out / "bag") if cfg.record else None
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     return summary
+
+
+def _stop_recorder(recorder: Any, out: Path) -> None:
+    """Stop the recorder (if running) and say what the bag holds; returns None."""
+    if recorder is not None:
+        stats = recorder.stop()
+        written = sum(st.written for st in stats.values())
+        dropped = sum(st.dropped for st in stats.values())
+        print(f"demo: bag {out / 'bag'}: {written} messages on {len(stats)} topics "
+              f"({dropped} dropped)", flush=True)
+    return None
+
+
+WALL_NAMESPACE = NAMESPACE + "_wall"
+
+
+def wall_scene_overrides(cfg: DemoConfig) -> list[str]:
+    """Overrides of seed1_round_brush for the wall-time phase: the full tool, a slow plunge."""
+    return [f"process.feed_rate={cfg.wall_feed_rate}", f"process.dwell={cfg.wall_dwell}",
+            f"outputs.wrench_sample_rate={cfg.wall_wrench_rate}", "process.settle_revolutions=0"]
+
+
+def _wall_phase_unavailable(cfg: DemoConfig) -> str | None:
+    """Why the wall-time phase cannot run here (the realtime level not installed), or None."""
+    if cfg.backend_factory is not None or cfg.wall_fidelity != "realtime":
+        return None
+    import importlib.util
+
+    if importlib.util.find_spec("brush_sim.realtime") is None:
+        return "the realtime level (brush_sim.realtime) is not available in this install"
+    return None
+
+
+def _wall_phase(cfg: DemoConfig, ctx: Any, ex: Any, nodes: list, out: Path) -> dict[str, Any]:
+    """The robot emulator on the wall clock against a wall-clock twin at ``cfg.wall_fidelity``."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter as P
+
+    from brush_nodes.robot_emulator import RobotEmulator
+    from brush_nodes.twin_node import TwinNode
+    from brush_sim.motion import program_from_scene
+    from brush_sim.scene import load_scene
+    from brush_sim.twin import fidelity_overrides
+
+    ov = wall_scene_overrides(cfg)
+    prog = program_from_scene(load_scene("seed1_round_brush", overrides=fidelity_overrides(cfg.wall_fidelity) + ov))
+    print(f"demo: wall-time phase: the {cfg.wall_fidelity} twin on the wall clock, the robot emulator "
+          f"plunging {prog.duration:.2f} s in real time ...", flush=True)
+    for n in nodes:  # the sim-time chain is done: its nodes leave the executor's wait set
+        ex.remove_node(n)
+    wex = SingleThreadedExecutor(context=ctx)  # a third of the per-callback cost of the multi-threaded one
+    stop = threading.Event()
+
+    def spin() -> None:
+        while not stop.is_set():
+            wex.spin_once(timeout_sec=0.05)
+
+    spinner = threading.Thread(target=spin, name="demo-wall-executor", daemon=True)
+    try:
+        return _wall_run(cfg, ctx, wex, spinner, nodes, ov, prog)
+    finally:
+        stop.set()
+        if spinner.is_alive():
+            spinner.join(timeout=5.0)
+        wex.shutdown(timeout_sec=2.0)
+
+
+def _wall_run(cfg: DemoConfig, ctx: Any, ex: Any, spinner: Any, nodes: list, ov: list[str],
+              prog: Any) -> dict[str, Any]:
+    import rclpy
+    from rclpy.parameter import Parameter as P
+
+    from brush_nodes.robot_emulator import RobotEmulator
+    from brush_nodes.twin_node import TwinNode
+
+    t0 = time.monotonic()
+    twin = TwinNode(context=ctx, namespace=WALL_NAMESPACE, backend_factory=cfg.backend_factory,
+                    parameter_overrides=[
+                        P("use_sim_time", value=False), P("fidelity", value=cfg.wall_fidelity),
+                        P("overrides", value=ov), P("device", value=cfg.device), P("chunk", value=0.001),
+                        P("max_velocity", value=1.0), P("max_acceleration", value=1e3),
+                        P("metrics_period", value=0.1), P("map_period", value=0.25)])
+    nodes.append(twin)
+    ex.add_node(twin)
+    spinner.start()
+    _spin(ex, lambda: twin.ready.is_set(), 600.0, "the wall-time twin")
+    if twin.error:
+        raise UserError(f"demo: the wall-time twin failed: {twin.error}")
+    ready_s = time.monotonic() - t0
+    probe = rclpy.create_node("demo_wall_probe", context=ctx, namespace=WALL_NAMESPACE)
+    nodes.append(probe)
+    arrivals = _Arrivals(probe, poses=False)  # a wall-clock command is sent at its stamp
+    robot = RobotEmulator(context=ctx, namespace=WALL_NAMESPACE, parameter_overrides=[
+        P("use_sim_time", value=False), P("overrides", value=ov), P("rate", value=1000.0),
+        P("wall_rate", value=100.0), P("lookahead", value=0.0)])
+    nodes.append(robot)
+    for n in (probe, robot):
+        ex.add_node(n)
+    _spin(ex, lambda: robot.origin_ns != 0, 30.0, "the robot emulator on the wall clock")
+    s0, c0, m0, w0 = twin.twin.sim_time, twin.chunks, twin.missed_deadlines, time.monotonic()
+    _spin(ex, lambda: robot.finished or twin.error is not None, prog.duration + 60.0, "the wall-time program")
+    if twin.error:
+        raise UserError(f"demo: the wall-time twin failed: {twin.error}")
+    wall = time.monotonic() - w0
+    s1, c1, m1 = twin.twin.sim_time, twin.chunks, twin.missed_deadlines
+    time.sleep(0.3)  # the last wrenches
+    stamps = [robot.origin_ns + int(round(k * 1e9 / 1000.0)) for k in range(robot.sent)]
+    lat = arrivals.latency_ms([(st, st) for st in stamps])
+    win0, win1 = (robot.origin_ns + t * 1e9 for t in prog.dwell_window)
+    half = 0.5 * (win0 + win1)  # F_n,mu over the second half of the dwell: settled however late commands came
+    t = np.array([a[0] for a in arrivals.wrench], dtype=np.int64)
+    m = twin.twin.metrics()
+    res = {"fidelity": cfg.wall_fidelity, "filaments": m.get("filament_count", twin.scene.tool.filament_count),
+           "ready_s": ready_s, "program_s": prog.duration, "wall_s": wall, "real_time_factor": (s1 - s0) / wall,
+           "chunks": c1 - c0, "missed_deadlines": m1 - m0, "latency_ms": lat,
+           "command_delay_ms_p50": twin.command_delay_ms(50), "wrench_samples": int(len(t)),
+           "wrench_samples_in_dwell": int(((t > win0) & (t <= win1)).sum()),
+           "F_n_mu_dwell_N": arrivals.mean_normal_force(half, win1), "rejected_inputs": twin.rejects.total,
+           "rejected_last": dict(twin.rejects.last), "wrench_received": len(arrivals.wrench),
+           "commands_sent": robot.sent}
+    print(f"- wall-time phase ({cfg.wall_fidelity}, {res['filaments']} filaments, ready in {ready_s:.1f} s): "
+          f"RTF {res['real_time_factor']:.3f} over {wall:.2f} s wall, missed deadlines {res['missed_deadlines']} "
+          f"of {res['chunks']} chunks of 1 ms; latency p50 {lat['p50']:.2f} ms, p99 {lat['p99']:.2f} ms, "
+          f"max {lat['max']:.2f} ms; F_n,mu (second half of the dwell) {res['F_n_mu_dwell_N']:.4g} N; rejected inputs "
+          f"{res['rejected_inputs']}", flush=True)
+    return res
 
 
 def _spin_forever(ex: Any) -> None:
@@ -274,6 +411,58 @@ def _probe(node: Any) -> tuple[list, list, list]:
     return lists
 
 
+class _Arrivals:
+    """(stamp, arrival) [ns] of the wrenches and pose commands a probe node receives."""
+
+    def __init__(self, node: Any, *, poses: bool = True):
+        from brush_msgs_py.contract import TOPICS, message_class, qos_profile_for_class
+
+        self.wrench: list[tuple[int, int]] = []
+        self.normal_force: list[float] = []  #: [N] F_n = -F_y of each wrench in ``wrench``
+        self.pose: list[tuple[int, int]] = []
+
+        def on_wrench(m: Any) -> None:
+            self.wrench.append((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, time.time_ns()))
+            self.normal_force.append(-m.wrench.force.y)
+
+        def on_pose(m: Any) -> None:
+            self.pose.append((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, time.time_ns()))
+
+        for key, cb in (("wrench", on_wrench), ("workpiece_pose", on_pose))[:2 if poses else 1]:
+            node.create_subscription(message_class(key), TOPICS[key].name, cb,
+                                     qos_profile_for_class(TOPICS[key].qos, depth=100000))
+
+    def mean_normal_force(self, t0_ns: float, t1_ns: float) -> float:
+        """[N] mean F_n of the wrenches stamped in (t0, t1] [ns]; NaN if none."""
+        t = np.array([w[0] for w in self.wrench], dtype=np.int64)
+        f = np.array(self.normal_force)
+        sel = (t > t0_ns) & (t <= t1_ns)
+        return float(f[sel].mean()) if sel.any() else float("nan")
+
+    def latency_ms(self, commands: list[tuple[int, int]] | None = None) -> dict[str, float]:
+        """Command-to-wrench latency [ms]: for each pose command (stamp, sent) [ns] (default: the poses
+        received, sent = their arrival here), from its sending to the arrival of the first wrench
+        stamped at or after its stamp (p50, p99, max; NaN without data)."""
+        lat = command_to_wrench_latency(self.pose if commands is None else commands, self.wrench)
+        if not len(lat):
+            return {"p50": float("nan"), "p99": float("nan"), "max": float("nan"), "commands": 0}
+        return {"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99)),
+                "max": float(lat.max()), "commands": int(len(lat))}
+
+
+def command_to_wrench_latency(commands: list[tuple[int, int]], wrenches: list[tuple[int, int]]) -> np.ndarray:
+    """[ms] for each command (stamp, arrival) [ns]: the arrival of the first wrench (stamp, arrival) stamped
+    at or after the command's stamp, minus the command's arrival (commands without one are left out)."""
+    if not commands or not wrenches:
+        return np.zeros(0)
+    c = np.array(sorted(commands), dtype=np.int64)
+    w = np.array(sorted(wrenches), dtype=np.int64)
+    first_arrival = np.minimum.accumulate(w[::-1, 1])[::-1]  # earliest arrival among wrenches from i on
+    i = np.searchsorted(w[:, 0], c[:, 0], side="left")
+    ok = i < len(w)
+    return (first_arrival[i[ok]] - c[ok, 1]) * 1e-6
+
+
 def _progress(ex: Any, twin: Any, end: float, budget: float) -> None:
     from tqdm import tqdm
 
@@ -309,7 +498,7 @@ def _metric(metrics: list, *keys: str) -> float:
 
 
 def _summary(cfg: DemoConfig, rep: dict, twin: Any, wrenches: list, metrics: list,
-             tm: dict, wall: float) -> dict[str, Any]:
+             tm: dict, wall: float, arrivals: "_Arrivals") -> dict[str, Any]:
     t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in wrenches])
     f = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] for m in wrenches])
     w0, w1 = tm["dwell_start"], tm["retract"]
@@ -331,6 +520,7 @@ def _summary(cfg: DemoConfig, rep: dict, twin: Any, wrenches: list, metrics: lis
         "real_time_factor": _metric(metrics, "real_time_factor", "real_time_factor_node"),
         "sim_time_s": twin.twin.sim_time, "wall_time_s": wall,
         "rejected_inputs": twin.rejects.total,
+        "latency_ms": arrivals.latency_ms(),
     }
     print("\n## brush-cell demo summary")
     print(f"- vision: {s['clamps_found']} clamps found, {s['clamps_true']} true; "
@@ -341,7 +531,9 @@ def _summary(cfg: DemoConfig, rep: dict, twin: Any, wrenches: list, metrics: lis
           f"dt {s['time_step_s']:.3g} s, {s['sim_time_s'] * 1e3:.3f} ms simulated")
     print(f"- dwell {w0 * 1e3:.3f}-{w1 * 1e3:.3f} ms: F_n,mu {fn:.4g} N, F_t,mu {ft:.4g} N "
           f"({s['wrench_samples_in_dwell']} samples); A_c {s['contact_area_m2'] * 1e6:.4g} mm^2")
-    print(f"- real-time factor {s['real_time_factor']:.3g}; wall {wall:.0f} s; "
+    lat = s["latency_ms"]
+    print(f"- sim-time chain: real-time factor {s['real_time_factor']:.3g}; command-to-wrench latency "
+          f"p50 {lat['p50']:.3g} ms, p99 {lat['p99']:.3g} ms, max {lat['max']:.3g} ms; wall {wall:.0f} s; "
           f"rejected inputs {s['rejected_inputs']}")
     return s
 

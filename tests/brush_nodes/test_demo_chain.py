@@ -22,7 +22,7 @@ def test_demo_chain_with_stand_in_twin(tmp_path):
     FakeBackend.instances.clear()
     cfg = DemoConfig(out=tmp_path / "demo", backend_factory=FakeBackend, patch_arc=0.004, timeout=120.0)
     s = run_demo(cfg)
-    twin = FakeBackend.instances[-1]
+    twin = FakeBackend.instances[0]  # the sim-time twin (the wall-time phase builds the next)
     tm = demo_timing(cfg)
     assert s["clamps_found"] > 10 and s["precision"] >= 0.7 and s["recall"] >= 0.7
     assert twin.clamps is not None and len(twin.clamps[0]) == s["clamps_found"]  # the detected tool
@@ -43,6 +43,18 @@ def test_demo_chain_with_stand_in_twin(tmp_path):
     assert 0.8 * n <= counts["/brush_cell/dynamometer/wrench"] <= n
     assert counts["/brush_cell/vision/clamps"] == 1 and counts["/clock"] >= 2
     assert counts["/brush_cell/robot/workpiece_pose"] > 0
+    assert not any(t.startswith("/brush_cell_wall") for t in counts)  # the bag is the sim-time chain
+    assert s["latency_ms"]["commands"] > 0 and s["latency_ms"]["p50"] > 0
+    # the wall-time phase: the robot emulator and the twin on the wall clock, the stand-in's law in
+    # the dwell (1 mm infeed), keeping up with the wall clock
+    w = s["wall_phase"]
+    assert 0.9 <= w["real_time_factor"] <= 1.02, w
+    # a loaded machine may stall the delivery of a few commands beyond stamp_tolerance: those, and only
+    # those, are refused
+    assert w["rejected_inputs"] == 0 or "behind the twin's wall clock" in w["rejected_last"]["robot/workpiece_pose"]
+    assert w["F_n_mu_dwell_N"] == pytest.approx(K * cfg.infeed, rel=1e-3)  # the second half of the dwell
+    assert w["latency_ms"]["commands"] >= 1000 and 0 < w["latency_ms"]["p50"] <= w["latency_ms"]["max"]
+    assert w["wrench_samples_in_dwell"] >= 0.8 * 1000 * cfg.wall_dwell
 
 
 def test_demo_refuses_a_bad_device_or_out_before_starting(tmp_path):

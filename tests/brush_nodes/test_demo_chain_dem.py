@@ -21,7 +21,7 @@ def test_demo_chain_with_the_dem_twin(tmp_path):
     from brush_sim.scene import load_scene
 
     cfg = DemoConfig(out=tmp_path / "demo", patch_arc=0.003, elements_per_filament=4,
-                     record=False, timeout=300.0)
+                     record=False, timeout=300.0, wall_phase=False)  # the DEM chain only
     s = run_demo(cfg)
     tm = demo_timing(cfg)
     # the tool is the detected clamp pattern, each filament with the requested elements
