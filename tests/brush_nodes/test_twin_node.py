@@ -233,3 +233,22 @@ def test_fidelity_preset_and_overrides(rclpy_context):
         assert m.elements_per_filament == 6  # the overrides parameter wins over the preset
     finally:
         rig.close()
+
+
+def test_program_input_goes_through_the_same_follower(rclpy_context):
+    from brush_sim.motion import program_from_scene
+
+    rig = Rig(rclpy_context, input="program", chunk=0.0005, overrides=["process.dwell=0.002"],
+              max_velocity=10.0, max_acceleration=1e6)
+    try:
+        prog = program_from_scene(rig.node.scene)
+        assert spin_until(rig.ex, lambda: rig.node.twin.sim_time >= prog.duration - 1e-9, 20.0)
+        spin_until(rig.ex, lambda: len(rig.wrench.msgs) >= 0.8 * prog.duration * 1e4, 5.0)
+        t = np.array([_stamp(m) for m in rig.wrench.msgs])
+        fy = np.array([m.wrench.force.y for m in rig.wrench.msgs])
+        # the program's corners fall on chunk ends (every 0.5 ms), so the followed pose is the
+        # program's within the follower's integration error (0.5 m/s * 10 us / 2 at a corner)
+        np.testing.assert_allclose(-fy, K * np.maximum(prog.penetration(t), 0.0), atol=K * 3e-6)
+        assert rig.node.twin.state.mode == "pose" and rig.node.rejects.total == 0
+    finally:
+        rig.close()
