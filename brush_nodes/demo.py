@@ -212,7 +212,8 @@ def run_demo(cfg: DemoConfig) -> dict[str, Any]:
         while time.monotonic() < spin_until:  # let the last messages arrive
             time.sleep(0.05)
         summary = _summary(cfg, rep, twin, wrenches, metrics, tm, time.monotonic() - t_start)
-        _plots(out, cfg, wrenches, maps, rep, truth_csv, tm)
+        got = twin.twin.contact_map()  # pitch [m] and origin (x, z) [m] of the map's node grid
+        _plots(out, cfg, wrenches, maps, rep, truth_csv, tm, grid=None if got is None else got[1:])
     finally:
         for n in reversed(nodes):
             getattr(n, "close", lambda: None)()
@@ -347,7 +348,8 @@ def _summary(cfg: DemoConfig, rep: dict, twin: Any, wrenches: list, metrics: lis
 
 
 def _plots(out: Path, cfg: DemoConfig, wrenches: list, maps: list, rep: dict, truth_csv: Path,
-           tm: dict) -> None:
+           tm: dict, grid: tuple | None = None) -> None:
+    """demo.png: clamps, wrench, contact map; ``grid`` = (pitch [m], origin (x, z) [m]) of the map."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -367,10 +369,10 @@ def _plots(out: Path, cfg: DemoConfig, wrenches: list, maps: list, rep: dict, tr
     if wrenches:
         t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in wrenches])
         f = np.array([[m.wrench.force.x, m.wrench.force.y] for m in wrenches])
-        ax[1].plot(t * 1e3, -f[:, 1], label="F_n")
-        ax[1].plot(t * 1e3, f[:, 0], label="F_t")
+        ax[1].plot(t * 1e3, -f[:, 1], label="F_n (normal) [N]")
+        ax[1].plot(t * 1e3, f[:, 0], label="F_t (brushing direction) [N]")
         ax[1].axvspan(tm["dwell_start"] * 1e3, tm["retract"] * 1e3, color="0.9", label="dwell")
-        ax[1].set(xlabel="sim time [ms]", ylabel="force [N]", title="dynamometer/wrench")
+        ax[1].set(xlabel="sim time [ms]", ylabel="force on the workpiece [N]", title="dynamometer/wrench")
         ax[1].legend(fontsize=8)
     if maps:
         arr = image_to_array(maps[-1])
@@ -380,10 +382,17 @@ def _plots(out: Path, cfg: DemoConfig, wrenches: list, maps: list, rep: dict, tr
         pad = 8  # nodes around the touched region
         r0, c0 = max(r0 - pad, 0), max(c0 - pad, 0)
         r1, c1 = min(r1 + pad, arr.shape[0]), min(c1 + pad, arr.shape[1])
-        im = ax[2].imshow(arr[r0:r1, c0:c1], origin="lower", cmap="viridis",
-                          extent=(c0 - 0.5, c1 - 0.5, r0 - 0.5, r1 - 0.5))
-        fig.colorbar(im, ax=ax[2], label="mean normal force per node [N]")
-        ax[2].set(title="twin/contact_map (touched region)", xlabel="x node", ylabel="z node")
+        pitch, origin = grid if grid is not None else (1e-3, (0.0, 0.0))
+        x0, z0 = float(np.ravel(origin)[0]), float(np.ravel(origin)[1])
+        ext = tuple(1e3 * v for v in (x0 + (c0 - 0.5) * pitch, x0 + (c1 - 0.5) * pitch,
+                                      z0 + (r0 - 0.5) * pitch, z0 + (r1 - 0.5) * pitch))
+        im = ax[2].imshow(arr[r0:r1, c0:c1] * 1e3, origin="lower", cmap="viridis", extent=ext,
+                          aspect="equal")
+        fig.colorbar(im, ax=ax[2], label="mean normal force per node [mN]")
+        ax[2].set(title=f"twin/contact_map (touched region, node pitch {pitch * 1e3:.2f} mm)",
+                  xlabel="x_b, brushing direction on the plate [mm]", ylabel="x_a, tool axis [mm]")
+        ax[2].text(0.01, 0.01, "origin: plate centre, below the spindle axis", transform=ax[2].transAxes,
+                   fontsize=7, color="w")
     fig.tight_layout()
     fig.savefig(out / "demo.png", dpi=110)
     plt.close(fig)

@@ -195,7 +195,13 @@ def recover_bag(path: str | Path, output: str | Path, *, overwrite: bool = False
     problems: list[Problem] = []
     n = 0
     existed = out.exists()
-    with BagWriter(out, options, overwrite=overwrite) as w:
+    source_custom = {str(k): str(v) for k, v in ((summary.metadata or {}).get("custom_data") or {}).items()}
+    from brush_msgs_py.bag.writer import PROVENANCE_KEY
+
+    if PROVENANCE_KEY in source_custom:  # the recording's provenance stays; this copy's is added
+        source_custom["brush_cell.source_provenance"] = source_custom.pop(PROVENANCE_KEY)
+    source_custom["brush_cell.copied_from"] = str(path)
+    with BagWriter(out, options, overwrite=overwrite, custom_data=source_custom) as w:
         handles = {}
         for name, t in summary.topics.items():
             if select is not None and not select(name):

@@ -37,7 +37,8 @@ from brush_msgs_py.bag.metadata import (FileRecord, TopicRecord, bag_metadata,
                                       dump_metadata_yaml, dump_serialized_metadata)
 from brush_sim.errors import UserError
 
-__all__ = ["WriterOptions", "BagWriter", "BagWriteError", "TopicHandle"]
+__all__ = ["WriterOptions", "BagWriter", "BagWriteError", "TopicHandle", "PROVENANCE_KEY",
+           "provenance_custom_data"]
 
 LIBRARY = "brush_cell bag writer (python mcap 1.6)"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
@@ -56,6 +57,20 @@ def _typestore_definition(type_name: str) -> tuple[str, str] | None:
     except Exception:  # noqa: BLE001 - unknown type (or no rosbags): the caller warns
         return None
     return "ros2msg", text
+
+
+PROVENANCE_KEY = "brush_cell.provenance"
+
+
+def provenance_custom_data() -> dict[str, str]:
+    """The bag's provenance (:func:`brush_sim.provenance.provenance`: package version, git commit,
+    numpy and warp versions, host, time) as rosbag2 ``custom_data`` (string values): one JSON string
+    under :data:`PROVENANCE_KEY`."""
+    import json
+
+    from brush_sim.provenance import provenance
+
+    return {PROVENANCE_KEY: json.dumps(provenance(), sort_keys=True)}
 
 
 class BagWriteError(RuntimeError):
@@ -111,6 +126,7 @@ class BagWriter:
     """Writes one bag directory; use as a context manager or call :meth:`finish`.
 
     ``opener(path) -> binary file`` exists for tests (e.g. a file that fills up).
+    ``custom_data`` goes into the metadata's custom data beside the provenance.
     """
 
     def __init__(self, path: str | os.PathLike, options: WriterOptions | None = None, *,
@@ -135,7 +151,7 @@ class BagWriter:
         except OSError as exc:
             raise UserError(f"bag path {self.path}: cannot create the directory ({exc.strerror})") from None
         self._opener = opener or (lambda p: open(p, "wb"))
-        self._custom = custom_data
+        self._custom = {**provenance_custom_data(), **(custom_data or {})}
         self._topics: dict[str, TopicHandle] = {}
         self._files: list[FileRecord] = []
         self._writer: Any = None

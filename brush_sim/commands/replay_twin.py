@@ -311,6 +311,10 @@ def _run(args) -> int:
                     "sim_time": float(twin.sim_time), "refused_commands": len(refused),
                     "refused_examples": refused[:5], "notes": rec.notes,
                     "time_source": args.time_source, "t_ref_ns": rec.t_ref_ns})
+    from brush_sim.provenance import provenance
+
+    summary["provenance"] = provenance(scene=scene, overrides=args.overrides, device=args.device,
+                                       extra={"command": "brush-sim replay-twin", "bag": str(args.bag)})
     (out / "replay_summary.json").write_text(json.dumps(summary, indent=2))
     if cmp.get("samples"):
         cols = np.column_stack([cmp["times"], cmp["fn_rec"], cmp["ft_rec"], cmp["fn_sim"], cmp["ft_sim"]])

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["register", "write_outputs", "plot_run"]
+__all__ = ["register", "write_outputs", "plot_run", "summary_lines"]
 
 
 def register(sub) -> None:
@@ -50,13 +50,17 @@ def _jsonable(v):
     return v
 
 
-def write_outputs(result, out: Path, *, plots: bool = True, written: list | None = None) -> dict:
+def write_outputs(result, out: Path, *, plots: bool = True, written: list | None = None,
+                  provenance: dict | None = None) -> dict:
     """Write summary.json, wrench.npz, maps.npz and (optionally) the plots of a RunResult.
 
+    ``provenance`` (:func:`brush_sim.provenance.provenance`) goes into summary.json under that key.
     The paths of the files written are appended to ``written`` when given."""
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "summary.json", out / "wrench.npz"]
     summary = _jsonable(result.summary)
+    if provenance is not None:
+        summary["provenance"] = _jsonable(provenance)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     np.savez_compressed(out / "wrench.npz", times=result.times, force=result.force, torque=result.torque)
     maps = {}
@@ -76,6 +80,28 @@ def write_outputs(result, out: Path, *, plots: bool = True, written: list | None
     return summary
 
 
+#: console summary: key, scale from SI, unit shown
+_CONSOLE = (("mean_normal_force", 1.0, "N"), ("mean_tangential_force", 1.0, "N"), ("contact_area", 1e6, "mm^2"),
+            ("pressure_max", 1e-3, "mN/mm^2"), ("pressure_mean", 1e-3, "mN/mm^2"),
+            ("contact_frequency", 1e-3, "kHz"), ("time_step", 1e9, "ns"), ("steps", 1, ""),
+            ("wall_time", 1.0, "s"), ("contact_slot_overflow", 1, "slots"))
+
+
+def summary_lines(summary: dict) -> list[tuple[str, str]]:
+    """(name, value with its unit) of the run summary's main figures, for the console."""
+    out = []
+    for key, scale, unit in _CONSOLE:
+        v = summary.get(key)
+        if v is None:
+            text = "n/a"
+        elif isinstance(v, int) or scale == 1 and unit in ("", "slots"):
+            text = f"{v} {unit}".strip()
+        else:
+            text = f"{v * scale:.4g} {unit}"
+        out.append((key, text))
+    return out
+
+
 def _crop(grid, *maps, pad: int = 8):
     """Row/col slices around the non-zero part of the maps (the contact zone), with padding."""
     nz = np.zeros(maps[0].shape, bool)
@@ -88,6 +114,14 @@ def _crop(grid, *maps, pad: int = 8):
     return (slice(max(r.min() - pad, 0), r.max() + pad + 1), slice(max(c.min() - pad, 0), c.max() + pad + 1))
 
 
+def _workpiece_axes(ax) -> None:
+    """Axis labels of a map on the workpiece: mm, with the origin stated."""
+    ax.set_xlabel("x on the plate [mm] (round brush: brushing direction x_b)")
+    ax.set_ylabel("z on the plate [mm] (round brush: tool axis x_a)")
+    ax.text(0.01, 0.01, "origin: plate centre (round brush: below the spindle axis, in its mid-plane)",
+            transform=ax.transAxes, fontsize=7)
+
+
 def plot_run(result, out: Path, *, prefix: str = "") -> list[Path]:
     """PNG plots of a run: force over time, node force map, pressure, contact-frequency map."""
     import matplotlib
@@ -98,8 +132,8 @@ def plot_run(result, out: Path, *, prefix: str = "") -> list[Path]:
     s = result.summary
     files = []
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.plot(result.times * 1e3, -result.force[:, 1], label="F_n (normal, into the plate)")
-    ax.plot(result.times * 1e3, result.force[:, 0], label="F_t (brushing direction)", alpha=0.8)
+    ax.plot(result.times * 1e3, -result.force[:, 1], label="F_n (normal, into the plate) [N]")
+    ax.plot(result.times * 1e3, result.force[:, 0], label="F_t (brushing direction) [N]", alpha=0.8)
     w0, w1 = s["window"]
     ax.axvspan(w0 * 1e3, w1 * 1e3, color="0.9", label="averaging window")
     ax.set_xlabel("sim time [ms]")
@@ -123,8 +157,7 @@ def plot_run(result, out: Path, *, prefix: str = "") -> list[Path]:
             im = ax.imshow(np.ma.masked_less_equal(data, 0), origin="lower", extent=ext, cmap="viridis",
                            aspect="equal")
             fig.colorbar(im, ax=ax, label=label)
-            ax.set_xlabel("x_b brushing direction [mm]")
-            ax.set_ylabel("x_a tool axis [mm]")
+            _workpiece_axes(ax)
             ax.set_title(f"A_c = {(s['contact_area'] or 0) * 1e6:.1f} mm^2, p_max = {(s['pressure_max'] or 0) * 1e-3:.0f} "
                          f"mN/mm^2" if name == "pressure" else "node force map (time average)")
             fig.tight_layout()
@@ -137,8 +170,7 @@ def plot_run(result, out: Path, *, prefix: str = "") -> list[Path]:
             im = ax.imshow(np.ma.masked_less_equal(cf * 1e-3, 0), origin="lower", extent=ext, cmap="magma",
                            aspect="equal")
             fig.colorbar(im, ax=ax, label="contact onsets per node [kHz]")
-            ax.set_xlabel("x_b brushing direction [mm]")
-            ax.set_ylabel("x_a tool axis [mm]")
+            _workpiece_axes(ax)
             ax.set_title(f"element-element contact frequency, total {s['contact_frequency'] * 1e-3:.1f} kHz")
             fig.tight_layout()
             files.append(out / f"{prefix}contact_frequency.png")
@@ -176,8 +208,15 @@ def _run(args) -> int:
         from brush_sim.dem.run import sector_plan
 
         sector_plan(scene, args.sector)  # a too-small sector fails now, not after building the tool
+    from brush_sim.plan import plan_run, refused_with_sector
+
+    refused_with_sector(args.overrides, args.sector)  # e.g. process.dwell, which a sector pass ignores
     warp_device(args.device)  # an unknown or missing device fails now, before the output folder is made
     out = output_dir(args.out)  # an unusable --out fails now, not after the whole simulation
+    plan = plan_run(scene, device=args.device, sector_deg=args.sector, max_time=args.max_time)
+    print("\n".join(plan.lines()), flush=True)
+    print("building the tool and the model (Warp compiles its kernels on the first run on a machine) ...",
+          flush=True)
     result = run_process(scene, device=args.device, sector_deg=args.sector, max_time=args.max_time,
                          base_dir=base, clamps=clamps)
     plots = scene.outputs.plots and not args.no_plots
@@ -188,10 +227,13 @@ def _run(args) -> int:
             print("matplotlib is not installed: plots skipped")
             plots = False
     written: list[Path] = []
-    s = write_outputs(result, out, plots=plots, written=written)
-    keys = ("mean_normal_force", "mean_tangential_force", "contact_area", "pressure_max", "pressure_mean",
-            "contact_frequency", "time_step", "steps", "wall_time", "contact_slot_overflow")
-    for k in keys:
-        print(f"{k:>24}: {s.get(k)}")
+    from brush_sim.provenance import provenance
+
+    prov = provenance(scene=scene, overrides=args.overrides, device=args.device,
+                      extra={"command": "brush-sim run", "sector_deg": args.sector, "max_time": args.max_time,
+                             "clamps_file": args.clamps, "estimated_wall_time": plan.estimated_wall_time})
+    s = write_outputs(result, out, plots=plots, written=written, provenance=prov)
+    for name, value in summary_lines(s):
+        print(f"{name:>24}: {value}")
     print(f"wrote {out}/" + ", ".join(p.name for p in written))
     return 0
