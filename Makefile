@@ -3,13 +3,16 @@ PYTHON ?= python3.11
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
+# every pip install of the project takes the exact versions of constraints.txt (`make constraints`)
+export PIP_CONSTRAINT := $(CURDIR)/constraints.txt
 
-.PHONY: demo test venv clean bench-mechanics help
+.PHONY: demo test venv clean bench-mechanics help constraints
 
 help:
 	@echo "make demo   - create $(VENV), install, run the whole chain (LLTS -> vision -> twin -> bag) on the embedded default"
 	@echo "make test   - create $(VENV), install, run the test suite"
 	@echo "make clean  - remove $(VENV) and build outputs"
+	@echo "make constraints - write the venv's exact versions to constraints.txt"
 
 $(PY):
 	@command -v $(PYTHON) >/dev/null 2>&1 || { \
@@ -25,6 +28,14 @@ $(STAMP): $(PY) pyproject.toml
 	@touch $(STAMP)
 
 venv: $(STAMP)
+
+$(STAMP): constraints.txt
+
+# the exact versions of the working venv become the constraints (after a deliberate upgrade there)
+constraints: $(STAMP)
+	@{ echo "# exact versions that make demo / make test / CI install; made by make constraints"; \
+	   $(PY) -m pip freeze --exclude-editable | grep -iv '^brush-cell'; } > constraints.txt
+	@echo "wrote constraints.txt ($$(grep -vc '^#' constraints.txt) packages)"
 
 test: $(STAMP)
 	$(PY) -m pytest
