@@ -1,4 +1,4 @@
-"""ROS-free facade of the DEM for the twin node and bag replay (/tmp/p_dem.md contract).
+"""ROS-free facade of the DEM for the twin node and bag replay (the contract of docs/design.md).
 
 ``Twin(scene, device="cpu", clamps=None)`` builds the scene's tool (or the given clamps) and
 workpiece, in steady rotation, the workpiece at the live start pose (brush_sim.process

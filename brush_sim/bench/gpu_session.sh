@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # One GPU session (see docs/gpu.md): checks the machine, then runs the GPU benchmarks and
 # full-size scenes, writing everything under $OUT (default ./out/gpu). Usage, on the GPU machine:
-#   bash .gpu/b/setup.sh && export PYTHONPATH=/tmp/site:$PWD && bash brush_sim/bench/gpu_session.sh STAGE...
+#   export PYTHONPATH=$PWD/.gpu/site:$PWD && bash brush_sim/bench/gpu_session.sh STAGE...
 # Stages: check, mechanics, run-short, fidelity, grid. Each is time-limited so one hang cannot eat the lease.
 set -u
-DEST=${OUT:-out/gpu}            # the device tool brings back at most 8 files: results go into one tarball
-OUT=/tmp/gpu_work; mkdir -p "$OUT" "$DEST"
+DEST=${OUT:-out/gpu}            # one tarball of results: easy to copy off a leased machine
+OUT=${WORK:-out/gpu_work}; mkdir -p "$OUT" "$DEST"  # work folder; results go into one tarball in $DEST
 export PYTHONUNBUFFERED=1
 PY=${PY:-python3}
 log() { echo "== $(date -u +%H:%M:%S) $*"; }

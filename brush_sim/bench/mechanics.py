@@ -8,7 +8,7 @@ radial filaments x 20 elements on a 50 mm hub in steady rotation, no contacts (t
 alone), after a warm-up; on CPU also per CPU second of this process (what one core does while
 other processes share the machine). Prints markdown and appends a dated section to
 docs/benchmarks.md. On a GPU machine without the full environment:
-``PYTHONPATH=/tmp/site:$PWD python -m brush_sim.bench.mechanics --device cuda --skip-accuracy``.
+``PYTHONPATH=$PWD/.gpu/site:$PWD python -m brush_sim.bench.mechanics --device cuda --skip-accuracy`` (docs/gpu.md).
 """
 
 from __future__ import annotations

@@ -188,8 +188,8 @@ def run(args) -> int:
             "minus 1 d_f at each end. Full mantle: paper preset, 4094 clamps, two halves of "
             "one revolution + 1 %. Detection in a fresh process per row (peak RSS includes the "
             "interpreter, libraries and both loaded scans; detect time excludes loading; detect CPU is "
-            "the process's CPU time over both threads, which other agents' load does not inflate). "
-            "Tolerance 0.25 d_f, one-to-one matching. Other agents were using the same 2 cores.")
+            "the process's CPU time over both threads, which other processes' load does not inflate). "
+            "Tolerance 0.25 d_f, one-to-one matching. Other processes were using the same 2 cores.")
     if notes:
         body += "\n\nWarnings:\n" + "\n".join(f"- {n}" for n in sorted(set(notes))[:12])
     if not args.no_write:

@@ -104,7 +104,7 @@ def analyze(scene, layout) -> Analysis:
     else:
         out["inter_filament_contact"] = Decision(on=s == "on" and layout.count > 1,
                                                  why=f"scene sets effects.inter_filament_contact = {s}")
-    # gravity / air drag (M's effects): auto decided by the force ratio
+    # gravity / air drag: auto decided by the force ratio
     mat = get_material(tool.material)
     w_el = mat.rho * section(tool.filament_diameter).area * tool.filament_length * 9.81
     s = _switch(eff.gravity)

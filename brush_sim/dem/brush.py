@@ -1,7 +1,7 @@
 """The tool of a scene as a filament `Model` (round brush on the mantle, or cup brush).
 
 Clamp points and directions come from :mod:`brush_sim.tool` (pattern engine) in the hub frame
-(``brush_tool`` at hub angle 0); the filaments are built with M's :class:`FilamentBuilder`.
+(``brush_tool`` at hub angle 0); the filaments are built with :class:`FilamentBuilder`.
 
 A *sector* keeps only the filaments of the full pattern whose clamp angle lies in
 ``[start, start + angle)`` (density and pattern unchanged): the reduced tool used for CPU studies,

@@ -2,7 +2,7 @@
 
 :class:`Simulation` builds, from a :class:`brush_sim.scene.Scene`: the filament `Model` of the
 tool (optionally a sector of it), the scene analyzer's effect decisions, the contact settings,
-M's :class:`Solver` with the force evaluators in order (workpiece motion, workpiece contacts,
+the :class:`Solver` with the force evaluators in order (workpiece motion, workpiece contacts,
 element-element contacts when on, sensor tick), the state in steady rigid rotation, and the
 workpiece at the program's start pose. ``advance(duration)`` runs in chunks (the host reads the
 wrench series between chunks; nothing inside a chunk returns to Python).
