@@ -1,4 +1,5 @@
-"""ROS-free facade of the digital twin for the twin node, bag replay and `bench live`.
+"""ROS-free facade of the digital twin for the twin node, bag replay and `bench live` (the contract
+of docs/design.md).
 
 ``Twin(scene, fidelity=..., device=..., clamps=None, limits=None)`` owns the one
 :class:`brush_sim.follower.TargetFollower` of a session and one *backend* that computes the
