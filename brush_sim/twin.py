@@ -259,8 +259,8 @@ class Twin:
         wall0 = _time.perf_counter()
         dem = self._factory is None and self.fidelity != "realtime"
         self._log(f"building the twin, {self._describe()}"
-                  + ("; the first run on this machine compiles Warp kernels (about a minute on CPU)"
-                     if dem else "") + " ...")
+                  + ("; the first run on this machine compiles Warp kernels, and a full tool on CPU takes "
+                     "minutes to build (fidelity realtime is ready in seconds)" if dem else "") + " ...")
         if self._factory is not None:
             backend = self._factory(self.scene, clamps=clamps, hub_angle=hub)
         elif self.fidelity == "realtime":
@@ -275,7 +275,18 @@ class Twin:
         self._offset = t - float(backend.sim_time)  # twin time = backend time + offset
         self.backend = backend
         self.build_time = _time.perf_counter() - wall0
-        self._log(f"twin built in {self.build_time:.1f} s: dt {backend.dt:.3g} s")
+        self._log(f"twin built in {self.build_time:.1f} s: dt {backend.dt:.3g} s" + (self._dem_cost() if dem else ""))
+
+    def _dem_cost(self) -> str:
+        """The DEM's expected wall time per ms of twin time (brush_sim.plan.COSTS), for the build log."""
+        from brush_sim.plan import COSTS
+
+        sim = self.backend.sim
+        cost = COSTS["cuda" if str(self.device).startswith("cuda") else "cpu"]
+        per_el = cost.with_contact if sim.contact.inter_filament else cost.without_contact
+        step = sim.model.element_count * per_el + cost.per_step_floor
+        return (f", {sim.model.element_count} elements: expect about {1e-3 / sim.dt * step:.3g} s of wall time "
+                f"per ms of twin time here (real-time factor {sim.dt / step:.2g}; brush_sim.plan.COSTS)")
 
     def rebuild(self, clamps) -> None:
         """A new tool pattern (see :meth:`build`)."""
