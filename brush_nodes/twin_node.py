@@ -107,25 +107,25 @@ SPECS = (
 )
 
 
-CATCH_UP = 20
+CATCH_UP = 100
 """Most chunks one worker step advances on the wall clock when the twin is behind it."""
 ORIENTATION_TOLERANCE = 1e-3
 """[rad] a commanded orientation further than this from the program's is reported as ignored."""
 
 
 def _quat_ok(q: Any) -> str | None:
-    v = np.array([q.x, q.y, q.z, q.w], float)
-    if not np.all(np.isfinite(v)):
-        return f"orientation {tuple(v)} is not finite"
-    n = float(np.linalg.norm(v))
+    v = (q.x, q.y, q.z, q.w)  # plain floats: this runs for every command (1 kHz)
+    if not all(math.isfinite(c) for c in v):
+        return f"orientation {v} is not finite"
+    n = math.sqrt(sum(c * c for c in v))
     if abs(n - 1.0) > 1e-3:
-        return f"orientation {tuple(np.round(v, 6))} is not a unit quaternion (norm {n:.6g})"
+        return f"orientation {tuple(round(c, 6) for c in v)} is not a unit quaternion (norm {n:.6g})"
     return None
 
 
 def _quat_angle(a: Any, b: Any) -> float:
     """Angle [rad] between two unit quaternions (x, y, z, w)."""
-    d = abs(float(np.dot(np.asarray(a, float), np.asarray(b, float))))
+    d = abs(sum(x * y for x, y in zip(a, b)))
     return 2.0 * math.acos(min(1.0, d))
 
 
