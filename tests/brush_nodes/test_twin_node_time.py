@@ -107,3 +107,66 @@ def test_twist_while_pose_and_ignored_orientation_are_reported_once_and_counted(
                           and _values(rig).get("ignored/twist_while_pose") == "3", 10.0), _values(rig)
     finally:
         rig.close()
+
+
+def test_time_base_refusal_across_processes(rclpy_context, tmp_path):
+    """The twin as its own process (`python -m brush_nodes.twin_node`, a tiny DEM, sim time): a
+    wall-stamped pose from this process is refused and counted, a sim-stamped one after it is
+    followed (twin/metrics tells both)."""
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.executors import SingleThreadedExecutor
+
+    import rclpy
+    from brush_msgs_py.contract import TOPICS, message_class, qos_profile
+    from brush_msgs_py.stamps import to_stamp
+    from tests.brush_nodes._ros_helpers import Collector
+
+    tiny = ("['tool.filament_count=24', 'model.elements_per_filament=4', "
+            "'effects.inter_filament_contact=off', 'model.node_pitch=0.001']")
+    proc = subprocess.Popen([sys.executable, "-m", "brush_nodes.twin_node", "--ros-args", "-p", "use_sim_time:=true",
+                             "-p", "fidelity:=coarse", "-p", f"overrides:={tiny}", "-p", "metrics_period:=0.0002",
+                             "-p", "chunk:=0.0002"], cwd=Path(__file__).resolve().parents[2],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    probe = rclpy.create_node("probe", context=rclpy_context, namespace="/brush_cell")
+    pub = probe.create_publisher(message_class("workpiece_pose"), TOPICS["workpiece_pose"].name,
+                                 qos_profile("workpiece_pose"))
+    metrics = Collector(probe, "metrics", depth=1000)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(probe)
+    y0 = -(R_TIP + GAP)
+
+    def pose(stamp, y):
+        m = PoseStamped()
+        m.header.stamp = to_stamp(stamp)
+        m.header.frame_id = "brush_tool"
+        m.pose.position.y = y
+        m.pose.orientation.w = 1.0
+        pub.publish(m)
+
+    def values():
+        return {kv.key: kv.value for kv in metrics.msgs[-1].status[0].values} if metrics.msgs else {}
+
+    try:
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and values().get("sim_time_s"), 120.0), \
+            proc.stdout.read() if proc.poll() is not None else "no twin metrics"
+        pose(time.time_ns(), y0 + 0.0005)  # a controller on the wall clock
+        assert spin_until(ex, lambda: values().get("rejected/robot/workpiece_pose") == "1", 20.0), values()
+        why = values()["rejected/robot/workpiece_pose/last_reason"]
+        assert "wall-clock" in why and "the twin runs on sim time" in why
+        t = float(values()["sim_time_s"])
+        pose(int((t + 0.0004) * 1e9), y0 + 0.0005)  # sim time: followed despite the refused one
+        assert spin_until(ex, lambda: values().get("workpiece_position_m", "").split()[1:2] == [f"{y0 + 0.0005:.9f}"],
+                          60.0), values()
+        assert values()["rejected/robot/workpiece_pose"] == "1" and values()["time_base"] == "sim"
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        probe.destroy_node()
