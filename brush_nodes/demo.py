@@ -345,6 +345,10 @@ def _wall_run(cfg: DemoConfig, ctx: Any, ex: Any, spinner: Any, nodes: list, ov:
     _spin(ex, lambda: robot.origin_ns != 0, 30.0, "the robot emulator on the wall clock")
     s0, c0, m0, w0 = twin.twin.sim_time, twin.chunks, twin.missed_deadlines, time.monotonic()
     _spin(ex, lambda: robot.finished or twin.error is not None, prog.duration + 60.0, "the wall-time program")
+    # a twin behind the wall clock still has the end of the program to compute
+    t_prog_end = twin.timebase.to_twin(robot.origin_ns) + prog.duration  # [s] twin time
+    _spin(ex, lambda: twin.twin.sim_time >= t_prog_end - 1e-3 or twin.error is not None, 120.0,
+          "the wall-time twin to reach the program's end")
     if twin.error:
         raise UserError(f"demo: the wall-time twin failed: {twin.error}")
     wall = time.monotonic() - w0
