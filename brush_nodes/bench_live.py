@@ -275,6 +275,8 @@ def run_live(cfg: LiveConfig) -> dict[str, Any]:
             raise UserError("bench live: the run is too short to measure (give a longer --duration)")
         (n0, s0, chunks0, missed0, samples0, c0), (n1, s1, chunks1, missed1, samples1, c1) = inside[0], inside[-1]
         wall = (n1 - n0) * 1e-9
+        phase_rtf = _rtf_by_phase(inside, sent[0], twin.timebase, controller_program(
+            scene, {"feed_rate": cfg.feed_rate, "dwell": cfg.dwell, "rest": cfg.rest}))
         lat = data["latency_ns"] * 1e-6
         wt = data["wrench_ns"]
         received = int(((wt >= sent[0]) & (wt <= sent[-1])).sum())
@@ -284,7 +286,8 @@ def run_live(cfg: LiveConfig) -> dict[str, Any]:
             "filaments": m.get("filament_count", scene.tool.filament_count), "ready_s": ready_s,
             "duration_s": wall, "commands_sent": rep["sent"], "command_rate_hz": rep["sent"] / rep["elapsed"],
             "controller_late_sends": rep["late_sends"], "controller_worst_send_delay_s": rep["worst_send_delay"],
-            "real_time_factor": (s1 - s0) / wall, "chunks": chunks1 - chunks0,
+            "real_time_factor": (s1 - s0) / wall, "real_time_factor_by_phase": phase_rtf,
+            "chunks": chunks1 - chunks0,
             "missed_deadlines": missed1 - missed0,
             "wrench_published_hz": (samples1 - samples0) / wall,
             "wrench_received_hz": received / ((sent[-1] - sent[0]) * 1e-9),
@@ -307,6 +310,26 @@ def run_live(cfg: LiveConfig) -> dict[str, Any]:
         res["replay"] = _replay(cfg, data)
     _report(cfg, res)
     return res
+
+
+PHASES = {"settle": "plate off the tips", "approach": "plate moving in contact", "retract": "plate moving in contact",
+          "dwell": "plate still in contact"}
+
+
+def _rtf_by_phase(samples: list[tuple], start_ns: int, timebase: Any, prog: Any) -> dict[str, float]:
+    """The twin's RTF while it computes each kind of the controller's phases: twin time advanced over
+    wall time between consecutive samples, by the program phase at the twin's time (the twin may lag
+    the controller, so this is the phase it is computing, not the one being sent)."""
+    adv: dict[str, list[float]] = {}
+    for (n0, s0, *_), (n1, s1, *_) in zip(samples[:-1], samples[1:]):
+        mid = timebase.to_stamp_ns(0.5 * (s0 + s1))
+        if mid < start_ns:
+            continue
+        kind = PHASES.get(prog.phase(math.fmod((mid - start_ns) * 1e-9, prog.duration)), "other")
+        a = adv.setdefault(kind, [0.0, 0.0])
+        a[0] += s1 - s0
+        a[1] += (n1 - n0) * 1e-9
+    return {k: v[0] / v[1] for k, v in adv.items() if v[1] > 0}
 
 
 def _replay(cfg: LiveConfig, data: dict) -> dict[str, Any]:
@@ -374,7 +397,8 @@ def _report(cfg: LiveConfig, r: dict[str, Any]) -> str:
         ["twin", f"{r['fidelity']}, {r['filaments']} filaments, ready in {r['ready_s']:.1f} s"],
         ["controller", f"{r['commands_sent']} poses at {r['command_rate_hz']:.0f} Hz "
                        f"(late sends {r['controller_late_sends']}, worst {r['controller_worst_send_delay_s'] * 1e3:.2f} ms)"],
-        ["real-time factor", f"{r['real_time_factor']:.4f}"],
+        ["real-time factor", f"{r['real_time_factor']:.4f} over the run; "
+                             + ", ".join(f"{v:.3g} {k}" for k, v in sorted(r["real_time_factor_by_phase"].items()))],
         ["missed deadlines", f"{r['missed_deadlines']} of {r['chunks']} chunks of {cfg.chunk * 1e3:g} ms"],
         ["wrench", f"published {r['wrench_published_hz']:.0f} Hz, received {r['wrench_received_hz']:.0f} Hz"],
         ["command delivery to the twin", f"p50 {r['command_delay_ms_p50']:.2f} ms, max "
