@@ -26,9 +26,9 @@ def test_bench_live_short_run(tmp_path):
     r = run_live(cfg)
     assert r["refused_commands"] == 0, r["refused_last"]
     assert r["commands_sent"] == 500 and r["command_rate_hz"] == pytest.approx(250, rel=0.05)
-    assert 0.9 <= r["real_time_factor"] <= 1.02  # paced by the wall clock, keeping up
+    assert 0.9 <= r["real_time_factor"] <= 1.1  # paced by the wall clock, keeping up (50 ms samples)
     by_phase = r["real_time_factor_by_phase"]
-    assert "plate still in contact" in by_phase and all(0.5 < v <= 1.05 for v in by_phase.values()), by_phase
+    assert "plate still in contact" in by_phase and all(0.5 < v <= 1.2 for v in by_phase.values()), by_phase
     assert r["wrench_published_hz"] >= 0.9 * 1000
     assert 0 < r["command_delay_ms_p50"] <= r["command_delay_ms_max"]
     # a command's wrench comes with the chunk holding its stamp: at least a fraction of a chunk
