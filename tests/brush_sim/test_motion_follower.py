@@ -186,3 +186,20 @@ def test_limits_validation():
         MotionLimits(max_velocity=-1.0)
     with pytest.raises(UserError, match="gain"):
         MotionLimits(step=1e-3, gain=2000.0)
+
+
+def test_follower_on_a_ramp_of_1khz_commands_stays_on_it():
+    """Commands every 1 ms along a ramp the limits allow: after the start transient the follower is
+    on the reference at every stamp (it follows each linear piece in one jump, within 1 nm)."""
+    lim = MotionLimits(max_velocity=0.5, max_acceleration=1e3)
+    f = TargetFollower(position=[0, -0.08, 0], limits=lim)
+    v = 0.01  # [m/s], within the limits
+    y = []
+    for k in range(200):
+        t = k * 1e-3
+        assert f.command_pose(t, [0.0, -0.08 + v * t, 0.0]) is None
+        y.append(f.advance_to(t).position[1])
+    ref = -0.08 + v * np.arange(200) * 1e-3
+    late = np.arange(200) > 20  # 20 ms: the braking feedback's transient after the start has decayed
+    np.testing.assert_allclose(np.array(y)[late], ref[late], atol=1e-9)
+    assert f.state.velocity[1] == pytest.approx(v, abs=1e-6)
