@@ -8,6 +8,8 @@ retract, rest), over and over, for ``duration`` seconds. It subscribes to ``dyna
 and takes, for each command, the wall time at which the first wrench stamped at or after the
 command's stamp arrived: the command-to-wrench latency (it holds the chunk the command falls in,
 the chunk's computation and the transport). Reported: the twin's real-time factor over the run
+and by the phase it computes, its capacity without ROS (the same plunge through the Twin facade,
+unpaced: RTF by phase)
 (twin time advanced / wall time), chunks that missed their deadline (published more than one chunk
 after their end), the wrench rate published and received, latency p50/p99/max, CPU of both
 processes, refused commands, and the error of the twin's wrench against a DEM replay
@@ -306,6 +308,9 @@ def run_live(cfg: LiveConfig) -> dict[str, Any]:
         twin.destroy_node()
         if ctx.ok():
             rclpy.shutdown(context=ctx)
+    if res:
+        print("bench live: the level's capacity without ROS (one plunge cycle) ...", file=sys.stderr, flush=True)
+        res["capacity"] = capacity(cfg, scene)
     if cfg.replay and res:
         res["replay"] = _replay(cfg, data)
     _report(cfg, res)
@@ -330,6 +335,36 @@ def _rtf_by_phase(samples: list[tuple], start_ns: int, timebase: Any, prog: Any)
         a[0] += s1 - s0
         a[1] += (n1 - n0) * 1e-9
     return {k: v[0] / v[1] for k, v in adv.items() if v[1] > 0}
+
+
+def capacity(cfg: LiveConfig, scene: Any, *, cycles: int = 1) -> dict[str, Any]:
+    """What the level computes per wall second without ROS or pacing: the controller's plunge at
+    ``cfg.rate`` through :class:`brush_sim.twin.Twin` (one ``advance_to`` per ``cfg.chunk``), wall
+    time per phase kind -> RTF by phase (``PHASES``) and over the cycle."""
+    from brush_sim.follower import MotionLimits
+    from brush_sim.twin import Twin
+
+    prog = controller_program(scene, {"feed_rate": cfg.feed_rate, "dwell": cfg.dwell, "rest": cfg.rest})
+    twin = Twin(scene, fidelity=cfg.fidelity, device=cfg.device, chunk_s=cfg.chunk, backend=cfg.backend_factory,
+                limits=MotionLimits(max_velocity=1.0, max_acceleration=1e3))
+    wall: dict[str, list[float]] = {}
+    n = int(round(cycles * prog.duration / cfg.chunk))
+    j = 0  # next command
+    for k in range(n):
+        t0 = k * cfg.chunk
+        while j / cfg.rate < t0 + cfg.chunk - 1e-12:  # the commands stamped in this chunk
+            ts = j / cfg.rate
+            twin.command_pose(ts, prog.position(math.fmod(ts, prog.duration)))
+            j += 1
+        a = time.perf_counter()
+        twin.advance_to(t0 + cfg.chunk)
+        kind = PHASES.get(prog.phase(math.fmod(t0, prog.duration)), "other")
+        w = wall.setdefault(kind, [0.0, 0.0])
+        w[0] += cfg.chunk
+        w[1] += time.perf_counter() - a
+    out = {k: v[0] / v[1] for k, v in wall.items() if v[1] > 0}
+    out["cycle"] = sum(v[0] for v in wall.values()) / max(sum(v[1] for v in wall.values()), 1e-12)
+    return out
 
 
 def _replay(cfg: LiveConfig, data: dict) -> dict[str, Any]:
@@ -399,6 +434,8 @@ def _report(cfg: LiveConfig, r: dict[str, Any]) -> str:
                        f"(late sends {r['controller_late_sends']}, worst {r['controller_worst_send_delay_s'] * 1e3:.2f} ms)"],
         ["real-time factor", f"{r['real_time_factor']:.4f} over the run; "
                              + ", ".join(f"{v:.3g} {k}" for k, v in sorted(r["real_time_factor_by_phase"].items()))],
+        ["capacity without ROS (RTF)", ", ".join(f"{v:.3g} {k}" for k, v in sorted(r["capacity"].items())
+                                                 if k != "cycle") + f"; {r['capacity']['cycle']:.3g} over a cycle"],
         ["missed deadlines", f"{r['missed_deadlines']} of {r['chunks']} chunks of {cfg.chunk * 1e3:g} ms"],
         ["wrench", f"published {r['wrench_published_hz']:.0f} Hz, received {r['wrench_received_hz']:.0f} Hz"],
         ["command delivery to the twin", f"p50 {r['command_delay_ms_p50']:.2f} ms, max "
@@ -422,7 +459,8 @@ def _report(cfg: LiveConfig, r: dict[str, Any]) -> str:
         rows.append(["vs DEM replay", rp["note"]])
     table = markdown_table(["quantity", "value"], rows)
     body = (f"{table}\n\nScene {r['scene']} ({', '.join(r['overrides'])}); chunk {cfg.chunk * 1e3:g} ms; controller "
-            f"plunge: feed {cfg.feed_rate:g} m/s, dwell {cfg.dwell:g} s, rest {cfg.rest:g} s. Latency: wall time "
+            f"plunge: feed {cfg.feed_rate:g} m/s, dwell {cfg.dwell:g} s, rest {cfg.rest:g} s. Capacity: the same "
+            f"plunge (one cycle) through brush_sim.twin.Twin in this process, unpaced, no ROS. Latency: wall time "
             f"from a command's stamp (its send time) to the arrival at the controller of the first wrench "
             f"stamped at or after it. RTF: twin time advanced / wall time over the controller's run. CPU: "
             f"process time / wall time (twin process: twin node and its executor). Load average at the end "

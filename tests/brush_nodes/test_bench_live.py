@@ -28,6 +28,7 @@ def test_bench_live_short_run(tmp_path):
     assert r["commands_sent"] == 500 and r["command_rate_hz"] == pytest.approx(250, rel=0.05)
     assert 0.9 <= r["real_time_factor"] <= 1.1  # paced by the wall clock, keeping up (50 ms samples)
     by_phase = r["real_time_factor_by_phase"]
+    assert set(r["capacity"]) >= {"plate still in contact", "plate moving in contact", "cycle"}
     assert "plate still in contact" in by_phase and all(0.5 < v <= 1.2 for v in by_phase.values()), by_phase
     assert r["wrench_published_hz"] >= 0.9 * 1000
     assert 0 < r["command_delay_ms_p50"] <= r["command_delay_ms_max"]
