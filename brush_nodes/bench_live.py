@@ -398,11 +398,18 @@ def _replay(cfg: LiveConfig, data: dict) -> dict[str, Any]:
                     wrench=((data["wrench_ns"][wsel] - w0) * 1e-9, data["wrench_force"][wsel]), t_ref_ns=w0)
     limits = MotionLimits(max_velocity=100.0, max_acceleration=1.0e7, max_jump=0.01, max_spindle_speed=1e5,
                           max_spindle_acceleration=1e9)  # brush-sim replay-twin's defaults
-    dem = Twin(scene, fidelity=cfg.replay_fidelity, device=cfg.replay_device, limits=limits,
+    start = pos[sel][0]  # both replays start at the pose in force when the window opens
+    dem = Twin(scene, fidelity=cfg.replay_fidelity, device=cfg.replay_device, limits=limits, position=start,
                log=lambda line: print(f"bench live: replay: {line}", file=sys.stderr, flush=True))
     wall0 = time.perf_counter()
     t_sim, f_sim, refused = replay(dem, rec, duration=cfg.replay_duration)
     wall = time.perf_counter() - wall0
+    # the same commands through the twin's own level offline: the level's error without the live
+    # run's delays and refusals
+    live_scene = load_scene(cfg.scene, overrides=fidelity_overrides(cfg.fidelity) + _scene_overrides(cfg))
+    offline = Twin(live_scene, fidelity=cfg.fidelity, device=cfg.device, limits=limits, backend=cfg.backend_factory,
+                   position=start)
+    t_off, f_off, _ = replay(offline, rec, duration=cfg.replay_duration, progress=False)
     t_live, f_live = rec.wrench
     settle = cfg.replay_settle * cfg.replay_duration
     out: dict[str, Any] = {"fidelity": cfg.replay_fidelity, "device": cfg.replay_device,
@@ -410,13 +417,15 @@ def _replay(cfg: LiveConfig, data: dict) -> dict[str, Any]:
                            "dem_real_time_factor": cfg.replay_duration / wall, "refused": len(refused),
                            "filaments": dem.metrics().get("filament_count")}
     for name, comp, sign in (("F_n", 1, -1.0), ("F_t", 0, 1.0)):
-        live = sign * f_live[t_live >= settle, comp]
         ref = sign * f_sim[t_sim >= settle, comp]
-        if len(live) and len(ref):
-            out[f"{name}_mu_live_N"] = float(live.mean())
+        for who, t_w, f_w in (("live", t_live, f_live), ("offline", t_off, f_off)):
+            got = sign * f_w[t_w >= settle, comp]
+            if len(got) and len(ref):
+                out[f"{name}_mu_{who}_N"] = float(got.mean())
+                out[f"{name}_mu_{who}_error"] = (float(got.mean()) - float(ref.mean())) / float(ref.mean()) \
+                    if ref.mean() != 0 else float("nan")
+        if len(ref):
             out[f"{name}_mu_dem_N"] = float(ref.mean())
-            out[f"{name}_mu_error"] = (float(live.mean()) - float(ref.mean())) / float(ref.mean()) \
-                if ref.mean() != 0 else float("nan")
     cmp = compare_wrenches(t_sim, f_sim, t_live, f_live)
     if cmp.get("samples"):
         out["F_n_rms_difference_N"] = cmp["normal_rms_difference"]
@@ -447,14 +456,15 @@ def _report(cfg: LiveConfig, r: dict[str, Any]) -> str:
     ]
     rp = r.get("replay")
     if rp and "note" not in rp:
-        rows.append([f"vs DEM replay ({rp['fidelity']}, {rp['filaments']} filaments, {rp['device']})",
-                     f"F_n,mu {rp.get('F_n_mu_live_N', float('nan')):.4g} vs {rp.get('F_n_mu_dem_N', float('nan')):.4g} N "
-                     f"({100 * rp.get('F_n_mu_error', float('nan')):+.1f} %), F_t,mu "
-                     f"{rp.get('F_t_mu_live_N', float('nan')):.4g} vs {rp.get('F_t_mu_dem_N', float('nan')):.4g} N "
-                     f"({100 * rp.get('F_t_mu_error', float('nan')):+.1f} %) over "
-                     f"{rp['window_s'][0] * 1e3:.1f}-{rp['window_s'][1] * 1e3:.1f} ms of a window "
-                     f"{cfg.replay_offset:g} s into the first dwell; "
-                     f"DEM RTF {rp['dem_real_time_factor']:.2g}"])
+        nan = float("nan")
+        for who, what in (("live", "the live twin"), ("offline", f"{r['fidelity']} replayed offline")):
+            rows.append([f"{what} vs DEM replay ({rp['fidelity']}, {rp['filaments']} filaments, {rp['device']})",
+                         f"F_n,mu {rp.get(f'F_n_mu_{who}_N', nan):.4g} vs {rp.get('F_n_mu_dem_N', nan):.4g} N "
+                         f"({100 * rp.get(f'F_n_mu_{who}_error', nan):+.1f} %), F_t,mu "
+                         f"{rp.get(f'F_t_mu_{who}_N', nan):.4g} vs {rp.get('F_t_mu_dem_N', nan):.4g} N "
+                         f"({100 * rp.get(f'F_t_mu_{who}_error', nan):+.1f} %) over "
+                         f"{rp['window_s'][0] * 1e3:.1f}-{rp['window_s'][1] * 1e3:.1f} ms of a window "
+                         f"{cfg.replay_offset:g} s into the first dwell; DEM RTF {rp['dem_real_time_factor']:.2g}"])
     elif rp:
         rows.append(["vs DEM replay", rp["note"]])
     table = markdown_table(["quantity", "value"], rows)
@@ -467,7 +477,7 @@ def _report(cfg: LiveConfig, r: dict[str, Any]) -> str:
             f"{r['load_average']:.1f} (shared machine).")
     print(body)
     if cfg.results is not None:
-        path = append_section("brush-cell bench live", body, command=cfg.command, device=cfg.device,
-                              path=cfg.results)
+        title = f"brush-cell bench live: {r['fidelity']}, {r['filaments']} filaments"  # one section per tool
+        path = append_section(title, body, command=cfg.command, device=cfg.device, path=cfg.results)
         print(f"appended to {path}", file=sys.stderr)
     return body

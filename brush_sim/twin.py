@@ -199,13 +199,15 @@ class Twin:
     ``limits``: :class:`brush_sim.follower.MotionLimits` of the follower; ``workspace_margin`` [m];
     ``chunk_s`` [s]: longest backend segment; ``sector``: a round-brush sector (DEM only);
     ``build``: build the backend now (else :meth:`build` later, e.g. on a worker thread, while the
-    follower already takes commands); ``log``: a callable taking one line (what a build is doing).
+    follower already takes commands); ``log``: a callable taking one line (what a build is doing);
+    ``position`` [m]: the workpiece's start position in brush_tool (default: the live start pose, the
+    tips ``start_gap`` off the plate).
     """
 
     def __init__(self, scene, *, fidelity: str = "scene", device: str = "cpu", clamps=None, limits=None,
                  workspace_margin: float = 0.05, chunk_s: float = 1.0e-3, sector=None,
                  backend: Callable[..., Any] | None = None, build: bool = True,
-                 log: Callable[[str], None] | None = None, base_dir=None):
+                 log: Callable[[str], None] | None = None, base_dir=None, position=None):
         from brush_sim.follower import TargetFollower, workspace_from_scene
         from brush_sim.motion import program_from_scene
 
@@ -218,7 +220,8 @@ class Twin:
         self._log = log or (lambda _line: None)
         self._base_dir = base_dir
         self.program = program_from_scene(scene, program="live")
-        self.follower = TargetFollower(position=self.program.position(0.0), limits=limits,
+        start = self.program.position(0.0) if position is None else position
+        self.follower = TargetFollower(position=start, limits=limits,
                                        workspace=workspace_from_scene(scene, margin=workspace_margin),
                                        spindle_speed=self.program.spindle_speed_rad_s)
         self.backend: Any = None

@@ -37,9 +37,10 @@ def test_bench_live_short_run(tmp_path):
     assert r["commands_answered"] > 0.9 * r["commands_sent"]
     assert r["cpu_twin_pct"] > 0 and r["cpu_controller_pct"] > 0
     rp = r["replay"]
-    assert "F_n_mu_live_N" in rp, rp
+    assert "F_n_mu_live_N" in rp and "F_n_mu_offline_N" in rp, rp
     # the stand-in's law at full infeed (1 mm) in the dwell: K * 1 mm; the DEM's own force is > 0
     assert rp["F_n_mu_live_N"] == pytest.approx(K * 0.001, rel=1e-3)
+    assert rp["F_n_mu_offline_N"] == pytest.approx(K * 0.001, rel=1e-3)  # the same commands offline
     assert rp["F_n_mu_dem_N"] > 0 and rp["refused"] == 0 and rp["filaments"] == 24
     text = results.read_text()
-    assert "## brush-cell bench live" in text and "command-to-wrench latency" in text and "vs DEM replay" in text
+    assert "### brush-cell bench live: realtime, 24 filaments" in text and "command-to-wrench latency" in text and "vs DEM replay" in text
