@@ -19,7 +19,8 @@ __all__ = ["Cost", "COSTS", "RunPlan", "plan_run", "refused_with_sector", "SECTO
 @dataclass(frozen=True)
 class Cost:
     """Measured wall time per element-step [s] (with and without inter-filament contact) and the
-    floor per step [s] (launches, host work) on one kind of device."""
+    fixed cost per step [s] (launches, sensors, host work) on one kind of device: a step costs
+    ``per_step_floor + elements * per element-step``."""
 
     with_contact: float
     without_contact: float
@@ -30,9 +31,10 @@ class Cost:
 #: Costs measured with the project's benchmarks (docs/benchmarks.md). Warp's CPU kernels run on one
 #: thread, so the CPU figure does not scale with the core count.
 COSTS: dict[str, Cost] = {
-    "cpu": Cost(with_contact=1.95e-7, without_contact=8.0e-8, per_step_floor=8e-6,
+    "cpu": Cost(with_contact=1.95e-7, without_contact=8.0e-8, per_step_floor=1.0e-4,
                 source="vm (2-core): 16 ms per step for the 81,880-element seed-1 tool with inter-filament "
-                       "contact, 0.41x that without (bench fidelity); up to 4x more on a loaded machine"),
+                       "contact, 0.41x that without (bench fidelity), 0.1 ms per step for 80 elements; up to 4x "
+                       "more on a loaded machine"),
     "cuda": Cost(with_contact=2.1e-9, without_contact=2.9e-10, per_step_floor=6e-6,
                  source="H100: 174.7 us per step for the 81,880-element tool with inter-filament contact, "
                         "23.4 us plate only, 6 us for one filament (GPU sections of docs/benchmarks.md)"),
@@ -91,7 +93,7 @@ class RunPlan:
 def _estimate(device: str, elements: int, inter_filament: bool) -> float:
     c = COSTS[_device_kind(device)]
     per = c.with_contact if inter_filament else c.without_contact
-    return max(c.per_step_floor, elements * per)
+    return c.per_step_floor + elements * per
 
 
 def _counts(scene, sector_deg: float | None, max_time: float | None) -> tuple[int, int, float, float]:

@@ -182,6 +182,12 @@ class FilamentContacts:
     def pin_initial_overlaps(self, model, state) -> dict:
         """Give every pair that overlaps in ``state`` a pinned slot with that overlap as offset (host
         call before running). Returns ``{"pinned_pairs", "unpinned_pairs", "pinned_max_overlap" [m]}``."""
+        # the hash grid needs the hub-frame centres; before the first step they are still zero, which put
+        # every element into one cell (an all-pairs search: minutes for the 81,880-element seed-1 tool)
+        wp.launch(kc.hub_frame_check_kernel, dim=model.element_count,
+                  inputs=[state.x, state.q, model.element_half_length, state.hub_angle, self.ref_a, self.ref_b,
+                          0.5 * self.skin],
+                  outputs=[self.centers_hub, self.flag], device=self.device)
         self._rebuild(model, state)
         counts = wp.zeros(2, dtype=wp.int32, device=self.device)
         worst = wp.zeros(1, dtype=float, device=self.device)
