@@ -21,7 +21,7 @@ def test_info_check_recover(tmp_path, capsys):
     cut = tmp_path / "cut" / "cut_0.mcap"
     cut.parent.mkdir()
     cut.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
-    assert main(["bag", "info", str(cut.parent)]) == 0
+    assert main(["bag", "info", str(cut.parent)]) == 1  # a damaged bag: info lists its problems, exits 1
     out = capsys.readouterr().out
     assert "NOT indexed" in out and "Problems:" in out and "truncated" in out
     assert main(["bag", "check", str(cut.parent)]) == 1
