@@ -43,7 +43,7 @@ def test_llts_sample_bag():
 def test_twin_session_sample_bag():
     from brush_msgs_py.contract import topic_name
     from brush_msgs_py.bag.inspect import check_bag
-    from brush_sim.commands.replay_twin import read_recording
+    from brush_sim.replay import read_recording
 
     bag = BAGS / "twin_session"
     if not bag.is_dir():
