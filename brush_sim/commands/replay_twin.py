@@ -131,9 +131,13 @@ def _run(args) -> int:
                                        extra={"command": "brush-sim replay-twin", "bag": str(args.bag)})
     (out / "replay_summary.json").write_text(json.dumps(summary, indent=2))
     if cmp.get("samples"):
+        import csv
+
         cols = np.column_stack([cmp["times"], cmp["fn_rec"], cmp["ft_rec"], cmp["fn_sim"], cmp["ft_sim"]])
-        np.savetxt(out / "forces.csv", cols, delimiter=",", header="t_s,fn_rec_N,ft_rec_N,fn_sim_N,ft_sim_N",
-                   comments="")
+        with open(out / "forces.csv", "w", newline="") as fh:
+            w = csv.writer(fh, quoting=csv.QUOTE_NONNUMERIC)  # quoted header, plain numbers
+            w.writerow(["t_s", "fn_rec_N", "ft_rec_N", "fn_sim_N", "ft_sim_N"])
+            w.writerows(cols.tolist())
         if not args.no_plots:
             _plot(cmp, out / "forces.png")
     _print(summary)
