@@ -9,7 +9,7 @@ with ``c = 2 zeta sqrt(k m_eff)``, ``m_eff`` the reduced mass (inertia) of the t
 element's own mass (inertia) at the clamp.
 
 Roots and directions are given in the hub frame (the ``brush_tool`` frame at hub angle 0:
-spindle axis = z). Host-side quaternion helpers (``brush_sim.dem.quat``, re-exported here) use Warp's layout ``(x, y, z, w)``.
+spindle axis = z). Host-side quaternion helpers (re-exported here) live in :mod:`brush_sim.dem.quat`.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from brush_sim import mechanics
-from brush_sim.dem.quat import (quat_conjugate, quat_from_axis_angle, quat_from_z, quat_multiply,  # noqa: F401
-                                 quat_rotate, quat_rotation_vector)
+from brush_sim.dem.quat import (quat_conjugate, quat_from_axis_angle, quat_from_z, quat_multiply, quat_rotate,
+                                quat_rotation_vector)
 from brush_sim.materials import Material, get_material
 
 __all__ = ["FilamentBuilder", "FilamentSpec", "quat_from_z", "quat_multiply", "quat_rotate",

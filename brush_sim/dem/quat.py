@@ -1,7 +1,7 @@
 """Host-side quaternion helpers (numpy, float64) in Warp's layout ``(x, y, z, w)``.
 
-Their own module so that the builder, the state and the solver share them without importing
-each other.
+Their own module so that the builder, the state and the solver's diagnostics share them without
+importing each other (builder -> model -> state -> builder was a cycle).
 """
 
 from __future__ import annotations
