@@ -115,11 +115,14 @@ def _crop(grid, *maps, pad: int = 8):
 
 
 def _workpiece_axes(ax) -> None:
-    """Axis labels of a map on the workpiece: mm, with the origin stated."""
-    ax.set_xlabel("x on the plate [mm] (round brush: brushing direction x_b)")
-    ax.set_ylabel("z on the plate [mm] (round brush: tool axis x_a)")
-    ax.text(0.01, 0.01, "origin: plate centre (round brush: below the spindle axis, in its mid-plane)",
-            transform=ax.transAxes, fontsize=7)
+    """Axis labels of a map on the workpiece: mm, the origin stated in a caption under the figure."""
+    from matplotlib.ticker import MaxNLocator
+
+    ax.set_xlabel("x_b on the plate [mm]")
+    ax.set_ylabel("x_a on the plate [mm]")
+    ax.xaxis.set_major_locator(MaxNLocator(3))  # a narrow contact zone: few ticks, no overlap
+    ax.figure.text(0.01, 0.01, "x_b: brushing direction, x_a: tool axis (round brush); origin: the plate centre "
+                   "(round brush: below the spindle axis, in its mid-plane)", fontsize=7, wrap=True)
 
 
 def plot_run(result, out: Path, *, prefix: str = "") -> list[Path]:
@@ -158,9 +161,9 @@ def plot_run(result, out: Path, *, prefix: str = "") -> list[Path]:
                            aspect="equal")
             fig.colorbar(im, ax=ax, label=label)
             _workpiece_axes(ax)
-            ax.set_title(f"A_c = {(s['contact_area'] or 0) * 1e6:.1f} mm^2, p_max = {(s['pressure_max'] or 0) * 1e-3:.0f} "
-                         f"mN/mm^2" if name == "pressure" else "node force map (time average)")
-            fig.tight_layout()
+            ax.set_title(f"A_c = {(s['contact_area'] or 0) * 1e6:.1f} mm^2\np_max = {(s['pressure_max'] or 0) * 1e-3:.0f} "
+                         f"mN/mm^2" if name == "pressure" else "node force map\n(time average)", fontsize=9, loc="left")
+            fig.tight_layout(rect=(0, 0.06, 1, 1))  # room for the caption
             files.append(out / f"{prefix}{name}.png")
             fig.savefig(files[-1], dpi=120)
             plt.close(fig)
@@ -171,8 +174,9 @@ def plot_run(result, out: Path, *, prefix: str = "") -> list[Path]:
                            aspect="equal")
             fig.colorbar(im, ax=ax, label="contact onsets per node [kHz]")
             _workpiece_axes(ax)
-            ax.set_title(f"element-element contact frequency, total {s['contact_frequency'] * 1e-3:.1f} kHz")
-            fig.tight_layout()
+            ax.set_title(f"element-element contact frequency\ntotal {s['contact_frequency'] * 1e-3:.1f} kHz", fontsize=9,
+                         loc="left")
+            fig.tight_layout(rect=(0, 0.06, 1, 1))
             files.append(out / f"{prefix}contact_frequency.png")
             fig.savefig(files[-1], dpi=120)
             plt.close(fig)
