@@ -365,7 +365,7 @@ def _plots(out: Path, cfg: DemoConfig, wrenches: list, maps: list, rep: dict, tr
     ax[0].scatter(det.v * 1e3, det.u * 1e3, s=8, c="r", label="detected")
     ax[0].set(xlabel="v (axial) [mm]", ylabel="u (arc) [mm]", aspect="equal",
               title=f"clamps: P {rep['precision']:.0%} R {rep['recall']:.0%}")
-    ax[0].legend(loc="upper right", fontsize=8)
+    ax[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.8), ncol=2, fontsize=8)  # not over the clamps
     if wrenches:
         t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in wrenches])
         f = np.array([[m.wrench.force.x, m.wrench.force.y] for m in wrenches])
@@ -389,8 +389,8 @@ def _plots(out: Path, cfg: DemoConfig, wrenches: list, maps: list, rep: dict, tr
         im = ax[2].imshow(arr[r0:r1, c0:c1] * 1e3, origin="lower", cmap="viridis", extent=ext,
                           aspect="equal")
         fig.colorbar(im, ax=ax[2], label="mean normal force per node [mN]")
-        ax[2].set(title=f"twin/contact_map (touched region, node pitch {pitch * 1e3:.2f} mm)",
-                  xlabel="x_b, brushing direction on the plate [mm]", ylabel="x_a, tool axis [mm]")
+        ax[2].set_title(f"twin/contact_map, touched region\n(node pitch {pitch * 1e3:.2f} mm)", fontsize=10)
+        ax[2].set(xlabel="x_b, brushing direction on the plate [mm]", ylabel="x_a, tool axis [mm]")
         ax[2].text(0.01, 0.01, "origin: plate centre, below the spindle axis", transform=ax[2].transAxes,
                    fontsize=7, color="w")
     fig.tight_layout()
