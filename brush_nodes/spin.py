@@ -11,17 +11,17 @@ import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
-__all__ = ["spin_until_signal", "StopOnSignal"]
+__all__ = ["spin_until_signal"]
 
 
-class StopOnSignal:
+class _StopOnSignal:
     """Sets ``event`` on SIGINT/SIGTERM while active (main thread only), restores handlers after."""
 
     def __init__(self, event: threading.Event):
         self.event = event
         self._old: dict[int, Any] = {}
 
-    def __enter__(self) -> "StopOnSignal":
+    def __enter__(self) -> "_StopOnSignal":
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._old[sig] = signal.signal(sig, lambda *_: self.event.set())
@@ -63,7 +63,7 @@ def spin_until_signal(nodes: Iterable[Any], *, threads: int = 2, context: Any = 
     spinner = threading.Thread(target=spin, name="brush-executor", daemon=True)
     t_end = time.monotonic() + duration if duration > 0 else None
     why = "shutdown"
-    with StopOnSignal(stop):
+    with _StopOnSignal(stop):
         spinner.start()
         try:
             while True:
