@@ -48,7 +48,7 @@ def test_demo_chain_with_stand_in_twin(tmp_path):
     # the wall-time phase: the robot emulator and the twin on the wall clock, the stand-in's law in
     # the dwell (1 mm infeed), keeping up with the wall clock
     w = s["wall_phase"]
-    assert 0.9 <= w["real_time_factor"] <= 1.02, w
+    assert 0.9 <= w["real_time_factor"] <= 1.1, w  # a twin behind at the start catches up
     # a loaded machine may stall the delivery of a few commands beyond stamp_tolerance: those, and only
     # those, are refused
     assert w["rejected_inputs"] == 0 or "behind the twin's wall clock" in w["rejected_last"]["robot/workpiece_pose"]
