@@ -245,7 +245,7 @@ class Twin:
         what = "realtime level" if self.fidelity == "realtime" else f"DEM ({self.fidelity})"
         if self._factory is not None:
             what = f"backend {getattr(self._factory, '__name__', type(self._factory).__name__)}"
-        n = "the clamp pattern's" if self.clamps is not None else str(tool.filament_count)
+        n = f"{len(self.clamps[0])} (clamp pattern)" if self.clamps is not None else str(tool.filament_count)
         if self.fidelity == "realtime" or self._factory is not None:
             return f"{what}: {n} filaments"
         return (f"{what}: {n} filaments x {m.elements_per_filament} elements on {self.device}"
