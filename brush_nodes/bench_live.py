@@ -13,7 +13,7 @@ unpaced: RTF by phase)
 (twin time advanced / wall time), chunks that missed their deadline (published more than one chunk
 after their end), the wrench rate published and received, latency p50/p99/max, CPU of both
 processes, refused commands, and the error of the twin's wrench against a DEM replay
-(:func:`brush_sim.commands.replay_twin.replay`, as `brush-sim replay-twin` does) of the same
+(:func:`brush_sim.replay.replay`, as `brush-sim replay-twin` does) of the same
 commands over a window that starts in the first dwell (the DEM cannot run 60 s on 2 cores).
 """
 
@@ -369,7 +369,7 @@ def capacity(cfg: LiveConfig, scene: Any, *, cycles: int = 1) -> dict[str, Any]:
 
 def _replay(cfg: LiveConfig, data: dict) -> dict[str, Any]:
     """The same commands through a DEM twin over ``replay_duration`` from the first dwell."""
-    from brush_sim.commands.replay_twin import Recording, compare_wrenches, replay
+    from brush_sim.replay import Recording, compare_wrenches, replay
     from brush_sim.follower import MotionLimits
     from brush_sim.scene import load_scene
     from brush_sim.twin import Twin, fidelity_overrides
