@@ -230,6 +230,7 @@ def run_live(cfg: LiveConfig) -> dict[str, Any]:
         P("use_sim_time", value=False), P("scene", value=cfg.scene), P("overrides", value=scene_ov),
         P("fidelity", value=cfg.fidelity), P("device", value=cfg.device), P("chunk", value=cfg.chunk),
         P("stamp_tolerance", value=cfg.stamp_tolerance), P("metrics_period", value=0.1),
+        P("map_period", value=0.5),  # a contact map costs the realtime level tens of ms
         P("max_velocity", value=1.0), P("max_acceleration", value=1e3)])
     ex.add_node(twin)
     spinner = threading.Thread(target=ex.spin, name="bench-live-executor", daemon=True)

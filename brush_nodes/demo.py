@@ -325,7 +325,7 @@ def _wall_run(cfg: DemoConfig, ctx: Any, ex: Any, spinner: Any, nodes: list, ov:
                         P("use_sim_time", value=False), P("fidelity", value=cfg.wall_fidelity),
                         P("overrides", value=ov), P("device", value=cfg.device), P("chunk", value=0.001),
                         P("max_velocity", value=1.0), P("max_acceleration", value=1e3),
-                        P("metrics_period", value=0.1), P("map_period", value=0.25)])
+                        P("metrics_period", value=0.1), P("map_period", value=0.5)])
     nodes.append(twin)
     ex.add_node(twin)
     spinner.start()

@@ -44,6 +44,8 @@ FIDELITY: dict[str, list[str]] = {
 (scene overrides applied before the user's: coarse = 4 elements per filament and sphere contacts,
 medium = 10 elements, fine = 20 elements with capsules, scene = as the scene file says)."""
 DEM_FIDELITIES = ("scene", "coarse", "medium", "fine")
+AREA_PERIOD = 0.5
+"""[s] of twin time: the contact area in :meth:`Twin.metrics` is at most this old."""
 
 
 def fidelity_overrides(fidelity: str) -> list[str]:
@@ -230,6 +232,7 @@ class Twin:
         self.clamps = clamps
         self.build_time = float("nan")  #: [s] wall time of the last build
         self._last: TwinChunk | None = None
+        self._area: tuple[float, float] | None = None  #: (A_c [m^2], twin time [s]) of the last map read
         self.wall_time = 0.0  #: [s] spent in advance()
         self.advanced = 0.0  #: [s] of twin time advanced
         if build:
@@ -422,8 +425,15 @@ class Twin:
 
     def contact_map(self, *, reset: bool = False):
         """(mean normal force per node [N] (rows along workpiece z, cols along x), pitch [m],
-        origin local (x, z) [m]) since the last reset, or None when the force map is off."""
-        return self._map(self.backend.force_map(reset=reset), reset)
+        origin local (x, z) [m]) since the last reset, or None when the force map is off. Its contact
+        area is what :meth:`metrics` reports until the next map."""
+        from brush_sim.dem.sensors import contact_metrics
+
+        data = self.backend.force_map(reset=reset)
+        if data is not None:
+            self._area = (contact_metrics(np.asarray(data, float), self.backend.grid.node_area)["contact_area"],
+                          self.sim_time)
+        return self._map(data, reset)
 
     def contact_frequency_map(self, *, reset: bool = False):
         """(element-element contact onsets per node [Hz], pitch [m], origin [m]) or None (a backend
@@ -441,7 +451,8 @@ class Twin:
         return dict(self.backend.health) if self.backend is not None else {"status": "ok", "warnings": []}
 
     def metrics(self) -> dict:
-        """Twin time, step, fidelity, mean forces of the last chunk [N], contact area [m^2],
+        """Twin time, step, fidelity, mean forces of the last chunk [N], contact area [m^2] (of the
+        last contact map read, at most ``AREA_PERIOD`` of twin time old),
         real-time factor of the last chunk and overall, health status; a backend's own metrics."""
         be = self.backend
         out: dict = {"sim_time": self.sim_time, "time_step": float(be.dt), "fidelity": self.fidelity,
@@ -454,7 +465,11 @@ class Twin:
             out["real_time_factor"] = last.real_time_factor
         if self.wall_time > 0:
             out["real_time_factor_mean"] = self.advanced / self.wall_time
-        out["contact_area"] = float(be.contact_area())
+        # A_c of the last map read, at most AREA_PERIOD old (a map costs the realtime level tens of ms:
+        # not once per metrics message)
+        if self._area is None or self.sim_time - self._area[1] > AREA_PERIOD:
+            self._area = (float(be.contact_area()), self.sim_time)
+        out["contact_area"] = float(self._area[0])
         h = be.health
         out["health"] = h.get("status", "ok")
         if h.get("warnings"):
