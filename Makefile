@@ -13,10 +13,10 @@ help:
 
 $(PY):
 	@command -v $(PYTHON) >/dev/null 2>&1 || { \
-	  echo "error: '$(PYTHON)' not found. This project needs Python 3.11 (the ROS 2 Jazzy wheels are built for it)." >&2; \
-	  echo "       Install it (e.g. pyenv install 3.11) or run: make PYTHON=/path/to/python3.11 ..." >&2; exit 2; }
-	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else 1)' || { \
-	  echo "error: '$(PYTHON)' is Python $$($(PYTHON) -c 'import platform; print(platform.python_version())'), need 3.11." >&2; exit 2; }
+	  echo "error: '$(PYTHON)' not found. This project needs Python 3.11, 3.12 or 3.13 (where the pinned ROS 2 Jazzy wheels exist)." >&2; \
+	  echo "       Install one (e.g. pyenv install 3.11) or run: make PYTHON=/path/to/python3.12 ..." >&2; exit 2; }
+	@$(PYTHON) -c 'import sys; sys.exit(0 if (3, 11) <= sys.version_info[:2] <= (3, 13) else 1)' || { \
+	  echo "error: '$(PYTHON)' is Python $$($(PYTHON) -c 'import platform; print(platform.python_version())'), need 3.11, 3.12 or 3.13." >&2; exit 2; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 

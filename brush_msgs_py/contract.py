@@ -15,6 +15,10 @@ namespaced. QoS classes:
 ``latched``
     reliable, keep last 1, transient local: state a late subscriber must still
     get (clamp patterns, map metadata).
+``clock``
+    best effort, keep last 1, volatile: ``/clock``, as rclpy's and rclcpp's time
+    sources subscribe to it (only the newest time matters; a reliable subscriber
+    would not match it).
 
 rclpy is imported only inside :func:`qos_profile` and :func:`message_class`, so
 the table itself can be read without ROS.
@@ -52,8 +56,8 @@ WORKPIECE_FRAME = "workpiece"
 DYNAMOMETER_FRAME = "dynamometer"
 """Frame of the measured (or simulated) wrench on the workpiece."""
 
-QosClass = Literal["sensor", "reliable", "latched"]
-_QOS_CLASSES = ("sensor", "reliable", "latched")
+QosClass = Literal["sensor", "reliable", "latched", "clock"]
+_QOS_CLASSES = ("sensor", "reliable", "latched", "clock")
 _TYPE_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*/(msg|srv|action)/[A-Z][A-Za-z0-9]*$")
 
 
@@ -63,7 +67,7 @@ class Topic:
 
     ``name`` is relative to the namespace unless it starts with ``/``;
     ``type_name`` is the full ROS 2 type (``geometry_msgs/msg/WrenchStamped``);
-    ``qos`` is one of ``sensor`` | ``reliable`` | ``latched``.
+    ``qos`` is one of ``sensor`` | ``reliable`` | ``latched`` | ``clock``.
     """
 
     key: str
@@ -123,7 +127,7 @@ TOPICS: dict[str, Topic] = dict([
        "clamp centers with the detection metric per clamp"),
     _t("debug_image", "vision/debug_image", "sensor_msgs/msg/Image", "sensor",
        "downscaled binarized scan with the detected circles drawn"),
-    _t("clock", "/clock", "rosgraph_msgs/msg/Clock", "reliable",
+    _t("clock", "/clock", "rosgraph_msgs/msg/Clock", "clock",
        "sim time, published by the twin (or the player with --clock)"),
     _t("diagnostics", "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable",
        "node health (ROS convention): rejected inputs, vision clamp count and quality"),
@@ -166,6 +170,8 @@ def qos_profile_for_class(qos: QosClass, *, depth: int | None = None) -> Any:
         rel, dur, d = ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 10
     elif qos == "latched":
         rel, dur, d = ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL, 1
+    elif qos == "clock":
+        rel, dur, d = ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE, 1
     else:
         raise ValueError(f"qos class {qos!r} is not one of {_QOS_CLASSES}")
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth or d,

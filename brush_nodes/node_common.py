@@ -18,7 +18,7 @@ from brush_msgs_py.contract import (NAMESPACE, TOPICS, message_class, qos_profil
                                     qos_profile_for_class)
 
 __all__ = ["node_kwargs", "make_publisher", "make_subscription", "RejectLog", "diagnostic_status",
-           "run_node", "sim_seconds", "init_ros"]
+           "run_node", "sim_seconds", "init_ros", "node_help", "wants_help"]
 
 
 def node_kwargs(*, context: Any = None, namespace: str | None = None,
@@ -62,23 +62,28 @@ class RejectLog:
     """Counts refused inputs per source and warns at most once per ``period`` wall seconds each.
 
     ``reject(source, reason)`` logs a throttled warning; ``values()`` gives
-    ``(key, value)`` pairs for a diagnostic entry (count and last reason per source).
+    ``(key, value)`` pairs for a diagnostic entry (count and last reason per source);
+    ``recent(window)`` the sources refused within the last ``window`` wall seconds (the
+    diagnostics level recovers once a source stops being refused).
     Thread-safe: the twin's worker and the executor both report here.
     """
 
-    def __init__(self, logger: Any, *, period: float = 2.0):
+    def __init__(self, logger: Any, *, period: float = 2.0, clock: Callable[[], float] = time.monotonic):
         self._logger = logger
         self._period = period
+        self._clock = clock
         self._lock = threading.Lock()
         self.counts: dict[str, int] = {}
         self.last: dict[str, str] = {}
+        self.when: dict[str, float] = {}
         self._warned: dict[str, float] = {}
 
     def reject(self, source: str, reason: str) -> None:
-        now = time.monotonic()
+        now = self._clock()
         with self._lock:
             self.counts[source] = self.counts.get(source, 0) + 1
             self.last[source] = reason
+            self.when[source] = now
             due = now - self._warned.get(source, -1e9) >= self._period
             if due:
                 self._warned[source] = now
@@ -90,6 +95,19 @@ class RejectLog:
     def total(self) -> int:
         with self._lock:
             return sum(self.counts.values())
+
+    def recent(self, window: float) -> dict[str, str]:
+        """{source: last reason} of the sources refused within the last ``window`` wall seconds."""
+        now = self._clock()
+        with self._lock:
+            return {s: self.last[s] for s, t in self.when.items() if now - t <= window}
+
+    def clear(self) -> None:
+        """Forget every count (lifecycle cleanup)."""
+        with self._lock:
+            self.counts.clear()
+            self.last.clear()
+            self.when.clear()
 
     def values(self) -> list[tuple[str, str]]:
         with self._lock:
@@ -147,12 +165,43 @@ def _exit_if_shutdown_hangs(stop: threading.Event, grace: float) -> None:
     threading.Thread(target=watch, name="shutdown-watchdog", daemon=True).start()
 
 
+def wants_help(argv: list[str]) -> bool:
+    """True when ``-h``/``--help`` comes before ``--ros-args`` (argv without the program name)."""
+    own = argv[:argv.index("--ros-args")] if "--ros-args" in argv else argv
+    return any(a in ("-h", "--help") for a in own)
+
+
+def node_help(module: Any, prog: str | None = None) -> str:
+    """Help text of a node module: usage, the first paragraph of its doc, its parameters (``SPECS``)."""
+    from brush_nodes.params import describe_specs
+
+    name = getattr(module, "__spec__", None) and module.__spec__.name or module.__name__
+    prog = prog or f"python -m {name}"
+    doc = (module.__doc__ or "").strip().split("\n\n")[0]
+    lines = [f"usage: {prog} [-h] [--ros-args [-p NAME:=VALUE] [-r FROM:=TO] [--params-file FILE] ...]",
+             "", doc, "", "parameters (set with --ros-args -p NAME:=VALUE; see docs/nodes.md):"]
+    for pname, typ, default, text in describe_specs(getattr(module, "SPECS", ())):
+        lines.append(f"  {pname:22s} {typ:10s} {default:20s} {text}")
+    lines += ["", "options:", "  -h, --help            show this help and exit",
+              "  --ros-args ...        rclpy arguments: parameters, remaps (-r __ns:=/ns, "
+              "-r __node:=name), --params-file, --log-level"]
+    return "\n".join(lines)
+
+
+def _main_module(factory: Callable[..., Any]) -> Any:
+    import inspect
+
+    return inspect.getmodule(factory) or sys.modules["__main__"]
+
+
 def run_node(factory: Callable[..., Any], args: list[str] | None = None, *,
              threads: int = 2) -> int:
     """``main()`` of a node's console script: init, spin until SIGINT/SIGTERM, close, shutdown.
 
     ``factory(cli_args=...)`` builds the node; ``--ros-args`` in ``args`` (default
-    sys.argv) reach rclpy. Returns the exit code (2 for a refused parameter).
+    sys.argv) reach rclpy. ``-h``/``--help`` prints the node's parameters (from the module of
+    ``factory``) and returns 0; any other argument before ``--ros-args`` is refused (exit 2).
+    Returns the exit code (2 for a refused parameter).
     """
     from brush_nodes.launcher import spin_until_signal
     from brush_sim.errors import UserError
@@ -160,6 +209,15 @@ def run_node(factory: Callable[..., Any], args: list[str] | None = None, *,
     import rclpy
 
     argv = list(sys.argv if args is None else args)
+    prog = os.path.basename(argv[0]) if argv and not argv[0].endswith(".py") else None
+    if wants_help(argv[1:]):
+        print(node_help(_main_module(factory), prog))
+        return 0
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if own:
+        print(f"error: unrecognized arguments {' '.join(own)}: a node takes -h/--help or "
+              "--ros-args ... (parameters: --ros-args -p NAME:=VALUE)", file=sys.stderr)
+        return 2
     try:
         init_ros(argv)
     except UserError as exc:

@@ -32,6 +32,8 @@ from rclpy.node import Node
 
 from brush_msgs_py.contract import TOOL_FRAME, TOPICS, WORKPIECE_FRAME
 from brush_msgs_py.stamps import to_stamp
+from brush_msgs_py.metrics import RealTimeFactor, format_value
+from brush_nodes.diagnostics import DiagnosticsPublisher, twin_report
 from brush_nodes.node_common import (RejectLog, diagnostic_status, make_publisher,
                                      make_subscription, node_kwargs, run_node, sim_seconds)
 from brush_nodes.params import ParamSpec, declare
@@ -152,11 +154,12 @@ class TwinNode(Node):
         self.samples_published = 0
         self._next = {"metrics": 0.0, "map": 0.0, "markers": 0.0}
         self._grid_sent: dict[str, tuple] = {}
-        self._wall0 = None
-        self._sim0 = 0.0
+        self.rtf_meter = RealTimeFactor()  # the one real-time factor (brush_msgs_py.metrics)
         self.rtf = float("nan")
         self.last_state = self.follower.state
         self._make_io()
+        self.diag = DiagnosticsPublisher(self, what="twin", hardware_id=self.scene.name,
+                                         collect=lambda: twin_report(self))
         self._worker = threading.Thread(target=self._run, name="twin-worker", daemon=True)
         self._worker.start()
 
@@ -277,9 +280,12 @@ class TwinNode(Node):
             self.get_logger().info(
                 f"twin ready: scene {self.scene.name}, device {self.params.device}, "
                 f"dt {self.twin.time_step:.3e} s, chunk {self.params.chunk:g} s, input {self.params.input}")
-            self._wall0, self._sim0 = time.monotonic(), self.twin.sim_time
             self._publish_clock(self.twin.sim_time)  # sim-time followers can start commanding
             while not self._stop.is_set():
+                if self.params.paused:
+                    self.rtf_meter.pause()
+                else:
+                    self.rtf_meter.start(self.twin.sim_time)
                 if self.params.paused or not self._step():
                     self._stop.wait(0.05)
         except Exception as exc:  # keep the node alive; report the failure in the metrics
@@ -366,13 +372,11 @@ class TwinNode(Node):
                 self._cmd.wait(min(left, 0.05))
 
     def _throttle(self) -> None:
-        cap = self.params.real_time_factor_max
-        wall = time.monotonic() - self._wall0
-        sim = self.twin.sim_time - self._sim0
-        if cap > 0 and sim / cap > wall:
-            self._stop.wait(sim / cap - wall)
-            wall = time.monotonic() - self._wall0
-        self.rtf = sim / wall if wall > 0 else float("nan")
+        cap, meter = self.params.real_time_factor_max, self.rtf_meter
+        meter.update(self.twin.sim_time)
+        if cap > 0 and meter.sim_seconds / cap > meter.wall_seconds:
+            self._stop.wait(meter.sim_seconds / cap - meter.wall_seconds)
+        self.rtf = meter.value
 
     # -- outputs
     def _publish_chunk(self, chunk: Any, t_end: float) -> None:
@@ -454,13 +458,13 @@ class TwinNode(Node):
         self.markers_pub.publish(MarkerArray(markers=[m]))
 
     def metric_values(self) -> list[tuple[str, str]]:
-        """Key/values of twin/metrics: the twin's metrics, follower state, RTF, rejections."""
+        """Key/values of twin/metrics (keys: brush_msgs_py.metrics): the twin's metrics, follower
+        state, the node's real-time factor, rejections."""
         vals: list[tuple[str, str]] = []
         if self.twin is not None:
-            vals += [("sim_time_s", f"{self.twin.sim_time:.9f}"), ("chunks", str(self.chunks)),
-                     ("real_time_factor_node", f"{self.rtf:.6g}")]
-            for k, v in sorted(self.twin.metrics().items()):
-                vals.append((str(k), f"{v:.6g}" if isinstance(v, float) else str(v)))
+            m = {**self.twin.metrics(), "sim_time": f"{self.twin.sim_time:.9f}", "chunks": self.chunks,
+                 "real_time_factor": self.rtf}
+            vals += [(str(k), format_value(v)) for k, v in sorted(m.items())]
         s = self.last_state
         if s is not None:
             vals += [("workpiece_position_m", " ".join(f"{c:.9f}" for c in s.position)),
@@ -478,10 +482,9 @@ class TwinNode(Node):
         arr = DiagnosticArray()
         t = self.twin.sim_time if self.twin is not None else 0.0
         arr.header.stamp = to_stamp(int(round(t * 1e9)))
-        level = 2 if self.error else (1 if self.rejects.total else 0)
-        msg = self.error or ("running" if self.twin is not None else "loading")
+        level, msg, values = twin_report(self)
         arr.status = [diagnostic_status(name=f"{self.get_name()}: twin", hardware_id=self.scene.name,
-                                        level=level, message=msg, values=self.metric_values())]
+                                        level=level, message=msg, values=values)]
         self.metrics_pub.publish(arr)
 
     def close(self) -> None:

@@ -27,8 +27,9 @@ import numpy as np
 from rclpy.node import Node
 
 from brush_msgs_py.contract import TOOL_FRAME, TOPICS, message_class, qos_profile_for_class
-from brush_nodes.node_common import (RejectLog, diagnostic_status, make_publisher,
-                                     make_subscription, node_kwargs, run_node, sim_seconds)
+from brush_nodes.diagnostics import DiagnosticsPublisher, vision_report
+from brush_nodes.node_common import (RejectLog, make_publisher, make_subscription, node_kwargs,
+                                     run_node, sim_seconds)
 from brush_nodes.params import ParamSpec, declare
 
 __all__ = ["VisionNode", "ProfileAccumulator", "SPECS", "main"]
@@ -169,7 +170,10 @@ class VisionNode(Node):
         self.clamps_pub = make_publisher(self, "clamps")
         self.cloud_pub = make_publisher(self, "clamp_cloud")
         self.debug_pub = make_publisher(self, "debug_image")
-        self.diag_pub = make_publisher(self, "diagnostics")
+        self.last_error: str | None = None  # of the last detection (None: it succeeded or none ran)
+        self.last_values: list[tuple[str, Any]] = []
+        self.diag = DiagnosticsPublisher(self, what="clamp detection", hardware_id="llts",
+                                         collect=lambda: vision_report(self))
         # The contract's sensor QoS (best effort) with a deeper local queue: a scan needs every row.
         key = "llts_profile"
         self.create_subscription(message_class(key), TOPICS[key].name, self._on_profile,
@@ -235,7 +239,7 @@ class VisionNode(Node):
     def _on_timer(self) -> None:
         if self.rejects.total != self._diag_rejects:  # a rejected input gets a diagnostic entry
             self._diag_rejects = self.rejects.total
-            self._publish_diag(level=1, message="rejected input", values=[])
+            self.diag.publish()
         with self._lock:
             idle = time.monotonic() - self.acc.last_wall
             if len(self.acc) >= self.params.min_rows and idle > self.params.idle_timeout:
@@ -293,7 +297,8 @@ class VisionNode(Node):
             self._run_detection(scan, missing)
         except Exception as exc:
             self.rejects.reject("scan", f"detection failed: {exc}")
-            self._publish_diag(level=2, message=f"detection failed: {exc}", values=[])
+            self.last_error = str(exc)
+            self.diag.publish()
         finally:
             self._busy.clear()
 
@@ -323,13 +328,12 @@ class VisionNode(Node):
         values += [(f"warning_{i}", str(w.message)) for i, w in enumerate(caught[:3])]
         quality = self._quality(clamps, report)
         values += [(k, f"{v:.6g}") for k, v in quality.items()]
-        self.last_clamps = clamps
+        self.last_clamps, self.last_error, self.last_values = clamps, None, values
         self.last_report = {"clamps": clamps, "scan_shape": scan.shape, "seconds": seconds,
                             "missing_rows": missing, **quality}
         self._publish_clamps(clamps)
         self._publish_debug(report, clamps)
-        level = 0 if len(clamps) and missing <= 0.05 * scan.shape[0] else 1
-        self._publish_diag(level=level, message=f"{len(clamps)} clamps", values=values)
+        self.diag.publish()  # level from brush_nodes.diagnostics.vision_report
         self.scans_done += 1
         self.get_logger().info(f"scan {scan.shape[0]} x {scan.shape[1]}: {len(clamps)} clamps in "
                                f"{seconds:.2f} s" + "".join(f", {k} {v:.3g}" for k, v in quality.items()))
@@ -379,16 +383,6 @@ class VisionNode(Node):
             img = cv2.resize(img, (max(int(img.shape[1] * scale), 1), max(int(img.shape[0] * scale), 1)),
                              interpolation=cv2.INTER_AREA)
         self.debug_pub.publish(array_to_image(img, "rgb8", stamp=self.get_clock().now().to_msg()))
-
-    def _publish_diag(self, *, level: int, message: str, values: list) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [diagnostic_status(name=f"{self.get_name()}: clamp detection",
-                                        hardware_id="llts", level=level, message=message,
-                                        values=list(values) + self.rejects.values())]
-        self.diag_pub.publish(arr)
 
     def close(self) -> None:
         """Wait for a running detection (at most 30 s)."""

@@ -16,10 +16,13 @@ def test_make_without_suitable_python_says_why(tmp_path):
 
 
 def test_make_with_wrong_python_version_says_why(tmp_path):
-    r = subprocess.run(["make", "-C", str(ROOT), "venv", "PYTHON=python3.12" if
-                        subprocess.run(["which", "python3.12"], capture_output=True).returncode == 0
-                        else "/bin/false", f"VENV={tmp_path / 'v'}"], capture_output=True, text=True)
-    assert r.returncode != 0 and "3.11" in r.stderr
+    fake = tmp_path / "python3.10"  # answers like a Python 3.10 to the Makefile's two checks
+    fake.write_text("#!/bin/sh\ncase \"$2\" in *platform*) echo 3.10.13 ;; *) exit 1 ;; esac\n")
+    fake.chmod(0o755)
+    r = subprocess.run(["make", "-C", str(ROOT), "venv", f"PYTHON={fake}", f"VENV={tmp_path / 'v'}"],
+                       capture_output=True, text=True)
+    assert r.returncode != 0 and "3.10.13" in r.stderr and "3.11, 3.12 or 3.13" in r.stderr
+    assert not (tmp_path / "v").exists()
 
 
 def test_ci_runs_make_test():

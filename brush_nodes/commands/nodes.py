@@ -29,8 +29,13 @@ def _run_node(args: argparse.Namespace) -> int:
 
     from brush_nodes.launcher import NODE_KINDS
 
-    _, ros = parse_rest(args)
+    from brush_nodes.node_common import node_help, wants_help
+
     module = importlib.import_module(NODE_KINDS[args.kind].split(":", 1)[0])
+    if wants_help(list(args.rest or [])):
+        print(node_help(module, f"brush-cell node {args.kind}"))
+        return 0
+    _, ros = parse_rest(args)
     return int(module.main(["brush-cell"] + ros) or 0)
 
 

@@ -79,7 +79,7 @@ class FakeTwin:
         return None
 
     def metrics(self):
-        return {"mean_normal_force_N": 0.0, "time_step_s": self.time_step, "effects": "fake"}
+        return {"mean_normal_force": 0.0, "time_step": self.time_step, "effects": "fake"}  # brush_msgs_py.metrics keys
 
     def filament_centerlines(self):
         return np.zeros((20, 5, 3))
