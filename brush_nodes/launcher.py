@@ -1,18 +1,18 @@
-"""`brush-cell launch CONFIG.yaml`: start brush nodes in one process or one process per node.
+"""`brush-cell launch FILE.launch.yaml`: start brush nodes in one process or one process per node.
 
-Launch file (YAML)::
+Launch files are ROS 2 YAML launch files (``launch:`` with ``arg``, ``let``, ``set_parameter``
+and ``node`` entries; :mod:`brush_nodes.launch_file` reads them and says what is allowed), so
+the shipped ``brush_nodes/launch/*.launch.yaml`` also work with ``ros2 launch brush_cell ...``.
+They become the launcher's dict form, which code may also pass directly::
 
-    mode: single            # single: one process, MultiThreadedExecutor; multi: a process per node
-    namespace: /brush_cell  # of every node
-    use_sim_time: true      # set on every node (the twin publishes /clock)
-    threads: 4              # executor threads (single mode)
-    duration: 0             # wall seconds to run; 0 = until SIGINT/SIGTERM
-    nodes:
-      twin:                 # node name
-        kind: twin          # twin | vision | robot_emulator | llts_emulator | module:Class
-        parameters: {scene: seed1_round_brush, device: cpu}
-        params_file: twin_params.yaml   # optional, ROS 2 params file, relative to this file
-        ros_args: []        # optional extra --ros-args for this node
+    {"mode": "single",            # single: one process, MultiThreadedExecutor; multi: a process per node
+     "namespace": "/brush_cell",  # of every node without its own
+     "use_sim_time": True, "threads": 4,
+     "duration": 0,               # wall seconds to run; 0 = until SIGINT/SIGTERM
+     "nodes": {"twin": {"kind": "twin",   # twin | vision | robot_emulator | llts_emulator | recorder | module:Class
+                        "parameters": {"scene": "seed1_round_brush"},
+                        "params_file": ["twin_params.yaml"], "ros_args": [],
+                        "namespace": None, "remaps": [["from", "to"]]}}}
 
 Parameters are checked against the node's declared specs before anything
 starts. ``--ros-args`` given on the command line reach every node. SIGINT and
@@ -62,6 +62,14 @@ class NodeEntry:
     parameters: dict[str, Any] = field(default_factory=dict)
     params_files: tuple[str, ...] = ()
     ros_args: tuple[str, ...] = ()
+    namespace: str | None = None  #: None: the config's namespace
+    remaps: tuple[tuple[str, str], ...] = ()  #: (from, to) name remaps of this node
+
+    def cli_args(self) -> list[str]:
+        """This node's own ``--ros-args`` items (params files, remaps, extra arguments)."""
+        out = [a for f in self.params_files for a in ("--params-file", f)]
+        out += [a for src, dst in self.remaps for a in ("-r", f"{src}:={dst}")]
+        return out + [a for a in self.ros_args if a != "--ros-args"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -102,8 +110,12 @@ def node_specs(kind: str) -> tuple:
 
 
 def load_launch_config(source: str | Path | dict, *, mode: str | None = None,
-                       duration: float | None = None) -> LaunchConfig:
-    """Parse and check a launch file; ``mode``/``duration`` override the file's."""
+                       duration: float | None = None,
+                       arguments: dict[str, str] | None = None) -> LaunchConfig:
+    """Parse and check a launch file (ROS 2 YAML launch format, :mod:`brush_nodes.launch_file`)
+    or the launcher's dict form; ``mode``/``duration`` override the file's, ``arguments`` set its
+    ``arg`` values."""
+    from brush_nodes.launch_file import is_launch_file, parse_launch
     from brush_nodes.params import coerce
 
     base = Path(".")
@@ -120,6 +132,14 @@ def load_launch_config(source: str | Path | dict, *, mode: str | None = None,
 
             raise UserError(f"launch file {path}: not valid YAML: {yaml_problem(exc)}") from None
         base, where = path.parent, str(path)
+        if not is_launch_file(data):
+            raise UserError(f"{where}: not a ROS 2 launch file: expected a top-level 'launch:' list "
+                            "of arg / node entries (docs/nodes.md, Launcher)")
+    if is_launch_file(data):
+        data = parse_launch(data, path=None if isinstance(source, dict) else Path(source),
+                            arguments=arguments)
+    elif arguments:
+        raise UserError(f"{where}: launch arguments {sorted(arguments)} need a launch file with args")
     if not isinstance(data, dict):
         raise UserError(f"{where}: expected a mapping with 'nodes'")
     known = {"mode", "namespace", "use_sim_time", "threads", "duration", "nodes"}
@@ -136,7 +156,7 @@ def load_launch_config(source: str | Path | dict, *, mode: str | None = None,
         spec = spec or {}
         if not isinstance(spec, dict) or "kind" not in spec:
             raise UserError(f"{where}: node {name!r} needs a 'kind'")
-        bad = set(spec) - {"kind", "parameters", "params_file", "ros_args"}
+        bad = set(spec) - {"kind", "parameters", "params_file", "ros_args", "namespace", "remaps"}
         if bad:
             raise UserError(f"{where}: node {name!r}: unknown keys {sorted(bad)}")
         kind = str(spec["kind"])
@@ -152,7 +172,9 @@ def load_launch_config(source: str | Path | dict, *, mode: str | None = None,
             resolved.append(str(fp.resolve()))
         entries.append(NodeEntry(name=str(name), kind=kind, parameters=params,
                                  params_files=tuple(resolved),
-                                 ros_args=tuple(str(a) for a in spec.get("ros_args") or ())))
+                                 ros_args=tuple(str(a) for a in spec.get("ros_args") or ()),
+                                 namespace=spec.get("namespace"),
+                                 remaps=tuple((str(a), str(b)) for a, b in spec.get("remaps") or ())))
     dur = float(data.get("duration", 0.0) if duration is None else duration)
     if not dur >= 0:
         raise UserError(f"{where}: duration {dur} s must be >= 0")
@@ -249,12 +271,11 @@ def build_nodes(cfg: LaunchConfig, *, context: Any = None) -> list[Any]:
     try:
         for e in cfg.nodes:
             cls = node_class(e.kind)
-            cli = []
-            if e.params_files or e.ros_args:
-                cli = ["--ros-args"] + [a for f in e.params_files for a in ("--params-file", f)]
-                cli += [a for a in e.ros_args if a != "--ros-args"]
-            nodes.append(cls(name=e.name, namespace=cfg.namespace, context=context,
-                             parameter_overrides=_overrides(e, cfg), cli_args=cli or None))
+            own = e.cli_args()
+            cli = ["--ros-args"] + own if own else None
+            ns = cfg.namespace if e.namespace is None else e.namespace
+            nodes.append(cls(name=e.name, namespace=ns, context=context,
+                             parameter_overrides=_overrides(e, cfg), cli_args=cli))
     except BaseException:
         close_nodes(nodes)
         raise
@@ -300,11 +321,10 @@ def launch_single(cfg: LaunchConfig, *, ros_args: list[str] | None = None,
 def _child_command(entry: NodeEntry, cfg: LaunchConfig, params_file: str,
                    ros_args: list[str]) -> list[str]:
     module = _target(entry.kind).split(":", 1)[0]
+    ns = cfg.namespace if entry.namespace is None else entry.namespace
     cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__node:={entry.name}",
-           "-r", f"__ns:={cfg.namespace or '/'}", "--params-file", params_file]
-    for f in entry.params_files:
-        cmd += ["--params-file", f]
-    cmd += [a for a in entry.ros_args if a != "--ros-args"]
+           "-r", f"__ns:={ns or '/'}", "--params-file", params_file]
+    cmd += entry.cli_args()
     cmd += [a for a in ros_args if a != "--ros-args"]
     return cmd
 
@@ -367,9 +387,10 @@ def _stop_children(children: list[tuple[NodeEntry, subprocess.Popen]], grace: fl
 
 
 def launch(source: str | Path | dict, *, mode: str | None = None, duration: float | None = None,
-           ros_args: list[str] | None = None, stop: threading.Event | None = None) -> int:
+           ros_args: list[str] | None = None, stop: threading.Event | None = None,
+           arguments: dict[str, str] | None = None) -> int:
     """Load a launch file and run it in its mode; returns the exit code."""
-    cfg = load_launch_config(source, mode=mode, duration=duration)
+    cfg = load_launch_config(source, mode=mode, duration=duration, arguments=arguments)
     if cfg.mode == "multi":
         return launch_multi(cfg, ros_args=ros_args, stop=stop)
     return launch_single(cfg, ros_args=ros_args, stop=stop)

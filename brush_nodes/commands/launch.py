@@ -1,4 +1,5 @@
-"""`brush-cell launch CONFIG.yaml [--mode single|multi] [--duration S] [--ros-args ...]`."""
+"""`brush-cell launch FILE.launch.yaml [NAME:=VALUE ...] [--mode single|multi] [--duration S]
+[--ros-args ...]`."""
 
 from __future__ import annotations
 
@@ -29,13 +30,16 @@ def parse_rest(args: argparse.Namespace) -> tuple[argparse.Namespace, list[str]]
     return opts, ros
 
 
-def _options() -> argparse.ArgumentParser:
+def _options(*, arguments: bool = False) -> argparse.ArgumentParser:
     o = argparse.ArgumentParser(prog="brush-cell launch CONFIG", add_help=False)
     o.add_argument("--mode", choices=("single", "multi"), default=None,
                    help="override the file's mode: one process with a MultiThreadedExecutor, "
                         "or one process per node")
     o.add_argument("--duration", type=float, default=None,
                    help="stop after this many wall seconds (default: the file's, 0 = until SIGINT)")
+    if arguments:  # only where the trailing options are parsed (after CONFIG)
+        o.add_argument("launch_arguments", nargs="*", default=[], metavar="NAME:=VALUE",
+                       help="values of the file's arg entries (as ros2 launch takes them)")
     return o
 
 
@@ -44,17 +48,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "launch", help="start the nodes of a launch file (one process or one per node)",
         parents=[own], conflict_handler="resolve",
-        description="Start brush nodes from a YAML launch file (see docs/nodes.md). Everything "
-                    "after --ros-args reaches every node (remaps, -p, --params-file).")
-    p.add_argument("config", help="launch file (YAML)")
-    add_ros_args(p, own)
+        description="Start brush nodes from a ROS 2 YAML launch file (launch: arg / node entries, "
+                    "see docs/nodes.md); NAME:=VALUE set its args. Everything after --ros-args "
+                    "reaches every node (remaps, -p, --params-file).")
+    p.add_argument("config", help="launch file (ROS 2 YAML launch format)")
+    add_ros_args(p, _options(arguments=True))
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    from brush_nodes.launch_file import parse_cli_args
     from brush_nodes.launcher import launch
 
     opts, ros = parse_rest(args)
     mode = opts.mode or args.mode
     duration = opts.duration if opts.duration is not None else args.duration
-    return launch(args.config, mode=mode, duration=duration, ros_args=ros)
+    arguments = parse_cli_args(list(opts.launch_arguments))
+    return launch(args.config, mode=mode, duration=duration, ros_args=ros, arguments=arguments)

@@ -22,14 +22,20 @@ ROOT = Path(__file__).resolve().parents[2]
 def _config(tmp_path: Path, mode: str) -> Path:
     (tmp_path / "robot.yaml").write_text(yaml.safe_dump(
         {"/**": {"ros__parameters": {"wall_rate": 50.0}}}))
-    cfg = {"mode": mode, "use_sim_time": False, "threads": 2, "nodes": {
-        "robot": {"kind": "robot_emulator", "parameters": {"rate": 200, "lookahead": 0.0},
-                  "params_file": "robot.yaml"},
-        "llts": {"kind": "llts_emulator",
-                 "parameters": {"synthetic_arc_length": 0.001, "synthetic_line_length": 0.002,
-                                "line_rate": 200.0, "repeat": True, "start_delay": 0.0}},
-    }}
-    path = tmp_path / "cell.yaml"
+    cfg = {"launch": [
+        {"arg": {"name": "mode", "default": mode}},
+        {"arg": {"name": "threads", "default": "2"}},
+        {"arg": {"name": "rate", "default": "200"}},
+        {"set_parameter": {"name": "use_sim_time", "value": False}},
+        {"node": {"pkg": "brush_cell", "exec": "robot_emulator", "name": "robot", "param": [
+            {"name": "rate", "value": "$(var rate)"}, {"name": "lookahead", "value": 0.0},
+            {"from": "$(dirname)/robot.yaml"}]}},
+        {"node": {"pkg": "brush_cell", "exec": "llts_emulator", "name": "llts", "param": [
+            {"name": k, "value": v} for k, v in {
+                "synthetic_arc_length": 0.001, "synthetic_line_length": 0.002, "line_rate": 200.0,
+                "repeat": True, "start_delay": 0.0}.items()]}},
+    ]}
+    path = tmp_path / "cell.launch.yaml"
     path.write_text(yaml.safe_dump(cfg))
     return path
 
@@ -99,12 +105,63 @@ def test_launch_starts_and_stops_cleanly(rclpy_context, tmp_path, mode, sig):
     assert "Traceback" not in out, out
 
 
-@pytest.mark.parametrize("name", ["twin_robot.yaml", "vision_llts.yaml"])
+@pytest.mark.parametrize("name", ["twin_robot.launch.yaml", "vision_llts.launch.yaml"])
 def test_example_launch_files_are_valid(name):
     from brush_nodes.launcher import load_launch_config
 
     cfg = load_launch_config(ROOT / "brush_nodes" / "launch" / name)
     assert len(cfg.nodes) == 2 and cfg.mode == "single"
+    assert all(n.namespace == "/brush_cell" for n in cfg.nodes)
+
+
+def test_launch_format_args_remaps_and_namespace(tmp_path):
+    from brush_nodes.launcher import load_launch_config
+
+    cfg = load_launch_config(ROOT / "brush_nodes" / "launch" / "twin_robot.launch.yaml",
+                             arguments={"mode": "multi", "device": "cuda:1", "overrides": "[]"})
+    twin = next(n for n in cfg.nodes if n.name == "twin")
+    assert cfg.mode == "multi" and cfg.use_sim_time is True and cfg.threads == 4
+    assert twin.parameters["device"] == "cuda:1" and twin.parameters["overrides"] == []
+    assert twin.parameters["chunk"] == pytest.approx(2e-4)
+    f = tmp_path / "r.launch.yaml"
+    f.write_text(yaml.safe_dump({"launch": [
+        {"arg": {"name": "ns", "default": "/cell_2"}},
+        {"node": {"pkg": "brush_cell", "exec": "robot_emulator", "name": "robot",
+                  "namespace": "$(var ns)", "remap": [{"from": "robot/workpiece_pose", "to": "/pose"}],
+                  "ros_args": "--log-level warn"}}]}))
+    cfg = load_launch_config(f)
+    robot = cfg.nodes[0]
+    assert robot.namespace == "/cell_2" and robot.remaps == (("robot/workpiece_pose", "/pose"),)
+    assert robot.cli_args() == ["-r", "robot/workpiece_pose:=/pose", "--log-level", "warn"]
+    assert cfg.use_sim_time is False  # the ROS default without set_parameter
+
+
+def test_launch_format_reports_every_problem_at_once(tmp_path):
+    from brush_nodes.launcher import load_launch_config
+
+    f = tmp_path / "bad.launch.yaml"
+    f.write_text(yaml.safe_dump({"launch": [
+        {"arg": {"name": "rate", "default": "-5"}},
+        {"include": {"file": "x.launch.yaml"}},
+        {"node": {"pkg": "other_pkg", "exec": "robot_emulator", "name": "r1", "colour": "red"}},
+        {"node": {"pkg": "brush_cell", "exec": "teleport", "name": "r2"}},
+        {"node": {"pkg": "brush_cell", "exec": "robot_emulator", "name": "r3",
+                  "param": [{"name": "rate", "value": "$(var rate)"}, {"name": "x", "value": "$(var nope)"}]}},
+        {"node": {"pkg": "brush_cell", "exec": "vision", "name": "v",
+                  "param": [{"name": "method", "value": "$(find-pkg-share brush_cell)"}]}},
+    ]}))
+    with pytest.raises(UserError) as info:
+        load_launch_config(f, arguments={"undeclared": "1"})
+    text = str(info.value)
+    for needle in ("unknown entry 'include'", "unknown attributes ['colour']", "pkg 'other_pkg'",
+                   "exec 'teleport'", "$(var nope): no arg", "rate = -5.0", "not supported",
+                   "undeclared:=... is not declared"):
+        assert needle in text, (needle, text)
+    assert text.startswith("8 problem(s)") or "problem(s)" in text.splitlines()[0]
+    old = tmp_path / "old.yaml"
+    old.write_text(yaml.safe_dump({"nodes": {"r": {"kind": "robot_emulator"}}}))
+    with pytest.raises(UserError, match="not a ROS 2 launch file"):
+        load_launch_config(old)
 
 
 def test_unparsable_ros_args_are_one_line_errors(tmp_path, capsys):
