@@ -261,8 +261,19 @@ def _overrides(entry: NodeEntry, cfg: LaunchConfig) -> list:
     from rclpy.parameter import Parameter
 
     out = [Parameter("use_sim_time", value=cfg.use_sim_time)]
-    out += [Parameter(k, value=v) for k, v in entry.parameters.items()]
+    if any(s.name == "autostart" for s in node_specs(entry.kind)):
+        out.append(Parameter("autostart", value=False))  # brought up by bring_up_nodes, in order
+    out += [Parameter(k, value=v) for k, v in entry.parameters.items() if k != "autostart"]
     return out
+
+
+def bring_up_nodes(cfg: LaunchConfig, nodes: list[Any]) -> None:
+    """Configure, then activate, the managed nodes of ``cfg`` (brush_nodes.lifecycle.bring_up),
+    except those whose launch entry sets ``autostart: false`` (left unconfigured)."""
+    from brush_nodes.lifecycle import bring_up
+
+    keep_down = {e.name for e in cfg.nodes if e.parameters.get("autostart") is False}
+    bring_up([n for n in nodes if n.get_name() not in keep_down])
 
 
 def build_nodes(cfg: LaunchConfig, *, context: Any = None) -> list[Any]:
@@ -306,6 +317,7 @@ def launch_single(cfg: LaunchConfig, *, ros_args: list[str] | None = None,
     nodes: list[Any] = []
     try:
         nodes = build_nodes(cfg, context=context)
+        bring_up_nodes(cfg, nodes)
         names = ", ".join(n.get_fully_qualified_name() for n in nodes)
         print(f"brush-cell launch: {len(nodes)} nodes in one process: {names}", flush=True)
         why = spin_until_signal(nodes, threads=cfg.threads, context=context,

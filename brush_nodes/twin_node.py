@@ -28,12 +28,12 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 
 from brush_msgs_py.contract import TOOL_FRAME, TOPICS, WORKPIECE_FRAME
 from brush_msgs_py.stamps import to_stamp
 from brush_msgs_py.metrics import RealTimeFactor, format_value
 from brush_nodes.diagnostics import DiagnosticsPublisher, twin_report
+from brush_nodes.lifecycle import AUTOSTART, ManagedNode, lifecycle_state
 from brush_nodes.node_common import (RejectLog, diagnostic_status, make_publisher,
                                      make_subscription, node_kwargs, run_node, sim_seconds)
 from brush_nodes.params import ParamSpec, declare
@@ -93,6 +93,7 @@ SPECS = (
     ParamSpec(name="publish_clock", default=True, description="publish /clock (sim time)"),
     ParamSpec(name="paused", default=False,
               description="hold sim time (the twin is built and answers, but does not advance)"),
+    AUTOSTART,
 )
 
 
@@ -115,8 +116,10 @@ def _quat_ok(q: Any) -> str | None:
     return None
 
 
-class TwinNode(Node):
-    """The twin node. ``twin_factory(scene, device=..., clamps=..., **kw)`` builds the twin
+class TwinNode(ManagedNode):
+    """The twin node, a managed node (brush_nodes.lifecycle): configure builds the twin in the
+    worker, activate advances it, deactivate holds sim time, cleanup frees it.
+    ``twin_factory(scene, device=..., clamps=..., **kw)`` builds the twin
     (default :class:`brush_sim.twin.Twin`; tests pass a stand-in)."""
 
     def __init__(self, *, name: str = "twin", twin_factory: Callable[..., Any] | None = None,
@@ -135,9 +138,10 @@ class TwinNode(Node):
             max_velocity=p.max_velocity, max_acceleration=p.max_acceleration,
             max_jump=p.max_jump, max_spindle_speed=max(p.max_spindle_speed, 1e-9),
             extrapolation=p.extrapolation)
-        self.follower = TargetFollower(position=self.program.position(0.0), limits=self._limits(),
-                                       workspace=self.workspace,
-                                       spindle_speed=self.program.spindle_speed_rad_s)
+        self._new_follower = lambda: TargetFollower(  # noqa: E731 (again at lifecycle cleanup)
+            position=self.program.position(0.0), limits=self._limits(), workspace=self.workspace,
+            spindle_speed=self.program.spindle_speed_rad_s)
+        self.follower = self._new_follower()
         for key in ("max_velocity", "max_acceleration", "max_jump", "max_spindle_speed",
                     "extrapolation"):
             p.on_change(key, lambda _v: self._update_limits())
@@ -160,8 +164,45 @@ class TwinNode(Node):
         self._make_io()
         self.diag = DiagnosticsPublisher(self, what="twin", hardware_id=self.scene.name,
                                          collect=lambda: twin_report(self))
+        self._worker: threading.Thread | None = None
+        self._starting = True
+        self.autostart()  # configure + activate unless autostart:=false
+        self._starting = False
+
+    # -- lifecycle (brush_nodes.lifecycle)
+    def configure_node(self) -> str | None:
+        """Start the worker, which builds the twin (after the first clamps with wait_for_clamps);
+        outside start-up, wait for the build and fail the transition if it failed."""
+        self._stop.clear()
+        self.ready.clear()
+        self.error = None
         self._worker = threading.Thread(target=self._run, name="twin-worker", daemon=True)
         self._worker.start()
+        if self._starting or self.params.wait_for_clamps:
+            return None
+        while not self.ready.wait(0.1):
+            if not self._worker.is_alive():
+                break
+        return self.error
+
+    def cleanup_node(self) -> str | None:
+        """Stop the worker and free the twin; counters, rejections and the follower start afresh."""
+        self.close()
+        with self._lock:
+            self.twin, self.error, self._pending_clamps = None, None, None
+            self.follower = self._new_follower()
+            self._last_cmd_stamp = -math.inf
+        self.rejects.clear()
+        self.chunks = self.samples_published = 0
+        self._next = {"metrics": 0.0, "map": 0.0, "markers": 0.0}
+        self._grid_sent = {}
+        self.rtf_meter, self.rtf = RealTimeFactor(), float("nan")
+        self.ready.clear()
+        return None
+
+    def paused_now(self) -> bool:
+        """True while sim time is held: the ``paused`` parameter, or not in the active state."""
+        return self.params.paused or not self.active
 
     # -- ROS interface
     def _make_io(self) -> None:
@@ -282,11 +323,12 @@ class TwinNode(Node):
                 f"dt {self.twin.time_step:.3e} s, chunk {self.params.chunk:g} s, input {self.params.input}")
             self._publish_clock(self.twin.sim_time)  # sim-time followers can start commanding
             while not self._stop.is_set():
-                if self.params.paused:
+                held = self.paused_now()  # paused, or not active (lifecycle)
+                if held:
                     self.rtf_meter.pause()
                 else:
                     self.rtf_meter.start(self.twin.sim_time)
-                if self.params.paused or not self._step():
+                if held or not self._step():
                     self._stop.wait(0.05)
         except Exception as exc:  # keep the node alive; report the failure in the metrics
             self.error = f"{type(exc).__name__}: {exc}"
@@ -474,6 +516,7 @@ class TwinNode(Node):
             vals.append(("contact_map_preview_vmax_N", f"{self.map_vmax:.6g}"))
         if self.error:
             vals.append(("error", self.error))
+        vals.append(("lifecycle_state", lifecycle_state(self)))
         return vals + self.rejects.values()
 
     def _publish_metrics(self, force: bool = False) -> None:
@@ -492,7 +535,8 @@ class TwinNode(Node):
         self._stop.set()
         with self._cmd:
             self._cmd.notify_all()
-        self._worker.join(timeout=60.0)
+        if self._worker is not None:
+            self._worker.join(timeout=60.0)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 
 from brush_msgs_py.contract import TOOL_FRAME, TOPICS, message_class, qos_profile_for_class
 from brush_nodes.diagnostics import DiagnosticsPublisher, vision_report
+from brush_nodes.lifecycle import AUTOSTART, ManagedNode
 from brush_nodes.node_common import (RejectLog, make_publisher, make_subscription, node_kwargs,
                                      run_node, sim_seconds)
 from brush_nodes.params import ParamSpec, declare
@@ -70,6 +70,7 @@ SPECS = (
               description="clamp CSV of the true pattern (synthetic scans): P/R in the diagnostics"),
     ParamSpec(name="debug_max_size", default=512, low=16, high=8192,
               description="longest side of vision/debug_image [px]"),
+    AUTOSTART,
 )
 
 
@@ -151,8 +152,10 @@ class ProfileAccumulator:
         self.__init__(max_points=self.max_points)
 
 
-class VisionNode(Node):
-    """The vision node (keyword arguments as for ``rclpy.node.Node`` plus ``name``)."""
+class VisionNode(ManagedNode):
+    """The vision node, a managed node (brush_nodes.lifecycle): configure builds the pipeline
+    (detector modules, empty scan), activate processes input (inactive: input is ignored),
+    cleanup frees scans and results. Keyword arguments as for ``rclpy.node.Node`` plus ``name``."""
 
     def __init__(self, *, name: str = "vision", **kwargs: Any):
         super().__init__(name, **node_kwargs(**kwargs))
@@ -181,10 +184,37 @@ class VisionNode(Node):
         make_subscription(self, "llts_heightmap", self._on_heightmap)
         make_subscription(self, "llts_joint_state", self._on_joint)
         self.create_timer(0.1, self._on_timer)
+        self.autostart()  # configure + activate unless autostart:=false
+
+    # -- lifecycle (brush_nodes.lifecycle)
+    def configure_node(self) -> str | None:
+        """Build the pipeline: import the detector (OpenCV, scipy) and start an empty scan."""
+        try:
+            import brush_sim.vision.pipeline  # noqa: F401
+        except ImportError as exc:
+            return f"the detection pipeline cannot be loaded: {exc}"
+        with self._lock:
+            self.acc = ProfileAccumulator(max_points=self.params.max_points)
+            self._joint.clear()
+        return None
+
+    def cleanup_node(self) -> str | None:
+        """Wait for a running detection, then forget the scan, the results and the counters."""
+        self.close()
+        with self._lock:
+            self.acc.clear()
+            self._joint.clear()
+        self.last_report, self.last_clamps, self.last_error, self.last_values = None, None, None, []
+        self.scans_done, self._diag_rejects = 0, 0
+        self.rejects.clear()
+        return None
 
     # -- inputs
     def _on_profile(self, msg: Any) -> None:
         from brush_msgs_py.pointcloud import pointcloud_to_arrays
+
+        if not self.active:
+            return
 
         try:
             fields = pointcloud_to_arrays(msg)
@@ -204,7 +234,7 @@ class VisionNode(Node):
             self.rejects.reject(TOPICS["llts_profile"].name, why)
 
     def _on_joint(self, msg: Any) -> None:
-        if self.params.rotation_source != "joint" or not len(msg.position):
+        if not self.active or self.params.rotation_source != "joint" or not len(msg.position):
             return
         angle = float(msg.position[0])
         if not math.isfinite(angle):
@@ -217,6 +247,8 @@ class VisionNode(Node):
         from brush_msgs_py.image import image_to_array
         from brush_sim.vision.io import Scan
 
+        if not self.active:
+            return
         if msg.encoding != "32FC1":
             self.rejects.reject(TOPICS["llts_heightmap"].name, f"encoding {msg.encoding!r}; expected 32FC1 [m]")
             return
@@ -242,7 +274,7 @@ class VisionNode(Node):
             self.diag.publish()
         with self._lock:
             idle = time.monotonic() - self.acc.last_wall
-            if len(self.acc) >= self.params.min_rows and idle > self.params.idle_timeout:
+            if self.active and len(self.acc) >= self.params.min_rows and idle > self.params.idle_timeout:
                 self._start_detection(self._take_scan())
 
     # -- scans

@@ -48,7 +48,8 @@ def test_llts_emulator_to_vision_node_end_to_end(rclpy_context, tmp_path):
     for n in (llts, vision, probe):
         ex.add_node(n)
     try:
-        assert spin_until(ex, lambda: (vision.scans_done >= 1 and clamps.msgs and diags.msgs)
+        assert spin_until(ex, lambda: (vision.scans_done >= 1 and clamps.msgs
+                                            and "clamp_count" in _diag_values(diags.msgs))
                           or "scan" in vision.rejects.counts, 90.0), \
             f"no scan processed (sent {llts.sent} profiles, rejected {vision.rejects.counts})"
         assert "scan" not in vision.rejects.counts, vision.rejects.last
