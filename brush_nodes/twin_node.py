@@ -34,6 +34,7 @@ from brush_msgs_py.stamps import to_stamp
 from brush_msgs_py.metrics import RealTimeFactor, format_value
 from brush_nodes.diagnostics import DiagnosticsPublisher, twin_report
 from brush_nodes.lifecycle import AUTOSTART, ManagedNode, lifecycle_state
+from brush_nodes.tf import TfPublisher
 from brush_nodes.node_common import (RejectLog, diagnostic_status, make_publisher,
                                      make_subscription, node_kwargs, run_node, sim_seconds)
 from brush_nodes.params import ParamSpec, declare
@@ -162,6 +163,7 @@ class TwinNode(ManagedNode):
         self.rtf = float("nan")
         self.last_state = self.follower.state
         self._make_io()
+        self.tf = TfPublisher(self)  # /tf, /tf_static where tf2_msgs is installed (brush_nodes.tf)
         self.diag = DiagnosticsPublisher(self, what="twin", hardware_id=self.scene.name,
                                          collect=lambda: twin_report(self))
         self._worker: threading.Thread | None = None
@@ -322,6 +324,7 @@ class TwinNode(ManagedNode):
                 f"twin ready: scene {self.scene.name}, device {self.params.device}, "
                 f"dt {self.twin.time_step:.3e} s, chunk {self.params.chunk:g} s, input {self.params.input}")
             self._publish_clock(self.twin.sim_time)  # sim-time followers can start commanding
+            self.tf.send_static(thickness=self.scene.workpiece.thickness)
             while not self._stop.is_set():
                 held = self.paused_now()  # paused, or not active (lifecycle)
                 if held:
@@ -429,6 +432,9 @@ class TwinNode(ManagedNode):
         for t, f, m in zip(times, force, torque):
             self.wrench_pub.publish(wrench_to_msg(f, m, stamp=int(round(t * 1e9))))
         self.samples_published += len(times)
+        if self.tf.enabled:
+            pos = self.last_state.position if self.last_state is not None else self.program.position(t_end)
+            self.tf.send_workpiece(pos, self.program.orientation_xyzw, stamp_ns=int(round(t_end * 1e9)))
         self._publish_clock(t_end)
         self._periodic(t_end)
 
