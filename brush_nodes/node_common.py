@@ -203,7 +203,7 @@ def run_node(factory: Callable[..., Any], args: list[str] | None = None, *,
     ``factory``) and returns 0; any other argument before ``--ros-args`` is refused (exit 2).
     Returns the exit code (2 for a refused parameter).
     """
-    from brush_nodes.launcher import spin_until_signal
+    from brush_nodes.spin import spin_until_signal
     from brush_sim.errors import UserError
 
     import rclpy
