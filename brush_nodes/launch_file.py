@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -140,15 +140,15 @@ def _check_keys(entry: Any, kind: str, where: str, problems: _Problems) -> dict:
     return dict(entry)
 
 
-def parse_launch(data: Mapping[str, Any], *, path: Path | None = None,
-                 arguments: Mapping[str, str] | None = None) -> dict[str, Any]:
+def parse_launch(data: Mapping[str, Any], *, specs_of: Callable[[str], tuple],
+                 path: Path | None = None, arguments: Mapping[str, str] | None = None) -> dict[str, Any]:
     """Check a ``launch:`` document and return the launcher's dict form::
 
         {mode, threads, duration, use_sim_time, nodes: {name: {kind, namespace, parameters,
          params_file: [...], remaps: [[from, to], ...], ros_args: [...]}}}
 
-    ``arguments`` (``NAME: VALUE`` strings) set args. Raises one :class:`UserError` listing every
-    problem found.
+    ``arguments`` (``NAME: VALUE`` strings) set args; ``specs_of(exec)`` gives a node's ParamSpecs
+    (``brush_nodes.launcher.node_specs``). Raises one :class:`UserError` listing every problem found.
     """
     where0 = str(path) if path is not None else "launch file"
     problems = _Problems()
@@ -202,7 +202,7 @@ def parse_launch(data: Mapping[str, Any], *, path: Path | None = None,
             global_params[name] = _substitute(e.get("value"), vars_, path,
                                               f"{where} (set_parameter {name})", problems)
         else:
-            _parse_node(e, where, vars_, path, problems, nodes)
+            _parse_node(e, where, vars_, path, problems, nodes, specs_of)
     for name in sorted(set(cli) - declared - set(SETTINGS)):
         problems.add(where0, f"argument {name}:=... is not declared by an 'arg' entry "
                              f"(declared: {', '.join(sorted(declared)) or 'none'})")
@@ -227,8 +227,7 @@ def parse_launch(data: Mapping[str, Any], *, path: Path | None = None,
 
 
 def _parse_node(e: dict, where: str, vars_: Mapping[str, Any], path: Path | None,
-                problems: _Problems, nodes: dict[str, dict]) -> None:
-    from brush_nodes.launcher import node_specs
+                problems: _Problems, nodes: dict[str, dict], specs_of: Callable[[str], tuple]) -> None:
     from brush_nodes.params import coerce
 
     sub = lambda v, w: _substitute(v, vars_, path, w, problems)  # noqa: E731
@@ -264,7 +263,7 @@ def _parse_node(e: dict, where: str, vars_: Mapping[str, Any], path: Path | None
         else:
             problems.add(pw, f"expected {{name, value}} or {{from: FILE}}, got {p!r}")
     try:
-        params = coerce(node_specs(exe), params, where=w)
+        params = coerce(specs_of(exe), params, where=w)
     except UserError as exc:
         problems.append(str(exc))
     remaps = []

@@ -137,8 +137,8 @@ def load_launch_config(source: str | Path | dict, *, mode: str | None = None,
             raise UserError(f"{where}: not a ROS 2 launch file: expected a top-level 'launch:' list "
                             "of arg / node entries (docs/nodes.md, Launcher)")
     if is_launch_file(data):
-        data = parse_launch(data, path=None if isinstance(source, dict) else Path(source),
-                            arguments=arguments)
+        data = parse_launch(data, specs_of=node_specs, arguments=arguments,
+                            path=None if isinstance(source, dict) else Path(source))
     elif arguments:
         raise UserError(f"{where}: launch arguments {sorted(arguments)} need a launch file with args")
     if not isinstance(data, dict):

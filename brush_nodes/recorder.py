@@ -61,6 +61,7 @@ class RecorderConfig:
     use_sim_time: bool = False
     overwrite: bool = False
     writer: WriterOptions = field(default_factory=WriterOptions)
+    tf_scene: str = "seed1_round_brush"  #: plate thickness of the bag's /tf_static (brush_nodes.tf); "" = none
 
     def __post_init__(self) -> None:
         if not (self.topics or self.regex or self.all_topics):
@@ -131,7 +132,12 @@ class Recorder:
 
         self.config = config
         self._ctx = context
-        self.writer = BagWriter(config.output, config.writer, overwrite=config.overwrite)
+        from brush_nodes.tf import BagTf  # the cell's transforms, where tf2_msgs is not installed
+
+        thickness = BagTf.plan(config.tf_scene)
+        self.writer = BagWriter(config.output, config.writer, overwrite=config.overwrite,
+                                custom_data=BagTf.custom_data(thickness))
+        self.tf = None if thickness is None else BagTf(self.writer, thickness=thickness)
         self._own_node = node is None  # else an existing node (RecorderNode) spun elsewhere
         self.node = node if node is not None else rclpy.create_node(
             node_name, context=context,
@@ -269,6 +275,8 @@ class Recorder:
                     try:
                         self.writer.write(topic.handle, log_time, raw, pub_time, seq)
                         topic.stats.written += 1
+                        if self.tf is not None:
+                            self.tf.on_message(topic.handle.record.name, log_time, raw)
                     except BagWriteError as exc:
                         topic.stats.failed += 1
                         self._fail(str(exc))
@@ -385,6 +393,9 @@ def _specs() -> tuple:
                   read_only=True, description="new file after this much log time; 0 = never"),
         ParamSpec(name="overwrite", default=False, read_only=True,
                   description="replace an existing bag directory"),
+        ParamSpec(name="tf_scene", default="seed1_round_brush", read_only=True,
+                  description="scene whose plate thickness the bag's /tf_static uses (where tf2_msgs "
+                              "is missing; brush_nodes.tf); empty = no transforms"),
     )
 
 
@@ -417,6 +428,7 @@ class RecorderNode(_node_base()):  # type: ignore[misc]
             output=Path(output), topics=names(p.topics), regex=p.regex or None,
             all_topics=p.all, exclude=names(p.exclude), exclude_regex=p.exclude_regex or None,
             use_sim_time=bool(self.get_parameter("use_sim_time").value), overwrite=p.overwrite,
+            tf_scene=p.tf_scene,
             writer=WriterOptions(compression=p.compression,
                                  chunk_size=p.chunk_size, max_chunk_interval=p.max_chunk_interval,
                                  split_size=p.split_size or None,

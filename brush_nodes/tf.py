@@ -8,7 +8,8 @@ False and the publisher does nothing.
 
 Bags (:class:`BagTf`): the recorder registers ``/tf_static`` and ``/tf`` with the TFMessage
 schema text and type hash, writes the static transforms at the start, and a ``/tf`` message for
-recorded ``robot/workpiece_pose`` commands (at most ``rate`` per second of log time). Messages
+recorded ``robot/workpiece_pose`` commands, in any namespace (at most ``rate`` per second of log
+time). Messages
 are CDR from the rosbags serializer, so any ROS 2 tool reads them; the bag's ``custom_data``
 says where they came from (:data:`BAG_NOTE_KEY`).
 """
@@ -133,46 +134,73 @@ def transforms_from_message(msg: Any) -> list[Transform]:
 
 
 class BagTf:
-    """Writes the cell's transforms into a bag (module doc). ``writer``: a BagWriter."""
+    """Writes the cell's transforms into a bag (module doc). ``writer``: a BagWriter.
 
-    def __init__(self, writer: Any, *, thickness: float, rate: float = 100.0,
-                 pose_topic: str | None = None):
-        from brush_msgs_py.contract import qos_profile_for_class, topic_name
+    The recorder calls :meth:`plan` (None where tf2_msgs is installed: then the live /tf and
+    /tf_static are recorded like any topic), gives :meth:`custom_data` to its writer, and calls
+    :meth:`on_message` after every message it wrote.
+    """
 
-        enc, text, hsh = tf_schema()
+    def __init__(self, writer: Any, *, thickness: float, rate: float = 100.0):
+        from brush_msgs_py.contract import TOPICS
+
         self.writer, self.thickness, self.rate = writer, float(thickness), float(rate)
-        self.pose_topic = pose_topic or topic_name("workpiece_pose")
-        self.static = writer.add_topic(TF_STATIC_TOPIC, TF_TYPE, schema=(enc, text), type_hash=hsh,
-                                       offered_qos=[qos_profile_for_class("latched")])
-        self.dynamic = writer.add_topic(TF_TOPIC, TF_TYPE, schema=(enc, text), type_hash=hsh,
-                                        offered_qos=[qos_profile_for_class("reliable", depth=100)])
-        self._static_done = False
+        self.pose_suffix = "/" + TOPICS["workpiece_pose"].name  # robot/workpiece_pose in any namespace
+        self.static = self.dynamic = None  # registered with their first message
         self._next_ns = -1
         self._ts = _typestore()
         self.written = 0
+        self.unreadable = 0
 
     @staticmethod
-    def note(*, thickness: float, rate: float) -> str:
-        """The bag's ``custom_data[BAG_NOTE_KEY]``."""
-        return (f"/tf_static and /tf written by the recorder from brush_msgs_py.frames (tf2_msgs is not "
-                f"installed where it ran): static cell->brush_tool and workpiece->dynamometer "
-                f"(plate thickness {thickness:g} m), workpiece in brush_tool from robot/workpiece_pose "
-                f"at most {rate:g} per s of log time")
+    def plan(tf_scene: str) -> float | None:
+        """The plate thickness [m] of ``tf_scene`` when the recorder must write transforms itself,
+        else None (no scene given, or tf2_msgs installed)."""
+        if not tf_scene or tf_available():
+            return None
+        from brush_sim.scene import load_scene
+
+        return float(load_scene(tf_scene).workpiece.thickness)
+
+    @staticmethod
+    def custom_data(thickness: float | None, rate: float = 100.0) -> dict[str, str] | None:
+        """The bag's ``custom_data`` entry saying where its transforms come from."""
+        if thickness is None:
+            return None
+        return {BAG_NOTE_KEY: (
+            f"/tf_static and /tf written by the recorder from brush_msgs_py.frames (tf2_msgs is not "
+            f"installed where it ran): static cell->brush_tool and workpiece->dynamometer (plate "
+            f"thickness {thickness:g} m), workpiece in brush_tool from robot/workpiece_pose, at most "
+            f"{rate:g} per s of log time")}
+
+    def _topic(self, name: str, qos: Any) -> Any:
+        enc, text, hsh = tf_schema()
+        return self.writer.add_topic(name, TF_TYPE, schema=(enc, text), type_hash=hsh, offered_qos=[qos])
 
     def write_static(self, log_time_ns: int) -> None:
         """/tf_static once (stamped at the first message's log time)."""
-        if not self._static_done:
+        if self.static is None:
+            from brush_msgs_py.contract import qos_profile_for_class
+
+            self.static = self._topic(TF_STATIC_TOPIC, qos_profile_for_class("latched"))
             self.writer.write(self.static, log_time_ns,
                               serialize_tf(static_transforms(thickness=self.thickness, stamp_ns=log_time_ns)))
-            self._static_done = True
             self.written += 1
 
     def on_message(self, topic: str, log_time_ns: int, raw: bytes) -> None:
         """Call for every message written: the first one brings /tf_static, workpiece poses /tf."""
         self.write_static(log_time_ns)
-        if topic != self.pose_topic or log_time_ns < self._next_ns:
+        if not topic.endswith(self.pose_suffix) or log_time_ns < self._next_ns:
             return
-        msg = self._ts.deserialize_cdr(raw, "geometry_msgs/msg/PoseStamped")
+        try:
+            msg = self._ts.deserialize_cdr(raw, "geometry_msgs/msg/PoseStamped")
+        except Exception:  # a malformed message: recorded as it came, no transform from it
+            self.unreadable += 1
+            return
+        if self.dynamic is None:
+            from brush_msgs_py.contract import qos_profile_for_class
+
+            self.dynamic = self._topic(TF_TOPIC, qos_profile_for_class("reliable", depth=100))
         p, q = msg.pose.position, msg.pose.orientation
         stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         tf = workpiece_transform((p.x, p.y, p.z), (q.x, q.y, q.z, q.w), stamp_ns=stamp)

@@ -32,6 +32,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", type=Path,
                    help="bag directory (default rosbag2_YYYY_MM_DD-HH_MM_SS)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
+    p.add_argument("--tf-scene", default="seed1_round_brush", metavar="SCENE",
+                   help="scene whose plate thickness the bag's /tf_static uses, where tf2_msgs is not "
+                        "installed (docs/ros.md, Frames); '' = write no transforms")
     p.add_argument("--namespace", default=NAMESPACE, help="namespace of contract keys")
     p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd",
                    help="chunk compression: zstd (mcap's level 3, default), lz4 (faster, larger), none")
@@ -70,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         exclude=tuple(resolve_topic(t, args.namespace) for t in args.exclude),
         exclude_regex=args.exclude_regex, include_hidden=args.include_hidden, depth=args.depth,
         max_queue_bytes=parse_size(args.max_queue), use_sim_time=args.use_sim_time,
-        overwrite=args.overwrite, writer=writer)
+        overwrite=args.overwrite, writer=writer, tf_scene=args.tf_scene)
     stop = {"signal": None}
 
     def on_signal(signum: int, _frame: object) -> None:

@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     import rclpy
 
     from brush_nodes.commands._common import init_rclpy
-    from brush_nodes.launcher import spin_until_signal
+    from brush_nodes.spin import spin_until_signal
     from brush_nodes.view import SpindleCommandListener, ViewNode, serve
     from brush_sim.process import program_from_scene
     from brush_sim.scene import load_scene

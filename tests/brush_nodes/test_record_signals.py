@@ -63,6 +63,8 @@ def _forces(path):
 
     out = []
     for m in BagReader(path).messages():
+        if m.topic.type_name != "geometry_msgs/msg/WrenchStamped":
+            continue  # the recorder's /tf_static (brush_nodes.tf)
         w = deserialize_message(m.data, WrenchStamped)
         out.append((int(w.wrench.force.x), w.header.stamp.sec * 10**9 + w.header.stamp.nanosec))
     return out
@@ -110,6 +112,6 @@ def test_sigkill_leaves_recoverable_file(rclpy_context, tmp_path):
     # one chunk interval, plus slack for a loaded machine (the writer thread may lag)
     assert lost_s <= CHUNK_INTERVAL + 0.75, f"lost {lost_s:.3f} s of data"
     n, _ = recover_bag(bag, tmp_path / "fixed")
-    assert n == len(ids)
+    assert n == len(ids) + 1  # and the recorder's /tf_static (brush_nodes.tf)
     with AnyReader([tmp_path / "fixed"]) as r:
         assert sum(1 for _ in r.messages()) == n
