@@ -164,10 +164,13 @@ class ViewNode(_node_base()):  # type: ignore[misc]
     """Subscribes to the cell's topics and logs them to the Foxglove channels (module doc).
 
     ``plate``: (size x [m], size z [m], thickness [m]) of the workpiece cube; ``orientation``
-    (x, y, z, w) of the workpiece in brush_tool (the scene's program)."""
+    (x, y, z, w) of the workpiece in brush_tool (the scene's program). ``max_wrench_rate`` [Hz of
+    wrench stamps] decimates the wrench plot (the twin samples at 10 kHz of sim time);
+    ``max_map_rate`` [Hz wall] limits the map images (each is a colour-mapped copy of the map)."""
 
     def __init__(self, *, plate: tuple[float, float, float], orientation=(0.0, 0.0, 0.0, 1.0),
-                 name: str = "view", namespace: str = "/brush_cell", context: Any = None):
+                 name: str = "view", namespace: str = "/brush_cell", context: Any = None,
+                 max_wrench_rate: float = 1000.0, max_map_rate: float = 5.0):
         super().__init__(name, namespace=namespace, context=context)
         from brush_nodes.node_common import make_subscription
 
@@ -186,6 +189,10 @@ class ViewNode(_node_base()):  # type: ignore[misc]
         make_subscription(self, "filaments", self._on_filaments)
         make_subscription(self, "workpiece_pose", self._on_pose, depth=1000)
         self._tf_next = 0
+        self._wrench_step = int(1e9 / max_wrench_rate) if max_wrench_rate > 0 else 0
+        self._wrench_next = -1
+        self._map_period = 1.0 / max_map_rate if max_map_rate > 0 else 0.0
+        self._map_next = 0.0
         self._send_static()
         from rclpy.clock import Clock, ClockType
 
@@ -196,7 +203,11 @@ class ViewNode(_node_base()):  # type: ignore[misc]
         self._send_scene(0)
 
     def _on_wrench(self, msg: Any) -> None:
-        self.fg.wrench.log(json.dumps(wrench_json(msg)), log_time=_stamp_ns(msg.header.stamp) or None)
+        ns = _stamp_ns(msg.header.stamp)
+        if ns < self._wrench_next and ns >= self._wrench_next - self._wrench_step:
+            return  # decimated (a stamp that jumps back, a replay, starts afresh)
+        self._wrench_next = ns + self._wrench_step
+        self.fg.wrench.log(json.dumps(wrench_json(msg)), log_time=ns or None)
         self.counts["wrench"] += 1
 
     def _on_metrics(self, msg: Any) -> None:
@@ -211,6 +222,12 @@ class ViewNode(_node_base()):  # type: ignore[misc]
 
         from brush_msgs_py.image import image_to_array
 
+        import time
+
+        now = time.monotonic()
+        if now < self._map_next:
+            return
+        self._map_next = now + self._map_period
         arr = image_to_array(msg)
         ns = _stamp_ns(msg.header.stamp)
         for key, values, unit in (("contact_map", arr, "N"),

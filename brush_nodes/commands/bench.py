@@ -28,7 +28,7 @@ STREAMS = ("wrench", "contact_map", "llts_profile")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("bench", help="benchmarks of the ROS side (bench record)")
+    p = subparsers.add_parser("bench", help="benchmarks of the ROS side (bench record, bench view)")
     sub = p.add_subparsers(dest="bench_name", metavar="NAME")
     r = sub.add_parser("record", help="recorder under load: offered/written/dropped, CPU, MB/s")
     r.add_argument("--duration", type=float, default=60.0, help="publishing time [s] (60)")
@@ -42,7 +42,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--no-results", action="store_true",
                    help="do not append to docs/benchmarks.md")
     r.set_defaults(func=run_record)
+    v = sub.add_parser("view", help="the twin's real-time factor alone and with the live Foxglove view")
+    v.add_argument("--phase", type=float, default=30.0, help="wall seconds of advancing per run (30)")
+    v.add_argument("--repeats", type=int, default=2, help="pairs of runs (alone, with view) (2)")
+    v.add_argument("--no-results", action="store_true", help="do not append to docs/benchmarks.md")
+    v.set_defaults(func=_run_view)
     p.set_defaults(func=lambda _a: (p.print_help(), 2)[1])
+
+
+def _run_view(args: argparse.Namespace) -> int:
+    from brush_nodes.view_bench import run_view_bench
+
+    return run_view_bench(phase=args.phase, repeats=args.repeats, results=not args.no_results)
 
 
 # ---- publisher process ---------------------------------------------------------------------

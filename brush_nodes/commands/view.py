@@ -28,6 +28,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="scene of the workpiece drawn in 3D (plate size, thickness, orientation)")
     p.add_argument("--namespace", default=NAMESPACE, help="namespace of the cell's topics")
     p.add_argument("--duration", type=float, default=0.0, help="stop after S wall seconds (0 = until SIGINT)")
+    p.add_argument("--max-wrench-rate", type=float, default=1000.0, metavar="HZ",
+                   help="wrench samples per second of their stamps sent to the plot (1000; 0 = all)")
+    p.add_argument("--max-map-rate", type=float, default=5.0, metavar="HZ",
+                   help="map images per wall second (5; 0 = every map)")
     p.add_argument("--allow-client-publish", action="store_true",
                    help="let clients publish spindle speed commands (JSON {\"data\": rad/s} on "
                         "spindle/speed_cmd); nothing else")
@@ -59,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if not 0 <= args.port <= 65535:
         raise UserError(f"view: --port {args.port}: expected 0..65535")
+    if not (args.max_wrench_rate >= 0 and args.max_map_rate >= 0):
+        raise UserError("view: --max-wrench-rate and --max-map-rate must be >= 0 Hz")
     if not args.duration >= 0:
         raise UserError(f"view: --duration {args.duration}: must be >= 0 s")
     import rclpy
@@ -77,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         node = ViewNode(plate=(wp.size[0], wp.size[1], wp.thickness),
                         orientation=program_from_scene(scene).orientation_xyzw,
-                        namespace=args.namespace, context=ctx)
+                        namespace=args.namespace, context=ctx, max_wrench_rate=args.max_wrench_rate,
+                        max_map_rate=args.max_map_rate)
         listener = SpindleCommandListener(node) if args.allow_client_publish else None
         try:
             server = serve(host=args.host, port=args.port, listener=listener)

@@ -1,0 +1,190 @@
+"""`brush-cell bench view`: the twin's real-time factor alone and with the live Foxglove view.
+
+Each run starts a fresh twin process (the seed-1 program on a reduced CPU tool, so every run
+simulates the same sim interval from t = 0) and reads its ``real_time_factor`` from
+``twin/metrics`` after ``--phase`` wall seconds of advancing. Runs alternate: twin alone, then
+twin + ``brush-cell view`` (its own process) with a WebSocket client subscribed to every
+channel, so the view converts and sends everything (the twin then also converts maps and
+markers, which it skips without subscribers). Reported: RTF per run, the mean per condition,
+and the change with the view (the issue's limit: no more than 5 % lower).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+__all__ = ["run_view_bench", "OVERRIDES"]
+
+OVERRIDES = ["tool.filament_count=200", "model.elements_per_filament=4",
+             "effects.inter_filament_contact=off", "process.brushing_velocity=30"]
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class _Client(threading.Thread):
+    """A WebSocket client subscribed to every advertised channel; counts messages and bytes."""
+
+    def __init__(self, port: int):
+        super().__init__(daemon=True, name="bench-ws-client")
+        self.port, self.messages, self.bytes, self.error = port, 0, 0, None
+        self.stop = threading.Event()
+        self.subscribed: set[int] = set()
+
+    def run(self) -> None:
+        from websockets.exceptions import ConnectionClosed
+        from websockets.sync.client import connect
+
+        t_end = time.monotonic() + 60
+        while not self.stop.is_set():
+            try:
+                with connect(f"ws://127.0.0.1:{self.port}", subprotocols=["foxglove.sdk.v1"],
+                             open_timeout=5) as ws:
+                    subscribed = self.subscribed
+                    while not self.stop.is_set():
+                        try:
+                            msg = ws.recv(timeout=0.5)
+                        except TimeoutError:
+                            continue
+                        except ConnectionClosed:  # the view stopped
+                            return
+                        if isinstance(msg, str):
+                            doc = json.loads(msg)
+                            if doc.get("op") == "advertise":
+                                new = [c["id"] for c in doc["channels"] if c["id"] not in subscribed]
+                                ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                                    {"id": cid, "channelId": cid} for cid in new]}))
+                                subscribed.update(new)
+                        else:
+                            self.messages += 1
+                            self.bytes += len(msg)
+                return
+            except OSError as exc:  # the server is not up yet
+                if time.monotonic() > t_end:
+                    self.error = str(exc)
+                    return
+                time.sleep(0.5)
+
+
+def _one_run(with_view: bool, *, phase: float, ns: str, ctx: Any) -> dict[str, Any]:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from brush_nodes.node_common import make_subscription
+
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    procs: list[subprocess.Popen] = []
+    client = None
+    latest: dict[str, float] = {}
+    node = rclpy.create_node("bench_view_probe", namespace=ns, context=ctx)
+
+    def on_metrics(msg: Any) -> None:
+        vals = {kv.key: kv.value for kv in msg.status[0].values} if msg.status else {}
+        if "real_time_factor" in vals:
+            try:
+                latest.update(rtf=float(vals["real_time_factor"]), sim=float(vals["sim_time"]),
+                              wall=time.monotonic())
+            except ValueError:
+                pass
+
+    make_subscription(node, "metrics", on_metrics)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        if with_view:
+            port = _free_port()
+            procs.append(subprocess.Popen([sys.executable, "-m", "brush_nodes.cli", "view", "--port", str(port),
+                                           "--namespace", ns], env=env, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL))
+            client = _Client(port)
+            client.start()
+            t_ready = time.monotonic() + 120  # the view is up and subscribed before the twin starts
+            while len(client.subscribed) < 4 and time.monotonic() < t_ready and client.is_alive():
+                time.sleep(0.1)
+            if len(client.subscribed) < 4:
+                raise RuntimeError(f"the view did not come up ({client.error or 'no channels advertised'})")
+        twin = subprocess.Popen(
+            [sys.executable, "-m", "brush_nodes.twin_node", "--ros-args", "-r", f"__ns:={ns}",
+             "-p", "input:=program", "-p", f"overrides:={json.dumps(OVERRIDES)}",
+             "-p", "metrics_period:=0.0002", "--log-level", "warn"],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        procs.append(twin)
+        t_first = None
+        t_end = time.monotonic() + phase + 300
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.1)
+            if latest and t_first is None:
+                t_first = latest["wall"]
+            if t_first is not None and latest["wall"] - t_first >= phase:
+                break
+            if twin.poll() is not None:
+                raise RuntimeError(f"the twin exited ({twin.returncode}): {twin.stderr.read()[-2000:]}")
+        if not latest:
+            raise RuntimeError("no twin/metrics with a real-time factor")
+        out = {"rtf": latest["rtf"], "sim_s": latest["sim"], "view_messages": 0, "view_mb": 0.0}
+        if client is not None:
+            out.update(view_messages=client.messages, view_mb=client.bytes / 1e6)
+        return out
+    finally:
+        if client is not None:
+            client.stop.set()
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        ex.shutdown()
+        node.destroy_node()
+
+
+def run_view_bench(*, phase: float = 30.0, repeats: int = 2, results: bool = True) -> int:
+    """Alternate twin-alone and twin-with-view runs; print (and append) the table."""
+    import rclpy
+    from tqdm import tqdm
+
+    from brush_nodes.commands._common import init_rclpy
+    from brush_sim.bench._results import append_section, markdown_table
+
+    load = os.getloadavg()
+    ctx = init_rclpy()
+    rows, by = [], {False: [], True: []}
+    try:
+        order = [False, True] * repeats
+        for i, with_view in enumerate(tqdm(order, desc="bench view runs", disable=None)):
+            r = _one_run(with_view, phase=phase, ns=f"/bench_view_{os.getpid()}_{i}", ctx=ctx)
+            by[with_view].append(r["rtf"])
+            rows.append([i + 1, "twin + view + client" if with_view else "twin alone", f"{r['sim_s'] * 1e3:.3f}",
+                         f"{r['rtf']:.4g}", r["view_messages"] or "", f"{r['view_mb']:.2f}" if with_view else ""])
+    finally:
+        if ctx.ok():
+            rclpy.shutdown(context=ctx)
+    alone, view = (sum(v) / len(v) for v in (by[False], by[True]))
+    change = 100.0 * (view / alone - 1.0)
+    table = markdown_table(["run", "condition", "sim time [ms]", "real-time factor",
+                            "view messages sent", "view MB sent"], rows)
+    body = (f"{table}\n\nMean real-time factor: alone {alone:.4g}, with the view {view:.4g}: "
+            f"{change:+.1f} % (limit: -5 %). Twin: seed-1 program, {', '.join(OVERRIDES)}, CPU, its own "
+            f"process; view: `brush-cell view` in its own process with a WebSocket client subscribed to "
+            f"every channel; RTF read from twin/metrics after {phase:g} s of advancing. Load average "
+            f"before: {load[0]:.1f} (vm (2-core, shared, loaded)).")
+    print(body)
+    if results:
+        cmd = "brush-cell bench view" + ("" if phase == 30 else f" --phase {phase:g}") + (
+            "" if repeats == 2 else f" --repeats {repeats}")
+        print(f"appended to {append_section('brush-cell bench view', body, command=cmd)}", file=sys.stderr)
+    return 0
