@@ -164,9 +164,10 @@ class ViewNode(_node_base()):  # type: ignore[misc]
     """Subscribes to the cell's topics and logs them to the Foxglove channels (module doc).
 
     ``plate``: (size x [m], size z [m], thickness [m]) of the workpiece cube; ``orientation``
-    (x, y, z, w) of the workpiece in brush_tool (the scene's program). ``max_wrench_rate`` [Hz of
-    wrench stamps] decimates the wrench plot (the twin samples at 10 kHz of sim time);
-    ``max_map_rate`` [Hz wall] limits the map images (each is a colour-mapped copy of the map)."""
+    (x, y, z, w) of the workpiece in brush_tool (the scene's program). ``max_wrench_rate`` [Hz wall]
+    limits the wrench plot (the twin samples at 10 kHz of sim time: every sample while the twin is
+    slower than real time /10); ``max_map_rate`` [Hz wall] limits the map images (each is a
+    colour-mapped copy of the map)."""
 
     def __init__(self, *, plate: tuple[float, float, float], orientation=(0.0, 0.0, 0.0, 1.0),
                  name: str = "view", namespace: str = "/brush_cell", context: Any = None,
@@ -189,8 +190,8 @@ class ViewNode(_node_base()):  # type: ignore[misc]
         make_subscription(self, "filaments", self._on_filaments)
         make_subscription(self, "workpiece_pose", self._on_pose, depth=1000)
         self._tf_next = 0
-        self._wrench_step = int(1e9 / max_wrench_rate) if max_wrench_rate > 0 else 0
-        self._wrench_next = -1
+        self._wrench_period = 1.0 / max_wrench_rate if max_wrench_rate > 0 else 0.0
+        self._wrench_next = 0.0
         self._map_period = 1.0 / max_map_rate if max_map_rate > 0 else 0.0
         self._map_next = 0.0
         self._send_static()
@@ -203,11 +204,13 @@ class ViewNode(_node_base()):  # type: ignore[misc]
         self._send_scene(0)
 
     def _on_wrench(self, msg: Any) -> None:
-        ns = _stamp_ns(msg.header.stamp)
-        if ns < self._wrench_next and ns >= self._wrench_next - self._wrench_step:
-            return  # decimated (a stamp that jumps back, a replay, starts afresh)
-        self._wrench_next = ns + self._wrench_step
-        self.fg.wrench.log(json.dumps(wrench_json(msg)), log_time=ns or None)
+        import time
+
+        now = time.monotonic()
+        if now < self._wrench_next:
+            return
+        self._wrench_next = now + self._wrench_period
+        self.fg.wrench.log(json.dumps(wrench_json(msg)), log_time=_stamp_ns(msg.header.stamp) or None)
         self.counts["wrench"] += 1
 
     def _on_metrics(self, msg: Any) -> None:
@@ -383,3 +386,30 @@ def serve(*, host: str = "127.0.0.1", port: int = 8765, listener: Any = None,
     return foxglove.start_server(name=name, host=host, port=port, capabilities=caps,
                                  server_listener=listener,
                                  supported_encodings=["json"] if listener is not None else None)
+
+
+def decode_message(channel: dict, payload: bytes) -> Any:
+    """Decode a message a WebSocket client received on an advertised ``channel`` (the advertise
+    entry: ``encoding``, ``schemaName``, ``schema``, ``schemaEncoding``): JSON -> dict, protobuf ->
+    a protobuf message built from the advertised FileDescriptorSet (google.protobuf)."""
+    if channel["encoding"] == "json":
+        return json.loads(payload)
+    if channel["encoding"] != "protobuf":
+        raise ValueError(f"channel {channel.get('topic')!r}: encoding {channel['encoding']!r} not decoded here")
+    import base64
+
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    key = (channel["schemaName"], channel["schema"])
+    cls = _PROTO_CLASSES.get(key)
+    if cls is None:
+        fds = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(channel["schema"]))
+        pool = descriptor_pool.DescriptorPool()
+        for f in fds.file:
+            pool.Add(f)
+        cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"]))
+        _PROTO_CLASSES[key] = cls
+    return cls.FromString(payload)
+
+
+_PROTO_CLASSES: dict[tuple[str, str], Any] = {}

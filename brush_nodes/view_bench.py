@@ -42,6 +42,9 @@ class _Client(threading.Thread):
         self.port, self.messages, self.bytes, self.error = port, 0, 0, None
         self.stop = threading.Event()
         self.subscribed: set[int] = set()
+        self.channels: dict[int, dict] = {}  # advertised, by id
+        self.last: dict[str, bytes] = {}  # topic -> last payload
+        self.wrenches: list[bytes] = []
 
     def run(self) -> None:
         from websockets.exceptions import ConnectionClosed
@@ -63,13 +66,18 @@ class _Client(threading.Thread):
                         if isinstance(msg, str):
                             doc = json.loads(msg)
                             if doc.get("op") == "advertise":
+                                self.channels.update({c["id"]: c for c in doc["channels"]})
                                 new = [c["id"] for c in doc["channels"] if c["id"] not in subscribed]
                                 ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                                     {"id": cid, "channelId": cid} for cid in new]}))
                                 subscribed.update(new)
-                        else:
+                        elif msg[0] == 1:  # message data: op, subscription id (= channel id), time, payload
                             self.messages += 1
                             self.bytes += len(msg)
+                            topic = self.channels[int.from_bytes(msg[1:5], "little")]["topic"]
+                            self.last[topic] = msg[13:]
+                            if topic.endswith("/dynamometer/wrench"):
+                                self.wrenches.append(msg[13:])
                 return
             except OSError as exc:  # the server is not up yet
                 if time.monotonic() > t_end:
@@ -118,7 +126,8 @@ def _one_run(with_view: bool, *, phase: float, ns: str, ctx: Any) -> dict[str, A
         twin = subprocess.Popen(
             [sys.executable, "-m", "brush_nodes.twin_node", "--ros-args", "-r", f"__ns:={ns}",
              "-p", "input:=program", "-p", f"overrides:={json.dumps(OVERRIDES)}",
-             "-p", "metrics_period:=0.0002", "--log-level", "warn"],
+             "-p", "metrics_period:=0.0002", "-p", "map_period:=0.002", "-p", "markers_period:=0.002",
+             "-p", "marker_stride:=4", "--log-level", "warn"],
             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         procs.append(twin)
         t_first = None
@@ -135,7 +144,7 @@ def _one_run(with_view: bool, *, phase: float, ns: str, ctx: Any) -> dict[str, A
             raise RuntimeError("no twin/metrics with a real-time factor")
         out = {"rtf": latest["rtf"], "sim_s": latest["sim"], "view_messages": 0, "view_mb": 0.0}
         if client is not None:
-            out.update(view_messages=client.messages, view_mb=client.bytes / 1e6)
+            out.update(view_messages=client.messages, view_mb=client.bytes / 1e6, client=client)
         return out
     finally:
         if client is not None:
@@ -152,8 +161,10 @@ def _one_run(with_view: bool, *, phase: float, ns: str, ctx: Any) -> dict[str, A
         node.destroy_node()
 
 
-def run_view_bench(*, phase: float = 30.0, repeats: int = 2, results: bool = True) -> int:
-    """Alternate twin-alone and twin-with-view runs; print (and append) the table."""
+def run_view_bench(*, phase: float = 30.0, repeats: int = 2, results: bool = True,
+                   figure: Any = "docs/img/view_frame.png") -> int:
+    """Alternate twin-alone and twin-with-view runs; print (and append) the table; ``figure``: where
+    the frame rendered from the client's data of the last run with the view goes (None: none)."""
     import rclpy
     from tqdm import tqdm
 
@@ -167,6 +178,8 @@ def run_view_bench(*, phase: float = 30.0, repeats: int = 2, results: bool = Tru
         order = [False, True] * repeats
         for i, with_view in enumerate(tqdm(order, desc="bench view runs", disable=None)):
             r = _one_run(with_view, phase=phase, ns=f"/bench_view_{os.getpid()}_{i}", ctx=ctx)
+            if r.get("client") is not None and figure is not None:
+                render_frame(r["client"], figure)
             by[with_view].append(r["rtf"])
             rows.append([i + 1, "twin + view + client" if with_view else "twin alone", f"{r['sim_s'] * 1e3:.3f}",
                          f"{r['rtf']:.4g}", r["view_messages"] or "", f"{r['view_mb']:.2f}" if with_view else ""])
@@ -183,8 +196,95 @@ def run_view_bench(*, phase: float = 30.0, repeats: int = 2, results: bool = Tru
             f"every channel; RTF read from twin/metrics after {phase:g} s of advancing. Load average "
             f"before: {load[0]:.1f} (vm (2-core, shared, loaded)).")
     print(body)
+    if figure is not None:
+        print(f"frame of the view's data: {figure}", file=sys.stderr)
     if results:
         cmd = "brush-cell bench view" + ("" if phase == 30 else f" --phase {phase:g}") + (
             "" if repeats == 2 else f" --repeats {repeats}")
         print(f"appended to {append_section('brush-cell bench view', body, command=cmd)}", file=sys.stderr)
     return 0
+
+
+def _quat_rotate(q, v):
+    import numpy as np
+
+    x, y, z, w = q
+    u = np.array([x, y, z])
+    v = np.asarray(v, float)
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def render_frame(client: _Client, path: Any) -> None:
+    """One frame of what the WebSocket client received: wrench plot, both map images as sent (with
+    their colour bars), filament lines and the plate in 3D (brush_tool), the last metrics."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from brush_nodes.view import CHANNELS, decode_message
+
+    by_topic = {c["topic"]: c for c in client.channels.values()}
+    dec = lambda key: (decode_message(by_topic[CHANNELS[key]], client.last[CHANNELS[key]])  # noqa: E731
+                       if CHANNELS[key] in client.last else None)
+    fig = plt.figure(figsize=(15, 8.5))
+    ax = fig.add_subplot(2, 3, 1)
+    ws = [decode_message(by_topic[CHANNELS["wrench"]], p) for p in client.wrenches]
+    if ws:
+        t = np.array([w["header"]["stamp"]["sec"] + 1e-9 * w["header"]["stamp"]["nanosec"] for w in ws]) * 1e3
+        for a in "xyz":
+            ax.plot(t, [w["wrench"]["force"][a] for w in ws], label=f"F_{a}")
+        ax.legend()
+    ax.set(xlabel="sim time [ms]", ylabel="force [N]", title=f"{CHANNELS['wrench']} (plot)")
+    for k, key in enumerate(("contact_map", "pressure_map")):
+        ax = fig.add_subplot(2, 3, 2 + k)
+        img = dec(key)
+        if img is not None:
+            arr = np.frombuffer(img.data, np.uint8).reshape(img.height, img.step // 3, 3)[:, :img.width]
+            ax.imshow(arr)
+        ax.set(title=f"{CHANNELS[key]} (image as sent)", xticks=[], yticks=[])
+    ax = fig.add_subplot(2, 3, (4, 5), projection="3d")
+    scene = dec("scene")
+    tfs = dec("tf")
+    wp = None
+    if tfs is not None:
+        for tf in tfs.transforms:
+            if tf.child_frame_id == "workpiece":
+                wp = tf
+    if scene is not None:
+        for e in scene.entities:
+            for line in e.lines:
+                pts = np.array([[p.x, p.y, p.z] for p in line.points]) * 1e3
+                seg = pts.reshape(-1, 2, 3)
+                for a, b in seg:
+                    ax.plot(*zip(a, b), color="tab:orange", lw=0.6)
+            for cube in e.cubes:
+                sx, sy, sz = cube.size.x, cube.size.y, cube.size.z
+                c = np.array([cube.pose.position.x, cube.pose.position.y + sy / 2, cube.pose.position.z])
+                top = np.array([[-sx / 2, 0, -sz / 2], [sx / 2, 0, -sz / 2], [sx / 2, 0, sz / 2],
+                                [-sx / 2, 0, sz / 2], [-sx / 2, 0, -sz / 2]]) + c
+                if wp is not None:
+                    q = (wp.rotation.x, wp.rotation.y, wp.rotation.z, wp.rotation.w)
+                    off = np.array([wp.translation.x, wp.translation.y, wp.translation.z])
+                    top = np.array([_quat_rotate(q, p) + off for p in top])
+                top = top * 1e3
+                ax.plot(top[:, 0], top[:, 1], top[:, 2], color="tab:blue")
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=25, azim=-70)
+    ax.set(xlabel="x [mm]", ylabel="y [mm]", zlabel="z [mm] (spindle axis)",
+           title="filaments (brush_tool) and plate surface (workpiece via /tf)")
+    ax = fig.add_subplot(2, 3, 6)
+    ax.axis("off")
+    m = dec("metrics")
+    if m is not None:
+        keys = ("sim_time", "real_time_factor", "mean_normal_force", "contact_area", "lifecycle_state")
+        ax.text(0.0, 1.0, "\n".join([f"{CHANNELS['metrics']}"] + [f"{k}: {m['values'].get(k)}" for k in keys]),
+                va="top", family="monospace", fontsize=9)
+    fig.suptitle("brush-cell view: the data a Foxglove client received (WebSocket), one frame")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

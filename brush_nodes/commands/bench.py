@@ -53,7 +53,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _run_view(args: argparse.Namespace) -> int:
     from brush_nodes.view_bench import run_view_bench
 
-    return run_view_bench(phase=args.phase, repeats=args.repeats, results=not args.no_results)
+    return run_view_bench(phase=args.phase, repeats=args.repeats, results=not args.no_results,
+                          figure=None if args.no_results else "docs/img/view_frame.png")
 
 
 # ---- publisher process ---------------------------------------------------------------------

@@ -29,7 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--namespace", default=NAMESPACE, help="namespace of the cell's topics")
     p.add_argument("--duration", type=float, default=0.0, help="stop after S wall seconds (0 = until SIGINT)")
     p.add_argument("--max-wrench-rate", type=float, default=1000.0, metavar="HZ",
-                   help="wrench samples per second of their stamps sent to the plot (1000; 0 = all)")
+                   help="wrench samples per wall second sent to the plot (1000; 0 = all)")
     p.add_argument("--max-map-rate", type=float, default=5.0, metavar="HZ",
                    help="map images per wall second (5; 0 = every map)")
     p.add_argument("--allow-client-publish", action="store_true",

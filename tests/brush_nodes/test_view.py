@@ -16,37 +16,6 @@ from tests.brush_nodes._ros_helpers import spin_until
 PROTOCOL = "foxglove.sdk.v1"  # the foxglove-sdk server's subprotocol
 
 
-def _protobuf_fields(data: bytes) -> dict[int, object]:
-    """Top-level fields of a protobuf message (varints and length-delimited only)."""
-    out, i = {}, 0
-    while i < len(data):
-        key, i = _varint(data, i)
-        field, wire = key >> 3, key & 7
-        if wire == 0:
-            out[field], i = _varint(data, i)
-        elif wire == 2:
-            n, i = _varint(data, i)
-            out[field], i = data[i:i + n], i + n
-        elif wire == 5:  # fixed32 (RawImage width, height, step)
-            out[field], i = struct.unpack_from("<I", data, i)[0], i + 4
-        elif wire == 1:
-            out[field], i = data[i:i + 8], i + 8
-        else:
-            raise ValueError(f"wire type {wire}")
-    return out
-
-
-def _varint(data: bytes, i: int) -> tuple[int, int]:
-    shift = value = 0
-    while True:
-        b = data[i]
-        i += 1
-        value |= (b & 0x7F) << shift
-        if not b & 0x80:
-            return value, i
-        shift += 7
-
-
 def test_map_with_colour_bar_scale():
     from brush_nodes.view import map_with_colour_bar
 
@@ -79,7 +48,7 @@ def test_websocket_client_receives_wrench_and_map(rclpy_context):
     from brush_msgs_py.contract import TOPICS, message_class, qos_profile
     from brush_msgs_py.geometry import GridInfo, map_metadata
     from brush_msgs_py.image import array_to_image
-    from brush_nodes.view import CHANNELS, ViewNode, serve
+    from brush_nodes.view import CHANNELS, ViewNode, decode_message, serve
 
     view = ViewNode(plate=(0.1, 0.04, 0.02), context=rclpy_context)
     probe = rclpy.create_node("probe", context=rclpy_context, namespace="/brush_cell")
@@ -131,13 +100,13 @@ def test_websocket_client_receives_wrench_and_map(rclpy_context):
                     sub, = struct.unpack_from("<I", msg, 1)
                     got.setdefault(sub, msg[13:])
         assert set(got) == {1, 2}, f"received subscriptions {sorted(got)}"
-        wrench = json.loads(got[1])
+        wrench = decode_message(wrench_ch, got[1])
         assert wrench["wrench"]["force"]["y"] == -12.5 and wrench["header"]["frame_id"] == "dynamometer"
-        image = _protobuf_fields(got[2])  # foxglove.RawImage: 2 width, 3 height, 4 encoding, 5 step, 6 data, 7 frame
-        width, height = image[2], image[3]
-        assert image[4] == b"rgb8" and image[7] == b"workpiece"
-        assert height >= 240 and width > 9 * (height // 6) and len(image[6]) == image[5] * height
-        pixels = np.frombuffer(image[6], np.uint8).reshape(height, image[5] // 3, 3)
+        image = decode_message(map_ch, got[2])  # foxglove.RawImage from the advertised schema
+        width, height = image.width, image.height
+        assert image.encoding == "rgb8" and image.frame_id == "workpiece"
+        assert height >= 240 and width > 9 * (height // 6) and len(image.data) == image.step * height
+        pixels = np.frombuffer(image.data, np.uint8).reshape(height, image.step // 3, 3)
         k = height // 6
         assert not np.array_equal(pixels[2 * k + 1, 3 * k + 1], pixels[0, 0])  # the loaded node stands out
     finally:
