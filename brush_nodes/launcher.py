@@ -38,7 +38,7 @@ from typing import Any
 import yaml
 
 from brush_msgs_py.contract import NAMESPACE
-from brush_nodes.spin import spin_until_signal
+from brush_nodes.spin import _StopOnSignal, spin_until_signal
 from brush_sim.errors import UserError
 
 __all__ = ["NODE_KINDS", "NodeEntry", "LaunchConfig", "load_launch_config", "node_class",

@@ -119,7 +119,10 @@ def test_vision_node_rejects_bad_inputs_and_keeps_running(rclpy_context):
             vision.rejects.counts
         last = vision.rejects.last
         assert "32FC1" in last["llts/heightmap"] or "pixels" in last["llts/heightmap"]
-        assert spin_until(ex, lambda: "rejected/llts/heightmap" in _diag_values(diags.msgs), 5.0)
+        # /diagnostics also goes out once a second: wait for a status that already counts them all
+        counted = lambda: min(int(_diag_values(diags.msgs).get(k, 0))  # noqa: E731
+                              for k in ("rejected/llts/heightmap", "rejected/llts/profile"))
+        assert spin_until(ex, lambda: counted() >= 3, 5.0), _diag_values(diags.msgs)
         vals = _diag_values(diags.msgs)
         assert int(vals["rejected/llts/heightmap"]) >= 3 and int(vals["rejected/llts/profile"]) >= 3
         # still alive: a good heightmap gives clamps
