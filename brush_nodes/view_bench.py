@@ -86,7 +86,13 @@ class _Client(threading.Thread):
                 time.sleep(0.5)
 
 
-def _one_run(with_view: bool, *, phase: float, ns: str, ctx: Any) -> dict[str, Any]:
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of a process so far (Linux /proc)."""
+    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _one_run(with_view: bool, *, phase: float, ns: str, ctx: Any, map_period: float) -> dict[str, Any]:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -126,23 +132,30 @@ def _one_run(with_view: bool, *, phase: float, ns: str, ctx: Any) -> dict[str, A
         twin = subprocess.Popen(
             [sys.executable, "-m", "brush_nodes.twin_node", "--ros-args", "-r", f"__ns:={ns}",
              "-p", "input:=program", "-p", f"overrides:={json.dumps(OVERRIDES)}",
-             "-p", "metrics_period:=0.0002", "-p", "map_period:=0.002", "-p", "markers_period:=0.002",
-             "-p", "marker_stride:=4", "--log-level", "warn"],
+             "-p", "metrics_period:=0.0002", "-p", f"map_period:={map_period!r}",
+             "-p", f"markers_period:={map_period!r}", "-p", "marker_stride:=4", "--log-level", "warn"],
             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         procs.append(twin)
         t_first = None
+        first: dict[str, float] = {}
         t_end = time.monotonic() + phase + 300
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.1)
             if latest and t_first is None:
                 t_first = latest["wall"]
+                first = {"sim": latest["sim"], "twin_cpu": _cpu_seconds(twin.pid),
+                         "view_cpu": _cpu_seconds(procs[0].pid) if with_view else 0.0}
             if t_first is not None and latest["wall"] - t_first >= phase:
                 break
             if twin.poll() is not None:
                 raise RuntimeError(f"the twin exited ({twin.returncode}): {twin.stderr.read()[-2000:]}")
         if not latest:
             raise RuntimeError("no twin/metrics with a real-time factor")
-        out = {"rtf": latest["rtf"], "sim_s": latest["sim"], "view_messages": 0, "view_mb": 0.0}
+        d_sim = max(latest["sim"] - first["sim"], 1e-12)
+        out = {"rtf": latest["rtf"], "sim_s": latest["sim"], "view_messages": 0, "view_mb": 0.0,
+               "twin_cpu_per_ms": (_cpu_seconds(twin.pid) - first["twin_cpu"]) / (d_sim * 1e3),
+               "view_cpu_per_ms": ((_cpu_seconds(procs[0].pid) - first["view_cpu"]) / (d_sim * 1e3)
+                                   if with_view else 0.0)}
         if client is not None:
             out.update(view_messages=client.messages, view_mb=client.bytes / 1e6, client=client)
         return out
@@ -162,9 +175,10 @@ def _one_run(with_view: bool, *, phase: float, ns: str, ctx: Any) -> dict[str, A
 
 
 def run_view_bench(*, phase: float = 30.0, repeats: int = 2, results: bool = True,
-                   figure: Any = "docs/img/view_frame.png") -> int:
+                   figure: Any = None, map_period: float = 0.02) -> int:
     """Alternate twin-alone and twin-with-view runs; print (and append) the table; ``figure``: where
-    the frame rendered from the client's data of the last run with the view goes (None: none)."""
+    the frame rendered from the client's data of the last run with the view goes (None: none);
+    ``map_period`` [s sim]: the twin's map and marker period (0.02 s = its default)."""
     import rclpy
     from tqdm import tqdm
 
@@ -173,26 +187,34 @@ def run_view_bench(*, phase: float = 30.0, repeats: int = 2, results: bool = Tru
 
     load = os.getloadavg()
     ctx = init_rclpy()
-    rows, by = [], {False: [], True: []}
+    rows, by, cpu = [], {False: [], True: []}, {False: [], True: []}
     try:
         order = [False, True] * repeats
         for i, with_view in enumerate(tqdm(order, desc="bench view runs", disable=None)):
-            r = _one_run(with_view, phase=phase, ns=f"/bench_view_{os.getpid()}_{i}", ctx=ctx)
+            r = _one_run(with_view, phase=phase, ns=f"/bench_view_{os.getpid()}_{i}", ctx=ctx,
+                         map_period=map_period)
             if r.get("client") is not None and figure is not None:
                 render_frame(r["client"], figure)
             by[with_view].append(r["rtf"])
+            cpu[with_view].append(r["twin_cpu_per_ms"])
             rows.append([i + 1, "twin + view + client" if with_view else "twin alone", f"{r['sim_s'] * 1e3:.3f}",
-                         f"{r['rtf']:.4g}", r["view_messages"] or "", f"{r['view_mb']:.2f}" if with_view else ""])
+                         f"{r['rtf']:.4g}", f"{r['twin_cpu_per_ms']:.3f}",
+                         f"{r['view_cpu_per_ms']:.3f}" if with_view else "", r["view_messages"] or "",
+                         f"{r['view_mb']:.2f}" if with_view else ""])
     finally:
         if ctx.ok():
             rclpy.shutdown(context=ctx)
     alone, view = (sum(v) / len(v) for v in (by[False], by[True]))
     change = 100.0 * (view / alone - 1.0)
+    c_alone, c_view = (sum(v) / len(v) for v in (cpu[False], cpu[True]))
     table = markdown_table(["run", "condition", "sim time [ms]", "real-time factor",
-                            "view messages sent", "view MB sent"], rows)
+                            "twin CPU [s per sim ms]", "view CPU [s per sim ms]", "view messages sent",
+                            "view MB sent"], rows)
     body = (f"{table}\n\nMean real-time factor: alone {alone:.4g}, with the view {view:.4g}: "
-            f"{change:+.1f} % (limit: -5 %). Twin: seed-1 program, {', '.join(OVERRIDES)}, CPU, its own "
-            f"process; view: `brush-cell view` in its own process with a WebSocket client subscribed to "
+            f"{change:+.1f} % (limit: -5 %). Twin CPU per sim ms (its own work, less sensitive to the "
+            f"machine's load than wall time): alone {c_alone:.3f} s, with the view {c_view:.3f} s "
+            f"({100.0 * (c_view / c_alone - 1.0):+.1f} %). Twin: seed-1 program, {', '.join(OVERRIDES)}, "
+            f"maps and markers every {map_period:g} s of sim time, CPU, its own process; view: `brush-cell view` in its own process with a WebSocket client subscribed to "
             f"every channel; RTF read from twin/metrics after {phase:g} s of advancing. Load average "
             f"before: {load[0]:.1f} (vm (2-core, shared, loaded)).")
     print(body)
@@ -200,7 +222,9 @@ def run_view_bench(*, phase: float = 30.0, repeats: int = 2, results: bool = Tru
         print(f"frame of the view's data: {figure}", file=sys.stderr)
     if results:
         cmd = "brush-cell bench view" + ("" if phase == 30 else f" --phase {phase:g}") + (
-            "" if repeats == 2 else f" --repeats {repeats}")
+            "" if repeats == 2 else f" --repeats {repeats}") + (
+            "" if map_period == 0.02 else f" --map-period {map_period:g}") + (
+            "" if figure is None else f" --figure {figure}")
         print(f"appended to {append_section('brush-cell bench view', body, command=cmd)}", file=sys.stderr)
     return 0
 

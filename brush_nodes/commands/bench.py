@@ -45,6 +45,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     v = sub.add_parser("view", help="the twin's real-time factor alone and with the live Foxglove view")
     v.add_argument("--phase", type=float, default=30.0, help="wall seconds of advancing per run (30)")
     v.add_argument("--repeats", type=int, default=2, help="pairs of runs (alone, with view) (2)")
+    v.add_argument("--map-period", type=float, default=0.02,
+                   help="the twin's map and marker period [s sim] (0.02 = its default)")
+    v.add_argument("--figure", type=Path, help="render a frame of the data the client received to this PNG")
     v.add_argument("--no-results", action="store_true", help="do not append to docs/benchmarks.md")
     v.set_defaults(func=_run_view)
     p.set_defaults(func=lambda _a: (p.print_help(), 2)[1])
@@ -53,8 +56,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _run_view(args: argparse.Namespace) -> int:
     from brush_nodes.view_bench import run_view_bench
 
+    from brush_sim.errors import UserError
+
+    if not (args.phase > 0 and args.repeats >= 1 and args.map_period > 0):
+        raise UserError("bench view: --phase and --map-period must be > 0, --repeats >= 1")
     return run_view_bench(phase=args.phase, repeats=args.repeats, results=not args.no_results,
-                          figure=None if args.no_results else "docs/img/view_frame.png")
+                          figure=args.figure, map_period=args.map_period)
 
 
 # ---- publisher process ---------------------------------------------------------------------
