@@ -1,0 +1,576 @@
+"""The realtime fidelity level: a reduced-order brush that keeps up with the wall clock on a CPU.
+
+Formulation (docs/fidelity.md):
+
+- the tool turns rigidly at the spindle speed; every filament whose straight tip comes within reach
+  of the workpiece surface is evaluated at every internal step ``dt`` (vectorized over steps x
+  filaments near contact);
+- its force comes from a quasi-static large-deflection beam on the surface (Reissner elastica with
+  the tip sliding under Coulomb friction and the centrifugal load of the spin,
+  :mod:`brush_sim.realtime.elastica`), tabulated once over the signed lean angle ``beta`` and the
+  infeed ``e`` of the straight filament (cached on disk), looked up per filament and step;
+- the pattern enters through each filament's clamp neighbours: a stiffening factor from their count
+  and an axial splay of the contact point from their net push (constants in
+  :class:`brush_sim.realtime.calibration.Calibration`, fitted by ``brush-sim calibrate``);
+- outputs follow the DEM's sensor conventions (brush_sim.dem.run.Simulation, docs/contacts.md):
+  wrench samples as means over each sample interval in the dynamometer frame (workpiece axes,
+  origin at the plate's bottom centre), normal forces shared bilinearly on the node grid.
+
+Only flat plates are modelled (``workpiece.kind = plate``); other workpieces are refused.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from brush_sim.errors import UserError
+
+__all__ = ["RealtimeBrush"]
+
+
+def _rot_xyzw(q) -> np.ndarray:
+    x, y, z, w = (float(v) for v in q)
+    n = math.sqrt(x * x + y * y + z * z + w * w) or 1.0
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _neighbours(positions: np.ndarray, radius: float):
+    """Per clamp: neighbour count within ``radius`` [m] and the net unit push (sum of unit vectors
+    from the neighbours to the clamp, (n, 3))."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(positions)
+    pairs = tree.query_pairs(radius, output_type="ndarray")
+    n = len(positions)
+    count = np.zeros(n)
+    push = np.zeros((n, 3))
+    if len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        d = positions[i] - positions[j]
+        u = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+        np.add.at(count, i, 1), np.add.at(count, j, 1)
+        np.add.at(push, i, u), np.add.at(push, j, -u)
+    return count, push
+
+
+class RealtimeBrush:
+    """Reduced-order brush of a scene (module doc); the interface mirrors the DEM's Simulation:
+    ``set_segment``/``set_spindle_speed`` command it, ``advance`` returns wrench samples,
+    ``force_map``/``contact_area`` give the contact map and A_c."""
+
+    def __init__(self, scene, *, clamps=None, calibration=None, hub_angle: float = 0.0, base_dir=None,
+                 progress: bool = False):
+        from brush_sim.dem.analyzer import analyze
+        from brush_sim.dem.brush import tool_layout
+        from brush_sim.dem.sensors import MapGrid
+        from brush_sim.derived import contact_loading_stiffness
+        from brush_sim.materials import get_material
+        from brush_sim.process import program_from_scene
+        from brush_sim.realtime.calibration import resolve
+        from brush_sim.realtime.elastica import RodSpec, cached_plate_table
+
+        if scene.workpiece.kind != "plate":
+            raise UserError(f"workpiece.kind = {scene.workpiece.kind!r}: the realtime level models flat plates "
+                            "only; allowed: plate (use a DEM fidelity for height fields and meshes)")
+        self.scene = scene
+        tool = scene.tool
+        self.warnings: list[str] = []
+        src = scene.name
+        if base_dir is not None:
+            from pathlib import Path
+
+            cand = Path(base_dir) / f"{scene.name}.yaml"
+            src = cand if cand.exists() else src
+        self.calibration, warn = resolve(calibration, src)
+        if warn:
+            self.warnings.append(warn)
+            warnings.warn(warn, stacklevel=2)
+        cal = self.calibration
+        layout = tool_layout(scene, clamps=clamps, base_dir=base_dir)
+        self.layout = layout
+        self.analysis = analyze(scene, layout)
+        mat = get_material(tool.material)
+        n_el = scene.model.elements_per_filament
+        fixed = int(getattr(tool, "fixed_root_elements", 0) or 0)
+        fixed_len = tool.filament_length * fixed / n_el
+        self.free_length = tool.filament_length - fixed_len
+        self.radius = 0.5 * tool.filament_diameter
+        self.s_load = self.free_length - self.radius
+        d0 = layout.directions / np.linalg.norm(layout.directions, axis=1, keepdims=True)
+        self._c0 = layout.positions + fixed_len * d0  # effective clamp (after fixed root elements)
+        self._d0 = d0
+        self.count = len(d0)
+        friction = self.analysis.effects["friction"].on
+        self.mu = float(self.analysis.mu_workpiece) if friction else 0.0
+        program = program_from_scene(scene, program="live")
+        self.orientation = _rot_xyzw(program.orientation_xyzw)
+        self.omega = float(scene.process.omega(tool.tip_radius))
+        # spin axis offset behind the clamp, in the bending plane (round: the hub radius)
+        round_tool = tool.kind == "round"
+        axis_off = float(np.median(np.linalg.norm(self._c0[:, :2], axis=1))) if round_tool else 0.0
+        rod = RodSpec(length=self.free_length, diameter=tool.filament_diameter, E=mat.E, nu=mat.nu, rho=mat.rho,
+                      contact_stiffness=float(contact_loading_stiffness(scene)), mu=self.mu, axis_offset=axis_off)
+        self.rod = rod
+        omegas = (0.0, max(abs(self.omega), 1.0)) if round_tool else (0.0,)
+        kw = dict(beta_max=math.radians(40.0), e_max=0.3 * self.free_length, n_beta=33, n_e=25, progress=progress)
+        self.table = cached_plate_table(rod, omegas=omegas, **kw)
+        self.table0 = None
+        if not round_tool and self.mu > 0:
+            from dataclasses import replace
+
+            self.table0 = cached_plate_table(replace(rod, mu=0.0), omegas=(0.0,), **kw)
+        # pattern: neighbour counts and the net push, projected on the tool axis (z)
+        cnt, push = _neighbours(layout.positions, cal.neighbour_radius * tool.filament_diameter)
+        mean = cnt.mean() if cnt.size and cnt.mean() > 0 else 1.0
+        self._stiff = 1.0 + cal.stiffening * (cnt / mean - 1.0)
+        self._push_z = np.clip(push[:, 2], -3.0, 3.0)
+        # tips sorted by angle about the spin axis, for the window of filaments near the surface
+        tips = self._c0 + self.s_load * d0
+        self._tip_angle = np.arctan2(tips[:, 1], tips[:, 0])
+        self._order = np.argsort(self._tip_angle)
+        self._sorted_angle = self._tip_angle[self._order]
+        self._rho_max = float(np.max(np.linalg.norm(tips[:, :2], axis=1)))
+        # workpiece, sensors
+        wpc = scene.workpiece
+        self.plate_half = (0.5 * wpc.size[0], 0.5 * wpc.size[1])
+        self.thickness = float(wpc.thickness)
+        self.grid = MapGrid.covering(x_range=(-wpc.size[0] / 2, wpc.size[0] / 2),
+                                     z_range=(-wpc.size[1] / 2, wpc.size[1] / 2), pitch=scene.model.node_pitch)
+        rate = float(scene.outputs.wrench_sample_rate)
+        self.sample_interval = 1.0 / rate
+        self.substeps = max(1, int(math.ceil(self.sample_interval / cal.evaluation_step - 1e-9)))
+        self.dt = self.sample_interval / self.substeps
+        self.sim_time = 0.0
+        self._k = 0  # internal steps done
+        self.hub_angle0 = float(hub_angle)
+        self._psi = float(hub_angle)  # hub angle at sim_time
+        p0 = np.asarray(program.position(0.0), float)
+        self._seg = (0.0, 0.0, p0, p0)
+        self._map_sum = np.zeros(self.grid.shape)
+        self._map_time = 0.0  #: [s] accumulated window time of the map (map sum in N s)
+        self.map_on = bool(scene.outputs.force_map)
+        self.maxima = {"filaments_in_contact": 0, "filament_force": 0.0, "infeed": 0.0}
+        self.eval_count = 0
+        self._profile = None
+        rc = np.linalg.norm(self._c0[:, :2], axis=1)
+        radial = np.abs(np.cross(self._c0[:, :2] / np.maximum(rc, 1e-12)[:, None], d0[:, :2])) < 1e-6
+        self._planar = bool(round_tool and np.all(np.abs(d0[:, 2]) < 1e-9) and np.all(radial)
+                            and np.ptp(rc) < 1e-7 and np.allclose(self.orientation, np.eye(3), atol=1e-12))
+        self._Rc = float(rc.mean())
+        self._theta = np.arctan2(self._c0[:, 1], self._c0[:, 0])
+        self._zc = self._c0[:, 2].copy()
+        self.path = "planar" if self._planar else "general"
+        self._carry = None  # (sample id, force sum, torque sum) of a sample still open
+
+    # ------------------------------------------------------------ commands
+    def set_segment(self, t0: float, t1: float, p0, p1) -> None:
+        """Workpiece origin moves linearly from p0 at sim time t0 to p1 at t1 (tool frame, m); held after t1."""
+        p0, p1 = np.asarray(p0, float).reshape(3), np.asarray(p1, float).reshape(3)
+        if not (np.all(np.isfinite(p0)) and np.all(np.isfinite(p1)) and math.isfinite(t0) and math.isfinite(t1)):
+            raise UserError(f"set_segment: non-finite input (t0 {t0}, t1 {t1}, p0 {p0}, p1 {p1})")
+        if t1 < t0:
+            raise UserError(f"set_segment: t1 = {t1} s before t0 = {t0} s; expected t0 <= t1")
+        self._seg = (float(t0), float(t1), p0, p1)
+
+    def set_spindle_speed(self, omega: float) -> None:
+        """Spindle speed [rad/s] from now on."""
+        omega = float(omega)
+        if not math.isfinite(omega):
+            raise UserError(f"set_spindle_speed: {omega} rad/s; expected a finite speed")
+        self.omega = omega
+
+    def position(self, t) -> np.ndarray:
+        """Workpiece origin [m] at sim times ``t`` (n,) -> (n, 3)."""
+        t0, t1, p0, p1 = self._seg
+        t = np.atleast_1d(np.asarray(t, float))
+        a = np.clip((t - t0) / (t1 - t0), 0.0, 1.0) if t1 > t0 else (t >= t0).astype(float)
+        return p0[None, :] + a[:, None] * (p1 - p0)[None, :]
+
+    # ------------------------------------------------------------ stepping
+    def advance(self, duration: float, *, max_block: int = 400):
+        """Advance by ``duration`` [s] (whole internal steps); wrench samples (times (n,) [s], force
+        (n, 3) [N], torque (n, 3) [N m]) in the dynamometer frame, one per completed sample interval."""
+        if not (math.isfinite(duration) and duration >= 0):
+            raise UserError(f"advance: duration {duration!r} s; expected a finite time >= 0")
+        steps = int(round(duration / self.dt))
+        S = self.substeps
+        ts, fs, qs = [], [], []
+        done = 0
+        while done < steps:
+            n = min(max_block * S, steps - done)
+            k0 = self._k
+            f, q = self._evaluate_planar(k0, n) if (self._planar and abs(self.omega) > 0) else self._evaluate(k0, n)
+            self._k += n
+            done += n
+            sid = np.arange(k0, k0 + n) // S
+            starts = np.r_[0, np.nonzero(np.diff(sid))[0] + 1]
+            fsum, qsum = np.add.reduceat(f, starts, axis=0), np.add.reduceat(q, starts, axis=0)
+            ids = sid[starts]
+            if self._carry is not None and self._carry[0] == ids[0]:
+                fsum[0] += self._carry[1]
+                qsum[0] += self._carry[2]
+            complete = (ids + 1) * S <= self._k
+            self._carry = None if complete[-1] else (int(ids[-1]), fsum[-1].copy(), qsum[-1].copy())
+            if complete.any():
+                ts.append((ids[complete] + 1) * S * self.dt)
+                fs.append(fsum[complete] / S)
+                qs.append(qsum[complete] / S)
+        self.sim_time = self._k * self.dt
+        if not ts:
+            return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
+        return np.concatenate(ts), np.concatenate(fs), np.concatenate(qs)
+
+    def _candidates(self, psi: np.ndarray, n_hat: np.ndarray, h: np.ndarray):
+        """(index (m, K), mask (m, K)) of filaments whose straight tip may reach the surface."""
+        N = self.count
+        if abs(n_hat[2]) > 1e-9 or N <= 64:
+            idx = np.broadcast_to(np.arange(N), (len(psi), N))
+            return idx, np.ones(idx.shape, bool)
+        # surface below the axis along -n: tips near it have angle (theta + psi) ~ alpha_n + pi
+        c = float(np.min(h) - self.radius - 1e-4) / self._rho_max
+        if c >= 1.0:
+            return np.zeros((len(psi), 0), np.int64), np.zeros((len(psi), 0), bool)
+        half = math.acos(max(-1.0, c)) + 1e-3
+        centre = math.atan2(n_hat[1], n_hat[0]) + math.pi - psi  # in the tool's rest angles
+        lo = np.mod(centre - half + math.pi, 2 * math.pi) - math.pi
+        start = np.searchsorted(self._sorted_angle, lo)
+        width = np.searchsorted(self._sorted_angle, lo + 2 * half) - start
+        wrap = lo + 2 * half > math.pi
+        width = np.where(wrap, np.searchsorted(self._sorted_angle, lo + 2 * half - 2 * math.pi) + N - start, width)
+        K = int(width.max()) if len(width) else 0
+        m = np.arange(K)[None, :]
+        sidx = (start[:, None] + m) % N
+        return self._order[sidx], m < width[:, None]
+
+    def _evaluate(self, k0: int, n: int):
+        """Force and torque on the workpiece [N, N m] (dynamometer frame) at internal steps
+        k0 .. k0+n-1 (each at the step's end time); the node map is fed meanwhile."""
+        t = (np.arange(k0, k0 + n) + 1) * self.dt
+        psi = self._psi + self.omega * (t - self.sim_time)
+        self._psi_end = psi[-1]
+        Rw = self.orientation
+        n_hat = Rw[:, 1]
+        ex, ez = Rw[:, 0], Rw[:, 2]
+        p = self.position(t)  # (m, 3)
+        dt_pos = self.position(t + 1e-6)
+        v_plate = (dt_pos - p) / 1e-6
+        h = -(p @ n_hat)  # distance of the surface from the tool origin along -n
+        idx, mask = self._candidates(psi, n_hat, h)
+        self.eval_count += int(mask.sum())
+        force = np.zeros((n, 3))
+        torque = np.zeros((n, 3))
+        if idx.shape[1] == 0:
+            self._psi = psi[-1]
+            return force, torque
+        cs, sn = np.cos(psi)[:, None], np.sin(psi)[:, None]
+        c0, d0 = self._c0[idx], self._d0[idx]  # (m, K, 3)
+        c = np.stack([cs * c0[..., 0] - sn * c0[..., 1], sn * c0[..., 0] + cs * c0[..., 1], c0[..., 2]], -1)
+        d = np.stack([cs * d0[..., 0] - sn * d0[..., 1], sn * d0[..., 0] + cs * d0[..., 1], d0[..., 2]], -1)
+        rel = c - p[:, None, :]
+        g = rel @ n_hat  # clamp height above the surface
+        cosb = -(d @ n_hat)
+        e = self.s_load * cosb + self.radius - g
+        act = mask & (e > 0) & (cosb > math.cos(self.table.beta[-1]))
+        # tip sliding direction: rigid tip velocity omega z x X minus the plate's, in the surface plane
+        tip = c + self.s_load * d
+        vt = self.omega * np.stack([-tip[..., 1], tip[..., 0], np.zeros_like(tip[..., 0])], -1) - v_plate[:, None, :]
+        vt = vt - (vt @ n_hat)[..., None] * n_hat
+        vs = np.linalg.norm(vt, axis=-1)
+        ts = vt / np.maximum(vs, 1e-12)[..., None]
+        lean = d + cosb[..., None] * n_hat
+        sinb = np.linalg.norm(lean, axis=-1)
+        cdir = np.where(sinb > 1e-9, np.einsum("mkj,mkj->mk", lean, ts) / np.maximum(sinb, 1e-12), 1.0)
+        beta = np.arccos(np.clip(cosb, -1.0, 1.0))
+        cal = self.calibration
+        vtip = abs(self.omega) * (self.scene.tool.tip_radius if self.scene.tool.kind == "round" else self._rho_max)
+        speed = (max(vtip, 1e-3) / cal.reference_speed) ** cal.speed_exponent
+        ea = np.where(act, e, 0.0)
+        F, u = self.table.lookup(np.sign(cdir) * beta, ea, self.omega)
+        if self.table0 is not None:
+            F0, u0 = self.table0.lookup(beta, ea, 0.0)
+            w = np.abs(cdir)
+            F = w * F + (1 - w) * F0
+        F = np.where(act, F * cal.force_scale * speed * self._stiff[idx], 0.0)
+        # contact point: the clamp's foot on the surface + u along the sliding direction (+ axial splay)
+        u_straight = self.s_load * np.sin(np.sign(cdir) * beta)
+        P = c - g[..., None] * n_hat + u[..., None] * ts
+        if cal.splay:
+            P = P + (cal.splay * np.abs(u - u_straight) * self._push_z[idx])[..., None] * np.array([0.0, 0.0, 1.0])
+        # on the plate only
+        loc = P - p[:, None, :]
+        xl, zl = loc @ ex, loc @ ez
+        on = act & (np.abs(xl) <= self.plate_half[0]) & (np.abs(zl) <= self.plate_half[1])
+        F = np.where(on, F, 0.0)
+        # force of the filaments on the workpiece: -F n + mu F t_s
+        fw = -F[..., None] * n_hat + (self.mu * F)[..., None] * ts
+        force_tool = fw.sum(axis=1)
+        origin = p - self.thickness * n_hat  # dynamometer origin: plate bottom centre
+        torque_tool = np.cross(P - origin[:, None, :], fw).sum(axis=1)
+        force = force_tool @ Rw  # tool -> workpiece axes (R^T v)
+        torque = torque_tool @ Rw
+        if self.map_on and self._map_window:
+            self._deposit(xl[on], zl[on], F[on] * self.dt)
+            self._map_time += n * self.dt
+        if on.any():
+            self.maxima["filaments_in_contact"] = max(self.maxima["filaments_in_contact"], int(on.sum(axis=1).max()))
+            self.maxima["filament_force"] = max(self.maxima["filament_force"], float(F.max()))
+            self.maxima["infeed"] = max(self.maxima["infeed"], float(np.where(on, e, 0).max()))
+        self._psi = psi[-1]
+        return force, torque
+
+
+    # ------------------------------------------------------------ planar fast path
+    H_TOL = 2e-5  #: [m] plate-distance change before the force profile is rebuilt
+    N_PHI = 1025  #: points of the force profile over the contact zone
+    N_REV = 2**15  #: points per revolution of the tool sums (0.19 mrad)
+
+    def _build_profile(self, h: float, px: float, pz: float):
+        """Force profile over the phase phi (rotation-direction angle from the bottom) for a surface at
+        distance ``h`` [m] from the axis: infeed, force and its slope in e, contact x; and the
+        cumulative trace matrix of the node map for the plate at (px, pz)."""
+        cal = self.calibration
+        sgn = 1.0 if self.omega >= 0 else -1.0
+        reach = self._Rc + self.s_load
+        cmax = (h - self.H_TOL - self.radius) / reach
+        if cmax >= 1.0:
+            self._profile = {"h": h, "px": px, "pz": pz, "omega": self.omega, "empty": True}
+            return self._profile
+        pmax = min(math.acos(max(-1.0, cmax)) + 2e-3, float(self.table.beta[-1]))
+        phi = np.linspace(-pmax, pmax, self.N_PHI)
+        e = reach * np.cos(phi) + self.radius - h
+        vtip = abs(self.omega) * self.scene.tool.tip_radius
+        scale = cal.force_scale * (max(vtip, 1e-3) / cal.reference_speed) ** cal.speed_exponent
+        de = 2e-6
+        F, u = self.table.lookup(phi, e, self.omega)
+        Fp, _ = self.table.lookup(phi, e + de, self.omega)
+        Fm, _ = self.table.lookup(phi, np.maximum(e - de, 1e-12), self.omega)
+        F, Fe = F * scale, (Fp - Fm) / (e + de - np.maximum(e - de, 1e-12)) * scale
+        x = sgn * (self._Rc * np.sin(phi) + u)  # contact point x in the tool frame
+        # trace matrix: time-integral [N s] of the force dealt to each node column up to phi
+        g = self.grid
+        dphi = phi[1] - phi[0]
+        col = (x - px - g.origin[0]) / g.pitch
+        c_lo = int(max(0, np.floor(col.min()) - 1))
+        c_hi = int(min(g.shape[1] - 1, np.ceil(col.max()) + 1))
+        ncol = max(c_hi - c_lo + 1, 1)
+        j0 = np.floor(col).astype(np.int64)
+        a = col - j0
+        w = np.where(e > 0, F, 0.0) * dphi / abs(self.omega)
+        inc = np.zeros((len(phi), ncol + 2))
+        rows = np.arange(len(phi))
+        for dj, wt in ((0, 1 - a), (1, a)):
+            jj = j0 + dj - c_lo
+            ok = (jj >= 0) & (jj < ncol) & (j0 + dj >= 0) & (j0 + dj < g.shape[1])
+            np.add.at(inc, (rows[ok], jj[ok]), (w * wt)[ok])
+        C = np.vstack([np.zeros((1, ncol + 2)), np.cumsum(inc, axis=0)])[:, :ncol]
+        # splay: contact points pushed along the axis by the neighbours, scaled by the bending at phi = 0
+        k_mid = len(phi) // 2
+        bend = abs(u[k_mid] - self.s_load * math.sin(phi[k_mid]))
+        # tool sums over the hub angle: S(psi) = sum_i w_i P(phi_i(psi)) as circular convolutions of the
+        # filaments' bottom-crossing angles with the profiles (force, force x, force slope, contact count)
+        on_plate_x = np.abs(x - px) <= self.plate_half[0]
+        act = (e > 0) & on_plate_x
+        Fa = np.where(act, F, 0.0)
+        Fea = np.where(act, Fe, 0.0)
+        M = self.N_REV
+        dpsi = 2 * math.pi / M
+        inz = np.abs(self._zc - pz) <= self.plate_half[1]
+        psi0 = np.mod(-0.5 * math.pi - self._theta, 2 * math.pi) / dpsi  # phi_i = 0 at psi = psi0
+        j0 = np.floor(psi0).astype(np.int64)
+        a = psi0 - j0
+        wts = {"F": self._stiff * inz, "Fz": self._stiff * inz * (self._zc - pz), "n": inz.astype(float)}
+        hists = {}
+        for key, w in wts.items():
+            hh = np.bincount(j0 % M, weights=w * (1 - a), minlength=M) + np.bincount((j0 + 1) % M, weights=w * a, minlength=M)
+            hists[key] = np.fft.rfft(hh)
+        koff = np.arange(M)
+        kphi = sgn * np.where(koff < M // 2, koff, koff - M) * dpsi  # phi of a filament dpsi*k past its crossing
+
+        def prof(vals):
+            return np.fft.rfft(np.interp(kphi, phi, vals, left=0.0, right=0.0))
+
+        PF, PFx, PFe, Pn = prof(Fa), prof(Fa * (x - px)), prof(Fea), prof(act.astype(float))
+        sums = {"S0": np.fft.irfft(hists["F"] * PF, M), "Sz": np.fft.irfft(hists["Fz"] * PF, M),
+                "Sx": np.fft.irfft(hists["F"] * PFx, M), "Se": np.fft.irfft(hists["F"] * PFe, M),
+                "count": np.fft.irfft(hists["n"] * Pn, M)}
+        self._profile = {"h": h, "px": px, "pz": pz, "omega": self.omega, "empty": False, "phi": phi, "e": e,
+                         "F": F, "Fe": Fe, "x": x, "C": C, "c_lo": c_lo, "sgn": sgn, "bend": bend,
+                         "sums": sums, "dpsi": dpsi, "Fmax": float(Fa.max() * self._stiff.max()),
+                         "emax": float(np.where(act, e, 0).max())}
+        return self._profile
+
+    def _phase(self, psi) -> np.ndarray:
+        """phi of every filament at hub angles ``psi`` (m,) -> (m, N), wrapped to (-pi, pi]."""
+        sgn = 1.0 if self.omega >= 0 else -1.0
+        a_bottom = -0.5 * math.pi
+        return sgn * (np.mod(self._theta[None, :] + np.asarray(psi)[:, None] - a_bottom + math.pi, 2 * math.pi) - math.pi)
+
+    def _evaluate_planar(self, k0: int, n: int):
+        """:meth:`_evaluate` for a round brush of radial filaments on a plate below it (the usual
+        case): per filament and step only 1-D interpolations in a force profile over the phase."""
+        t = (np.arange(k0, k0 + n) + 1) * self.dt
+        psi = self._psi + self.omega * (t - self.sim_time)
+        p = self.position(t)
+        h = -p[:, 1]
+        pr = self._profile
+        pm = p[len(p) // 2]
+        g = self.grid
+        if (pr is None or pr["omega"] != self.omega or abs(pr["h"] - h.mean()) > self.H_TOL
+                or abs(pr["px"] - pm[0]) > 0.125 * g.pitch or abs(pr["pz"] - pm[2]) > 0.125 * g.pitch
+                or np.ptp(h) > self.H_TOL):
+            if np.ptp(h) > self.H_TOL and n > 1:  # a fast approach: split the block
+                m = n // 2
+                f1, q1 = self._evaluate_planar(k0, m)
+                self.sim_time_inner = None
+                f2, q2 = self._evaluate_planar(k0 + m, n - m)
+                return np.vstack([f1, f2]), np.vstack([q1, q2])
+            pr = self._build_profile(float(h.mean()), float(pm[0]), float(pm[2]))
+        force = np.zeros((n, 3))
+        torque = np.zeros((n, 3))
+        psi_start = self._psi
+        self._psi = float(psi[-1])
+        self._t_inner = t[-1]
+        if pr["empty"]:
+            return force, torque
+        M = self.N_REV
+        kpos = np.mod(psi, 2 * math.pi) / pr["dpsi"]
+        k0i = np.floor(kpos).astype(np.int64)
+        fr = kpos - k0i
+        sums = pr["sums"]
+
+        def at(key):
+            v = sums[key]
+            return v[k0i % M] * (1 - fr) + v[(k0i + 1) % M] * fr
+
+        dh = h - pr["h"]
+        S0 = np.maximum(at("S0") - dh * at("Se"), 0.0)
+        ratio = np.where(at("S0") > 0, S0 / np.maximum(at("S0"), 1e-300), 0.0)
+        Sz, Sx = at("Sz") * ratio, at("Sx") * ratio
+        sgn, mu = pr["sgn"], self.mu
+        force[:, 0], force[:, 1] = sgn * mu * S0, -S0
+        torque[:, 0] = Sz
+        torque[:, 1] = sgn * mu * Sz
+        torque[:, 2] = -Sx - self.thickness * sgn * mu * S0
+        cnt = at("count")
+        self.eval_count += int(round(float(cnt.sum())))
+        if S0.max() > 0:
+            self.maxima["filaments_in_contact"] = max(self.maxima["filaments_in_contact"], int(round(cnt.max())))
+            self.maxima["filament_force"] = max(self.maxima["filament_force"], pr["Fmax"])
+            self.maxima["infeed"] = max(self.maxima["infeed"], pr["emax"] - float(dh.min()))
+        if self.map_on and self._map_window:
+            tr = self._trace
+            if tr is not None and tr["pr"] is pr:
+                tr["rot"] += abs(float(psi[-1]) - psi_start)
+            else:
+                self._flush_traces()
+                self._trace = {"pr": pr, "psi_a": psi_start, "rot": abs(float(psi[-1]) - psi_start), "pm": pm}
+            self._map_time += n * self.dt
+        else:
+            self._flush_traces()
+        return force, torque
+
+    _trace = None
+
+    def _flush_traces(self) -> None:
+        """Deposit the open trace interval (one profile, a run of hub angle) into the map."""
+        tr, self._trace = self._trace, None
+        if tr is None or tr["rot"] <= 0:
+            return
+        full, rem = divmod(tr["rot"], 2 * math.pi)
+        self._deposit_traces(tr["psi_a"], rem, tr["pr"], tr["pm"], full_turns=int(full))
+
+    def _deposit_traces(self, psi_a: float, rot: float, pr: dict, pm, full_turns: int = 0) -> None:
+        """Add each filament's trace over ``full_turns`` revolutions plus ``rot`` [rad] of hub rotation
+        from hub angle ``psi_a`` (the profile's time-integral of the node forces) to the map."""
+        phi_g = pr["phi"]
+        C = pr["C"]
+        pa = self._phase(np.array([psi_a]))[0]
+        step = phi_g[1] - phi_g[0]
+        D = np.zeros((self.count, C.shape[1]))
+        if full_turns:
+            D += full_turns * C[-1][None, :]
+        for shift in (0.0, -2 * math.pi):
+            a0, b0 = pa + shift, pa + shift + rot
+            sel = np.nonzero((b0 > phi_g[0]) & (a0 < phi_g[-1]))[0]
+            if len(sel):
+                ia = np.clip(np.round((a0[sel] - phi_g[0]) / step), 0, len(phi_g)).astype(np.int64)
+                ib = np.clip(np.round((b0[sel] - phi_g[0]) / step), 0, len(phi_g)).astype(np.int64)
+                D[sel] += C[ib] - C[ia]
+        sel = np.nonzero(np.any(D != 0, axis=1))[0]
+        if not len(sel):
+            return
+        D = D[sel] * self._stiff[sel][:, None]
+        g = self.grid
+        z = self._zc[sel] + self.calibration.splay * pr["bend"] * self._push_z[sel] - pm[2]
+        zr = (z - g.origin[1]) / g.pitch
+        i0 = np.floor(zr).astype(np.int64)
+        a = zr - i0
+        c_lo = pr["c_lo"]
+        cols = slice(c_lo, c_lo + C.shape[1])
+        rows = g.shape[0]
+        from scipy.sparse import coo_matrix
+
+        ii = np.concatenate([i0, i0 + 1])
+        jj = np.concatenate([np.arange(len(sel))] * 2)
+        ww = np.concatenate([1 - a, a])
+        ok = (ii >= 0) & (ii < rows)
+        W = coo_matrix((ww[ok], (ii[ok], jj[ok])), shape=(rows, len(sel))).tocsr()
+        sub = W @ D
+        self._map_sum[:, cols] += sub[:, : self._map_sum[:, cols].shape[1]]
+
+    _map_window = True
+
+    def set_window(self, on: bool) -> None:
+        """Accumulate the node map only while on (run_realtime's averaging window)."""
+        self._map_window = bool(on)
+
+    def _deposit(self, x, z, f):
+        g = self.grid
+        fx = (x - g.origin[0]) / g.pitch
+        fz = (z - g.origin[1]) / g.pitch
+        i0 = np.floor(fz).astype(np.int64)
+        j0 = np.floor(fx).astype(np.int64)
+        a, b = fz - i0, fx - j0
+        rows, cols = g.shape
+        flat = np.zeros(rows * cols)
+        for di, dj, w in ((0, 0, (1 - a) * (1 - b)), (1, 0, a * (1 - b)), (0, 1, (1 - a) * b), (1, 1, a * b)):
+            ii, jj = i0 + di, j0 + dj
+            ok = (ii >= 0) & (ii < rows) & (jj >= 0) & (jj < cols)
+            flat += np.bincount(ii[ok] * cols + jj[ok], weights=(w * f)[ok], minlength=rows * cols)
+        self._map_sum += flat.reshape(rows, cols)
+
+    # ------------------------------------------------------------ outputs
+    def force_map(self, reset: bool = False) -> np.ndarray:
+        """(rows, cols) [N] time-mean normal force per node since the last reset."""
+        self._flush_traces()
+        m = self._map_sum / self._map_time if self._map_time > 0 else np.zeros(self.grid.shape)
+        if reset:
+            self._map_sum = np.zeros(self.grid.shape)
+            self._map_time = 0.0
+        return m
+
+    def contact_area(self) -> float:
+        """A_c [m^2] of the current map (brush_sim.dem.sensors.contact_metrics)."""
+        from brush_sim.dem.sensors import contact_metrics
+
+        return float(contact_metrics(self.force_map(), self.grid.node_area)["contact_area"])
+
+    @property
+    def health(self) -> dict:
+        """Status, the table bounds and the maxima reached, warnings."""
+        w = list(self.warnings)
+        if self.maxima["infeed"] > self.table.e[-1]:
+            w.append(f"infeed {self.maxima['infeed'] * 1e3:.3g} mm beyond the table's {self.table.e[-1] * 1e3:.3g} mm "
+                     "(force extrapolated)")
+        if self.table.failed:
+            w.append(f"{self.table.failed} table points not solved (filled from neighbours)")
+        return {"status": "warn" if w else "ok",
+                "bounds": {"infeed_max": float(self.table.e[-1]), "lean_angle_max": float(self.table.beta[-1]),
+                           "omega_tabulated": [float(v) for v in self.table.omega]},
+                "maxima": dict(self.maxima), "warnings": w}
