@@ -197,6 +197,7 @@ class Process(_Frozen):
 class ModelConfig(_Frozen):
     """Fidelity and contact parameters."""
 
+    fidelity: Literal["dem", "realtime"] = "dem"  #: dem (brush_sim.dem) or the reduced-order realtime level (brush_sim.realtime)
     elements_per_filament: Annotated[int, Field(ge=1, le=200)] = 20  #: n_f
     safety_factor: Annotated[float, Field(gt=0, le=1.0)] = 0.2  #: s in dt = s * dt_crit
     time_step: Positive | None = None  #: explicit dt [s]; refused above dt_crit

@@ -1,0 +1,128 @@
+"""`brush-sim calibrate SCENE`: fit the realtime level's constants to DEM runs and store them beside the scene.
+
+Runs the DEM at the calibration points (default per packaged scene, below; ``--point`` to choose),
+fits the constants (brush_sim.realtime.fit) and writes ``<scene>.calibration.yaml`` beside the
+scene (packaged scenes: ``brush_sim/scenes/``; ``--out`` elsewhere) with the DEM figures it used
+and the command. ``--reference FILE`` takes the DEM figures of the points from a stored reference
+(JSON, brush_sim.realtime.fit.load_reference) instead of running them. ``--check`` refits and
+compares with the stored file instead of writing (exit 1 when a constant differs by more than
+``--tolerance``).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import shlex
+import sys
+
+__all__ = ["register", "PLANS"]
+
+#: default calibration plan per packaged scene: base overrides, reduced tool and points
+PLANS = {
+    "seed1_round_brush": {
+        "base": ["model.elements_per_filament=10", "model.contact_stiffness_factor=0.1", "model.contact_slots=16"],
+        "sector": 60.0,
+        "points": [{"process.brushing_velocity": 10.0, "process.infeed": 0.002},
+                   {"process.brushing_velocity": 30.0, "process.infeed": 0.002}],
+    },
+}
+
+
+def register(sub) -> None:
+    p = sub.add_parser("calibrate", help="fit the realtime level's constants to DEM runs; stored beside the scene")
+    p.add_argument("scene", help="scene YAML file or packaged scene name")
+    p.add_argument("--set", dest="overrides", action="append", default=None, metavar="KEY=VALUE",
+                   help="base scene overrides for every point (default: the scene's plan, e.g. the reduced "
+                        "grid settings of seed1_round_brush)")
+    p.add_argument("--point", action="append", default=None, metavar="KEY=V[,KEY=V]",
+                   help="a calibration point as scene overrides (repeatable; default: the scene's plan)")
+    p.add_argument("--sector", type=float, default=None, metavar="DEG",
+                   help="reduced tool (round brushes), see brush-sim run (default: the scene's plan)")
+    p.add_argument("--full", action="store_true", help="no reduced tool even where the plan has one")
+    p.add_argument("--device", default="cpu", help="DEM device (default cpu)")
+    p.add_argument("--reference", default=None, metavar="JSON",
+                   help="take the DEM figures of the points from this stored reference instead of running them")
+    p.add_argument("--out", default=None, help="calibration file (default: beside the scene)")
+    p.add_argument("--check", action="store_true",
+                   help="refit and compare with the stored calibration instead of writing it")
+    p.add_argument("--tolerance", type=float, default=0.02, help="--check: relative tolerance (default 0.02)")
+    p.set_defaults(func=_calibrate)
+
+
+def _parse_point(text: str) -> dict:
+    from brush_sim.errors import UserError
+    from brush_sim.scene import parse_override
+
+    out = {}
+    for item in text.split(","):
+        if "=" not in item:
+            raise UserError(f"--point {text!r}: expected KEY=V[,KEY=V]")
+        keys, value = parse_override(item.strip())
+        out[".".join(keys)] = value
+    return out
+
+
+def _calibrate(args) -> int:
+    from pathlib import Path
+
+    from brush_sim.errors import UserError
+    from brush_sim.realtime.calibration import calibration_path, load_calibration, save_calibration
+    from brush_sim.realtime.fit import compare, fit_constants, load_reference, run_dem_point
+
+    plan = PLANS.get(Path(args.scene).stem if Path(args.scene).exists() else args.scene, {})
+    base = list(args.overrides) if args.overrides is not None else list(plan.get("base", []))
+    points = [_parse_point(p) for p in args.point] if args.point else list(plan.get("points", [{}]))
+    sector = None if args.full else (args.sector if args.sector is not None else plan.get("sector"))
+    out = Path(args.out) if args.out else calibration_path(args.scene)
+    dem = []
+    if args.reference:
+        ref = load_reference(args.reference)
+        if list(ref["base_overrides"]) != base or (ref.get("sector_deg") or None) != (sector or None):
+            raise UserError(f"--reference {args.reference}: made with base overrides {ref['base_overrides']} and "
+                            f"sector {ref.get('sector_deg')}, not {base} and sector {sector}")
+        by_point = {tuple(sorted(p["point"].items())): p["dem"] for p in ref["points"]}
+        for pt in points:
+            key = tuple(sorted(pt.items()))
+            if key not in by_point:
+                raise UserError(f"--reference {args.reference}: no DEM figures for point {pt}")
+            dem.append(by_point[key])
+    else:
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            tqdm = None
+        it = tqdm(points, desc="calibrate: DEM points", unit="run") if tqdm else points
+        for pt in it:
+            dem.append(run_dem_point(args.scene, base, pt, sector_deg=sector, device=args.device))
+    start = load_calibration(out) if (args.check and out.exists()) else None
+    cal, fitted = fit_constants(args.scene, base, points, dem, sector_deg=sector, start=None)
+    rows = []
+    for pt, d, m in zip(points, dem, fitted):
+        err = compare(m, d)
+        rows.append({"point": pt, "dem": d, "model": {k: m[k] for k in err}, "error": err})
+        print(f"  {pt}: F_n,mu DEM {d['mean_normal_force']:.4g} N, model {m['mean_normal_force']:.4g} N "
+              f"({err['mean_normal_force'] * 100:+.1f} %); A_c DEM {d['contact_area'] * 1e6:.4g} mm^2, "
+              f"model {m['contact_area'] * 1e6:.4g} mm^2 ({err['contact_area'] * 100:+.1f} %)")
+    print(f"force_scale = {cal.force_scale:.5g}, speed_exponent = {cal.speed_exponent:.5g}")
+    if args.check:
+        if start is None:
+            raise UserError(f"--check: no stored calibration at {out}")
+        bad = []
+        for k in ("force_scale", "speed_exponent"):
+            a, b = getattr(cal, k), getattr(start, k)
+            if abs(a - b) > args.tolerance * max(abs(b), 1.0 if k == "speed_exponent" else abs(b)):
+                bad.append(f"{k}: refit {a:.5g}, stored {b:.5g}")
+        if bad:
+            print("calibration differs from the stored one: " + "; ".join(bad), file=sys.stderr)
+            return 1
+        print(f"stored calibration {out} reproduced within {args.tolerance:g}")
+        return 0
+    cmd = "brush-sim calibrate " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["calibrate"] \
+        else "brush-sim calibrate " + args.scene
+    source = {"command": cmd, "date": _dt.datetime.now().strftime("%Y-%m-%d %H:%M"), "base_overrides": base,
+              "sector_deg": sector, "dem_from": args.reference or f"DEM runs on {args.device}",
+              "fitted": ["force_scale", "speed_exponent"], "points": rows}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_calibration(cal.with_values(source=source), out)
+    print(f"wrote {out}")
+    return 0
