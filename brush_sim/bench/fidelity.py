@@ -1,11 +1,17 @@
-"""`brush-sim bench fidelity [--device cpu|cuda]`: what accuracy costs in time.
+"""`brush-sim bench fidelity [--device cpu|cuda]`: what accuracy costs in time, from the realtime level to the finest DEM.
 
-One factor at a time from a base level (elements per filament, time-step safety factor, contact
-geometry capsule vs sphere, inter-filament contact on/off), each run a sector pass of the seed-1
-round brush at full infeed (brush_sim.dem.run, reduced tool). For every level: wall time, steps,
-F_n,mu and A_c, and their change against the finest level of that factor. Prints a markdown
-table, appends it to docs/benchmarks.md and writes a plot (``--plot``, default
-docs/img/seed1_fidelity.png).
+The ladder: one factor at a time from a base DEM level (elements per filament, time-step safety
+factor, contact geometry capsule vs sphere, inter-filament contact on/off), and the realtime level
+(brush_sim.realtime), each run as a sector pass of the seed-1 round brush at full infeed
+(brush_sim.dem.run, reduced tool). For every level: wall time, steps, F_n,mu and A_c, and their
+change against the finest DEM level of that factor (the realtime level against 20 elements).
+
+Then the realtime level against the stored DEM reference grid (``--reference``, default the seed-1
+v_b x a_e grid in brush_sim/realtime/data/seed1_reduced_dem.json, with the command that made it):
+errors of F_n,mu, F_t,mu and A_c per point, the calibration points marked; and the real-time factor
+of the full tool. Prints the tables, appends them to docs/fidelity.md (``--fidelity-doc``) and the
+ladder to docs/benchmarks.md, writes plots (``--plot``, default docs/img/seed1_fidelity.png, and
+docs/img/realtime_grid.png). ``--skip-dem`` leaves the DEM ladder out (minutes of CPU).
 """
 
 from __future__ import annotations
@@ -37,6 +43,11 @@ def add_arguments(p) -> None:
     p.add_argument("--brushing-velocity", type=float, default=30.0, help="v_b [m/s] (default 30)")
     p.add_argument("--infeed", type=float, default=0.002, help="a_e [m] (default 0.002)")
     p.add_argument("--plot", default="docs/img/seed1_fidelity.png", help="plot file ('' for none)")
+    p.add_argument("--skip-dem", action="store_true", help="no DEM ladder: only the realtime grid and speed")
+    p.add_argument("--reference", default=None, metavar="JSON",
+                   help="stored DEM reference grid (default: the packaged seed-1 reduced-tool grid)")
+    p.add_argument("--fidelity-doc", default="docs/fidelity.md", help="page the tables are appended to")
+    p.add_argument("--rtf-time", type=float, default=0.1, help="sim time [s] of each full-tool speed run")
 
 
 def _overrides(args, level: dict) -> list[str]:
@@ -65,7 +76,8 @@ def run(args) -> int:
         return cache[key]
 
     rows, plot_rows = [], []
-    for factor, (key, levels, finest) in FACTORS.items():
+    factors = {} if args.skip_dem else FACTORS
+    for factor, (key, levels, finest) in factors.items():
         ref = measure({**BASE, key: finest})
         for lv in levels:
             m = measure({**BASE, key: lv})
@@ -75,8 +87,24 @@ def run(args) -> int:
             rows.append([factor, f"{lv}{mark}", m["elements"], f"{m['dt'] * 1e9:.1f}", m["steps"], m["wall"],
                          m["wall"] / ref["wall"], m["fn"], d_fn, m["ac"] * 1e6, d_ac])
             plot_rows.append((factor, str(lv), m["wall"] / ref["wall"], d_fn, d_ac))
+    if not args.skip_dem:
+        from brush_sim.realtime import run_realtime
+
+        ref = measure({**BASE, "model.elements_per_filament": 20})
+        scene = load_scene(args.scene, overrides=_overrides(args, BASE))
+        r = run_realtime(scene, sector_deg=args.sector, progress=False)
+        m = r.summary
+        d_fn = (m["mean_normal_force"] / ref["fn"] - 1.0) * 100
+        d_ac = (m["contact_area"] / ref["ac"] - 1.0) * 100
+        wall = m["wall_time"] + m["build_time"]
+        rows.append(["fidelity level", "realtime (vs 20 elements)", "-", f"{m['time_step'] * 1e9:.1f}",
+                     int(round(m["sim_time"] / m["time_step"])), wall, wall / ref["wall"], m["mean_normal_force"],
+                     d_fn, m["contact_area"] * 1e6, d_ac])
+        plot_rows.append(("realtime level", "realtime", wall / ref["wall"], d_fn, d_ac))
     header = ["factor", "level", "elements", "dt [ns]", "steps", "wall [s]", "wall / finest", "F_n,mu [N]",
               "dF_n vs finest [%]", "A_c [mm^2]", "dA_c vs finest [%]"]
+    if args.skip_dem:
+        return _realtime_sections(args)
     table = markdown_table(header, rows)
     print(table)
     body = (f"Sector {args.sector:g} deg of a {args.filaments}-filament seed-1 tool (same density as the "
@@ -84,11 +112,138 @@ def run(args) -> int:
             f"f_K = 0.1, one factor at a time from the base (10 elements, s = 0.2, capsule, inter-filament "
             f"on); changes are against the finest level of the same factor.\n\n{table}")
     cmd = f"brush-sim bench fidelity --device {args.device} --sector {args.sector:g} --filaments {args.filaments}"
-    append_section("Fidelity: cost vs accuracy (DEM round brush)", body, command=cmd, device=args.device,
-                   path=args.results)
+    body += ("\n\nThe realtime row: brush_sim.realtime with the stored calibration of the scene, wall time "
+             "including its construction (tables cached), against the 20-element DEM level.")
+    append_section("Fidelity: cost vs accuracy (DEM round brush and the realtime level)", body, command=cmd,
+                   device=args.device, path=args.results)
+    append_section("Fidelity ladder: realtime level and DEM levels", body, command=cmd, device=args.device,
+                   path=args.fidelity_doc)
     if args.plot:
         _plot(plot_rows, Path(args.plot))
+    return _realtime_sections(args)
+
+
+def _realtime_sections(args) -> int:
+    """The realtime level against the stored DEM grid, and its speed on the full tool."""
+    import time
+
+    from importlib import resources
+
+    from brush_sim.bench._results import append_section, markdown_table
+    from brush_sim.realtime import RealtimeBrush
+    from brush_sim.realtime.calibration import resolve
+    from brush_sim.realtime.fit import compare, load_reference, run_model_point
+    from brush_sim.scene import load_scene
+
+    path = args.reference or str(resources.files("brush_sim.realtime").joinpath("data/seed1_reduced_dem.json"))
+    ref = load_reference(path)
+    scene_name = ref.get("scene", args.scene)
+    cal, _ = resolve(None, scene_name)
+    cal_points = [tuple(sorted(p["point"].items())) for p in cal.source.get("points", [])]
+    rows, worst, plot = [], {"F_n": 0.0, "F_t": 0.0, "A_c": 0.0}, []
+    for p in ref["points"]:
+        m = run_model_point(scene_name, ref["base_overrides"], p["point"], calibration=cal,
+                            sector_deg=ref.get("sector_deg"))
+        d = p["dem"]
+        err = compare(m, d)
+        used = tuple(sorted(p["point"].items())) in cal_points
+        v = p["point"].get("process.brushing_velocity")
+        a = p["point"].get("process.infeed")
+        rows.append([f"{v:g}", f"{a * 1e3:g}", "calibration" if used else "validation",
+                     d["mean_normal_force"], m["mean_normal_force"], err["mean_normal_force"] * 100,
+                     d["mean_tangential_force"], m["mean_tangential_force"], err["mean_tangential_force"] * 100,
+                     d["contact_area"] * 1e6, m["contact_area"] * 1e6, err["contact_area"] * 100,
+                     d.get("wall_time", float("nan")), m["wall_time"] + m["build_time"]])
+        plot.append((v, a, err))
+        if not used:
+            for k, key in (("F_n", "mean_normal_force"), ("F_t", "mean_tangential_force"), ("A_c", "contact_area")):
+                worst[k] = max(worst[k], abs(err[key]) * 100)
+        print(f"  v_b {v:g} m/s, a_e {a * 1e3:g} mm: F_n {err['mean_normal_force'] * 100:+.1f} %, "
+              f"F_t {err['mean_tangential_force'] * 100:+.1f} %, A_c {err['contact_area'] * 100:+.1f} %", flush=True)
+    header = ["v_b [m/s]", "a_e [mm]", "role", "F_n,mu DEM [N]", "F_n,mu realtime [N]", "dF_n [%]",
+              "F_t,mu DEM [N]", "F_t,mu realtime [N]", "dF_t [%]", "A_c DEM [mm^2]", "A_c realtime [mm^2]",
+              "dA_c [%]", "DEM wall [s]", "realtime wall [s]"]
+    grid_table = markdown_table(header, rows)
+    print(grid_table)
+    n_val = sum(1 for r in rows if r[2] == "validation")
+    within = sum(1 for r in rows if r[2] == "validation" and abs(r[5]) <= 15 and abs(r[8]) <= 15 and abs(r[11]) <= 25)
+    body = (f"Realtime level (brush_sim.realtime, calibration `{scene_name}.calibration.yaml`: force_scale "
+            f"{cal.force_scale:.4g}, speed_exponent {cal.speed_exponent:.4g}, fitted on the points marked "
+            f"'calibration') against the stored DEM reference `{Path(path).name}` (made by `{ref.get('command')}` on "
+            f"{ref.get('machine')}, {ref.get('date')}), same reduced tool and window (sector "
+            f"{ref.get('sector_deg')} deg, base overrides {' '.join(ref['base_overrides'])}).\n\n{grid_table}\n\n"
+            f"Validation points within the targets (F_n,mu and F_t,mu 15 %, A_c 25 %): {within} of {n_val}; "
+            f"largest validation errors: F_n,mu {worst['F_n']:.1f} %, F_t,mu {worst['F_t']:.1f} %, "
+            f"A_c {worst['A_c']:.1f} %.")
+    cmd = "brush-sim bench fidelity" + (" --skip-dem" if args.skip_dem else "") + \
+        (f" --reference {args.reference}" if args.reference else "")
+    append_section("Realtime level vs DEM over the seed-1 grid (reduced tool)", body, command=cmd,
+                   device="cpu", path=args.fidelity_doc)
+    # speed of the full tool
+    srows = []
+    for v, a in ((10.0, 0.001), (30.0, 0.001), (30.0, 0.003)):
+        sc = load_scene(scene_name, overrides=[f"process.brushing_velocity={v}", f"process.infeed={a}"])
+        t0 = time.perf_counter()
+        b = RealtimeBrush(sc)
+        build = time.perf_counter() - t0
+        y = -(0.5 * sc.tool.outer_diameter - a)
+        b.set_segment(0.0, 0.0, (0.0, y, 0.0), (0.0, y, 0.0))
+        b.advance(0.002)
+        chunks, t1 = 0, time.perf_counter()
+        cpu0 = time.process_time()
+        n = 0
+        while b.sim_time < 0.002 + args.rtf_time - 1e-9:
+            ts, f, q = b.advance(0.001)  # 1 ms chunks, as a live twin advances
+            n += len(ts)
+            chunks += 1
+        wall = time.perf_counter() - t1
+        cpu = time.process_time() - cpu0
+        srows.append([f"{v:g}", f"{a * 1e3:g}", b.count, b.path, f"{b.dt * 1e6:.1f}", f"{n / args.rtf_time:.0f}",
+                      build, wall, args.rtf_time / wall, args.rtf_time / cpu, b.maxima["filaments_in_contact"]])
+        print(f"  full tool v_b {v:g}, a_e {a * 1e3:g} mm: RTF {args.rtf_time / wall:.3g}", flush=True)
+    sheader = ["v_b [m/s]", "a_e [mm]", "filaments", "path", "dt [us]", "wrench [Hz]", "construction [s]",
+               "wall [s]", "RTF (wall)", "RTF (CPU)", "filaments in contact (max)"]
+    stable = markdown_table(sheader, srows)
+    print(stable)
+    sbody = (f"Full {scene_name} tool, plate at full infeed, {args.rtf_time:g} s of sim time advanced in 1 ms chunks "
+             f"after 2 ms of run-in; wrench at the scene's sample rate. RTF (CPU) divides by this process's CPU "
+             f"time (other work on the shared cores does not inflate it). Construction includes the pattern "
+             f"engine and, on a cold cache only, the elastica tables.\n\n{stable}")
+    append_section("Realtime level: speed on the full tool", sbody, command=cmd, device="cpu", path=args.fidelity_doc)
+    summary = (f"Realtime level vs DEM (seed-1 reduced grid): validation errors up to F_n,mu {worst['F_n']:.1f} %, "
+               f"F_t,mu {worst['F_t']:.1f} %, A_c {worst['A_c']:.1f} % ({within} of {n_val} points within 15/15/25 %); "
+               f"full tool RTF {min(r[8] for r in srows):.3g}-{max(r[8] for r in srows):.3g} (wall). Details: "
+               f"docs/fidelity.md.")
+    append_section("Realtime level (summary)", summary, command=cmd, device="cpu", path=args.results)
+    if args.plot:
+        _plot_grid(plot, Path(args.plot).with_name("realtime_grid.png"))
     return 0
+
+
+def _plot_grid(points, path: Path) -> None:
+    """Errors of the realtime level per grid point: F_n,mu, F_t,mu, A_c, with the target bands."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharey=False)
+    for ax, key, label, band in ((axes[0], "mean_normal_force", "F_n,mu", 15), (axes[1], "mean_tangential_force",
+                                  "F_t,mu", 15), (axes[2], "contact_area", "A_c", 25)):
+        for v in sorted({p[0] for p in points}):
+            pts = sorted((a, e[key] * 100) for vv, a, e in points if vv == v)
+            ax.plot([a * 1e3 for a, _ in pts], [e for _, e in pts], "o-", label=f"v_b {v:g} m/s")
+        ax.axhspan(-band, band, color="C2", alpha=0.12, label=f"target +-{band} %")
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_xlabel("a_e [mm]")
+        ax.set_ylabel(f"{label}: realtime vs DEM [%]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Realtime level vs DEM, seed-1 grid (reduced tool)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def _plot(rows, path: Path) -> None:
@@ -100,9 +255,10 @@ def _plot(rows, path: Path) -> None:
 
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharex=True)
-    style = {f: (m, c) for f, m, c in zip(FACTORS, "osD^", ("C0", "C1", "C2", "C3"))}
+    names = list(FACTORS) + ["realtime level"]
+    style = {f: (m, c) for f, m, c in zip(names, "osD^*", ("C0", "C1", "C2", "C3", "C4"))}
     for ax, col, label in ((axes[0], 3, "|F_n,mu change vs finest| [%]"), (axes[1], 4, "|A_c change vs finest| [%]")):
-        for factor in FACTORS:
+        for factor in names:
             pts = [r for r in rows if r[0] == factor]
             m, c = style[factor]
             ax.scatter([r[2] for r in pts], [abs(r[col]) for r in pts], marker=m, color=c, s=50, label=factor)
@@ -113,7 +269,7 @@ def _plot(rows, path: Path) -> None:
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle("DEM fidelity: cost vs accuracy (one factor at a time)")
+    fig.suptitle("Fidelity: cost vs accuracy (DEM factors one at a time, and the realtime level)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -31,8 +31,6 @@ class Calibration:
     - ``splay``: axial spread of the contact points by the neighbours' push, contact point moved
       along the tool axis by ``splay x (bending deflection) x a_i`` (a_i: the net unit push of the
       neighbours, brush_sim.realtime.model);
-    - ``trail``: extra contact past the straight-filament exit, as a fraction of the contact-zone
-      half angle, along which the last force decays linearly (the trailing deflected tips);
     - ``evaluation_step`` [s]: internal step of the model.
     """
 
@@ -42,7 +40,6 @@ class Calibration:
     stiffening: float = 0.0
     neighbour_radius: float = 1.5
     splay: float = 0.0
-    trail: float = 0.0
     evaluation_step: float = 25e-6
     source: dict = field(default_factory=dict, compare=False)  #: how it was made (command, DEM points, fit)
 

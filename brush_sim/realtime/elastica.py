@@ -205,6 +205,10 @@ class PlateTable:
         w2 = self.omega**2
         if len(w2) == 1:
             fk, uk = self.force[0], self.u[0]
+        elif omega**2 > w2[-1] * (1 + 1e-9):
+            k, a = len(w2) - 2, (omega**2 - w2[-2]) / (w2[-1] - w2[-2])  # linear continuation in omega^2
+            fk = (1 - a) * self.force[k] + a * self.force[k + 1]
+            uk = (1 - a) * self.u[k] + a * self.u[k + 1]
         else:
             k = int(np.clip(np.searchsorted(w2, omega**2) - 1, 0, len(w2) - 2))
             a = (omega**2 - w2[k]) / (w2[k + 1] - w2[k])

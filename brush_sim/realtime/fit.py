@@ -103,3 +103,13 @@ def load_reference(path) -> dict:
         if "point" not in p or "dem" not in p or any(k not in p["dem"] for k in FIGURES):
             raise UserError(f"DEM reference {path}: points[{i}] needs 'point' and 'dem' with {', '.join(FIGURES)}")
     return data
+
+
+def reference_from_sweep(sweep_dir, *, command: str, base_overrides: list[str], sector_deg, machine: str) -> dict:
+    """A DEM reference (:func:`load_reference`) from the ``sweep.json`` of a ``brush-sim sweep`` run."""
+    rows = json.loads((Path(sweep_dir) / "sweep.json").read_text())
+    keep = FIGURES + ("pressure_max", "pressure_mean", "wall_time", "steps", "filament_count", "element_count",
+                      "time_step")
+    return {"command": command, "machine": machine, "base_overrides": list(base_overrides), "sector_deg": sector_deg,
+            "points": [{"point": {k: float(v) for k, v in r["point"].items()},
+                        "dem": {k: r["summary"].get(k) for k in keep}} for r in rows]}

@@ -64,6 +64,8 @@ class RealtimeBrush:
     ``set_segment``/``set_spindle_speed`` command it, ``advance`` returns wrench samples,
     ``force_map``/``contact_area`` give the contact map and A_c."""
 
+    OMEGA_TIP_SPEED = 50.0  #: [m/s] tip speed of the fastest tabulated spin
+
     def __init__(self, scene, *, clamps=None, calibration=None, hub_angle: float = 0.0, base_dir=None,
                  progress: bool = False):
         from brush_sim.dem.analyzer import analyze
@@ -117,7 +119,10 @@ class RealtimeBrush:
         rod = RodSpec(length=self.free_length, diameter=tool.filament_diameter, E=mat.E, nu=mat.nu, rho=mat.rho,
                       contact_stiffness=float(contact_loading_stiffness(scene)), mu=self.mu, axis_offset=axis_off)
         self.rod = rod
-        omegas = (0.0, max(abs(self.omega), 1.0)) if round_tool else (0.0,)
+        # spin speeds of the tables: one set per tool (0 to a 50 m/s tip speed, evenly in omega^2) so that
+        # every spindle speed of a tool shares the cached tables
+        w_hi = self.OMEGA_TIP_SPEED / float(tool.tip_radius)
+        omegas = tuple(w_hi * math.sqrt(f) for f in (0.0, 0.5, 1.0)) if round_tool else (0.0,)
         kw = dict(beta_max=math.radians(40.0), e_max=0.3 * self.free_length, n_beta=33, n_e=25, progress=progress)
         self.table = cached_plate_table(rod, omegas=omegas, **kw)
         self.table0 = None
@@ -568,6 +573,9 @@ class RealtimeBrush:
         if self.maxima["infeed"] > self.table.e[-1]:
             w.append(f"infeed {self.maxima['infeed'] * 1e3:.3g} mm beyond the table's {self.table.e[-1] * 1e3:.3g} mm "
                      "(force extrapolated)")
+        if len(self.table.omega) > 1 and abs(self.omega) > self.table.omega[-1] * (1 + 1e-9):
+            w.append(f"spindle speed {abs(self.omega):.4g} rad/s beyond the tables' {self.table.omega[-1]:.4g} rad/s "
+                     "(centrifugal stiffening extrapolated)")
         if self.table.failed:
             w.append(f"{self.table.failed} table points not solved (filled from neighbours)")
         return {"status": "warn" if w else "ok",
