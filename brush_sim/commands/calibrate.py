@@ -46,6 +46,8 @@ def register(sub) -> None:
     p.add_argument("--check", action="store_true",
                    help="refit and compare with the stored calibration instead of writing it")
     p.add_argument("--tolerance", type=float, default=0.02, help="--check: relative tolerance (default 0.02)")
+    p.add_argument("--tables-only", action="store_true",
+                   help="only build the scene's elastica tables and ship them with the package (packaged scenes)")
     p.set_defaults(func=_calibrate)
 
 
@@ -67,8 +69,10 @@ def _calibrate(args) -> int:
 
     from brush_sim.errors import UserError
     from brush_sim.realtime.calibration import calibration_path, load_calibration, save_calibration
-    from brush_sim.realtime.fit import compare, fit_constants, load_reference, run_dem_point
+    from brush_sim.realtime.fit import compare, fit_constants, load_reference, point_overrides, run_dem_point
 
+    if args.tables_only:
+        return _ship(args.scene, [list(args.overrides or [])])
     plan = PLANS.get(Path(args.scene).stem if Path(args.scene).exists() else args.scene, {})
     base = list(args.overrides) if args.overrides is not None else list(plan.get("base", []))
     points = [_parse_point(p) for p in args.point] if args.point else list(plan.get("points", [{}]))
@@ -125,4 +129,23 @@ def _calibrate(args) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     save_calibration(cal.with_values(source=source), out)
     print(f"wrote {out}")
+    if out.parent == calibration_path("seed1_round_brush").parent:  # a packaged scene: ship its tables
+        _ship(args.scene, [[], point_overrides(base, points[0])])
+    return 0
+
+
+def _ship(scene_source, override_sets) -> int:
+    """Build the realtime tables of the scene (each override set) and copy them into the package."""
+    import warnings
+
+    from brush_sim.realtime import Calibration, RealtimeBrush
+    from brush_sim.realtime.elastica import ship_tables
+    from brush_sim.scene import load_scene
+
+    for ov in override_sets:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            b = RealtimeBrush(load_scene(scene_source, overrides=ov), calibration=Calibration(), progress=True)
+        for f in ship_tables(b):
+            print(f"table {f}")
     return 0

@@ -196,6 +196,7 @@ class PlateTable:
     force: np.ndarray  #: (n_omega, n_beta, n_e)
     u: np.ndarray  #: (n_omega, n_beta, n_e)
     failed: int  #: table points that solve_bvp did not solve (filled from neighbours)
+    path: str | None = None  #: cache file it was read from or written to
 
     def lookup(self, beta, e, omega: float):
         """Bilinear in (beta, e), linear in omega^2 between the tabulated speeds; (force, u).
@@ -277,20 +278,27 @@ def cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "brush_sim"
 
 
-TABLE_VERSION = 1
+TABLE_VERSION = 2
 
 
 def cached_plate_table(rod: RodSpec, **kw) -> PlateTable:
-    """:func:`plate_table`, stored as ``<cache_dir>/realtime/<hash>.npz`` of every input."""
+    """:func:`plate_table`, stored as ``<cache_dir>/realtime/<hash>.npz`` of every input; tables of the
+    packaged scenes also ship in ``brush_sim/realtime/data/tables/`` (:func:`ship_tables`)."""
     key = json.dumps({"v": TABLE_VERSION, "rod": asdict(rod),
                       **{k: (list(map(float, v)) if k == "omegas" else v) for k, v in kw.items() if k != "progress"}},
                      sort_keys=True)
-    path = cache_dir() / "realtime" / (hashlib.sha256(key.encode()).hexdigest()[:20] + ".npz")
+    name = hashlib.sha256(key.encode()).hexdigest()[:20] + ".npz"
+    path = cache_dir() / "realtime" / name
+    shipped = Path(__file__).parent / "data" / "tables" / name  # tables of the packaged scenes
+    if shipped.exists() and not path.exists():
+        path = shipped
     if path.exists():
         try:
             z = np.load(path)
-            return PlateTable(beta=z["beta"], e=z["e"], omega=z["omega"], force=z["force"], u=z["u"],
-                              failed=int(z["failed"]))
+            tab = PlateTable(beta=z["beta"], e=z["e"], omega=z["omega"], force=z["force"], u=z["u"],
+                             failed=int(z["failed"]))
+            object.__setattr__(tab, "path", str(path))
+            return tab
         except (OSError, KeyError, ValueError):
             pass  # a broken cache file is rebuilt
     tab = plate_table(rod, **kw)
@@ -299,6 +307,30 @@ def cached_plate_table(rod: RodSpec, **kw) -> PlateTable:
         tmp = path.with_suffix(".tmp.npz")
         np.savez(tmp, beta=tab.beta, e=tab.e, omega=tab.omega, force=tab.force, u=tab.u, failed=tab.failed)
         os.replace(tmp, path)
+        object.__setattr__(tab, "path", str(path))
     except OSError:
         pass  # read-only home: no cache, the table is still returned
     return tab
+
+
+def table_files(brush) -> list[Path]:
+    """The cache files of a RealtimeBrush's tables."""
+    out = []
+    for tab in (brush.table, brush.table0):
+        if tab is not None and getattr(tab, "path", None):
+            out.append(Path(tab.path))
+    return out
+
+
+def ship_tables(brush) -> list[Path]:
+    """Copy a RealtimeBrush's tables into the package (``brush_sim/realtime/data/tables/``)."""
+    import shutil
+
+    dest = Path(__file__).parent / "data" / "tables"
+    dest.mkdir(parents=True, exist_ok=True)
+    done = []
+    for f in table_files(brush):
+        if f.parent != dest:
+            shutil.copyfile(f, dest / f.name)
+        done.append(dest / f.name)
+    return done

@@ -79,7 +79,12 @@ def fit_constants(scene_source, base, points, dem: list[dict], *, sector_deg=Non
     else:
         lc, p = float(y.mean()), 0.0
     cal = replace(start, force_scale=float(math.exp(lc)), speed_exponent=float(p))
-    fitted = [run_model_point(scene_source, base, pt, calibration=cal, sector_deg=sector_deg) for pt in points]
+    # the forces scale with c_F (v/v_ref)^p; the node map's support (A_c) does not change
+    fitted = []
+    for q in qs:
+        k = cal.force_scale * (q["tip_speed"] / cal.reference_speed) ** cal.speed_exponent
+        fitted.append(q | {"mean_normal_force": k * q["mean_normal_force"],
+                           "mean_tangential_force": k * q["mean_tangential_force"]})
     return cal, fitted
 
 

@@ -123,7 +123,17 @@ class RealtimeBrush:
         # every spindle speed of a tool shares the cached tables
         w_hi = self.OMEGA_TIP_SPEED / float(tool.tip_radius)
         omegas = tuple(w_hi * math.sqrt(f) for f in (0.0, 0.5, 1.0)) if round_tool else (0.0,)
-        kw = dict(beta_max=math.radians(40.0), e_max=0.3 * self.free_length, n_beta=33, n_e=25, progress=progress)
+        # table range: infeeds up to 0.2 l; lean angles of every filament that such an infeed can reach
+        # (round: acos(1 - e_max / (R_c + s)); cup: the mount angle), plus a margin
+        e_max = 0.2 * self.free_length
+        if round_tool:
+            reach = axis_off + self.s_load
+            beta_max = math.acos(max(-1.0, 1.0 - e_max / reach)) + math.radians(3.0)
+            n_beta = 25
+        else:
+            beta_max = float(np.max(np.arccos(np.clip(np.abs(d0[:, 2]), 0.0, 1.0)))) + math.radians(6.0)
+            n_beta = 9
+        kw = dict(beta_max=beta_max, e_max=e_max, n_beta=n_beta, n_e=21, progress=progress)
         self.table = cached_plate_table(rod, omegas=omegas, **kw)
         self.table0 = None
         if not round_tool and self.mu > 0:
@@ -164,7 +174,8 @@ class RealtimeBrush:
         self.eval_count = 0
         self._profile = None
         rc = np.linalg.norm(self._c0[:, :2], axis=1)
-        radial = np.abs(np.cross(self._c0[:, :2] / np.maximum(rc, 1e-12)[:, None], d0[:, :2])) < 1e-6
+        cu = self._c0[:, :2] / np.maximum(rc, 1e-12)[:, None]
+        radial = np.abs(cu[:, 0] * d0[:, 1] - cu[:, 1] * d0[:, 0]) < 1e-6
         self._planar = bool(round_tool and np.all(np.abs(d0[:, 2]) < 1e-9) and np.all(radial)
                             and np.ptp(rc) < 1e-7 and np.allclose(self.orientation, np.eye(3), atol=1e-12))
         self._Rc = float(rc.mean())

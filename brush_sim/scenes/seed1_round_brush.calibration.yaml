@@ -1,7 +1,7 @@
 # realtime-level constants (brush_sim.realtime), written by `brush-sim calibrate`; see docs/fidelity.md
 constants:
-  force_scale: 1.0878543864457
-  speed_exponent: -0.10027532512176304
+  force_scale: 1.0808398064584777
+  speed_exponent: -0.1003712211973927
   reference_speed: 10.0
   stiffening: 0.0
   neighbour_radius: 1.5
@@ -9,7 +9,7 @@ constants:
   evaluation_step: 2.5e-05
 source:
   command: brush-sim calibrate seed1_round_brush --reference brush_sim/realtime/data/seed1_reduced_dem.json
-  date: 2026-12-15 08:34
+  date: 2026-12-15 08:40
   base_overrides:
   - model.elements_per_filament=10
   - model.contact_stiffness_factor=0.1
@@ -36,11 +36,11 @@ source:
       time_step: 2.6677430034961204e-07
     model:
       mean_normal_force: 187.64736938476562
-      mean_tangential_force: 56.294210815429686
+      mean_tangential_force: 56.29421081542969
       contact_area: 0.00070875
     error:
       mean_normal_force: 0.0
-      mean_tangential_force: 0.003394363184276772
+      mean_tangential_force: 0.003394363184276994
       contact_area: 0.0761055228696148
   - point:
       process.brushing_velocity: 30.0
@@ -57,10 +57,10 @@ source:
       element_count: 6800
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 179.13356399536133
-      mean_tangential_force: 53.7400691986084
+      mean_normal_force: 179.1335639953613
+      mean_tangential_force: 53.74006919860838
       contact_area: 0.00070875
     error:
-      mean_normal_force: 0.0
-      mean_tangential_force: 0.012661639379054845
+      mean_normal_force: -1.1102230246251565e-16
+      mean_tangential_force: 0.012661639379054623
       contact_area: 0.013857845328565155
