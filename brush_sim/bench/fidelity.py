@@ -114,10 +114,10 @@ def run(args) -> int:
     cmd = f"brush-sim bench fidelity --device {args.device} --sector {args.sector:g} --filaments {args.filaments}"
     body += ("\n\nThe realtime row: brush_sim.realtime with the stored calibration of the scene, wall time "
              "including its construction (tables cached), against the 20-element DEM level.")
-    append_section("Fidelity: cost vs accuracy (DEM round brush and the realtime level)", body, command=cmd,
+    append_section("Fidelity: cost vs accuracy (DEM round brush)", body, command=cmd,
                    device=args.device, path=args.results)
-    append_section("Fidelity ladder: realtime level and DEM levels", body, command=cmd, device=args.device,
-                   path=args.fidelity_doc)
+    append_section("Ladder: the realtime level and the DEM levels", body, command=cmd, device=args.device,
+                   path=args.fidelity_doc, area="Results")
     if args.plot:
         _plot(plot_rows, Path(args.plot))
     return _realtime_sections(args)
@@ -178,7 +178,7 @@ def _realtime_sections(args) -> int:
     cmd = "brush-sim bench fidelity" + (" --skip-dem" if args.skip_dem else "") + \
         (f" --reference {args.reference}" if args.reference else "")
     append_section("Realtime level vs DEM over the seed-1 grid (reduced tool)", body, command=cmd,
-                   device="cpu", path=args.fidelity_doc)
+                   device="cpu", path=args.fidelity_doc, area="Results")
     # speed of the full tool
     srows = []
     for v, a in ((10.0, 0.001), (30.0, 0.001), (30.0, 0.003)):
@@ -209,12 +209,13 @@ def _realtime_sections(args) -> int:
              f"after 2 ms of run-in; wrench at the scene's sample rate. RTF (CPU) divides by this process's CPU "
              f"time (other work on the shared cores does not inflate it). Construction includes the pattern "
              f"engine and, on a cold cache only, the elastica tables.\n\n{stable}")
-    append_section("Realtime level: speed on the full tool", sbody, command=cmd, device="cpu", path=args.fidelity_doc)
+    append_section("Realtime level: speed on the full tool", sbody, command=cmd, device="cpu", path=args.fidelity_doc,
+                   area="Results")
     summary = (f"Realtime level vs DEM (seed-1 reduced grid): validation errors up to F_n,mu {worst['F_n']:.1f} %, "
                f"F_t,mu {worst['F_t']:.1f} %, A_c {worst['A_c']:.1f} % ({within} of {n_val} points within 15/15/25 %); "
                f"full tool RTF {min(r[8] for r in srows):.3g}-{max(r[8] for r in srows):.3g} (wall). Details: "
                f"docs/fidelity.md.")
-    append_section("Realtime level (summary)", summary, command=cmd, device="cpu", path=args.results)
+    append_section("Fidelity: the realtime level (summary)", summary, command=cmd, device="cpu", path=args.results)
     if args.plot:
         _plot_grid(plot, Path(args.plot).with_name("realtime_grid.png"))
     return 0

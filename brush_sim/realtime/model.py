@@ -164,7 +164,8 @@ class RealtimeBrush:
         self.sim_time = 0.0
         self._k = 0  # internal steps done
         self.hub_angle0 = float(hub_angle)
-        self._psi = float(hub_angle)  # hub angle at sim_time
+        self._psi = float(hub_angle)  # hub angle at sim time self._psi_t
+        self._psi_t = 0.0
         p0 = np.asarray(program.position(0.0), float)
         self._seg = (0.0, 0.0, p0, p0)
         self._map_sum = np.zeros(self.grid.shape)
@@ -172,7 +173,9 @@ class RealtimeBrush:
         self.map_on = bool(scene.outputs.force_map)
         self.maxima = {"filaments_in_contact": 0, "filament_force": 0.0, "infeed": 0.0}
         self.eval_count = 0
-        self._profile = None
+        from collections import OrderedDict
+
+        self._levels: OrderedDict = OrderedDict()  # planar path: cached profiles and histograms
         rc = np.linalg.norm(self._c0[:, :2], axis=1)
         cu = self._c0[:, :2] / np.maximum(rc, 1e-12)[:, None]
         radial = np.abs(cu[:, 0] * d0[:, 1] - cu[:, 1] * d0[:, 0]) < 1e-6
@@ -268,7 +271,7 @@ class RealtimeBrush:
         """Force and torque on the workpiece [N, N m] (dynamometer frame) at internal steps
         k0 .. k0+n-1 (each at the step's end time); the node map is fed meanwhile."""
         t = (np.arange(k0, k0 + n) + 1) * self.dt
-        psi = self._psi + self.omega * (t - self.sim_time)
+        psi = self._psi + self.omega * (t - self._psi_t)
         self._psi_end = psi[-1]
         Rw = self.orientation
         n_hat = Rw[:, 1]
@@ -282,7 +285,7 @@ class RealtimeBrush:
         force = np.zeros((n, 3))
         torque = np.zeros((n, 3))
         if idx.shape[1] == 0:
-            self._psi = psi[-1]
+            self._psi, self._psi_t = float(psi[-1]), float(t[-1])
             return force, torque
         cs, sn = np.cos(psi)[:, None], np.sin(psi)[:, None]
         c0, d0 = self._c0[idx], self._d0[idx]  # (m, K, 3)
@@ -337,89 +340,107 @@ class RealtimeBrush:
             self.maxima["filaments_in_contact"] = max(self.maxima["filaments_in_contact"], int(on.sum(axis=1).max()))
             self.maxima["filament_force"] = max(self.maxima["filament_force"], float(F.max()))
             self.maxima["infeed"] = max(self.maxima["infeed"], float(np.where(on, e, 0).max()))
-        self._psi = psi[-1]
+        self._psi, self._psi_t = float(psi[-1]), float(t[-1])
         return force, torque
 
-
     # ------------------------------------------------------------ planar fast path
-    H_TOL = 2e-5  #: [m] plate-distance change before the force profile is rebuilt
+    H_STEP = 2.5e-5  #: [m] plate-distance grid of the cached force profiles (sums interpolated between)
     N_PHI = 1025  #: points of the force profile over the contact zone
-    N_REV = 2**15  #: points per revolution of the tool sums (0.19 mrad)
+    N_REV = 2**14  #: points per revolution of the tool sums (0.38 mrad)
+    MAX_LEVELS = 96  #: cached profiles (plate distances)
+    MAP_H_TOL = 1e-4  #: [m] plate-distance change before the node map's open traces are deposited
 
-    def _build_profile(self, h: float, px: float, pz: float):
-        """Force profile over the phase phi (rotation-direction angle from the bottom) for a surface at
-        distance ``h`` [m] from the axis: infeed, force and its slope in e, contact x; and the
-        cumulative trace matrix of the node map for the plate at (px, pz)."""
-        cal = self.calibration
-        sgn = 1.0 if self.omega >= 0 else -1.0
-        reach = self._Rc + self.s_load
-        cmax = (h - self.H_TOL - self.radius) / reach
-        if cmax >= 1.0:
-            self._profile = {"h": h, "px": px, "pz": pz, "omega": self.omega, "empty": True}
-            return self._profile
-        pmax = min(math.acos(max(-1.0, cmax)) + 2e-3, float(self.table.beta[-1]))
-        phi = np.linspace(-pmax, pmax, self.N_PHI)
-        e = reach * np.cos(phi) + self.radius - h
-        vtip = abs(self.omega) * self.scene.tool.tip_radius
-        scale = cal.force_scale * (max(vtip, 1e-3) / cal.reference_speed) ** cal.speed_exponent
-        de = 2e-6
-        F, u = self.table.lookup(phi, e, self.omega)
-        Fp, _ = self.table.lookup(phi, e + de, self.omega)
-        Fm, _ = self.table.lookup(phi, np.maximum(e - de, 1e-12), self.omega)
-        F, Fe = F * scale, (Fp - Fm) / (e + de - np.maximum(e - de, 1e-12)) * scale
-        x = sgn * (self._Rc * np.sin(phi) + u)  # contact point x in the tool frame
-        # trace matrix: time-integral [N s] of the force dealt to each node column up to phi
-        g = self.grid
-        dphi = phi[1] - phi[0]
-        col = (x - px - g.origin[0]) / g.pitch
-        c_lo = int(max(0, np.floor(col.min()) - 1))
-        c_hi = int(min(g.shape[1] - 1, np.ceil(col.max()) + 1))
-        ncol = max(c_hi - c_lo + 1, 1)
-        j0 = np.floor(col).astype(np.int64)
-        a = col - j0
-        w = np.where(e > 0, F, 0.0) * dphi / abs(self.omega)
-        inc = np.zeros((len(phi), ncol + 2))
-        rows = np.arange(len(phi))
-        for dj, wt in ((0, 1 - a), (1, a)):
-            jj = j0 + dj - c_lo
-            ok = (jj >= 0) & (jj < ncol) & (j0 + dj >= 0) & (j0 + dj < g.shape[1])
-            np.add.at(inc, (rows[ok], jj[ok]), (w * wt)[ok])
-        C = np.vstack([np.zeros((1, ncol + 2)), np.cumsum(inc, axis=0)])[:, :ncol]
-        # splay: contact points pushed along the axis by the neighbours, scaled by the bending at phi = 0
-        k_mid = len(phi) // 2
-        bend = abs(u[k_mid] - self.s_load * math.sin(phi[k_mid]))
-        # tool sums over the hub angle: S(psi) = sum_i w_i P(phi_i(psi)) as circular convolutions of the
-        # filaments' bottom-crossing angles with the profiles (force, force x, force slope, contact count)
-        on_plate_x = np.abs(x - px) <= self.plate_half[0]
-        act = (e > 0) & on_plate_x
-        Fa = np.where(act, F, 0.0)
-        Fea = np.where(act, Fe, 0.0)
+    def _hists(self, clip):
+        """FFTs of the filaments' bottom-crossing angles, weighted for the sums (cached per clip key)."""
+        key = ("hist", clip)
+        if key in self._levels:
+            return self._levels[key]
         M = self.N_REV
         dpsi = 2 * math.pi / M
-        inz = np.abs(self._zc - pz) <= self.plate_half[1]
+        inz = np.ones(self.count, bool) if clip is None else np.abs(self._zc - clip[1]) <= self.plate_half[1]
         psi0 = np.mod(-0.5 * math.pi - self._theta, 2 * math.pi) / dpsi  # phi_i = 0 at psi = psi0
         j0 = np.floor(psi0).astype(np.int64)
         a = psi0 - j0
-        wts = {"F": self._stiff * inz, "Fz": self._stiff * inz * (self._zc - pz), "n": inz.astype(float)}
-        hists = {}
-        for key, w in wts.items():
-            hh = np.bincount(j0 % M, weights=w * (1 - a), minlength=M) + np.bincount((j0 + 1) % M, weights=w * a, minlength=M)
-            hists[key] = np.fft.rfft(hh)
-        koff = np.arange(M)
-        kphi = sgn * np.where(koff < M // 2, koff, koff - M) * dpsi  # phi of a filament dpsi*k past its crossing
+        out = {}
+        for k, w in {"F": self._stiff * inz, "Fz": self._stiff * inz * self._zc, "n": inz.astype(float)}.items():
+            hh = np.bincount(j0 % M, weights=w * (1 - a), minlength=M) + np.bincount((j0 + 1) % M, weights=w * a,
+                                                                                      minlength=M)
+            out[k] = np.fft.rfft(hh)
+        self._levels[key] = out
+        return out
 
-        def prof(vals):
-            return np.fft.rfft(np.interp(kphi, phi, vals, left=0.0, right=0.0))
+    def _level(self, j: int, clip):
+        """Force profile and tool sums for the surface at h = j H_STEP from the axis (cached): over the
+        phase phi (rotation-direction angle from the bottom) the infeed, force and contact x of one
+        filament; over the hub angle the sums S0 = sum F, Sz = sum F z, Sx = sum F x (tool frame) and
+        the contact count, as circular convolutions of the filament angles with the profiles."""
+        key = (j, clip, self.omega)
+        lv = self._levels.get(key)
+        if lv is not None:
+            self._levels.move_to_end(key)
+            return lv
+        h = j * self.H_STEP
+        cal = self.calibration
+        sgn = 1.0 if self.omega >= 0 else -1.0
+        reach = self._Rc + self.s_load
+        cmax = (h - self.radius) / reach
+        if cmax >= 1.0:
+            lv = {"h": h, "empty": True}
+        else:
+            pmax = min(math.acos(max(-1.0, cmax)) + 2e-3, float(self.table.beta[-1]))
+            phi = np.linspace(-pmax, pmax, self.N_PHI)
+            e = reach * np.cos(phi) + self.radius - h
+            vtip = abs(self.omega) * self.scene.tool.tip_radius
+            scale = cal.force_scale * (max(vtip, 1e-3) / cal.reference_speed) ** cal.speed_exponent
+            F, u = self.table.lookup(phi, e, self.omega)
+            F = F * scale
+            x = sgn * (self._Rc * np.sin(phi) + u)  # contact point x in the tool frame
+            act = e > 0
+            if clip is not None:
+                act &= np.abs(x - clip[0]) <= self.plate_half[0]
+            Fa = np.where(act, F, 0.0)
+            M = self.N_REV
+            dpsi = 2 * math.pi / M
+            koff = np.arange(M)
+            kphi = sgn * np.where(koff < M // 2, koff, koff - M) * dpsi  # phi of a filament k dpsi past its crossing
 
-        PF, PFx, PFe, Pn = prof(Fa), prof(Fa * (x - px)), prof(Fea), prof(act.astype(float))
-        sums = {"S0": np.fft.irfft(hists["F"] * PF, M), "Sz": np.fft.irfft(hists["Fz"] * PF, M),
-                "Sx": np.fft.irfft(hists["F"] * PFx, M), "Se": np.fft.irfft(hists["F"] * PFe, M),
-                "count": np.fft.irfft(hists["n"] * Pn, M)}
-        self._profile = {"h": h, "px": px, "pz": pz, "omega": self.omega, "empty": False, "phi": phi, "e": e,
-                         "F": F, "Fe": Fe, "x": x, "C": C, "c_lo": c_lo, "sgn": sgn, "bend": bend,
-                         "sums": sums, "dpsi": dpsi, "Fmax": float(Fa.max() * self._stiff.max()),
-                         "emax": float(np.where(act, e, 0).max())}
-        return self._profile
+            def prof(vals):
+                return np.fft.rfft(np.interp(kphi, phi, vals, left=0.0, right=0.0))
+
+            hs = self._hists(clip)
+            PF = prof(Fa)
+            sums = {"S0": np.fft.irfft(hs["F"] * PF, M), "Sz": np.fft.irfft(hs["Fz"] * PF, M),
+                    "Sx": np.fft.irfft(hs["F"] * prof(Fa * x), M),
+                    "count": np.fft.irfft(hs["n"] * prof(act.astype(float)), M)}
+            k_mid = len(phi) // 2
+            lv = {"h": h, "empty": False, "phi": phi, "e": e, "F": Fa, "x": x, "sgn": sgn, "sums": sums,
+                  "dpsi": dpsi, "bend": abs(u[k_mid] - self.s_load * math.sin(phi[k_mid])),
+                  "Fmax": float(Fa.max() * self._stiff.max()), "emax": float(np.where(act, e, 0).max()), "C": {}}
+        self._levels[key] = lv
+        while len(self._levels) > self.MAX_LEVELS:
+            self._levels.popitem(last=False)
+        return lv
+
+    def _trace_matrix(self, lv: dict, px: float):
+        """(C, first column): C (N_PHI + 1, ncol) the cumulative time-integral [N s] of one filament's
+        force dealt to each node column up to phi, built once per level for the plate at x = 0 and
+        shifted by whole columns for the plate at ``px`` (the trace lands within half a pitch)."""
+        g = self.grid
+        if "C0" not in lv:
+            phi, x = lv["phi"], lv["x"]
+            col = (x - g.origin[0]) / g.pitch
+            c_lo = int(np.floor(col.min()) - 1)
+            ncol = int(np.ceil(col.max())) + 2 - c_lo
+            j0 = np.floor(col).astype(np.int64)
+            a = col - j0
+            w = lv["F"] * (phi[1] - phi[0]) / abs(self.omega)
+            inc = np.zeros((len(phi), ncol))
+            rows = np.arange(len(phi))
+            for dj, wt in ((0, 1 - a), (1, a)):
+                np.add.at(inc, (rows, j0 + dj - c_lo), w * wt)
+            lv["C0"] = (np.vstack([np.zeros((1, ncol)), np.cumsum(inc, axis=0)]), c_lo)
+        C, c_lo = lv["C0"]
+        return C, c_lo - int(round(px / g.pitch))
 
     def _phase(self, psi) -> np.ndarray:
         """phi of every filament at hub angles ``psi`` (m,) -> (m, N), wrapped to (-pi, pi]."""
@@ -427,65 +448,85 @@ class RealtimeBrush:
         a_bottom = -0.5 * math.pi
         return sgn * (np.mod(self._theta[None, :] + np.asarray(psi)[:, None] - a_bottom + math.pi, 2 * math.pi) - math.pi)
 
+    def _plate_level(self, j: int, pm):
+        """The level for plate distance j H_STEP: unclipped while all its contact points and the whole
+        tool width lie on the plate, else clipped to the plate's edges (plate position on a pitch/8 grid)."""
+        lv = self._level(j, None)
+        if lv["empty"]:
+            return lv
+        if "xr" not in lv:
+            xs = lv["x"][lv["F"] > 0]
+            lv["xr"] = (float(xs.min()), float(xs.max())) if len(xs) else (0.0, 0.0)
+        px, pz = float(pm[0]), float(pm[2])
+        hx, hz = self.plate_half
+        if (px - hx <= lv["xr"][0] and lv["xr"][1] <= px + hx and pz - hz <= self._zc.min()
+                and self._zc.max() <= pz + hz):
+            return lv
+        q = 0.125 * self.grid.pitch
+        return self._level(j, (round(px / q) * q, round(pz / q) * q))
+
     def _evaluate_planar(self, k0: int, n: int):
         """:meth:`_evaluate` for a round brush of radial filaments on a plate below it (the usual
-        case): per filament and step only 1-D interpolations in a force profile over the phase."""
+        case): per step an interpolation in the tool sums of the two cached profiles whose plate
+        distances bracket the step's (docs/fidelity.md)."""
         t = (np.arange(k0, k0 + n) + 1) * self.dt
-        psi = self._psi + self.omega * (t - self.sim_time)
+        psi = self._psi + self.omega * (t - self._psi_t)
         p = self.position(t)
         h = -p[:, 1]
-        pr = self._profile
         pm = p[len(p) // 2]
-        g = self.grid
-        if (pr is None or pr["omega"] != self.omega or abs(pr["h"] - h.mean()) > self.H_TOL
-                or abs(pr["px"] - pm[0]) > 0.125 * g.pitch or abs(pr["pz"] - pm[2]) > 0.125 * g.pitch
-                or np.ptp(h) > self.H_TOL):
-            if np.ptp(h) > self.H_TOL and n > 1:  # a fast approach: split the block
-                m = n // 2
-                f1, q1 = self._evaluate_planar(k0, m)
-                self.sim_time_inner = None
-                f2, q2 = self._evaluate_planar(k0 + m, n - m)
-                return np.vstack([f1, f2]), np.vstack([q1, q2])
-            pr = self._build_profile(float(h.mean()), float(pm[0]), float(pm[2]))
+        psi_start = self._psi
+        self._psi, self._psi_t = float(psi[-1]), float(t[-1])
         force = np.zeros((n, 3))
         torque = np.zeros((n, 3))
-        psi_start = self._psi
-        self._psi = float(psi[-1])
-        self._t_inner = t[-1]
-        if pr["empty"]:
-            return force, torque
+        hj = h / self.H_STEP
+        jlo = np.floor(hj).astype(np.int64)
+        wj = hj - jlo
         M = self.N_REV
-        kpos = np.mod(psi, 2 * math.pi) / pr["dpsi"]
-        k0i = np.floor(kpos).astype(np.int64)
-        fr = kpos - k0i
-        sums = pr["sums"]
-
-        def at(key):
-            v = sums[key]
-            return v[k0i % M] * (1 - fr) + v[(k0i + 1) % M] * fr
-
-        dh = h - pr["h"]
-        S0 = np.maximum(at("S0") - dh * at("Se"), 0.0)
-        ratio = np.where(at("S0") > 0, S0 / np.maximum(at("S0"), 1e-300), 0.0)
-        Sz, Sx = at("Sz") * ratio, at("Sx") * ratio
-        sgn, mu = pr["sgn"], self.mu
+        S0 = np.zeros(n)
+        Sz = np.zeros(n)
+        Sx = np.zeros(n)
+        cnt = np.zeros(n)
+        near = None
+        for j in np.unique(np.concatenate([jlo, jlo + 1])):
+            lv = self._plate_level(int(j), pm)
+            wt = np.where(jlo == j, 1 - wj, 0.0) + np.where(jlo + 1 == j, wj, 0.0)
+            if near is None or abs(j * self.H_STEP - h.mean()) < abs(near["h"] - h.mean()):
+                near = lv
+            if lv["empty"] or not wt.any():
+                continue
+            kpos = np.mod(psi, 2 * math.pi) / lv["dpsi"]
+            k0i = np.floor(kpos).astype(np.int64)
+            fr = kpos - k0i
+            sm = lv["sums"]
+            i0, i1 = k0i % M, (k0i + 1) % M
+            for acc, key in ((S0, "S0"), (Sz, "Sz"), (Sx, "Sx"), (cnt, "count")):
+                acc += wt * (sm[key][i0] * (1 - fr) + sm[key][i1] * fr)
+            if lv["Fmax"] > 0 and wt.max() > 0:
+                self.maxima["filament_force"] = max(self.maxima["filament_force"], lv["Fmax"])
+                self.maxima["infeed"] = max(self.maxima["infeed"], lv["emax"])
+        S0 = np.maximum(S0, 0.0)
+        sgn, mu = (1.0 if self.omega >= 0 else -1.0), self.mu
         force[:, 0], force[:, 1] = sgn * mu * S0, -S0
-        torque[:, 0] = Sz
-        torque[:, 1] = sgn * mu * Sz
-        torque[:, 2] = -Sx - self.thickness * sgn * mu * S0
-        cnt = at("count")
+        tz = Sz - p[:, 2] * S0  # moments about the dynamometer origin (plate bottom centre)
+        torque[:, 0] = tz
+        torque[:, 1] = sgn * mu * tz
+        torque[:, 2] = -(Sx - p[:, 0] * S0) - self.thickness * sgn * mu * S0
         self.eval_count += int(round(float(cnt.sum())))
         if S0.max() > 0:
             self.maxima["filaments_in_contact"] = max(self.maxima["filaments_in_contact"], int(round(cnt.max())))
-            self.maxima["filament_force"] = max(self.maxima["filament_force"], pr["Fmax"])
-            self.maxima["infeed"] = max(self.maxima["infeed"], pr["emax"] - float(dh.min()))
-        if self.map_on and self._map_window:
+        if self.map_on and self._map_window and not near["empty"]:
             tr = self._trace
-            if tr is not None and tr["pr"] is pr:
+            g = self.grid
+            # the map follows the plate distance in steps of MAP_H_TOL (a time mean: cheaper than every level)
+            if tr is not None and abs(tr["pr"]["h"] - near["h"]) <= self.MAP_H_TOL and round(tr["pm"][0] / g.pitch) == round(pm[0] / g.pitch) \
+                    and abs(tr["pm"][2] - pm[2]) < 0.125 * g.pitch:
                 tr["rot"] += abs(float(psi[-1]) - psi_start)
             else:
                 self._flush_traces()
-                self._trace = {"pr": pr, "psi_a": psi_start, "rot": abs(float(psi[-1]) - psi_start), "pm": pm}
+                self._trace = {"pr": near, "psi_a": psi_start, "rot": abs(float(psi[-1]) - psi_start), "pm": pm}
+            self._map_time += n * self.dt
+        elif self.map_on and self._map_window:
+            self._flush_traces()
             self._map_time += n * self.dt
         else:
             self._flush_traces()
@@ -505,40 +546,42 @@ class RealtimeBrush:
         """Add each filament's trace over ``full_turns`` revolutions plus ``rot`` [rad] of hub rotation
         from hub angle ``psi_a`` (the profile's time-integral of the node forces) to the map."""
         phi_g = pr["phi"]
-        C = pr["C"]
+        C, c_lo = self._trace_matrix(pr, float(pm[0]))
         pa = self._phase(np.array([psi_a]))[0]
         step = phi_g[1] - phi_g[0]
-        D = np.zeros((self.count, C.shape[1]))
         if full_turns:
-            D += full_turns * C[-1][None, :]
+            sel = np.arange(self.count)
+            D = np.broadcast_to(full_turns * C[-1], (self.count, C.shape[1])).copy()
+        else:
+            sel = np.nonzero(((pa + rot > phi_g[0]) & (pa < phi_g[-1]))
+                             | ((pa - 2 * math.pi + rot > phi_g[0]) & (pa - 2 * math.pi < phi_g[-1])))[0]
+            if not len(sel):
+                return
+            D = np.zeros((len(sel), C.shape[1]))
+        ps = pa[sel]
         for shift in (0.0, -2 * math.pi):
-            a0, b0 = pa + shift, pa + shift + rot
-            sel = np.nonzero((b0 > phi_g[0]) & (a0 < phi_g[-1]))[0]
-            if len(sel):
-                ia = np.clip(np.round((a0[sel] - phi_g[0]) / step), 0, len(phi_g)).astype(np.int64)
-                ib = np.clip(np.round((b0[sel] - phi_g[0]) / step), 0, len(phi_g)).astype(np.int64)
-                D[sel] += C[ib] - C[ia]
-        sel = np.nonzero(np.any(D != 0, axis=1))[0]
-        if not len(sel):
-            return
-        D = D[sel] * self._stiff[sel][:, None]
+            ia = np.clip(np.round((ps + shift - phi_g[0]) / step), 0, len(phi_g)).astype(np.int64)
+            ib = np.clip(np.round((ps + shift + rot - phi_g[0]) / step), 0, len(phi_g)).astype(np.int64)
+            m = ib > ia
+            if m.any():
+                D[m] += C[ib[m]] - C[ia[m]]
+        D *= self._stiff[sel][:, None]
         g = self.grid
         z = self._zc[sel] + self.calibration.splay * pr["bend"] * self._push_z[sel] - pm[2]
         zr = (z - g.origin[1]) / g.pitch
         i0 = np.floor(zr).astype(np.int64)
         a = zr - i0
-        c_lo = pr["c_lo"]
-        cols = slice(c_lo, c_lo + C.shape[1])
-        rows = g.shape[0]
+        rows, ncols = g.shape
         from scipy.sparse import coo_matrix
 
         ii = np.concatenate([i0, i0 + 1])
         jj = np.concatenate([np.arange(len(sel))] * 2)
         ww = np.concatenate([1 - a, a])
         ok = (ii >= 0) & (ii < rows)
-        W = coo_matrix((ww[ok], (ii[ok], jj[ok])), shape=(rows, len(sel))).tocsr()
-        sub = W @ D
-        self._map_sum[:, cols] += sub[:, : self._map_sum[:, cols].shape[1]]
+        sub = coo_matrix((ww[ok], (ii[ok], jj[ok])), shape=(rows, len(sel))).tocsr() @ D
+        lo, hi = max(c_lo, 0), min(c_lo + C.shape[1], ncols)
+        if hi > lo:
+            self._map_sum[:, lo:hi] += sub[:, lo - c_lo:hi - c_lo]
 
     _map_window = True
 
