@@ -22,8 +22,12 @@ PLANS = {
     "seed1_round_brush": {
         "base": ["model.elements_per_filament=10", "model.contact_stiffness_factor=0.1", "model.contact_slots=16"],
         "sector": 60.0,
+        # two speeds on the scene's tool and on a sparser one (1000 filaments): tip-speed exponent and
+        # packing factor are then both determined
         "points": [{"process.brushing_velocity": 10.0, "process.infeed": 0.002},
-                   {"process.brushing_velocity": 30.0, "process.infeed": 0.002}],
+                   {"process.brushing_velocity": 30.0, "process.infeed": 0.002},
+                   {"tool.filament_count": 1000, "process.brushing_velocity": 10.0, "process.infeed": 0.002},
+                   {"tool.filament_count": 1000, "process.brushing_velocity": 30.0, "process.infeed": 0.002}],
     },
 }
 
@@ -103,18 +107,20 @@ def _calibrate(args) -> int:
     rows = []
     for pt, d, m in zip(points, dem, fitted):
         err = compare(m, d)
-        rows.append({"point": pt, "dem": d, "model": {k: m[k] for k in err}, "error": err})
+        rows.append({"point": pt, "dem": {k: (float(v) if isinstance(v, (int, float)) else v) for k, v in d.items()},
+                     "model": {k: float(m[k]) for k in err}, "error": {k: float(v) for k, v in err.items()}})
         print(f"  {pt}: F_n,mu DEM {d['mean_normal_force']:.4g} N, model {m['mean_normal_force']:.4g} N "
               f"({err['mean_normal_force'] * 100:+.1f} %); A_c DEM {d['contact_area'] * 1e6:.4g} mm^2, "
               f"model {m['contact_area'] * 1e6:.4g} mm^2 ({err['contact_area'] * 100:+.1f} %)")
-    print(f"force_scale = {cal.force_scale:.5g}, speed_exponent = {cal.speed_exponent:.5g}")
+    print(f"force_scale = {cal.force_scale:.5g}, speed_exponent = {cal.speed_exponent:.5g}, "
+          f"speed_exponent_packed = {cal.speed_exponent_packed:.5g}, stiffening = {cal.stiffening:.5g}")
     if args.check:
         if start is None:
             raise UserError(f"--check: no stored calibration at {out}")
         bad = []
-        for k in ("force_scale", "speed_exponent"):
+        for k in ("force_scale", "speed_exponent", "speed_exponent_packed", "stiffening"):
             a, b = getattr(cal, k), getattr(start, k)
-            if abs(a - b) > args.tolerance * max(abs(b), 1.0 if k == "speed_exponent" else abs(b)):
+            if abs(a - b) > args.tolerance * max(abs(b), 0.0 if k == "force_scale" else 1.0):
                 bad.append(f"{k}: refit {a:.5g}, stored {b:.5g}")
         if bad:
             print("calibration differs from the stored one: " + "; ".join(bad), file=sys.stderr)
@@ -125,7 +131,7 @@ def _calibrate(args) -> int:
         else "brush-sim calibrate " + args.scene
     source = {"command": cmd, "date": _dt.datetime.now().strftime("%Y-%m-%d %H:%M"), "base_overrides": base,
               "sector_deg": sector, "dem_from": args.reference or f"DEM runs on {args.device}",
-              "fitted": ["force_scale", "speed_exponent"], "points": rows}
+              "fitted": ["force_scale", "speed_exponent", "speed_exponent_packed", "stiffening"], "points": rows}
     out.parent.mkdir(parents=True, exist_ok=True)
     save_calibration(cal.with_values(source=source), out)
     print(f"wrote {out}")

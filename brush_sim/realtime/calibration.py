@@ -25,9 +25,12 @@ class Calibration:
       the quasi-static beam leaves out: the filament's inertia during the pass, the DEM's discretization);
     - ``speed_exponent`` p: the force goes as ``(v_tip / reference_speed)^p`` (dynamic stiffening or
       softening with the tip speed v_tip = |omega| R_tip);
+    - ``speed_exponent_packed`` p_r: the exponent of filament i is ``p + p_r rho_i`` (rho_i its packing,
+      below): free filaments strike, packed ones sweep, and their forces follow the tip speed differently;
     - ``reference_speed`` [m/s];
-    - ``stiffening``: the pattern's inter-filament stiffening, force factor ``1 + k (n_i / n_mean - 1)``
-      with n_i the filament's clamp neighbours closer than ``neighbour_radius`` x d_f;
+    - ``stiffening`` k: the pattern's inter-filament effect, force factor ``1 + k rho_i`` (at least 0.05)
+      with rho_i the filament's clamp neighbours closer than ``neighbour_radius`` x d_f over 6 (a close
+      packing); k < 0: packed filaments carry less each (measured: see docs/fidelity.md);
     - ``splay``: axial spread of the contact points by the neighbours' push, contact point moved
       along the tool axis by ``splay x (bending deflection) x a_i`` (a_i: the net unit push of the
       neighbours, brush_sim.realtime.model);
@@ -36,6 +39,7 @@ class Calibration:
 
     force_scale: float = 1.0
     speed_exponent: float = 0.0
+    speed_exponent_packed: float = 0.0
     reference_speed: float = 10.0
     stiffening: float = 0.0
     neighbour_radius: float = 1.5

@@ -65,26 +65,47 @@ def run_model_point(scene_source, base, point, *, calibration, sector_deg=None) 
 
 
 def fit_constants(scene_source, base, points, dem: list[dict], *, sector_deg=None, start=None):
-    """(Calibration, per-point model figures with the fitted constants): module doc."""
+    """(Calibration, per-point model figures with the fitted constants): module doc.
+
+    Per filament the force factor is ``c_F (v/v_ref)^(p + p_r rho_i) (1 + k rho_i)``. With the
+    force-weighted mean packing of a point ``rho = B / A`` (A: the raw elastica force, constants at
+    1, 0, 0, 0; A + B: with k = 1), the point's force is about ``c_F A (v/v_ref)^(p + p_r rho) (1 + k rho)``;
+    (c_F, p, p_r, k) are fitted to the DEM's F_n,mu by least squares on the log ratio
+    (scipy.optimize.least_squares). p is fitted only when the points differ in tip speed, k only when
+    they differ in packing by more than 0.05, p_r only when both; the figures returned are model runs
+    with the fitted constants."""
+    from scipy.optimize import least_squares
+
     from brush_sim.realtime.calibration import DEFAULTS
 
     start = start or DEFAULTS
-    raw = replace(start, force_scale=1.0, speed_exponent=0.0, source={})
+    raw = replace(start, force_scale=1.0, speed_exponent=0.0, speed_exponent_packed=0.0, stiffening=0.0, source={})
+    one = replace(raw, stiffening=1.0)
     qs = [run_model_point(scene_source, base, p, calibration=raw, sector_deg=sector_deg) for p in points]
-    y = np.array([math.log(d["mean_normal_force"] / q["mean_normal_force"]) for d, q in zip(dem, qs)])
+    q1 = [run_model_point(scene_source, base, p, calibration=one, sector_deg=sector_deg) for p in points]
+    F = np.array([d["mean_normal_force"] for d in dem])
+    A = np.array([q["mean_normal_force"] for q in qs])
+    rho = (np.array([b["mean_normal_force"] for b in q1]) - A) / A
     lv = np.array([math.log(q["tip_speed"] / start.reference_speed) for q in qs])
-    if np.ptp(lv) > 1e-6:
-        A = np.vstack([np.ones_like(lv), lv]).T
-        (lc, p), *_ = np.linalg.lstsq(A, y, rcond=None)
-    else:
-        lc, p = float(y.mean()), 0.0
-    cal = replace(start, force_scale=float(math.exp(lc)), speed_exponent=float(p))
-    # the forces scale with c_F (v/v_ref)^p; the node map's support (A_c) does not change
-    fitted = []
-    for q in qs:
-        k = cal.force_scale * (q["tip_speed"] / cal.reference_speed) ** cal.speed_exponent
-        fitted.append(q | {"mean_normal_force": k * q["mean_normal_force"],
-                           "mean_tangential_force": k * q["mean_tangential_force"]})
+    fit_k = np.ptp(rho) > 0.05
+    fit_p = np.ptp(lv) > 1e-6
+    names = ["c"] + (["p"] if fit_p else []) + (["k"] if fit_k else []) + (["pr"] if fit_k and fit_p else [])
+
+    def unpack(x):
+        d = dict(zip(names, x))
+        return d["c"], d.get("p", 0.0), d.get("pr", 0.0), d.get("k", 0.0)
+
+    def resid(x):
+        c, p, pr, k = unpack(x)
+        return np.log(c) + (p + pr * rho) * lv + np.log(np.maximum(1.0 + k * rho, 1e-3)) - np.log(F / A)
+
+    x0 = [float(np.exp(np.mean(np.log(F / A))))] + [0.0] * (len(names) - 1)
+    lo = [1e-3] + [-3.0] * (len(names) - 1)
+    hi = [1e3] + [3.0] * (len(names) - 1)
+    sol = least_squares(resid, x0, bounds=(lo, hi), xtol=1e-12, ftol=1e-12)
+    c, p, pr, k = (float(v) for v in unpack(sol.x))
+    cal = replace(start, force_scale=c, speed_exponent=p, speed_exponent_packed=pr, stiffening=k)
+    fitted = [run_model_point(scene_source, base, pt, calibration=cal, sector_deg=sector_deg) for pt in points]
     return cal, fitted
 
 
@@ -116,5 +137,5 @@ def reference_from_sweep(sweep_dir, *, command: str, base_overrides: list[str], 
     keep = FIGURES + ("pressure_max", "pressure_mean", "wall_time", "steps", "filament_count", "element_count",
                       "time_step")
     return {"command": command, "machine": machine, "base_overrides": list(base_overrides), "sector_deg": sector_deg,
-            "points": [{"point": {k: float(v) for k, v in r["point"].items()},
+            "points": [{"point": dict(r["point"]),
                         "dem": {k: r["summary"].get(k) for k in keep}} for r in rows]}

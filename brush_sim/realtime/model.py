@@ -9,8 +9,10 @@ Formulation (docs/fidelity.md):
   the tip sliding under Coulomb friction and the centrifugal load of the spin,
   :mod:`brush_sim.realtime.elastica`), tabulated once over the signed lean angle ``beta`` and the
   infeed ``e`` of the straight filament (cached on disk), looked up per filament and step;
-- the pattern enters through each filament's clamp neighbours: a stiffening factor from their count
-  and an axial splay of the contact point from their net push (constants in
+- the pattern enters through each filament's clamp neighbours: a force factor ``1 + k rho_i`` from
+  their count (``rho_i`` = neighbours within 1.5 d_f over the 6 of a close packing; the fitted ``k`` is
+  negative: packed filaments share the load) and an axial splay of the contact point from their net
+  push (constants in
   :class:`brush_sim.realtime.calibration.Calibration`, fitted by ``brush-sim calibrate``);
 - outputs follow the DEM's sensor conventions (brush_sim.dem.run.Simulation, docs/contacts.md):
   wrench samples as means over each sample interval in the dynamometer frame (workpiece axes,
@@ -142,8 +144,9 @@ class RealtimeBrush:
             self.table0 = cached_plate_table(replace(rod, mu=0.0), omegas=(0.0,), **kw)
         # pattern: neighbour counts and the net push, projected on the tool axis (z)
         cnt, push = _neighbours(layout.positions, cal.neighbour_radius * tool.filament_diameter)
-        mean = cnt.mean() if cnt.size and cnt.mean() > 0 else 1.0
-        self._stiff = 1.0 + cal.stiffening * (cnt / mean - 1.0)
+        # packing of each filament: clamp neighbours within neighbour_radius d_f over the 6 of a close packing
+        self.packing = cnt / 6.0
+        self._w_cache = (None, None)
         self._push_z = np.clip(push[:, 2], -3.0, 3.0)
         # tips sorted by angle about the spin axis, for the window of filaments near the surface
         tips = self._c0 + self.s_load * d0
@@ -186,6 +189,23 @@ class RealtimeBrush:
         self._zc = self._c0[:, 2].copy()
         self.path = "planar" if self._planar else "general"
         self._carry = None  # (sample id, force sum, torque sum) of a sample still open
+
+    @property
+    def _stiff(self) -> np.ndarray:
+        """Per-filament force factor from the pattern at the current spindle speed:
+        ``max(1 + k rho_i, 0.05) (v_tip / v_ref)^(p_packed rho_i)`` (brush_sim.realtime.calibration)."""
+        if self._w_cache[0] != self.omega:
+            cal = self.calibration
+            w = np.maximum(1.0 + cal.stiffening * self.packing, 0.05)
+            if cal.speed_exponent_packed:
+                w = w * (max(self.tip_speed, 1e-3) / cal.reference_speed) ** (cal.speed_exponent_packed * self.packing)
+            self._w_cache = (self.omega, w)
+        return self._w_cache[1]
+
+    @property
+    def tip_speed(self) -> float:
+        """|omega| R_tip [m/s] (round), |omega| times the largest tip circle radius (cup)."""
+        return abs(self.omega) * (self.scene.tool.tip_radius if self.scene.tool.kind == "round" else self._rho_max)
 
     # ------------------------------------------------------------ commands
     def set_segment(self, t0: float, t1: float, p0, p1) -> None:
@@ -307,8 +327,7 @@ class RealtimeBrush:
         cdir = np.where(sinb > 1e-9, np.einsum("mkj,mkj->mk", lean, ts) / np.maximum(sinb, 1e-12), 1.0)
         beta = np.arccos(np.clip(cosb, -1.0, 1.0))
         cal = self.calibration
-        vtip = abs(self.omega) * (self.scene.tool.tip_radius if self.scene.tool.kind == "round" else self._rho_max)
-        speed = (max(vtip, 1e-3) / cal.reference_speed) ** cal.speed_exponent
+        speed = (max(self.tip_speed, 1e-3) / cal.reference_speed) ** cal.speed_exponent
         ea = np.where(act, e, 0.0)
         F, u = self.table.lookup(np.sign(cdir) * beta, ea, self.omega)
         if self.table0 is not None:
@@ -352,7 +371,7 @@ class RealtimeBrush:
 
     def _hists(self, clip):
         """FFTs of the filaments' bottom-crossing angles, weighted for the sums (cached per clip key)."""
-        key = ("hist", clip)
+        key = ("hist", clip, self.omega)
         if key in self._levels:
             return self._levels[key]
         M = self.N_REV
@@ -390,8 +409,7 @@ class RealtimeBrush:
             pmax = min(math.acos(max(-1.0, cmax)) + 2e-3, float(self.table.beta[-1]))
             phi = np.linspace(-pmax, pmax, self.N_PHI)
             e = reach * np.cos(phi) + self.radius - h
-            vtip = abs(self.omega) * self.scene.tool.tip_radius
-            scale = cal.force_scale * (max(vtip, 1e-3) / cal.reference_speed) ** cal.speed_exponent
+            scale = cal.force_scale * (max(self.tip_speed, 1e-3) / cal.reference_speed) ** cal.speed_exponent
             F, u = self.table.lookup(phi, e, self.omega)
             F = F * scale
             x = sgn * (self._Rc * np.sin(phi) + u)  # contact point x in the tool frame

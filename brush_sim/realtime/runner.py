@@ -15,6 +15,23 @@ __all__ = ["run_realtime", "CHUNK"]
 
 CHUNK = 0.002  #: [s] sim time per advance call (progress bar granularity)
 
+_LAYOUTS: dict = {}  # the scene's full clamp layout by tool settings (pattern generation takes seconds)
+
+
+def _scene_clamps(scene, base_dir):
+    """(positions, directions) of the scene's full tool, memoized per tool settings in this process."""
+    import json
+
+    from brush_sim.dem.brush import tool_layout
+
+    key = (json.dumps(scene.tool.model_dump(mode="json"), sort_keys=True), str(base_dir))
+    if key not in _LAYOUTS:
+        if len(_LAYOUTS) > 8:
+            _LAYOUTS.clear()
+        lay = tool_layout(scene, base_dir=base_dir)
+        _LAYOUTS[key] = (lay.positions, lay.directions)
+    return _LAYOUTS[key]
+
 
 def run_realtime(scene, *, sector_deg: float | None = None, clamps=None, calibration=None, base_dir=None,
                  progress: bool = True, max_time: float | None = None):
@@ -37,10 +54,15 @@ def run_realtime(scene, *, sector_deg: float | None = None, clamps=None, calibra
                              spindle_speed_rad_s=full.spindle_speed_rad_s, surface_normal=full.surface_normal,
                              orientation_xyzw=full.orientation_xyzw, tip_envelope=full.tip_envelope,
                              analysis_windows=(("dwell",) + plan.window,))
-        lay = tool_layout(scene, clamps=clamps, sector=plan.sector, base_dir=base_dir)
+        lay = tool_layout(scene, clamps=clamps if clamps is not None else _scene_clamps(scene, base_dir),
+                          sector=plan.sector, base_dir=base_dir)
         clamps = (lay.positions, lay.directions)
+        full_count = lay.full_count
     else:
         prog = full
+        if clamps is None:
+            clamps = _scene_clamps(scene, base_dir)
+        full_count = len(clamps[0])
     wall0 = _time.perf_counter()
     brush = RealtimeBrush(scene, clamps=clamps, calibration=calibration, base_dir=base_dir)
     build = _time.perf_counter() - wall0
@@ -107,7 +129,7 @@ def run_realtime(scene, *, sector_deg: float | None = None, clamps=None, calibra
         "calibration": brush.calibration.as_dict(),
         "health": brush.health,
         "reduced": None if plan is None else {
-            "sector_deg": float(sector_deg), "filaments": brush.count, "of_full_tool": brush.layout.full_count,
+            "sector_deg": float(sector_deg), "filaments": brush.count, "of_full_tool": full_count,
             "note": "sector of the full pattern (same density); plate at full infeed from t=0 (approach "
                     "skipped), means while the sector covers the whole contact zone"},
     }
