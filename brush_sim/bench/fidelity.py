@@ -149,26 +149,29 @@ def _realtime_sections(args) -> int:
         used = tuple(sorted(p["point"].items())) in cal_points
         v = p["point"].get("process.brushing_velocity")
         a = p["point"].get("process.infeed")
-        rows.append([f"{v:g}", f"{a * 1e3:g}", "calibration" if used else "validation",
+        nf = p["point"].get("tool.filament_count", load_scene(scene_name).tool.filament_count)
+        rows.append([nf, f"{v:g}", f"{a * 1e3:g}", "calibration" if used else "validation",
                      d["mean_normal_force"], m["mean_normal_force"], err["mean_normal_force"] * 100,
                      d["mean_tangential_force"], m["mean_tangential_force"], err["mean_tangential_force"] * 100,
                      d["contact_area"] * 1e6, m["contact_area"] * 1e6, err["contact_area"] * 100,
                      d.get("wall_time", float("nan")), m["wall_time"] + m["build_time"]])
-        plot.append((v, a, err))
+        if nf == load_scene(scene_name).tool.filament_count:
+            plot.append((v, a, err))
         if not used:
             for k, key in (("F_n", "mean_normal_force"), ("F_t", "mean_tangential_force"), ("A_c", "contact_area")):
                 worst[k] = max(worst[k], abs(err[key]) * 100)
         print(f"  v_b {v:g} m/s, a_e {a * 1e3:g} mm: F_n {err['mean_normal_force'] * 100:+.1f} %, "
               f"F_t {err['mean_tangential_force'] * 100:+.1f} %, A_c {err['contact_area'] * 100:+.1f} %", flush=True)
-    header = ["v_b [m/s]", "a_e [mm]", "role", "F_n,mu DEM [N]", "F_n,mu realtime [N]", "dF_n [%]",
+    header = ["tool filaments", "v_b [m/s]", "a_e [mm]", "role", "F_n,mu DEM [N]", "F_n,mu realtime [N]", "dF_n [%]",
               "F_t,mu DEM [N]", "F_t,mu realtime [N]", "dF_t [%]", "A_c DEM [mm^2]", "A_c realtime [mm^2]",
               "dA_c [%]", "DEM wall [s]", "realtime wall [s]"]
     grid_table = markdown_table(header, rows)
     print(grid_table)
-    n_val = sum(1 for r in rows if r[2] == "validation")
-    within = sum(1 for r in rows if r[2] == "validation" and abs(r[5]) <= 15 and abs(r[8]) <= 15 and abs(r[11]) <= 25)
+    n_val = sum(1 for r in rows if r[3] == "validation")
+    within = sum(1 for r in rows if r[3] == "validation" and abs(r[6]) <= 15 and abs(r[9]) <= 15 and abs(r[12]) <= 25)
     body = (f"Realtime level (brush_sim.realtime, calibration `{scene_name}.calibration.yaml`: force_scale "
-            f"{cal.force_scale:.4g}, speed_exponent {cal.speed_exponent:.4g}, fitted on the points marked "
+            f"{cal.force_scale:.4g}, speed_exponent {cal.speed_exponent:.4g}, speed_exponent_packed "
+            f"{cal.speed_exponent_packed:.4g}, stiffening {cal.stiffening:.4g}, fitted on the points marked "
             f"'calibration') against the stored DEM reference `{Path(path).name}` (made by `{ref.get('command')}` on "
             f"{ref.get('machine')}, {ref.get('date')}), same reduced tool and window (sector "
             f"{ref.get('sector_deg')} deg, base overrides {' '.join(ref['base_overrides'])}).\n\n{grid_table}\n\n"

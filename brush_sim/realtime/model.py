@@ -188,6 +188,7 @@ class RealtimeBrush:
         self._theta = np.arctan2(self._c0[:, 1], self._c0[:, 0])
         self._zc = self._c0[:, 2].copy()
         self.path = "planar" if self._planar else "general"
+        self._stopped = None  # reason once a non-finite result stopped the model
         self._carry = None  # (sample id, force sum, torque sum) of a sample still open
 
     @property
@@ -244,7 +245,12 @@ class RealtimeBrush:
         while done < steps:
             n = min(max_block * S, steps - done)
             k0 = self._k
+            if self._stopped:
+                raise UserError(f"realtime brush stopped: {self._stopped}")
             f, q = self._evaluate_planar(k0, n) if (self._planar and abs(self.omega) > 0) else self._evaluate(k0, n)
+            if not (np.all(np.isfinite(f)) and np.all(np.isfinite(q))):
+                self._stopped = f"non-finite wrench at sim time {(k0 + 1) * self.dt:.6g} s"
+                raise UserError(f"realtime brush stopped: {self._stopped}")
             self._k += n
             done += n
             sid = np.arange(k0, k0 + n) // S
@@ -650,7 +656,7 @@ class RealtimeBrush:
                      "(centrifugal stiffening extrapolated)")
         if self.table.failed:
             w.append(f"{self.table.failed} table points not solved (filled from neighbours)")
-        return {"status": "warn" if w else "ok",
+        return {"status": "stopped" if self._stopped else ("warn" if w else "ok"),
                 "bounds": {"infeed_max": float(self.table.e[-1]), "lean_angle_max": float(self.table.beta[-1]),
                            "omega_tabulated": [float(v) for v in self.table.omega]},
-                "maxima": dict(self.maxima), "warnings": w}
+                "maxima": dict(self.maxima), "warnings": w + ([self._stopped] if self._stopped else [])}
