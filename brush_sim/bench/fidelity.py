@@ -113,7 +113,10 @@ def run(args) -> int:
             f"on); changes are against the finest level of the same factor.\n\n{table}")
     cmd = f"brush-sim bench fidelity --device {args.device} --sector {args.sector:g} --filaments {args.filaments}"
     body += ("\n\nThe realtime row: brush_sim.realtime with the stored calibration of the scene, wall time "
-             "including its construction (tables cached), against the 20-element DEM level.")
+             "including its construction (tables cached), against the 20-element DEM level. This point (1000 "
+             "filaments, 30 m/s, 2 mm) is one of the realtime calibration points (its 10-element DEM run), so the "
+             "row shows cost, not validation; its A_c error is the striking of a sparse tool at 30 m/s that the "
+             "quasi-static model does not represent (docs/fidelity.md, Limits).")
     append_section("Fidelity: cost vs accuracy (DEM round brush)", body, command=cmd,
                    device=args.device, path=args.results)
     append_section("Ladder: the realtime level and the DEM levels", body, command=cmd, device=args.device,
