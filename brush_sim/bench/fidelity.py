@@ -1,4 +1,5 @@
-"""`brush-sim bench fidelity [--device cpu|cuda]`: what accuracy costs in time, from the realtime level to the finest DEM.
+"""`brush-sim bench fidelity [--device cpu|cuda]`: what accuracy costs in time, from the realtime level to
+the finest DEM.
 
 The ladder: one factor at a time from a base DEM level (elements per filament, time-step safety
 factor, contact geometry capsule vs sphere, inter-filament contact on/off), and the realtime level

@@ -99,7 +99,8 @@ def load_calibration(path) -> Calibration:
     known = {f.name for f in fields(Calibration)} - {"source"}
     bad = sorted(set(consts) - known)
     if bad:
-        raise UserError(f"calibration {path}: unknown constant(s) {', '.join(bad)}; allowed: {', '.join(sorted(known))}")
+        raise UserError(f"calibration {path}: unknown constant(s) {', '.join(bad)}; "
+                        f"allowed: {', '.join(sorted(known))}")
     try:
         return Calibration(**consts, source=data.get("source", {}) or {})
     except UserError as exc:

@@ -470,7 +470,8 @@ class RealtimeBrush:
         """phi of every filament at hub angles ``psi`` (m,) -> (m, N), wrapped to (-pi, pi]."""
         sgn = 1.0 if self.omega >= 0 else -1.0
         a_bottom = -0.5 * math.pi
-        return sgn * (np.mod(self._theta[None, :] + np.asarray(psi)[:, None] - a_bottom + math.pi, 2 * math.pi) - math.pi)
+        ang = self._theta[None, :] + np.asarray(psi)[:, None] - a_bottom
+        return sgn * (np.mod(ang + math.pi, 2 * math.pi) - math.pi)
 
     def _plate_level(self, j: int, pm):
         """The level for plate distance j H_STEP: unclipped while all its contact points and the whole
@@ -542,8 +543,10 @@ class RealtimeBrush:
             tr = self._trace
             g = self.grid
             # the map follows the plate distance in steps of MAP_H_TOL (a time mean: cheaper than every level)
-            if tr is not None and abs(tr["pr"]["h"] - near["h"]) <= self.MAP_H_TOL and round(tr["pm"][0] / g.pitch) == round(pm[0] / g.pitch) \
-                    and abs(tr["pm"][2] - pm[2]) < 0.125 * g.pitch:
+            same = (tr is not None and abs(tr["pr"]["h"] - near["h"]) <= self.MAP_H_TOL
+                    and round(tr["pm"][0] / g.pitch) == round(pm[0] / g.pitch)
+                    and abs(tr["pm"][2] - pm[2]) < 0.125 * g.pitch)
+            if same:
                 tr["rot"] += abs(float(psi[-1]) - psi_start)
             else:
                 self._flush_traces()

@@ -107,10 +107,10 @@ def test_bad_input_is_refused_in_one_line():
         b.set_spindle_speed(float("nan"))
     with pytest.raises(UserError, match="duration"):
         b.advance(-1.0)
-    hf = load_scene("seed1_round_brush", overrides=["workpiece.kind=heightfield",
-                                                     "workpiece.heightfield.features=[{kind: groove, width: 0.002, depth: 0.001, position: 0.0}]"]) \
-        if False else None
-    assert hf is None
+    hf = load_scene("seed1_round_brush", overrides=["tool.filament_count=200", "workpiece.kind=heightfield",
+                                                     "workpiece.heightfield.features=[{kind: groove}]"])
+    with pytest.raises(UserError, match="workpiece.kind = 'heightfield'.*allowed: plate"):
+        RealtimeBrush(hf, calibration=CAL)
 
 
 def test_cup_brush_general_path_pushes_on_the_plate():
