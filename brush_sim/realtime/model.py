@@ -69,7 +69,7 @@ class RealtimeBrush:
     OMEGA_TIP_SPEED = 50.0  #: [m/s] tip speed of the fastest tabulated spin
 
     def __init__(self, scene, *, clamps=None, calibration=None, hub_angle: float = 0.0, base_dir=None,
-                 progress: bool = False):
+                 progress: bool = False, prebuild: bool = True):
         from brush_sim.dem.analyzer import analyze
         from brush_sim.dem.brush import tool_layout
         from brush_sim.dem.sensors import MapGrid
@@ -188,6 +188,12 @@ class RealtimeBrush:
         self._theta = np.arctan2(self._c0[:, 1], self._c0[:, 0])
         self._zc = self._c0[:, 2].copy()
         self.path = "planar" if self._planar else "general"
+        if self._planar and abs(self.omega) > 0 and prebuild:
+            # the profiles of every plate distance the tables cover, at the scene's spindle speed
+            h_hi = self._Rc + self.s_load + self.radius
+            j_lo = int(math.floor((h_hi - self.table.e[-1]) / self.H_STEP)) - 1
+            for j in range(j_lo, int(math.ceil(h_hi / self.H_STEP)) + 2):
+                self._level(j, None)
         self._stopped = None  # reason once a non-finite result stopped the model
         self._carry = None  # (sample id, force sum, torque sum) of a sample still open
 
@@ -369,11 +375,11 @@ class RealtimeBrush:
         return force, torque
 
     # ------------------------------------------------------------ planar fast path
-    H_STEP = 2.5e-5  #: [m] plate-distance grid of the cached force profiles (sums interpolated between)
+    H_STEP = 5e-5  #: [m] plate-distance grid of the cached force profiles (sums interpolated between)
     N_PHI = 1025  #: points of the force profile over the contact zone
-    N_REV = 2**14  #: points per revolution of the tool sums (0.38 mrad)
-    MAX_LEVELS = 96  #: cached profiles (plate distances)
-    MAP_H_TOL = 1e-4  #: [m] plate-distance change before the node map's open traces are deposited
+    N_REV = 2**13  #: points per revolution of the tool sums (0.77 mrad, 0.06 mm at the seed-1 tips)
+    MAX_LEVELS = 256  #: cached profiles (plate distances x spindle speeds)
+    MAP_H_TOL = 2e-4  #: [m] plate-distance change before the node map's open traces are deposited
 
     def _hists(self, clip):
         """FFTs of the filaments' bottom-crossing angles, weighted for the sums (cached per clip key)."""
@@ -436,6 +442,7 @@ class RealtimeBrush:
             sums = {"S0": np.fft.irfft(hs["F"] * PF, M), "Sz": np.fft.irfft(hs["Fz"] * PF, M),
                     "Sx": np.fft.irfft(hs["F"] * prof(Fa * x), M),
                     "count": np.fft.irfft(hs["n"] * prof(act.astype(float)), M)}
+            sums = np.vstack([sums[k] for k in ("S0", "Sz", "Sx", "count")]).astype(np.float32)  # (4, M)
             k_mid = len(phi) // 2
             lv = {"h": h, "empty": False, "phi": phi, "e": e, "F": Fa, "x": x, "sgn": sgn, "sums": sums,
                   "dpsi": dpsi, "bend": abs(u[k_mid] - self.s_load * math.sin(phi[k_mid])),
@@ -507,28 +514,26 @@ class RealtimeBrush:
         jlo = np.floor(hj).astype(np.int64)
         wj = hj - jlo
         M = self.N_REV
-        S0 = np.zeros(n)
-        Sz = np.zeros(n)
-        Sx = np.zeros(n)
-        cnt = np.zeros(n)
+        kpos = np.mod(psi, 2 * math.pi) * (M / (2 * math.pi))
+        k0i = np.floor(kpos).astype(np.int64)
+        fr = kpos - k0i
+        i0, i1 = k0i % M, (k0i + 1) % M
+        acc = np.zeros((4, n))
         near = None
+        hm = float(h.mean())
         for j in np.unique(np.concatenate([jlo, jlo + 1])):
             lv = self._plate_level(int(j), pm)
             wt = np.where(jlo == j, 1 - wj, 0.0) + np.where(jlo + 1 == j, wj, 0.0)
-            if near is None or abs(j * self.H_STEP - h.mean()) < abs(near["h"] - h.mean()):
+            if near is None or abs(j * self.H_STEP - hm) < abs(near["h"] - hm):
                 near = lv
             if lv["empty"] or not wt.any():
                 continue
-            kpos = np.mod(psi, 2 * math.pi) / lv["dpsi"]
-            k0i = np.floor(kpos).astype(np.int64)
-            fr = kpos - k0i
             sm = lv["sums"]
-            i0, i1 = k0i % M, (k0i + 1) % M
-            for acc, key in ((S0, "S0"), (Sz, "Sz"), (Sx, "Sx"), (cnt, "count")):
-                acc += wt * (sm[key][i0] * (1 - fr) + sm[key][i1] * fr)
-            if lv["Fmax"] > 0 and wt.max() > 0:
+            acc += wt * (sm[:, i0] * (1 - fr) + sm[:, i1] * fr)
+            if lv["Fmax"] > 0:
                 self.maxima["filament_force"] = max(self.maxima["filament_force"], lv["Fmax"])
                 self.maxima["infeed"] = max(self.maxima["infeed"], lv["emax"])
+        S0, Sz, Sx, cnt = acc
         S0 = np.maximum(S0, 0.0)
         sgn, mu = (1.0 if self.omega >= 0 else -1.0), self.mu
         force[:, 0], force[:, 1] = sgn * mu * S0, -S0
