@@ -212,7 +212,11 @@ def _realtime_sections(args) -> int:
                "wall [s]", "RTF (wall)", "RTF (CPU)", "filaments in contact (max)"]
     stable = markdown_table(sheader, srows)
     print(stable)
-    sbody = (f"Full {scene_name} tool, plate at full infeed, {args.rtf_time:g} s of sim time advanced in 1 ms chunks "
+    import os
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    sbody = (f"1-min load average at the end {load:.1f} on {os.cpu_count()} cores (shared machine). "
+             f"Full {scene_name} tool, plate at full infeed, {args.rtf_time:g} s of sim time advanced in 1 ms chunks "
              f"after 2 ms of run-in; wrench at the scene's sample rate. RTF (CPU) divides by this process's CPU "
              f"time (other work on the shared cores does not inflate it). Construction includes the pattern "
              f"engine and, on a cold cache only, the elastica tables.\n\n{stable}")

@@ -1,16 +1,16 @@
 # realtime-level constants (brush_sim.realtime), written by `brush-sim calibrate`; see docs/fidelity.md
 constants:
-  force_scale: 1.0788193825006784
-  speed_exponent: 0.1152109215140193
-  speed_exponent_packed: -0.28231374364427786
+  force_scale: 1.0788225995344514
+  speed_exponent: 0.11520285023295963
+  speed_exponent_packed: -0.28230222543816275
   reference_speed: 10.0
-  stiffening: 0.002447944953083853
+  stiffening: 0.002450977559780524
   neighbour_radius: 1.5
   splay: 0.0
   evaluation_step: 2.5e-05
 source:
   command: brush-sim calibrate seed1_round_brush --reference brush_sim/realtime/data/seed1_reduced_dem.json
-  date: 2026-12-15 08:54
+  date: 2026-12-15 09:07
   base_overrides:
   - model.elements_per_filament=10
   - model.contact_stiffness_factor=0.1
@@ -38,12 +38,12 @@ source:
       element_count: 6800.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 187.6473693846461
-      mean_tangential_force: 56.294210815393825
+      mean_normal_force: 187.64736951696136
+      mean_tangential_force: 56.29421085508841
       contact_area: 0.00070875
     error:
-      mean_normal_force: -6.369349492274523e-13
-      mean_tangential_force: 0.0033943631836377275
+      mean_normal_force: 7.044902439190537e-10
+      mean_tangential_force: 0.003394363891158436
       contact_area: 0.0761055228696148
   - point:
       process.brushing_velocity: 30.0
@@ -60,12 +60,12 @@ source:
       element_count: 6800.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 179.3788880459901
-      mean_tangential_force: 53.81366641379702
+      mean_normal_force: 179.378863217439
+      mean_tangential_force: 53.813658965231696
       contact_area: 0.00070875
     error:
-      mean_normal_force: 0.001369503543373396
-      mean_tangential_force: 0.014048483082422791
+      mean_normal_force: 0.0013693649398056618
+      mean_tangential_force: 0.014048342723906426
       contact_area: 0.013857845328565155
   - point:
       tool.filament_count: 1000
@@ -83,12 +83,12 @@ source:
       element_count: 1730.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 49.24605989457191
-      mean_tangential_force: 14.773817968371569
+      mean_normal_force: 49.24605995486286
+      mean_tangential_force: 14.773817986458857
       contact_area: 0.0005431874999999999
     error:
-      mean_normal_force: 2.0583534876550402e-13
-      mean_tangential_force: 0.024537122031139447
+      mean_normal_force: 1.2244856240073432e-09
+      mean_tangential_force: 0.02453712328545965
       contact_area: 0.14914716382387927
   - point:
       tool.filament_count: 1000
@@ -106,10 +106,10 @@ source:
       element_count: 1730.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 57.04192873909895
-      mean_tangential_force: 17.112578621729682
+      mean_normal_force: 57.04192483147865
+      mean_tangential_force: 17.112577449443595
       contact_area: 0.000547125
     error:
-      mean_normal_force: 0.0007209667367262806
-      mean_tangential_force: 0.04987509347349173
+      mean_normal_force: 0.0007208981829860406
+      mean_tangential_force: 0.04987502155248014
       contact_area: 0.9986301369863011
