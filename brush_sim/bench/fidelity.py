@@ -121,7 +121,7 @@ def run(args) -> int:
     append_section("Fidelity: cost vs accuracy (DEM round brush)", body, command=cmd,
                    device=args.device, path=args.results)
     append_section("Ladder: the realtime level and the DEM levels", body, command=cmd, device=args.device,
-                   path=args.fidelity_doc, area="Results")
+                   path=args.fidelity_doc, area="Fidelity ladder and realtime level")
     if args.plot:
         _plot(plot_rows, Path(args.plot))
     return _realtime_sections(args)
@@ -135,7 +135,7 @@ def _realtime_sections(args) -> int:
 
     from brush_sim.bench._results import append_section, markdown_table
     from brush_sim.realtime import RealtimeBrush
-    from brush_sim.realtime.calibration import resolve
+    from brush_sim.realtime.calibration import DEFAULTS, resolve
     from brush_sim.realtime.fit import compare, load_reference, run_model_point
     from brush_sim.scene import load_scene
 
@@ -150,6 +150,9 @@ def _realtime_sections(args) -> int:
                             sector_deg=ref.get("sector_deg"))
         d = p["dem"]
         err = compare(m, d)
+        raw = run_model_point(scene_name, ref["base_overrides"], p["point"], calibration=DEFAULTS,
+                              sector_deg=ref.get("sector_deg"))
+        err_raw = compare(raw, d)
         used = tuple(sorted(p["point"].items())) in cal_points
         v = p["point"].get("process.brushing_velocity")
         a = p["point"].get("process.infeed")
@@ -158,6 +161,7 @@ def _realtime_sections(args) -> int:
                      d["mean_normal_force"], m["mean_normal_force"], err["mean_normal_force"] * 100,
                      d["mean_tangential_force"], m["mean_tangential_force"], err["mean_tangential_force"] * 100,
                      d["contact_area"] * 1e6, m["contact_area"] * 1e6, err["contact_area"] * 100,
+                     err_raw["mean_normal_force"] * 100,
                      d.get("wall_time", float("nan")), m["wall_time"] + m["build_time"]])
         if nf == load_scene(scene_name).tool.filament_count:
             plot.append((v, a, err))
@@ -168,7 +172,7 @@ def _realtime_sections(args) -> int:
               f"F_t {err['mean_tangential_force'] * 100:+.1f} %, A_c {err['contact_area'] * 100:+.1f} %", flush=True)
     header = ["tool filaments", "v_b [m/s]", "a_e [mm]", "role", "F_n,mu DEM [N]", "F_n,mu realtime [N]", "dF_n [%]",
               "F_t,mu DEM [N]", "F_t,mu realtime [N]", "dF_t [%]", "A_c DEM [mm^2]", "A_c realtime [mm^2]",
-              "dA_c [%]", "DEM wall [s]", "realtime wall [s]"]
+              "dA_c [%]", "dF_n uncalibrated [%]", "DEM wall [s]", "realtime wall [s]"]
     grid_table = markdown_table(header, rows)
     print(grid_table)
     n_val = sum(1 for r in rows if r[3] == "validation")
@@ -181,11 +185,12 @@ def _realtime_sections(args) -> int:
             f"{ref.get('sector_deg')} deg, base overrides {' '.join(ref['base_overrides'])}).\n\n{grid_table}\n\n"
             f"Validation points within the targets (F_n,mu and F_t,mu 15 %, A_c 25 %): {within} of {n_val}; "
             f"largest validation errors: F_n,mu {worst['F_n']:.1f} %, F_t,mu {worst['F_t']:.1f} %, "
-            f"A_c {worst['A_c']:.1f} %.")
+            f"A_c {worst['A_c']:.1f} %. 'dF_n uncalibrated': the quasi-static model with the documented defaults "
+            f"(force_scale 1, no speed or packing terms), i.e. the tabulated elastica alone.")
     cmd = "brush-sim bench fidelity" + (" --skip-dem" if args.skip_dem else "") + \
         (f" --reference {args.reference}" if args.reference else "")
     append_section("Realtime level vs DEM over the seed-1 grid (reduced tool)", body, command=cmd,
-                   device="cpu", path=args.fidelity_doc, area="Results")
+                   device="cpu", path=args.fidelity_doc, area="Fidelity ladder and realtime level")
     # speed of the full tool
     srows = []
     for v, a in ((10.0, 0.001), (30.0, 0.001), (30.0, 0.003)):
@@ -221,7 +226,7 @@ def _realtime_sections(args) -> int:
              f"time (other work on the shared cores does not inflate it). Construction includes the pattern "
              f"engine and, on a cold cache only, the elastica tables.\n\n{stable}")
     append_section("Realtime level: speed on the full tool", sbody, command=cmd, device="cpu", path=args.fidelity_doc,
-                   area="Results")
+                   area="Fidelity ladder and realtime level")
     summary = (f"Realtime level vs DEM (seed-1 reduced grid): validation errors up to F_n,mu {worst['F_n']:.1f} %, "
                f"F_t,mu {worst['F_t']:.1f} %, A_c {worst['A_c']:.1f} % ({within} of {n_val} points within 15/15/25 %); "
                f"full tool RTF {min(r[8] for r in srows):.3g}-{max(r[8] for r in srows):.3g} (wall). Details: "
