@@ -172,7 +172,7 @@ def _realtime_sections(args) -> int:
               f"F_t {err['mean_tangential_force'] * 100:+.1f} %, A_c {err['contact_area'] * 100:+.1f} %", flush=True)
     header = ["tool filaments", "v_b [m/s]", "a_e [mm]", "role", "F_n,mu DEM [N]", "F_n,mu realtime [N]", "dF_n [%]",
               "F_t,mu DEM [N]", "F_t,mu realtime [N]", "dF_t [%]", "A_c DEM [mm^2]", "A_c realtime [mm^2]",
-              "dA_c [%]", "dF_n uncalibrated [%]", "DEM wall [s]", "realtime wall [s]"]
+              "dA_c [%]", "dF_n uncalibrated [%]", "DEM wall [s]", "realtime wall incl. construction [s]"]
     grid_table = markdown_table(header, rows)
     print(grid_table)
     n_val = sum(1 for r in rows if r[3] == "validation")
@@ -180,7 +180,8 @@ def _realtime_sections(args) -> int:
     body = (f"Realtime level (brush_sim.realtime, calibration `{scene_name}.calibration.yaml`: force_scale "
             f"{cal.force_scale:.4g}, speed_exponent {cal.speed_exponent:.4g}, speed_exponent_packed "
             f"{cal.speed_exponent_packed:.4g}, stiffening {cal.stiffening:.4g}, fitted on the points marked "
-            f"'calibration') against the stored DEM reference `{Path(path).name}` (made by `{ref.get('command')}` on "
+            f"'calibration') against the stored DEM reference `{Path(path).name}` (made by "
+            f"{'; '.join('`' + c + '`' for c in (ref.get('commands') or [ref.get('command')]))} on "
             f"{ref.get('machine')}, {ref.get('date')}), same reduced tool and window (sector "
             f"{ref.get('sector_deg')} deg, base overrides {' '.join(ref['base_overrides'])}).\n\n{grid_table}\n\n"
             f"Validation points within the targets (F_n,mu and F_t,mu 15 %, A_c 25 %): {within} of {n_val}; "
@@ -224,7 +225,7 @@ def _realtime_sections(args) -> int:
              f"Full {scene_name} tool, plate at full infeed, {args.rtf_time:g} s of sim time advanced in 1 ms chunks "
              f"after 2 ms of run-in; wrench at the scene's sample rate. RTF (CPU) divides by this process's CPU "
              f"time (other work on the shared cores does not inflate it). Construction includes the pattern "
-             f"engine and, on a cold cache only, the elastica tables.\n\n{stable}")
+             f"engine, the prebuilt profiles of the fast path and, on a cold cache only, the elastica tables.\n\n{stable}")
     append_section("Realtime level: speed on the full tool", sbody, command=cmd, device="cpu", path=args.fidelity_doc,
                    area="Fidelity ladder and realtime level")
     summary = (f"Realtime level vs DEM (seed-1 reduced grid): validation errors up to F_n,mu {worst['F_n']:.1f} %, "
