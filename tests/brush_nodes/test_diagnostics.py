@@ -69,7 +69,7 @@ def test_twin_diagnostics_warn_then_recover_and_clock_qos(rclpy_context, monkeyp
 
     from tests.brush_nodes.test_twin_node import GAP, R_TIP, Rig
 
-    monkeypatch.setattr(d, "REJECT_HOLD_S", 1.0)
+    monkeypatch.setattr(d, "REJECT_HOLD_S", 3.0)  # > the 1 s publishing period, also on a loaded machine
     rig = Rig(rclpy_context, chunk=0.001)
     diags = Collector(rig.probe, "diagnostics", depth=100)
     try:
@@ -80,7 +80,7 @@ def test_twin_diagnostics_warn_then_recover_and_clock_qos(rclpy_context, monkeyp
         assert spin_until(rig.ex, lambda: _level(twin()[-1]) == d.WARN, 10.0)
         assert "robot/workpiece_pose" in twin()[-1].message
         n = len(twin())
-        assert spin_until(rig.ex, lambda: len(twin()) > n and _level(twin()[-1]) == d.OK, 10.0), \
+        assert spin_until(rig.ex, lambda: len(twin()) > n and _level(twin()[-1]) == d.OK, 20.0), \
             twin()[-1].message  # recovered once no input is refused any more
         keys = {kv.key for kv in twin()[-1].values}
         assert {"sim_time", "real_time_factor", "rejected_total"} <= keys
