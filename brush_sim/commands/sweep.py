@@ -1,177 +1,225 @@
-"""`brush-sim sweep SCENE.yaml --grid KEY=v1,v2,... [--grid ...] --out DIR`: a process-parameter grid.
+"""`brush-sim sweep SCENE DESIGN --out DIR [--engine pool|ray]`: a parameter study (docs/studies.md).
 
-Every combination of the grid values is one ``brush-sim run`` (its outputs in ``DIR/run_NN``),
-run in a local process pool (``--jobs``, default 1). Writes ``sweep.json``, ``sweep.csv``,
-``sweep.md`` (one table) and plots of ``F_n,mu`` and ``A_c`` over the grid (the seed's Figures 5
-and 7: one line per value of the first grid key, the last key on the x axis).
+DESIGN is a full grid (``--grid KEY=V1,V2,...``, repeatable), a Latin hypercube or Sobol sample
+(``--lhs N`` / ``--sobol N`` with ``--range KEY=LOW:HIGH``, repeatable, and ``--seed``), or explicit
+points (``--points FILE.csv``). Every point is one ``brush-sim run`` (outputs and ``point.json`` in
+``DIR/run_NN``), on a local process pool (default, ``--jobs``) or on Ray (``--engine ray``, local or
+``--address`` of a cluster; ``--device cuda`` gives each point one GPU). A rerun with the same
+``--out`` skips the points already stored with the same scene hash and options; a point that fails
+is recorded with its reason while the others go on, and the sweep then exits 1 naming it.
+
+Writes ``sweep.json`` (provenance, design, engine, every point's record), ``sweep.csv``,
+``sweep.md`` (one table) and plots of ``F_n,mu`` and ``A_c`` (the seed's Figures 5 and 7: x = the
+last key, one line per value of the first key of a grid).
 """
 
 from __future__ import annotations
 
-import itertools
-import json
+import sys
 from pathlib import Path
 
-__all__ = ["register", "parse_grid", "plot_sweep"]
+from brush_sim.study.design import parse_grid
+from brush_sim.study.table import COLUMNS, plot_sweep
 
-COLUMNS = (("mean_normal_force", "F_n,mu [N]", 1.0), ("mean_tangential_force", "F_t,mu [N]", 1.0),
-           ("contact_area", "A_c [mm^2]", 1e6), ("pressure_max", "p_max [mN/mm^2]", 1e-3),
-           ("pressure_mean", "p_mean [mN/mm^2]", 1e-3), ("contact_frequency", "f_cp [kHz]", 1e-3),
-           ("contact_slot_overflow", "slot overflow", 1), ("steps", "steps", 1), ("wall_time", "wall [s]", 1.0))
+__all__ = ["register", "parse_grid", "plot_sweep", "COLUMNS", "design_from_args"]
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="run a grid of process parameters; table and plots of F_n,mu and A_c")
+    p = sub.add_parser("sweep", help="run a parameter study (grid, LHS, Sobol, CSV points) on a local pool or Ray; "
+                                     "table and plots of F_n,mu and A_c")
     p.add_argument("scene", help="scene YAML file or packaged scene name (e.g. seed1_round_brush)")
-    p.add_argument("--grid", action="append", required=True, metavar="KEY=V1,V2,...",
+    d = p.add_argument_group("design (one kind)")
+    d.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
                    help="a scene key and its values (repeatable; all combinations run), "
                         "e.g. --grid process.infeed=1e-3,2e-3")
+    d.add_argument("--lhs", type=int, default=None, metavar="N", help="N Latin hypercube points over the --range boxes")
+    d.add_argument("--sobol", type=int, default=None, metavar="N",
+                   help="N (a power of 2) scrambled Sobol points over the --range boxes")
+    d.add_argument("--range", dest="ranges", action="append", default=[], metavar="KEY=LOW:HIGH",
+                   help="a sampled key and its bounds (repeatable), e.g. --range process.infeed=0.001:0.003; "
+                        "integer bounds give integers")
+    d.add_argument("--seed", type=int, default=0, help="random seed of --lhs / --sobol (default 0)")
+    d.add_argument("--points", default=None, metavar="CSV",
+                   help="explicit points: a CSV file, header row = scene keys, one point per row")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene key for every run (repeatable), e.g. --set tool.filament_count=800")
-    p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
-    p.add_argument("--out", required=True, help="output directory (the runs in DIR/run_NN)")
-    p.add_argument("--jobs", type=int, default=None,
-                   help="parallel processes of the local pool (default: half the CPU cores on cpu, 1 on cuda)")
+    p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu); with --engine ray each point gets one GPU")
+    p.add_argument("--out", required=True, help="output directory (the points in DIR/run_NN); reruns resume in it")
+    e = p.add_argument_group("engine")
+    e.add_argument("--engine", default="pool", choices=("pool", "ray"),
+                   help="pool: local processes (default); ray: Ray tasks (pip install 'brush-cell[ray]')")
+    e.add_argument("--address", default=None, metavar="ADDR",
+                   help="Ray cluster to join (e.g. auto, or HEAD_IP:6379); default: a local Ray instance")
+    e.add_argument("--jobs", type=int, default=None,
+                   help="parallel points on this machine (pool processes, or the CPUs of a local Ray instance; "
+                        "default: half the CPU cores on cpu, 1 on cuda for the pool)")
+    e.add_argument("--retries", type=int, default=1,
+                   help="Ray: times a point is retried when its worker is lost (default 1)")
+    e.add_argument("--no-resume", action="store_true", help="run every point again, also those already stored")
     p.add_argument("--sector", type=float, default=None, metavar="DEG", help="reduced tool, see brush-sim run")
     p.add_argument("--max-time", type=float, default=None, metavar="S",
                    help="stop each run after S seconds of sim time (S > 0)")
+    p.add_argument("--clamps", default=None, metavar="NPZ",
+                   help="tool clamps instead of the scene's pattern for every point, see brush-sim run")
     p.add_argument("--no-plots", action="store_true", help="no per-run plots (the sweep plots are still made)")
     p.add_argument("--results", default=None, metavar="MD",
                    help="also append the table as a dated section to this results file (e.g. docs/benchmarks.md)")
     p.set_defaults(func=_sweep)
 
 
-def parse_grid(items: list[str]) -> list[tuple[str, list]]:
-    """``["a.b=1,2"]`` -> ``[("a.b", [1, 2])]`` (values parsed as the scene's ``--set`` values are:
-    YAML scalars, ``1e-3`` a float)."""
+def design_from_args(args):
+    """The study design the options ask for (exactly one kind); `UserError` otherwise."""
     from brush_sim.errors import UserError
-    from brush_sim.scene import parse_override
+    from brush_sim.study.design import csv_design, grid_design, sampled_design
 
-    grid = []
-    for item in items:
-        if "=" not in item:
-            raise UserError(f"--grid {item!r}: expected KEY=V1,V2,...")
-        key, vals = item.split("=", 1)
-        if not key.strip():
-            raise UserError(f"--grid {item!r}: empty key; expected KEY=V1,V2,...")
-        values = [parse_override(f"{key}={v}")[1] for v in vals.split(",") if v.strip()]
-        if not values:
-            raise UserError(f"--grid {item!r}: no values")
-        grid.append((key.strip(), values))
-    return grid
-
-
-def _one(job: dict) -> dict:
-    from brush_sim.commands.run import write_outputs
-    from brush_sim.dem.run import run_process
-    from brush_sim.scene import load_scene
-
-    scene = load_scene(job["scene"], overrides=job["overrides"])
-    result = run_process(scene, device=job["device"], sector_deg=job["sector"], max_time=job["max_time"],
-                         progress=False, base_dir=job["base_dir"])
-    s = write_outputs(result, Path(job["out"]), plots=job["plots"])
-    return {"point": job["point"], "summary": s}
+    kinds = [name for name, given in (("--grid", args.grid), ("--lhs", args.lhs is not None),
+                                      ("--sobol", args.sobol is not None), ("--points", args.points)) if given]
+    if len(kinds) != 1:
+        raise UserError(("no design given" if not kinds else f"{' and '.join(kinds)} given together") +
+                        ": expected exactly one of --grid KEY=V1,V2 ..., --lhs N / --sobol N with --range "
+                        "KEY=LOW:HIGH ..., or --points FILE.csv")
+    if args.ranges and kinds[0] not in ("--lhs", "--sobol"):
+        raise UserError(f"--range {args.ranges[0]}: only with --lhs N or --sobol N")
+    if args.grid:
+        return grid_design(args.grid)
+    if args.points:
+        return csv_design(args.points)
+    kind = "lhs" if args.lhs is not None else "sobol"
+    return sampled_design(kind, args.lhs if kind == "lhs" else args.sobol, args.ranges, seed=args.seed)
 
 
-def plot_sweep(rows: list[dict], keys: list[str], out: Path, *, prefix: str = "") -> list[Path]:
-    """F_n,mu and A_c over the grid: x = last key, one line per value of the first key."""
-    import matplotlib
+def _load_clamps(path):
+    import numpy as np
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    xk = keys[-1]
-    lk = keys[0] if len(keys) > 1 else None
-    files = []
-    for col, label, scale, fname in (("mean_normal_force", "mean normal force F_n,mu [N]", 1.0, "fn"),
-                                     ("contact_area", "contact area A_c [mm^2]", 1e6, "ac")):
-        fig, ax = plt.subplots(figsize=(5, 3.6))
-        groups = sorted({r["point"][lk] for r in rows}) if lk else [None]
-        for g in groups:
-            sel = sorted((r for r in rows if lk is None or r["point"][lk] == g), key=lambda r: r["point"][xk])
-            xs = [r["point"][xk] for r in sel]
-            ys = [(r["summary"].get(col) or 0.0) * scale for r in sel]
-            ax.plot([x * (1e3 if "infeed" in xk else 1) for x in xs], ys, "o-", label=f"{lk.split('.')[-1]} = {g}" if lk else None)
-        ax.set_xlabel(f"{xk.split('.')[-1]}" + (" [mm]" if "infeed" in xk else ""))
-        ax.set_ylabel(label)
-        if lk:
-            ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-        fig.tight_layout()
-        files.append(out / f"{prefix}{fname}.png")
-        fig.savefig(files[-1], dpi=120)
-        plt.close(fig)
-    return files
-
-
-def _sweep(args) -> int:
-    from concurrent.futures import ProcessPoolExecutor
-    import multiprocessing as mp
-
-    from brush_sim.bench._results import markdown_table
-    from brush_sim.dem.model import warp_device
-    from brush_sim.dem.run import check_max_time, sector_plan
     from brush_sim.errors import UserError
-    from brush_sim.outputs import output_dir
-    from brush_sim.scene import load_scene
 
-    grid = parse_grid(args.grid)
-    keys = [k for k, _ in grid]
-    check_max_time(args.max_time)
-    if args.jobs is not None and args.jobs < 1:
-        raise UserError(f"--jobs {args.jobs}: expected at least 1")
+    try:
+        data = np.load(path)
+        return (np.asarray(data["positions"]), np.asarray(data["directions"]))
+    except (OSError, KeyError, ValueError) as exc:
+        raise UserError(f"--clamps {path}: expected an .npz with 'positions' and 'directions' ({exc})") from None
+
+
+def _jobs(args, design) -> list[dict]:
+    """One job per point, every point validated first: a bad key or value fails at once with the
+    scene's message, not in a worker after the earlier runs."""
+    from brush_sim.dem.run import sector_plan
+    from brush_sim.scene import load_scene
+    from brush_sim.study.store import point_name, resume_key
+
+    clamps = _load_clamps(args.clamps) if args.clamps else None
     base = str(Path(args.scene).parent) if Path(args.scene).exists() else None
     jobs = []
-    for n, values in enumerate(itertools.product(*[v for _, v in grid])):
-        point = dict(zip(keys, values))
+    for n, point in enumerate(design.points):
         overrides = list(args.overrides) + [f"{k}={v}" for k, v in point.items()]
-        # every grid point is validated before anything is made or started: a bad key or value
-        # fails at once with the scene's message, not in a worker after the earlier runs
         scene = load_scene(args.scene, overrides=overrides)
         if args.sector:
             sector_plan(scene, args.sector)
-        jobs.append({"scene": args.scene, "overrides": overrides,
-                     "device": args.device, "sector": args.sector, "max_time": args.max_time, "base_dir": base,
-                     "out": str(Path(args.out) / f"run_{n:02d}"), "plots": not args.no_plots, "point": point})
-    warp_device(args.device)
+        jobs.append({"index": n, "name": point_name(n, len(design.points)), "point": point,
+                     "key": resume_key(scene, device=args.device, sector=args.sector, max_time=args.max_time,
+                                       clamps=clamps),
+                     "scene": args.scene, "overrides": overrides, "device": args.device, "sector": args.sector,
+                     "max_time": args.max_time, "base_dir": base, "clamps": clamps, "plots": not args.no_plots})
+    return jobs
+
+
+def _command(args) -> str:
+    parts = ["brush-sim sweep", args.scene]
+    parts += [f"--grid {g}" for g in args.grid]
+    if args.lhs is not None:
+        parts.append(f"--lhs {args.lhs}")
+    if args.sobol is not None:
+        parts.append(f"--sobol {args.sobol}")
+    parts += [f"--range {r}" for r in args.ranges]
+    if args.lhs is not None or args.sobol is not None:
+        parts.append(f"--seed {args.seed}")
+    if args.points:
+        parts.append(f"--points {args.points}")
+    parts += [f"--set {o}" for o in args.overrides]
+    for opt, val in (("--sector", args.sector), ("--max-time", args.max_time), ("--clamps", args.clamps)):
+        if val is not None:
+            parts.append(f"{opt} {val:g}" if isinstance(val, float) else f"{opt} {val}")
+    if args.device != "cpu":
+        parts.append(f"--device {args.device}")
+    if args.engine != "pool":
+        parts.append(f"--engine {args.engine}" + (f" --address {args.address}" if args.address else ""))
+    if args.jobs:
+        parts.append(f"--jobs {args.jobs}")
+    return " ".join(parts)
+
+
+def _sweep(args) -> int:
+    from brush_sim.dem.model import warp_device
+    from brush_sim.dem.run import check_max_time
+    from brush_sim.errors import UserError
+    from brush_sim.outputs import output_dir
+    from brush_sim.provenance import provenance
+    from brush_sim.scene import load_scene
+    from brush_sim.study.engines import default_jobs, make_engine
+    from brush_sim.study.runner import point_label, run_study
+    from brush_sim.study.table import write_tables
+
+    check_max_time(args.max_time)
+    if args.jobs is not None and args.jobs < 1:
+        raise UserError(f"--jobs {args.jobs}: expected at least 1")
+    if args.retries < 0:
+        raise UserError(f"--retries {args.retries}: expected 0 or more")
+    design = design_from_args(args)
+    keys = list(design.keys)
+    jobs = _jobs(args, design)
+    cuda = str(args.device).startswith("cuda")
+    if not (args.engine == "ray" and cuda):
+        warp_device(args.device)  # a Ray driver need not have the cluster's GPUs itself
+    engine = make_engine(args.engine, jobs=args.jobs or default_jobs(args.device), device=args.device,
+                         address=args.address, retries=args.retries)
     out = output_dir(args.out)
-    from tqdm import tqdm
-
-    rows = []
-    if args.jobs is None:
-        import os
-
-        args.jobs = 1 if str(args.device).startswith("cuda") else max(1, (os.cpu_count() or 2) // 2)
-    if args.jobs > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=args.jobs, mp_context=mp.get_context("spawn")) as pool:
-            for r in tqdm(pool.map(_one, jobs), total=len(jobs), unit="run"):
-                rows.append(r)
-    else:
-        for job in tqdm(jobs, unit="run"):
-            rows.append(_one(job))
-    header = [k.split(".")[-1] for k in keys] + [c[1] for c in COLUMNS]
-    table = [[r["point"][k] for k in keys] + [None if r["summary"].get(c) is None else r["summary"][c] * s
-                                              for c, _, s in COLUMNS] for r in rows]
-    md = markdown_table(header, table)
+    try:
+        if args.engine == "ray":
+            engine.start()  # a cluster without the GPUs asked for fails here, before any point runs
+        run = run_study(jobs, engine, out, resume=not args.no_resume)
+        desc = engine.describe()
+    finally:
+        if hasattr(engine, "close"):
+            engine.close()
+    records = run.records
+    command = _command(args)
+    prov = provenance(scene=load_scene(args.scene, overrides=args.overrides), overrides=args.overrides,
+                      device=args.device, include_scene=False, extra={"command": command})
+    md = write_tables(out, records, keys, provenance=prov, design=design.as_dict(), engine=desc,
+                      wall_time=run.wall_time, cards=cuda)
     print(md)
-    (out / "sweep.md").write_text(md + "\n")
-    (out / "sweep.json").write_text(json.dumps(rows, indent=2))
-    with open(out / "sweep.csv", "w") as fh:
-        fh.write(",".join(h.replace(",", "") for h in header) + "\n")
-        for row in table:
-            fh.write(",".join("" if v is None else str(v) for v in row) + "\n")
-    plot_sweep(rows, keys, out)
+    ok = [r for r in records if r["status"] == "ok"]
+    if ok:
+        try:
+            plot_sweep(ok, keys, out, kind=design.kind)
+            plotted = ", fn.png, ac.png"
+        except ImportError:
+            plotted = " (matplotlib is not installed: no plots)"
+    else:
+        plotted = ""
+    timing = (f"{len(run.ran)} points run in {run.wall_time:.1f} s on {desc['engine']} ({desc.get('workers')} workers"
+              + (f", Ray start {desc['startup_s']:.1f} s" if desc["engine"] == "ray" else "") + ")"
+              + (f", {len(run.reused)} reused from {out}" if run.reused else ""))
+    print(timing)
     if args.results:
         from brush_sim.bench._results import append_section
 
-        cmd = "brush-sim sweep " + args.scene + "".join(f" --grid {g}" for g in args.grid) + \
-            "".join(f" --set {o}" for o in args.overrides) + (f" --sector {args.sector:g}" if args.sector else "")
-        first = rows[0]["summary"]
-        dts = sorted({r["summary"].get("time_step") for r in rows if r["summary"].get("time_step")})
-        dt_text = f"dt {dts[0]:.3g} s" if len(dts) == 1 else f"dt {dts[0]:.3g} to {dts[-1]:.3g} s (varies over the grid)"
-        note = (f"{first.get('filament_count')} filaments x {first.get('element_count') // max(first.get('filament_count'), 1)} "
-                f"elements, {dt_text}" + (f"; reduced: {first['reduced']['note']}" if first.get("reduced") else ""))
-        append_section(f"Sweep {', '.join(keys)} ({args.scene})", f"{note}\n\n{md}", command=cmd,
-                       device=args.device, path=args.results)
-    print(f"wrote {out}/sweep.md, sweep.csv, sweep.json, fn.png, ac.png")
+        first = (ok[0]["summary"] if ok else {}) or {}
+        dts = sorted({r["summary"].get("time_step") for r in ok if r["summary"].get("time_step")})
+        dt_text = "" if not dts else (f", dt {dts[0]:.3g} s" if len(dts) == 1
+                                      else f", dt {dts[0]:.3g} to {dts[-1]:.3g} s (varies over the points)")
+        note = ""
+        if first:
+            note = (f"{first.get('filament_count')} filaments x "
+                    f"{first.get('element_count') // max(first.get('filament_count'), 1)} elements{dt_text}"
+                    + (f"; reduced: {first['reduced']['note']}" if first.get("reduced") else "") + "\n\n")
+        append_section(f"Sweep {', '.join(keys)} ({args.scene}, {design.kind})", f"{note}{timing}\n\n{md}",
+                       command=command, device=args.device, path=args.results)
+    print(f"wrote {out}/sweep.md, sweep.csv, sweep.json{plotted}")
+    if run.failed:
+        print(f"brush-sim sweep: {len(run.failed)} of {len(records)} points failed:", file=sys.stderr)
+        for r in run.failed:
+            print(f"  {r['name']} ({point_label(r['point'])}): {r['error']['type']}: {r['error']['message']}",
+                  file=sys.stderr)
+        return 1
     return 0
