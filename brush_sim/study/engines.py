@@ -101,13 +101,16 @@ class RayEngine:
 
         t0 = time.perf_counter()
         if not ray.is_initialized():
-            kw = {"include_dashboard": False, "log_to_driver": False, "logging_level": "WARNING"}
+            # worker output (Warp's module messages) stays in the Ray logs; each point's outcome
+            # carries its error, and the driver prints one line per finished point
+            kw = {"log_to_driver": False, "logging_level": "WARNING"}
             if self.address:
-                ray.init(address=self.address, **kw)
+                ray.init(address=self.address, **kw)  # the cluster's resources, as its nodes declared them
             elif str(self.device).startswith("cuda"):
-                ray.init(**kw)  # all CPUs and the GPUs Ray finds: the cards bound the parallel points
+                # all CPUs and the GPUs Ray finds: the cards bound the parallel points
+                ray.init(include_dashboard=False, **kw)
             else:
-                ray.init(num_cpus=self.jobs, **kw)
+                ray.init(num_cpus=self.jobs, include_dashboard=False, **kw)
             self._started = True
         self.startup_s = time.perf_counter() - t0
         resources = ray.cluster_resources()

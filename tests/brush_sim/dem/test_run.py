@@ -146,7 +146,7 @@ def test_sweep_runs_the_grid_and_writes_table_and_plots(tmp_path):
     assert main(args) == 0
     section = (tmp_path / "results.md").read_text()
     assert "Sweep process.infeed" in section and " dt " in section and "F_n,mu [N]" in section
-    rows = json.loads((tmp_path / "sweep.json").read_text())
+    rows = json.loads((tmp_path / "sweep.json").read_text())["points"]
     assert [r["point"]["process.infeed"] for r in rows] == [0.001, 0.003]
     assert (tmp_path / "fn.png").exists() and (tmp_path / "ac.png").exists()
     assert "F_n,mu [N]" in (tmp_path / "sweep.md").read_text()
