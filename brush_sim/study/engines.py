@@ -137,7 +137,7 @@ class RayEngine:
         if self.workers is None:
             self.start()
         pinned = str(self.device).startswith("cuda")
-        remote = ray.remote(fn).options(**self.task_options())
+        remote = ray.remote(**self.task_options())(fn)
         refs = {remote.remote({**job, "pinned": pinned}): job for job in jobs}
         pending = list(refs)
         try:
