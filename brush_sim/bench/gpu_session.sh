@@ -31,6 +31,24 @@ for stage in "$@"; do
       log bench fidelity full tool
       timeout 500 $PY -m brush_sim.cli bench fidelity --device cuda --filaments 4094 --results "$OUT/benchmarks_gpu.md" --plot "$OUT/fidelity_gpu.png"
       ;;
+    sweep2)
+      # two seed-1 grid points (v_b 10, 20 m/s at a_e 2 mm) on the full tool, through the sweep path
+      # (per-point task, results table with provenance). This machine has no ray and no package index,
+      # and the cp312 manylinux ray wheel (ray 2.60.0: 79.3 MB = 75.6 MiB, without its dependencies)
+      # does not fit one 64 MiB transfer, so the local pool engine runs it; the Ray engine runs too
+      # where ray is importable. docs/studies.md
+      log "sweep: 2 seed-1 grid points, full tool, one GPU, ${SWEEP_MAX_TIME:-0.004} s sim time each"
+      SW="seed1_round_brush --grid process.brushing_velocity=10,20 --grid process.infeed=0.002 --device cuda
+          --max-time ${SWEEP_MAX_TIME:-0.004} --no-plots ${CLAMPS:+--clamps $CLAMPS}"
+      timeout 500 $PY -m brush_sim.cli sweep $SW --engine pool --out "$OUT/sweep2" \
+        --results "$OUT/benchmarks_gpu.md"
+      if $PY -c "import ray" 2>/dev/null; then
+        timeout 500 $PY -m brush_sim.cli sweep $SW --engine ray --out "$OUT/sweep2_ray" \
+          --results "$OUT/benchmarks_gpu.md"
+      else
+        echo "no ray on this machine: the Ray engine was not run (pool only)"
+      fi
+      ;;
     *) echo "unknown stage $stage" ;;
   esac
 done

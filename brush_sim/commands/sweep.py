@@ -172,10 +172,10 @@ def _sweep(args) -> int:
         warp_device(args.device)  # a Ray driver need not have the cluster's GPUs itself
     engine = make_engine(args.engine, jobs=args.jobs or default_jobs(args.device), device=args.device,
                          address=args.address, retries=args.retries)
-    out = output_dir(args.out)
     try:
         if args.engine == "ray":
-            engine.start()  # a cluster without the GPUs asked for fails here, before any point runs
+            engine.start()  # a cluster without the GPUs asked for fails here, before the folder is made
+        out = output_dir(args.out)
         run = run_study(jobs, engine, out, resume=not args.no_resume)
         desc = engine.describe()
     finally:
