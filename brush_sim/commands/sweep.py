@@ -104,7 +104,7 @@ def _jobs(args, design) -> list[dict]:
     """One job per point, every point validated first: a bad key or value fails at once with the
     scene's message, not in a worker after the earlier runs."""
     from brush_sim.dem.run import sector_plan
-    from brush_sim.scene import load_scene
+    from brush_sim.scene import load_scene, scene_to_dict
     from brush_sim.study.store import point_name, resume_key
 
     clamps = _load_clamps(args.clamps) if args.clamps else None
@@ -118,7 +118,9 @@ def _jobs(args, design) -> list[dict]:
         jobs.append({"index": n, "name": point_name(n, len(design.points)), "point": point,
                      "key": resume_key(scene, device=args.device, sector=args.sector, max_time=args.max_time,
                                        clamps=clamps),
-                     "scene": args.scene, "overrides": overrides, "device": args.device, "sector": args.sector,
+                     # the resolved scene travels with the job: a worker on another machine needs
+                     # no copy of the scene file (files the scene names: at base_dir there)
+                     "scene": scene_to_dict(scene), "overrides": overrides, "device": args.device, "sector": args.sector,
                      "max_time": args.max_time, "base_dir": base, "clamps": clamps, "plots": not args.no_plots})
     return jobs
 

@@ -1,6 +1,7 @@
 """One study point, as it runs in a worker (a local pool process or a Ray task).
 
-:func:`run_point` takes a job (plain data: the scene source, its overrides, the run options) and
+:func:`run_point` takes a job (plain data: the resolved scene as a dict, its overrides for the
+record, the run options) and
 returns an outcome (plain data): the summary, the provenance and the bytes of every output file
 (``summary.json``, ``wrench.npz``, ``maps.npz``, plots). The driver writes those files into the
 study folder, so results land where the driver runs, also when the worker is another machine of a
@@ -67,7 +68,7 @@ def run_point(job: dict) -> dict:
         from brush_sim.dem.run import run_process
         from brush_sim.scene import load_scene
 
-        scene = load_scene(job["scene"], overrides=job["overrides"])
+        scene = load_scene(job["scene"])  # the resolved scene (a dict: overrides applied by the driver)
         clamps = job.get("clamps")
         result = run_process(scene, device=device, sector_deg=job["sector"], max_time=job["max_time"],
                              progress=False, base_dir=job["base_dir"], clamps=clamps)

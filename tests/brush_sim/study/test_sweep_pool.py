@@ -18,7 +18,7 @@ from ._tiny import TINY
     (["--grid", "process.infeed=1e-3", "--range", "process.infeed=1e-3:2e-3"], "--range process.infeed=1e-3:2e-3: only with"),
     (["--lhs", "3"], "needs at least one --range"),
     (["--sobol", "3", "--range", "process.infeed=1e-3:2e-3"], "power of 2"),
-    (["--lhs", "3", "--range", "process.infeed=1e-3:0.03"], "process.infeed"),  # a sampled point the scene refuses
+    (["--lhs", "3", "--range", "process.infeed=0.026:0.03"], "process.infeed"),  # sampled points the scene refuses
     (["--grid", "process.infeed=1e-3", "--engine", "pool", "--address", "auto"], "only with --engine ray"),
 ])
 def test_bad_designs_fail_before_the_folder_is_made(tmp_path, capsys, design, says):
