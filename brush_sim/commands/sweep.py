@@ -104,6 +104,7 @@ def _jobs(args, design) -> list[dict]:
     """One job per point, every point validated first: a bad key or value fails at once with the
     scene's message, not in a worker after the earlier runs."""
     from brush_sim.dem.run import sector_plan
+    from brush_sim.plan import refused_with_sector
     from brush_sim.scene import load_scene, scene_to_dict
     from brush_sim.study.store import point_name, resume_key
 
@@ -115,6 +116,7 @@ def _jobs(args, design) -> list[dict]:
         scene = load_scene(args.scene, overrides=overrides)
         if args.sector:
             sector_plan(scene, args.sector)
+            refused_with_sector(overrides, args.sector)  # e.g. process.dwell, which a sector pass ignores
         jobs.append({"index": n, "name": point_name(n, len(design.points)), "point": point,
                      "key": resume_key(scene, device=args.device, sector=args.sector, max_time=args.max_time,
                                        clamps=clamps),
@@ -123,6 +125,20 @@ def _jobs(args, design) -> list[dict]:
                      "scene": scene_to_dict(scene), "overrides": overrides, "device": args.device, "sector": args.sector,
                      "max_time": args.max_time, "base_dir": base, "clamps": clamps, "plots": not args.no_plots})
     return jobs
+
+
+def _print_plan(args, jobs: list[dict]) -> None:
+    """The study's cost before it starts: the sum of the points' estimated run times (brush_sim.plan)."""
+    from brush_sim.plan import _duration, plan_run
+    from brush_sim.scene import load_scene
+
+    plans = [plan_run(load_scene(j["scene"]), device=args.device, sector_deg=args.sector, max_time=args.max_time)
+             for j in jobs]
+    total = sum(p.estimated_wall_time for p in plans)
+    print(f"plan: {len(jobs)} points on {args.device}, {min(p.elements for p in plans)} to "
+          f"{max(p.elements for p in plans)} elements, {min(p.steps for p in plans):,} to "
+          f"{max(p.steps for p in plans):,} steps; estimated run time {_duration(total)} summed over the points "
+          f"(workers run them in parallel; stored points are skipped)", flush=True)
 
 
 def _command(args) -> str:
@@ -153,7 +169,7 @@ def _command(args) -> str:
 def _sweep(args) -> int:
     from brush_sim.dem.model import warp_device
     from brush_sim.dem.run import check_max_time
-    from brush_sim.errors import UserError
+    from brush_sim.errors import Failure, UserError
     from brush_sim.outputs import output_dir
     from brush_sim.provenance import provenance
     from brush_sim.scene import load_scene
@@ -172,6 +188,7 @@ def _sweep(args) -> int:
     cuda = str(args.device).startswith("cuda")
     if not (args.engine == "ray" and cuda):
         warp_device(args.device)  # a Ray driver need not have the cluster's GPUs itself
+    _print_plan(args, jobs)
     engine = make_engine(args.engine, jobs=args.jobs or default_jobs(args.device), device=args.device,
                          address=args.address, retries=args.retries)
     try:
@@ -219,9 +236,9 @@ def _sweep(args) -> int:
                        command=command, device=args.device, path=args.results)
     print(f"wrote {out}/sweep.md, sweep.csv, sweep.json{plotted}")
     if run.failed:
-        print(f"brush-sim sweep: {len(run.failed)} of {len(records)} points failed:", file=sys.stderr)
         for r in run.failed:
             print(f"  {r['name']} ({point_label(r['point'])}): {r['error']['type']}: {r['error']['message']}",
                   file=sys.stderr)
-        return 1
+        raise Failure(f"{len(run.failed)} of {len(records)} points failed ({', '.join(r['name'] for r in run.failed)}; "
+                      f"reasons above and in their point.json); a rerun with the same --out runs only those")
     return 0

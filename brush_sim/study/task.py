@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import os
 import tempfile
-import time
 import traceback
 from pathlib import Path
 
@@ -58,9 +57,6 @@ def _gpu_name(device: str) -> str | None:
 
 def run_point(job: dict) -> dict:
     """Run one point (module doc); never raises for a failure of the run itself."""
-    from brush_sim.provenance import provenance
-
-    t0 = time.perf_counter()
     device, card, scene = job["device"], None, None
     try:
         device, card = task_device(job["device"], pinned=job.get("pinned", False))
@@ -79,15 +75,27 @@ def run_point(job: dict) -> dict:
             except ImportError:  # a bare GPU machine: no plots
                 plots = False
         with tempfile.TemporaryDirectory(prefix="brush_point_") as tmp:
-            summary = write_outputs(result, Path(tmp), plots=plots)
+            prov = _provenance(job, scene, device, card)
+            summary = write_outputs(result, Path(tmp), plots=plots, provenance=prov)
             files = {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir()) if p.is_file()}
+        summary.pop("provenance", None)  # the point's record carries it once, beside the summary
+        prov.pop("scene", None)  # ... and without the scene (summary.json has it; sweep.json stays small)
         status, error = "ok", None
     except Exception as exc:  # noqa: BLE001 - failure isolation: any run error is this point's record
         summary, files = None, {}
         status, error = "failed", failure(exc, where="run")
         error["traceback"] = traceback.format_exc(limit=6)
-    extra = {"cuda_visible_devices": card, "gpu": _gpu_name(str(device)), "pid": os.getpid(),
-             "point_wall_time": time.perf_counter() - t0}
-    prov = provenance(scene=scene, overrides=job["overrides"], device=str(device),
-                      include_scene=False, extra=extra)
+        prov = _provenance(job, scene, device, card)
+        prov.pop("scene", None)
     return {"status": status, "summary": summary, "error": error, "files": files, "provenance": prov}
+
+
+def _provenance(job: dict, scene, device, card) -> dict:
+    """The worker's provenance of a point, with the resolved scene (as `brush-sim run` writes it into
+    summary.json): host, device, card, GPU, process, versions."""
+    from brush_sim.provenance import provenance
+
+    extra = {"command": "brush-sim sweep", "point": job["point"], "sector_deg": job["sector"],
+             "max_time": job["max_time"], "cuda_visible_devices": card, "gpu": _gpu_name(str(device)),
+             "pid": os.getpid()}
+    return provenance(scene=scene, overrides=job["overrides"], device=str(device), extra=extra)

@@ -20,6 +20,7 @@ from ._tiny import TINY
     (["--sobol", "3", "--range", "process.infeed=1e-3:2e-3"], "power of 2"),
     (["--lhs", "3", "--range", "process.infeed=0.026:0.03"], "process.infeed"),  # sampled points the scene refuses
     (["--grid", "process.infeed=1e-3", "--engine", "pool", "--address", "auto"], "only with --engine ray"),
+    (["--grid", "process.dwell=0.01,0.02", "--sector", "60"], "--set process.dwell: not used by a sector run"),
 ])
 def test_bad_designs_fail_before_the_folder_is_made(tmp_path, capsys, design, says):
     out = tmp_path / "o"

@@ -76,8 +76,7 @@ def test_resume_after_the_driver_is_killed_runs_only_the_missing_points(cluster,
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
-    t0 = deadline = time.monotonic()
-    deadline += 120
+    deadline = time.monotonic() + 120
     try:
         while not list(out.glob("run_*/point.json")):
             assert proc.poll() is None, "the sweep ended before any point was stored"
@@ -86,15 +85,12 @@ def test_resume_after_the_driver_is_killed_runs_only_the_missing_points(cluster,
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the driver dies: no cleanup, no sweep.json
         proc.wait()
-    print(f"first point stored {time.monotonic() - t0:.1f} s after the driver started")
     stored = {p.parent.name: p.read_bytes() for p in out.glob("run_*/point.json")}
     assert 1 <= len(stored) < 6 and not (out / "sweep.json").exists()
     assert all(json.loads(b)["status"] == "ok" for b in stored.values())
     capsys.readouterr()
-    t1 = time.monotonic()
     assert main(["sweep", "seed1_round_brush", *grid, *TINY, "--engine", "ray", "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    print(f"resume took {time.monotonic() - t1:.1f} s")
     assert f"resume: {len(stored)} of 6 points" in text and f"{6 - len(stored)} points run" in text
     doc = json.loads((out / "sweep.json").read_text())
     assert [p["name"] for p in doc["points"]] == [f"run_{n:02d}" for n in range(6)]
