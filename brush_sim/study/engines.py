@@ -54,7 +54,8 @@ class PoolEngine:
         from concurrent.futures import ProcessPoolExecutor, as_completed
         from concurrent.futures.process import BrokenProcessPool
 
-        with ProcessPoolExecutor(max_workers=self.jobs, mp_context=mp.get_context("spawn")) as pool:
+        pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=mp.get_context("spawn"))
+        try:
             futures = {pool.submit(fn, job): job for job in jobs}
             for fut in as_completed(futures):
                 try:
@@ -64,6 +65,9 @@ class PoolEngine:
                 except Exception as exc:  # noqa: BLE001 - failure isolation
                     out = _lost(exc, "task")
                 yield futures[fut], out
+        finally:
+            # on Ctrl-C or an error of the driver the points not started are dropped, not run unseen
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def check_gpus(resources: dict, device: str, address: str | None) -> None:

@@ -50,9 +50,11 @@ def test_four_points_one_fails_the_rest_equal_the_pool(cluster, tmp_path, capsys
     assert main(["sweep", "seed1_round_brush", *grid, *TINY, "--engine", "ray", "--out", str(a)]) == 1
     err = capsys.readouterr().err
     assert "1 of 4 points failed" in err and f"run_03 (infeed={FAILING_INFEED}): UserError:" in err
-    assert main(["sweep", "seed1_round_brush", *grid, *TINY, "--engine", "pool", "--out", str(b)]) == 1
+    # the pool with 2 spawned processes (its parallel path)
+    assert main(["sweep", "seed1_round_brush", *grid, *TINY, "--engine", "pool", "--jobs", "2", "--out", str(b)]) == 1
     ra, rb = (json.loads((d / "sweep.json").read_text()) for d in (a, b))
-    assert ra["engine"]["engine"] == "ray" and ra["engine"]["workers"] == 2 and rb["engine"]["engine"] == "pool"
+    assert ra["engine"]["engine"] == "ray" and ra["engine"]["workers"] == 2
+    assert rb["engine"] == {"engine": "pool", "workers": 2}
     assert ra["failed"] == rb["failed"] == ["run_03"]
     assert {p["provenance"]["pid"] for p in ra["points"]} != {os.getpid()}  # ran in Ray workers
     for pa, pb in zip(ra["points"], rb["points"]):
