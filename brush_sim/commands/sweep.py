@@ -135,10 +135,15 @@ def _print_plan(args, jobs: list[dict]) -> None:
     plans = [plan_run(load_scene(j["scene"]), device=args.device, sector_deg=args.sector, max_time=args.max_time)
              for j in jobs]
     total = sum(p.estimated_wall_time for p in plans)
-    print(f"plan: {len(jobs)} points on {args.device}, {min(p.elements for p in plans)} to "
-          f"{max(p.elements for p in plans)} elements, {min(p.steps for p in plans):,} to "
-          f"{max(p.steps for p in plans):,} steps; estimated run time {_duration(total)} summed over the points "
-          f"(workers run them in parallel; stored points are skipped)", flush=True)
+
+    def span(values, fmt="{:,}"):
+        lo, hi = min(values), max(values)
+        return fmt.format(lo) if lo == hi else f"{fmt.format(lo)} to {fmt.format(hi)}"
+
+    print(f"plan: {len(jobs)} point{'s' if len(jobs) != 1 else ''} on {args.device}, "
+          f"{span([p.elements for p in plans])} elements, {span([p.steps for p in plans])} steps each; "
+          f"estimated run time {_duration(total)} summed over the points (workers run them in parallel; "
+          f"stored points are skipped)", flush=True)
 
 
 def _command(args) -> str:

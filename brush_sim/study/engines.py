@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator
 from brush_sim.errors import UserError
 from brush_sim.study.task import failure
 
-__all__ = ["PoolEngine", "RayEngine", "make_engine", "check_gpus", "ENGINES"]
+__all__ = ["PoolEngine", "RayEngine", "make_engine", "default_jobs", "check_gpus", "ENGINES"]
 
 ENGINES = ("pool", "ray")
 
@@ -70,6 +70,20 @@ class PoolEngine:
             pool.shutdown(wait=True, cancel_futures=True)
 
 
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """`UserError` when nothing listens at a HOST:PORT address (ray.init would wait for minutes)."""
+    import socket
+
+    host, sep, port = address.rpartition(":")
+    if not sep or "://" in address or not port.isdigit():
+        return  # "auto", ray:// client addresses: Ray resolves and reports those itself
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise UserError(f"--address {address}: no Ray cluster answers there ({exc.strerror or exc}); start its "
+                        f"head with `ray start --head --port={port}` (docs/studies.md)") from None
+
+
 def check_gpus(resources: dict, device: str, address: str | None) -> None:
     """`UserError` when ``--device cuda`` asks for GPUs that the Ray cluster does not have (its tasks
     would wait for ever)."""
@@ -109,7 +123,13 @@ class RayEngine:
             # carries its error, and the driver prints one line per finished point
             kw = {"log_to_driver": False, "logging_level": "WARNING"}
             if self.address:
-                ray.init(address=self.address, **kw)  # the cluster's resources, as its nodes declared them
+                _check_reachable(self.address)
+                try:
+                    ray.init(address=self.address, **kw)  # the cluster's resources, as its nodes declared them
+                except (ConnectionError, RuntimeError, ValueError) as exc:
+                    first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+                    raise UserError(f"--address {self.address}: cannot join the Ray cluster ({first}); start it "
+                                    f"with `ray start --head` (docs/studies.md) or leave --address out") from None
             elif str(self.device).startswith("cuda"):
                 # all CPUs and the GPUs Ray finds: the cards bound the parallel points
                 ray.init(include_dashboard=False, **kw)

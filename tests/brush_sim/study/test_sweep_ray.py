@@ -153,3 +153,12 @@ def test_a_lost_worker_fails_its_point_only(cluster, tmp_path):
     err = run.records[1]["error"]
     assert err["where"].startswith("lost worker") and "Error" in err["type"]
     assert json.loads((tmp_path / "run_01" / "point.json").read_text())["status"] == "failed"
+
+
+def test_an_address_where_no_cluster_listens_is_one_line_before_the_folder(tmp_path, capsys):
+    out = tmp_path / "o"
+    rc = main(["sweep", "seed1_round_brush", "--grid", "process.infeed=0.001", "--engine", "ray",
+               "--address", "127.0.0.1:1", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "--address 127.0.0.1:1: no Ray cluster answers there" in err and "Traceback" not in err
+    assert not out.exists()
