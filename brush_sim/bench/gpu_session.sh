@@ -34,9 +34,9 @@ for stage in "$@"; do
     sweep2)
       # two seed-1 grid points (v_b 10, 20 m/s at a_e 2 mm) on the full tool, through the sweep path
       # (per-point task, results table with provenance). This machine has no ray and no package index,
-      # and the cp312 manylinux ray wheel (ray 2.60.0: 79.3 MB = 75.6 MiB, without its dependencies)
-      # does not fit one 64 MiB transfer, so the local pool engine runs it; the Ray engine runs too
-      # where ray is importable. docs/studies.md
+      # and the cp312 manylinux ray wheel (ray 2.60.0: 79.3 MB; 82.8 MB with its dependencies) does not
+      # fit one 64 MiB transfer, so the local pool engine runs it; the Ray engine runs too where ray is
+      # importable. docs/studies.md
       log "sweep: 2 seed-1 grid points, full tool, one GPU, ${SWEEP_MAX_TIME:-0.004} s sim time each"
       SW="seed1_round_brush --grid process.brushing_velocity=10,20 --grid process.infeed=0.002 --device cuda
           --max-time ${SWEEP_MAX_TIME:-0.004} --no-plots ${CLAMPS:+--clamps $CLAMPS}"
