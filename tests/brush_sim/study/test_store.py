@@ -88,3 +88,17 @@ def test_table_csv_keeps_header_names_and_failure_reasons(tmp_path):
     assert back[2][2] == "failed" and back[2][-1] == "HealthError: energy grew, x, y"
     doc = json.loads((tmp_path / "sweep.json").read_text())
     assert doc["failed"] == ["run_01"] and doc["provenance"] == {"version": "v"} and len(doc["points"]) == 2
+
+
+def test_the_study_modules_import_without_ray_scipy_or_warp():
+    """A bare GPU machine (no ray) runs the pool engine on a grid: nothing optional is imported early."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "import brush_sim.commands.sweep, brush_sim.study.design, brush_sim.study.engines, brush_sim.study.runner\n"
+            "import brush_sim.study.store, brush_sim.study.table, brush_sim.study.task\n"
+            "print(sorted(m for m in ('ray', 'scipy', 'warp', 'matplotlib', 'tqdm') if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+

@@ -57,3 +57,17 @@ def test_a_grown_grid_runs_only_its_new_points(tmp_path, capsys):
     assert main(["sweep", "seed1_round_brush", "--grid", "process.infeed=0.001,0.002", *TINY,
                  "--set", "model.contact_stiffness_factor=0.12", "--out", out]) == 0
     assert "resume:" not in capsys.readouterr().out
+
+
+def test_explicit_points_from_a_csv_file_run_end_to_end(tmp_path):
+    f = tmp_path / "points.csv"
+    f.write_text("process.infeed,model.contact_geometry\n0.002,sphere\n")
+    assert main(["sweep", "seed1_round_brush", "--points", str(f), *TINY, "--out", str(tmp_path / "s")]) == 0
+    doc = json.loads((tmp_path / "s" / "sweep.json").read_text())
+    assert doc["design"] == {"kind": "points", "keys": ["process.infeed", "model.contact_geometry"], "count": 1,
+                             "file": str(f)}
+    p = doc["points"][0]
+    assert p["status"] == "ok" and p["summary"]["mean_normal_force"] > 0
+    summary = json.loads((tmp_path / "s" / p["name"] / "summary.json").read_text())
+    assert summary["provenance"]["scene"]["model"]["contact_geometry"] == "sphere"  # the point's resolved scene
+    assert (tmp_path / "s" / "fn.png").exists()
