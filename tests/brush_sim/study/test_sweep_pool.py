@@ -53,6 +53,9 @@ def test_a_grown_grid_runs_only_its_new_points(tmp_path, capsys):
     assert (tmp_path / "run_00" / "point.json").read_bytes() == first
     doc = json.loads((tmp_path / "sweep.json").read_text())
     assert [p["from_store"] for p in doc["points"]] == [True, False]
+    assert main(["sweep", "seed1_round_brush", "--grid", "process.infeed=0.001", *TINY, "--no-resume", "--out", out]) == 0
+    assert "resume:" not in capsys.readouterr().out
+    assert json.loads((tmp_path / "sweep.json").read_text())["points"][0]["from_store"] is False
     # another --set changes every point's scene hash: nothing is reused
     assert main(["sweep", "seed1_round_brush", "--grid", "process.infeed=0.001,0.002", *TINY,
                  "--set", "model.contact_stiffness_factor=0.12", "--out", out]) == 0
