@@ -175,20 +175,18 @@ def _sweep(args) -> int:
     from brush_sim.dem.model import warp_device
     from brush_sim.dem.run import check_max_time
     from brush_sim.errors import Failure, UserError
-    from brush_sim.outputs import output_dir
-    from brush_sim.provenance import provenance
-    from brush_sim.scene import load_scene
+    from brush_sim.outputs import output_dir, output_file
     from brush_sim.study.engines import default_jobs, make_engine
     from brush_sim.study.runner import point_label, run_study
-    from brush_sim.study.table import write_tables
 
     check_max_time(args.max_time)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs {args.jobs}: expected at least 1")
     if args.retries < 0:
         raise UserError(f"--retries {args.retries}: expected 0 or more")
+    if args.results:
+        output_file(args.results, what="--results file")  # not after the whole study
     design = design_from_args(args)
-    keys = list(design.keys)
     jobs = _jobs(args, design)
     cuda = str(args.device).startswith("cuda")
     if not (args.engine == "ray" and cuda):
@@ -205,12 +203,28 @@ def _sweep(args) -> int:
     finally:
         if hasattr(engine, "close"):
             engine.close()
-    records = run.records
+    _report(args, design, run, desc, out)
+    if run.failed:
+        for r in run.failed:
+            print(f"  {r['name']} ({point_label(r['point'])}): {r['error']['type']}: {r['error']['message']}",
+                  file=sys.stderr)
+        raise Failure(f"{len(run.failed)} of {len(run.records)} points failed ({', '.join(r['name'] for r in run.failed)}; "
+                      f"reasons above and in their point.json); a rerun with the same --out runs only those")
+    return 0
+
+
+def _report(args, design, run, desc: dict, out: Path) -> None:
+    """The table (md, CSV, JSON with provenance), the plots, the timing line and the results section."""
+    from brush_sim.provenance import provenance
+    from brush_sim.scene import load_scene
+    from brush_sim.study.table import write_tables
+
+    records, keys = run.records, list(design.keys)
     command = _command(args)
     prov = provenance(scene=load_scene(args.scene, overrides=args.overrides), overrides=args.overrides,
                       device=args.device, include_scene=False, extra={"command": command})
     md = write_tables(out, records, keys, provenance=prov, design=design.as_dict(), engine=desc,
-                      wall_time=run.wall_time, cards=cuda)
+                      wall_time=run.wall_time, cards=str(args.device).startswith("cuda"))
     print(md)
     ok = [r for r in records if r["status"] == "ok"]
     if ok:
@@ -240,10 +254,3 @@ def _sweep(args) -> int:
         append_section(f"Sweep {', '.join(keys)} ({args.scene}, {design.kind})", f"{note}{timing}\n\n{md}",
                        command=command, device=args.device, path=args.results)
     print(f"wrote {out}/sweep.md, sweep.csv, sweep.json{plotted}")
-    if run.failed:
-        for r in run.failed:
-            print(f"  {r['name']} ({point_label(r['point'])}): {r['error']['type']}: {r['error']['message']}",
-                  file=sys.stderr)
-        raise Failure(f"{len(run.failed)} of {len(records)} points failed ({', '.join(r['name'] for r in run.failed)}; "
-                      f"reasons above and in their point.json); a rerun with the same --out runs only those")
-    return 0

@@ -118,12 +118,13 @@ class RayEngine:
         import ray
 
         t0 = time.perf_counter()
+        if self.address:
+            _check_reachable(self.address)  # also when connected already: a wrong address is an error
         if not ray.is_initialized():
             # worker output (Warp's module messages) stays in the Ray logs; each point's outcome
             # carries its error, and the driver prints one line per finished point
             kw = {"log_to_driver": False, "logging_level": "WARNING"}
             if self.address:
-                _check_reachable(self.address)
                 try:
                     ray.init(address=self.address, **kw)  # the cluster's resources, as its nodes declared them
                 except (ConnectionError, RuntimeError, ValueError) as exc:

@@ -61,7 +61,9 @@ def write_tables(out: Path, records: list[dict], keys: list[str], *, provenance:
     from brush_sim.bench._results import markdown_table
 
     header, rows = table(records, keys, cards=cards)
-    md = markdown_table(header, [["" if v is None else v for v in row] for row in rows])
+    # a reason may hold '|', which would split its markdown cell
+    md = markdown_table(header, [["" if v is None else v.replace("|", "\\|") if isinstance(v, str) else v
+                                  for v in row] for row in rows])
     (out / "sweep.md").write_text(md + "\n")
     with open(out / "sweep.csv", "w", newline="") as fh:
         w = csv.writer(fh)

@@ -155,10 +155,12 @@ def test_a_lost_worker_fails_its_point_only(cluster, tmp_path):
     assert json.loads((tmp_path / "run_01" / "point.json").read_text())["status"] == "failed"
 
 
-def test_an_address_where_no_cluster_listens_is_one_line_before_the_folder(tmp_path, capsys):
+def test_an_address_where_no_cluster_listens_is_one_line_before_the_folder(cluster, tmp_path, capsys):
     out = tmp_path / "o"
-    rc = main(["sweep", "seed1_round_brush", "--grid", "process.infeed=0.001", "--engine", "ray",
-               "--address", "127.0.0.1:1", "--out", str(out)])
+    # also while this process is connected to another instance (the fixture's); a tiny scene and sim
+    # time, so that a regression costs a second, not a full run
+    rc = main(["sweep", "seed1_round_brush", "--grid", "process.infeed=0.001", *TINY, "--max-time", "1e-5",
+               "--engine", "ray", "--address", "127.0.0.1:1", "--out", str(out)])
     err = capsys.readouterr().err
     assert rc == 2 and "--address 127.0.0.1:1: no Ray cluster answers there" in err and "Traceback" not in err
     assert not out.exists()
