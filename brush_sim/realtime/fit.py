@@ -133,7 +133,9 @@ def load_reference(path) -> dict:
 
 def reference_from_sweep(sweep_dir, *, command: str, base_overrides: list[str], sector_deg, machine: str) -> dict:
     """A DEM reference (:func:`load_reference`) from the ``sweep.json`` of a ``brush-sim sweep`` run."""
-    rows = json.loads((Path(sweep_dir) / "sweep.json").read_text())
+    doc = json.loads((Path(sweep_dir) / "sweep.json").read_text())
+    # sweep.json is a document (provenance, design, points); failed points have no summary
+    rows = [r for r in (doc["points"] if isinstance(doc, dict) else doc) if r.get("status", "ok") == "ok"]
     keep = FIGURES + ("pressure_max", "pressure_mean", "wall_time", "steps", "filament_count", "element_count",
                       "time_step")
     return {"command": command, "machine": machine, "base_overrides": list(base_overrides), "sector_deg": sector_deg,
