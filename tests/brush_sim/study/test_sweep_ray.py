@@ -143,6 +143,23 @@ def test_gpu_tasks_get_one_card_each_and_the_table_names_it(cluster, tmp_path):
     assert sorted(row[header.index("card")].split()[-1] for row in rows) == ["0", "0", "1", "1"]
 
 
+def test_the_cuda_command_path_pins_each_point_to_its_card(cluster, tmp_path, capsys):
+    """`--device cuda --engine ray` end to end on the declared GPUs: each point's run is on cuda:0 of
+    its own card; without real cards Warp refuses the device, and each point records that."""
+    out = tmp_path / "gpu"
+    rc = main(["sweep", "seed1_round_brush", "--grid", "process.infeed=0.001,0.002", *TINY, "--max-time", "1e-5",
+               "--device", "cuda", "--engine", "ray", "--out", str(out)])
+    assert rc == 1 and "2 of 2 points failed" in capsys.readouterr().err
+    doc = json.loads((out / "sweep.json").read_text())
+    assert doc["engine"]["workers"] == 2  # one worker per declared GPU
+    provs = [p["provenance"] for p in doc["points"]]
+    assert [p["device"] for p in provs] == ["cuda:0", "cuda:0"]
+    # one declared card each (that two at a time never share one: test_gpu_tasks_get_one_card_each...)
+    assert all(p["cuda_visible_devices"] in ("0", "1") for p in provs)
+    assert all(p["error"]["where"] == "run" for p in doc["points"])  # Warp's refusal of cuda:0, inside the run
+    assert "card" in (out / "sweep.md").read_text().splitlines()[0]
+
+
 def test_a_lost_worker_fails_its_point_only(cluster, tmp_path):
     from brush_sim.study.engines import RayEngine
     from brush_sim.study.runner import run_study
