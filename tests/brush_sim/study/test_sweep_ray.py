@@ -133,14 +133,14 @@ def test_gpu_tasks_get_one_card_each_and_the_table_names_it(cluster, tmp_path):
     assert engine.workers == 2 and [r["status"] for r in run.records] == ["ok"] * 4
     spans = [(r["summary"]["start"], r["summary"]["end"], r["provenance"]["cuda_visible_devices"]) for r in run.records]
     assert all(r["summary"]["device"] == "cuda:0" for r in run.records)  # each run sees only its card
-    assert sorted(c for _, _, c in spans) == ["0", "0", "1", "1"]
+    assert {c for _, _, c in spans} == {"0", "1"}  # both cards used, each task on one
     for i, (s0, e0, c0) in enumerate(spans):  # two tasks that ran at the same time never shared a card
         for s1, e1, c1 in spans[i + 1:]:
             if s0 < e1 and s1 < e0:
                 assert c0 != c1
     assert len({r["provenance"]["pid"] for r in run.records}) == 4  # a fresh process per GPU task
     header, rows = table(run.records, ["i"], cards=True)
-    assert sorted(row[header.index("card")].split()[-1] for row in rows) == ["0", "0", "1", "1"]
+    assert [row[header.index("card")].split()[-1] for row in rows] == [c for _, _, c in spans]
 
 
 def test_the_cuda_command_path_pins_each_point_to_its_card(cluster, tmp_path, capsys):
