@@ -47,8 +47,12 @@ def test_package_xml_names_every_ros_dependency():
 @pytest.mark.slow
 def test_install_into_a_prefix_and_find_it_through_the_ament_index(tmp_path):
     prefix = tmp_path / "install"
-    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--prefix", str(prefix),
-                        str(ROOT)], capture_output=True, text=True, timeout=600)
+    # --ignore-installed: without it pip uninstalls the venv's own (editable) brush-cell before installing
+    # into the prefix, and every later test that starts a console script or a script file fails
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--ignore-installed",
+                        "--prefix", str(prefix), str(ROOT)], capture_output=True, text=True, timeout=600)
+    assert subprocess.run([sys.executable, "-m", "pip", "show", "-q", "brush-cell"]).returncode == 0, \
+        "the prefix install removed brush-cell from the test venv"
     assert r.returncode == 0, r.stderr[-3000:]
     site = next(prefix.glob("lib/python3*/site-packages"))
     env = {**os.environ, "AMENT_PREFIX_PATH": str(prefix), "PYTHONPATH": str(site)}
