@@ -35,10 +35,13 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 
 from brush_msgs_py.contract import TOOL_FRAME, TOPICS, WORKPIECE_FRAME
 from brush_msgs_py.stamps import to_stamp
+from brush_msgs_py.metrics import RealTimeFactor, format_value
+from brush_nodes.diagnostics import DiagnosticsPublisher, twin_report
+from brush_nodes.lifecycle import AUTOSTART, ManagedNode, lifecycle_state
+from brush_nodes.tf import TfPublisher
 from brush_nodes.node_common import (RejectLog, diagnostic_status, make_publisher,
                                      make_subscription, node_kwargs, run_node)
 from brush_nodes.params import ParamSpec, declare
@@ -104,6 +107,7 @@ SPECS = (
               description="publish /clock (sim time base only: on the wall clock there is none)"),
     ParamSpec(name="paused", default=False,
               description="hold sim time (the twin is built and answers, but does not advance)"),
+    AUTOSTART,
 )
 
 
@@ -154,10 +158,11 @@ class NoticeLog:
             return out
 
 
-class TwinNode(Node):
-    """The twin node. ``backend_factory(scene, *, clamps, hub_angle)`` builds the twin's backend
-    instead of the ``fidelity`` level (tests pass a stand-in that satisfies
-    :class:`brush_sim.twin.Backend`)."""
+class TwinNode(ManagedNode):
+    """The twin node, a managed node (brush_nodes.lifecycle): configure builds the twin's backend in
+    the worker, activate advances it, deactivate holds its time, cleanup frees it.
+    ``backend_factory(scene, *, clamps, hub_angle)`` builds the twin's backend instead of the
+    ``fidelity`` level (tests pass a stand-in that satisfies :class:`brush_sim.twin.Backend`)."""
 
     def __init__(self, *, name: str = "twin", backend_factory: Callable[..., Any] | None = None,
                  **kwargs: Any):
@@ -175,9 +180,11 @@ class TwinNode(Node):
         self.wall_clock = not bool(self.get_parameter("use_sim_time").value)
         self.timebase = TimeBase(kind="sim", tolerance=p.stamp_tolerance)
         # the one follower of the session is the twin's; its backend is built on the worker thread
-        self.twin = Twin(self.scene, fidelity=p.fidelity, device=p.device, limits=self._limits(),
-                         workspace_margin=p.workspace_margin, chunk_s=p.chunk, backend=backend_factory,
-                         build=False, log=self.get_logger().info)
+        self._new_twin = lambda: Twin(  # noqa: E731 (again at lifecycle cleanup)
+            self.scene, fidelity=p.fidelity, device=p.device, limits=self._limits(),
+            workspace_margin=p.workspace_margin, chunk_s=p.chunk, backend=backend_factory, build=False,
+            log=self.get_logger().info)
+        self.twin = self._new_twin()
         for key in ("max_velocity", "max_acceleration", "max_jump", "max_spindle_speed",
                     "extrapolation"):
             p.on_change(key, lambda _v: self._update_limits())
@@ -195,13 +202,57 @@ class TwinNode(Node):
         self.lag = 0.0  #: [s] wall clock: how far the last published chunk end was behind its deadline
         self._next = {"metrics": 0.0, "map": 0.0, "markers": 0.0}
         self._grid_sent: dict[str, tuple] = {}
-        self._wall0 = None
-        self._sim0 = 0.0
+        self._wall0: float | None = None  # [s] monotonic time of twin time 0 (wall clock)
+        self.rtf_meter = RealTimeFactor()  # the one real-time factor (brush_msgs_py.metrics)
         self.rtf = float("nan")
         self.last_state = self.twin.state
         self._make_io()
+        self.tf = TfPublisher(self)  # /tf, /tf_static where tf2_msgs is installed (brush_nodes.tf)
+        self.diag = DiagnosticsPublisher(self, what="twin", hardware_id=self.scene.name,
+                                         collect=lambda: twin_report(self))
+        self._worker: threading.Thread | None = None
+        self._starting = True
+        self.autostart()  # configure + activate unless autostart:=false
+        self._starting = False
+
+    # -- lifecycle (brush_nodes.lifecycle)
+    def configure_node(self) -> str | None:
+        """Start the worker, which builds the twin (after the first clamps with wait_for_clamps);
+        outside start-up, wait for the build and fail the transition if it failed."""
+        self._stop.clear()
+        self.ready.clear()
+        self.error = None
         self._worker = threading.Thread(target=self._run, name="twin-worker", daemon=True)
         self._worker.start()
+        if self._starting or self.params.wait_for_clamps:
+            return None
+        while not self.ready.wait(0.1):
+            if not self._worker.is_alive():
+                break
+        return self.error
+
+    def cleanup_node(self) -> str | None:
+        """Stop the worker and free the twin; counters, rejections and the follower start afresh."""
+        from brush_sim.timebase import TimeBase
+
+        self.close()
+        with self._lock:
+            self.twin, self.error, self._pending_clamps = self._new_twin(), None, None
+            self._last_cmd_stamp = -math.inf
+            self.timebase = TimeBase(kind="sim", tolerance=self.params.stamp_tolerance)
+            self._wall0 = None
+        self.rejects.clear()
+        self.chunks = self.samples_published = self.missed_deadlines = 0
+        self._delays.clear()
+        self._next = {"metrics": 0.0, "map": 0.0, "markers": 0.0}
+        self._grid_sent = {}
+        self.rtf_meter, self.rtf = RealTimeFactor(), float("nan")
+        self.ready.clear()
+        return None
+
+    def paused_now(self) -> bool:
+        """True while sim time is held: the ``paused`` parameter, or not in the active state."""
+        return self.params.paused or not self.active
 
     @property
     def follower(self) -> Any:
@@ -353,7 +404,7 @@ class TwinNode(Node):
                 return
             self.twin.build(clamps)
             with self._lock:
-                self._wall0, self._sim0 = time.monotonic(), self.twin.sim_time
+                self._wall0 = time.monotonic()  # wall clock: twin time t is due at _wall0 + t
                 if self.wall_clock:  # twin time t is wall stamp origin + t from now on
                     origin = time.time_ns() - int(round(self.twin.sim_time * 1e9))
                     self.timebase = TimeBase(kind="wall", origin_ns=origin, tolerance=self.params.stamp_tolerance)
@@ -367,8 +418,14 @@ class TwinNode(Node):
                 self.get_logger().warning("sync_commands has no effect on the wall clock (the twin is "
                                           "paced by it)")
             self._publish_clock(self.twin.sim_time)  # sim-time followers can start commanding
+            self.tf.send_static(thickness=self.scene.workpiece.thickness)
             while not self._stop.is_set():
-                if self.params.paused or not self._step():
+                held = self.paused_now()  # paused, or not active (lifecycle)
+                if held:
+                    self.rtf_meter.pause()
+                else:
+                    self.rtf_meter.start(self.twin.sim_time)
+                if held or not self._step():
                     self._stop.wait(0.05)
         except Exception as exc:  # keep the node alive; report the failure in the metrics
             self.error = f"{type(exc).__name__}: {exc}"
@@ -443,13 +500,11 @@ class TwinNode(Node):
                 self._cmd.wait(min(left, 0.05))
 
     def _throttle(self) -> None:
-        cap = self.params.real_time_factor_max
-        wall = time.monotonic() - self._wall0
-        sim = self.twin.sim_time - self._sim0
-        if cap > 0 and not self.wall_clock and sim / cap > wall:
-            self._stop.wait(sim / cap - wall)
-            wall = time.monotonic() - self._wall0
-        self.rtf = sim / wall if wall > 0 else float("nan")
+        cap, meter = self.params.real_time_factor_max, self.rtf_meter
+        meter.update(self.twin.sim_time)
+        if cap > 0 and not self.wall_clock and meter.sim_seconds / cap > meter.wall_seconds:
+            self._stop.wait(meter.sim_seconds / cap - meter.wall_seconds)
+        self.rtf = meter.value
 
     def _stamp_ns(self, t: float) -> int:
         """Stamp [ns] of twin time ``t`` [s] on the node's time base."""
@@ -473,6 +528,9 @@ class TwinNode(Node):
                 w.torque.x, w.torque.y, w.torque.z = qx, qy, qz
                 self.wrench_pub.publish(msg)
         self.samples_published += len(times)
+        if self.tf.enabled:
+            pos = self.last_state.position if self.last_state is not None else self.program.position(t_end)
+            self.tf.send_workpiece(pos, self.program.orientation_xyzw, stamp_ns=self._stamp_ns(t_end))
         self._publish_clock(t_end)
         self._periodic(t_end)
 
@@ -547,19 +605,18 @@ class TwinNode(Node):
         self.markers_pub.publish(MarkerArray(markers=[m]))
 
     def metric_values(self) -> list[tuple[str, str]]:
-        """Key/values of twin/metrics: the twin's metrics, follower state, time base, RTF, deadlines,
-        rejections and ignored input."""
+        """Key/values of twin/metrics (keys: brush_msgs_py.metrics): the twin's metrics, follower
+        state, time base, the node's real-time factor, deadlines, rejections and ignored input."""
         vals: list[tuple[str, str]] = [("time_base", self.timebase.kind),
-                                       ("stamp_tolerance_s", f"{self.timebase.tolerance:g}")]
+                                       ("stamp_tolerance", format_value(self.timebase.tolerance))]
         if self.ready.is_set() and self.twin.ready:
-            vals += [("sim_time_s", f"{self.twin.sim_time:.9f}"), ("chunks", str(self.chunks)),
-                     ("real_time_factor_node", f"{self.rtf:.6g}")]
+            m = {**self.twin.metrics(), "sim_time": f"{self.twin.sim_time:.9f}", "chunks": self.chunks,
+                 "real_time_factor": self.rtf}
             if self.wall_clock:
-                vals += [("missed_deadlines", str(self.missed_deadlines)), ("lag_s", f"{self.lag:.6g}"),
-                         ("command_delay_ms_p50", f"{self.command_delay_ms(50):.4g}"),
-                         ("command_delay_ms_max", f"{self.command_delay_ms(100):.4g}")]
-            for k, v in sorted(self.twin.metrics().items()):
-                vals.append((str(k), f"{v:.6g}" if isinstance(v, float) else str(v)))
+                m.update({"missed_deadlines": self.missed_deadlines, "lag": self.lag,
+                          "command_delay_p50": self.command_delay_ms(50) * 1e-3,
+                          "command_delay_max": self.command_delay_ms(100) * 1e-3})
+            vals += [(str(k), format_value(v)) for k, v in sorted(m.items())]
         s = self.last_state
         if s is not None:
             vals += [("workpiece_position_m", " ".join(f"{c:.9f}" for c in s.position)),
@@ -569,6 +626,7 @@ class TwinNode(Node):
             vals.append(("contact_map_preview_vmax_N", f"{self.map_vmax:.6g}"))
         if self.error:
             vals.append(("error", self.error))
+        vals.append(("lifecycle_state", lifecycle_state(self)))
         return vals + self.rejects.values() + self.notices.values()
 
     def _publish_metrics(self, force: bool = False) -> None:
@@ -578,10 +636,9 @@ class TwinNode(Node):
         ready = self.ready.is_set() and self.twin.ready
         t = self.twin.sim_time if ready else 0.0
         arr.header.stamp = to_stamp(self._stamp_ns(t))
-        level = 2 if self.error else (1 if self.rejects.total else 0)
-        msg = self.error or ("running" if ready else "loading")
+        level, msg, values = twin_report(self)
         arr.status = [diagnostic_status(name=f"{self.get_name()}: twin", hardware_id=self.scene.name,
-                                        level=level, message=msg, values=self.metric_values())]
+                                        level=level, message=msg, values=values)]
         self.metrics_pub.publish(arr)
 
     def close(self) -> None:
@@ -589,7 +646,8 @@ class TwinNode(Node):
         self._stop.set()
         with self._cmd:
             self._cmd.notify_all()
-        self._worker.join(timeout=60.0)
+        if self._worker is not None:
+            self._worker.join(timeout=60.0)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -24,11 +24,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 
 from brush_msgs_py.contract import TOOL_FRAME, TOPICS, message_class, qos_profile_for_class
-from brush_nodes.node_common import (RejectLog, diagnostic_status, make_publisher,
-                                     make_subscription, node_kwargs, run_node, sim_seconds)
+from brush_nodes.diagnostics import DiagnosticsPublisher, vision_report
+from brush_nodes.lifecycle import AUTOSTART, ManagedNode
+from brush_nodes.node_common import (RejectLog, make_publisher, make_subscription, node_kwargs,
+                                     run_node, sim_seconds)
 from brush_nodes.params import ParamSpec, declare
 
 __all__ = ["VisionNode", "ProfileAccumulator", "SPECS", "main"]
@@ -69,6 +70,7 @@ SPECS = (
               description="clamp CSV of the true pattern (synthetic scans): P/R in the diagnostics"),
     ParamSpec(name="debug_max_size", default=512, low=16, high=8192,
               description="longest side of vision/debug_image [px]"),
+    AUTOSTART,
 )
 
 
@@ -150,8 +152,10 @@ class ProfileAccumulator:
         self.__init__(max_points=self.max_points)
 
 
-class VisionNode(Node):
-    """The vision node (keyword arguments as for ``rclpy.node.Node`` plus ``name``)."""
+class VisionNode(ManagedNode):
+    """The vision node, a managed node (brush_nodes.lifecycle): configure builds the pipeline
+    (detector modules, empty scan), activate processes input (inactive: input is ignored),
+    cleanup frees scans and results. Keyword arguments as for ``rclpy.node.Node`` plus ``name``."""
 
     def __init__(self, *, name: str = "vision", **kwargs: Any):
         super().__init__(name, **node_kwargs(**kwargs))
@@ -169,7 +173,10 @@ class VisionNode(Node):
         self.clamps_pub = make_publisher(self, "clamps")
         self.cloud_pub = make_publisher(self, "clamp_cloud")
         self.debug_pub = make_publisher(self, "debug_image")
-        self.diag_pub = make_publisher(self, "diagnostics")
+        self.last_error: str | None = None  # of the last detection (None: it succeeded or none ran)
+        self.last_values: list[tuple[str, Any]] = []
+        self.diag = DiagnosticsPublisher(self, what="clamp detection", hardware_id="llts",
+                                         collect=lambda: vision_report(self))
         # The contract's sensor QoS (best effort) with a deeper local queue: a scan needs every row.
         key = "llts_profile"
         self.create_subscription(message_class(key), TOPICS[key].name, self._on_profile,
@@ -177,10 +184,37 @@ class VisionNode(Node):
         make_subscription(self, "llts_heightmap", self._on_heightmap)
         make_subscription(self, "llts_joint_state", self._on_joint)
         self.create_timer(0.1, self._on_timer)
+        self.autostart()  # configure + activate unless autostart:=false
+
+    # -- lifecycle (brush_nodes.lifecycle)
+    def configure_node(self) -> str | None:
+        """Build the pipeline: import the detector (OpenCV, scipy) and start an empty scan."""
+        try:
+            import brush_sim.vision.pipeline  # noqa: F401
+        except ImportError as exc:
+            return f"the detection pipeline cannot be loaded: {exc}"
+        with self._lock:
+            self.acc = ProfileAccumulator(max_points=self.params.max_points)
+            self._joint.clear()
+        return None
+
+    def cleanup_node(self) -> str | None:
+        """Wait for a running detection, then forget the scan, the results and the counters."""
+        self.close()
+        with self._lock:
+            self.acc.clear()
+            self._joint.clear()
+        self.last_report, self.last_clamps, self.last_error, self.last_values = None, None, None, []
+        self.scans_done, self._diag_rejects = 0, 0
+        self.rejects.clear()
+        return None
 
     # -- inputs
     def _on_profile(self, msg: Any) -> None:
         from brush_msgs_py.pointcloud import pointcloud_to_arrays
+
+        if not self.active:
+            return
 
         try:
             fields = pointcloud_to_arrays(msg)
@@ -200,7 +234,7 @@ class VisionNode(Node):
             self.rejects.reject(TOPICS["llts_profile"].name, why)
 
     def _on_joint(self, msg: Any) -> None:
-        if self.params.rotation_source != "joint" or not len(msg.position):
+        if not self.active or self.params.rotation_source != "joint" or not len(msg.position):
             return
         angle = float(msg.position[0])
         if not math.isfinite(angle):
@@ -213,6 +247,8 @@ class VisionNode(Node):
         from brush_msgs_py.image import image_to_array
         from brush_sim.vision.io import Scan
 
+        if not self.active:
+            return
         if msg.encoding != "32FC1":
             self.rejects.reject(TOPICS["llts_heightmap"].name, f"encoding {msg.encoding!r}; expected 32FC1 [m]")
             return
@@ -235,10 +271,10 @@ class VisionNode(Node):
     def _on_timer(self) -> None:
         if self.rejects.total != self._diag_rejects:  # a rejected input gets a diagnostic entry
             self._diag_rejects = self.rejects.total
-            self._publish_diag(level=1, message="rejected input", values=[])
+            self.diag.publish()
         with self._lock:
             idle = time.monotonic() - self.acc.last_wall
-            if len(self.acc) >= self.params.min_rows and idle > self.params.idle_timeout:
+            if self.active and len(self.acc) >= self.params.min_rows and idle > self.params.idle_timeout:
                 self._start_detection(self._take_scan())
 
     # -- scans
@@ -293,7 +329,8 @@ class VisionNode(Node):
             self._run_detection(scan, missing)
         except Exception as exc:
             self.rejects.reject("scan", f"detection failed: {exc}")
-            self._publish_diag(level=2, message=f"detection failed: {exc}", values=[])
+            self.last_error = str(exc)
+            self.diag.publish()
         finally:
             self._busy.clear()
 
@@ -323,13 +360,12 @@ class VisionNode(Node):
         values += [(f"warning_{i}", str(w.message)) for i, w in enumerate(caught[:3])]
         quality = self._quality(clamps, report)
         values += [(k, f"{v:.6g}") for k, v in quality.items()]
-        self.last_clamps = clamps
+        self.last_clamps, self.last_error, self.last_values = clamps, None, values
         self.last_report = {"clamps": clamps, "scan_shape": scan.shape, "seconds": seconds,
                             "missing_rows": missing, **quality}
         self._publish_clamps(clamps)
         self._publish_debug(report, clamps)
-        level = 0 if len(clamps) and missing <= 0.05 * scan.shape[0] else 1
-        self._publish_diag(level=level, message=f"{len(clamps)} clamps", values=values)
+        self.diag.publish()  # level from brush_nodes.diagnostics.vision_report
         self.scans_done += 1
         self.get_logger().info(f"scan {scan.shape[0]} x {scan.shape[1]}: {len(clamps)} clamps in "
                                f"{seconds:.2f} s" + "".join(f", {k} {v:.3g}" for k, v in quality.items()))
@@ -379,16 +415,6 @@ class VisionNode(Node):
             img = cv2.resize(img, (max(int(img.shape[1] * scale), 1), max(int(img.shape[0] * scale), 1)),
                              interpolation=cv2.INTER_AREA)
         self.debug_pub.publish(array_to_image(img, "rgb8", stamp=self.get_clock().now().to_msg()))
-
-    def _publish_diag(self, *, level: int, message: str, values: list) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [diagnostic_status(name=f"{self.get_name()}: clamp detection",
-                                        hardware_id="llts", level=level, message=message,
-                                        values=list(values) + self.rejects.values())]
-        self.diag_pub.publish(arr)
 
     def close(self) -> None:
         """Wait for a running detection (at most 30 s)."""

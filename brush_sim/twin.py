@@ -451,29 +451,25 @@ class Twin:
         return dict(self.backend.health) if self.backend is not None else {"status": "ok", "warnings": []}
 
     def metrics(self) -> dict:
-        """Twin time, step, fidelity, mean forces of the last chunk [N], contact area [m^2] (of the
-        last contact map read, at most ``AREA_PERIOD`` of twin time old),
+        """Keys of brush_msgs_py.metrics: twin time, step, fidelity, build time, mean forces of the last
+        chunk [N], contact area [m^2] (of the last contact map read, at most ``AREA_PERIOD`` of twin
+        time old), the real-time factor of the last chunk, the backend's health status
         real-time factor of the last chunk and overall, health status; a backend's own metrics."""
         be = self.backend
         out: dict = {"sim_time": self.sim_time, "time_step": float(be.dt), "fidelity": self.fidelity,
-                     "build_time_s": self.build_time}
+                     "build_time": self.build_time}
         last = self._last
         if last is not None and len(last.times):
             sign = 1.0 if self.follower.state.spindle_speed >= 0 else -1.0
             out["mean_normal_force"] = float(-last.force[:, 1].mean())
             out["mean_tangential_force"] = float(sign * last.force[:, 0].mean())
             out["real_time_factor"] = last.real_time_factor
-        if self.wall_time > 0:
-            out["real_time_factor_mean"] = self.advanced / self.wall_time
         # A_c of the last map read, at most AREA_PERIOD old (a map costs the realtime level tens of ms:
         # not once per metrics message)
         if self._area is None or self.sim_time - self._area[1] > AREA_PERIOD:
             self._area = (float(be.contact_area()), self.sim_time)
         out["contact_area"] = float(self._area[0])
-        h = be.health
-        out["health"] = h.get("status", "ok")
-        if h.get("warnings"):
-            out["health_warnings"] = "; ".join(str(w) for w in h["warnings"])
+        out["health_status"] = be.health.get("status", "ok")  # the rest: Twin.health
         extra = getattr(be, "metrics", None)
         if extra is not None:
             out.update(extra())

@@ -80,5 +80,3 @@ class FakeBackend:
 
     def contact_area(self):
         return 54 * self.grid.node_area if self.last_pen > 0 else 0.0
-
-

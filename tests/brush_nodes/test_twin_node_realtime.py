@@ -66,7 +66,7 @@ def test_default_level_realtime_on_the_wall_clock(rclpy_context):
         spin_until(ex, lambda: False, 2.0)
         assert node.twin.sim_time - s0 >= 0.5 * (time.monotonic() - w0)  # paced (a loaded machine may lag)
         assert node.twin.sim_time <= time.monotonic() - node._wall0 + 1e-9  # never ahead of the wall clock
-        assert node.rejects.total == 0 and node.twin.metrics()["health"] in ("ok", "warn")
+        assert node.rejects.total == 0 and node.twin.metrics()["health_status"] in ("ok", "warn")
     finally:
         node.close()
         ex.shutdown()

@@ -152,13 +152,13 @@ def test_time_base_refusal_across_processes(rclpy_context, tmp_path):
         return {kv.key: kv.value for kv in metrics.msgs[-1].status[0].values} if metrics.msgs else {}
 
     try:
-        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and values().get("sim_time_s"), 120.0), \
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and values().get("sim_time"), 120.0), \
             proc.stdout.read() if proc.poll() is not None else "no twin metrics"
         pose(time.time_ns(), y0 + 0.0005)  # a controller on the wall clock
         assert spin_until(ex, lambda: values().get("rejected/robot/workpiece_pose") == "1", 20.0), values()
         why = values()["rejected/robot/workpiece_pose/last_reason"]
         assert "wall-clock" in why and "the twin runs on sim time" in why
-        t = float(values()["sim_time_s"])
+        t = float(values()["sim_time"])
         pose(int((t + 0.0004) * 1e9), y0 + 0.0005)  # sim time: followed despite the refused one
         assert spin_until(ex, lambda: values().get("workpiece_position_m", "").split()[1:2] == [f"{y0 + 0.0005:.9f}"],
                           60.0), values()

@@ -100,4 +100,4 @@ def test_dem_adapter_is_a_backend_and_its_build_says_what_it_does():
     chunk = twin.advance(2e-4)
     assert len(chunk.times) and twin.sim_time == pytest.approx(2e-4, abs=twin.time_step)
     m = twin.metrics()
-    assert m["filament_count"] == 24 and m["health"] in ("ok", "warn") and m["fidelity"] == "coarse"
+    assert m["filament_count"] == 24 and m["health_status"] in ("ok", "warn") and m["fidelity"] == "coarse"
