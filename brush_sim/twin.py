@@ -34,7 +34,7 @@ __all__ = ["Twin", "TwinChunk", "Backend", "DemBackend", "FIDELITY", "DEM_FIDELI
            "fidelity_overrides"]
 
 FIDELITY: dict[str, list[str]] = {
-    "realtime": [],
+    "realtime": ["model.fidelity=realtime"],
     "scene": [],
     "coarse": ["model.elements_per_filament=4", "model.contact_geometry=sphere"],
     "medium": ["model.elements_per_filament=10"],
@@ -42,7 +42,8 @@ FIDELITY: dict[str, list[str]] = {
 }
 """Fidelity levels: ``realtime`` (the reduced-order model of brush_sim.realtime) and the DEM presets
 (scene overrides applied before the user's: coarse = 4 elements per filament and sphere contacts,
-medium = 10 elements, fine = 20 elements with capsules, scene = as the scene file says)."""
+medium = 10 elements, fine = 20 elements with capsules, scene = as the scene file says: its
+``model.fidelity`` picks realtime or the DEM)."""
 DEM_FIDELITIES = ("scene", "coarse", "medium", "fine")
 AREA_PERIOD = 0.5
 """[s] of twin time: the contact area in :meth:`Twin.metrics` is at most this old."""
@@ -214,6 +215,8 @@ class Twin:
         from brush_sim.motion import program_from_scene
 
         fidelity_overrides(fidelity)  # a known level
+        if fidelity == "scene" and scene.model.fidelity == "realtime":
+            fidelity = "realtime"  # as the scene file says
         if not (math.isfinite(chunk_s) and chunk_s > 0):
             raise UserError(f"chunk_s = {chunk_s!r} s: expected a finite value > 0")
         self.scene, self.fidelity, self.device, self.sector = scene, fidelity, device, sector

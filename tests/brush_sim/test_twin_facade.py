@@ -101,3 +101,12 @@ def test_dem_adapter_is_a_backend_and_its_build_says_what_it_does():
     assert len(chunk.times) and twin.sim_time == pytest.approx(2e-4, abs=twin.time_step)
     m = twin.metrics()
     assert m["filament_count"] == 24 and m["health_status"] in ("ok", "warn") and m["fidelity"] == "coarse"
+
+
+def test_fidelity_scene_follows_the_scene_file():
+    from brush_sim.twin import fidelity_overrides
+
+    rt = load_scene("seed1_round_brush", overrides=fidelity_overrides("realtime"))
+    assert rt.model.fidelity == "realtime"
+    assert Twin(rt, fidelity="scene", build=False).fidelity == "realtime"  # as the scene says
+    assert Twin(load_scene("seed1_round_brush"), fidelity="scene", build=False).fidelity == "scene"  # DEM
