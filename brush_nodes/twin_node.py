@@ -111,6 +111,10 @@ SPECS = (
 )
 
 
+SWITCH_INTERVAL = 5e-4
+"""[s] Python's thread switch interval on the wall clock (default 5 ms): the worker's numpy work holds
+the interpreter between switches, and at 5 ms the executor thread took 1 kHz commands too slowly
+(delivery p50 0.8 s, a third refused beyond stamp_tolerance in `bench live`; at 0.5 ms: 6 ms, none)."""
 CATCH_UP = 100
 """Most chunks one worker step advances on the wall clock when the twin is behind it."""
 ORIENTATION_TOLERANCE = 1e-3
@@ -178,6 +182,8 @@ class TwinNode(ManagedNode):
         self.scene = load_scene(p.scene, overrides=fidelity_overrides(p.fidelity) + list(p.overrides))
         self.program = program_from_scene(self.scene)
         self.wall_clock = not bool(self.get_parameter("use_sim_time").value)
+        if self.wall_clock and sys.getswitchinterval() > SWITCH_INTERVAL:
+            sys.setswitchinterval(SWITCH_INTERVAL)  # process-wide: command intake beside the worker
         self.timebase = TimeBase(kind="sim", tolerance=p.stamp_tolerance)
         # the one follower of the session is the twin's; its backend is built on the worker thread
         self._new_twin = lambda: Twin(  # noqa: E731 (again at lifecycle cleanup)
