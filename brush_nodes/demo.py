@@ -9,7 +9,7 @@ MCAP bag in ``out/``) -> a summary (clamps, P/R, F_n,mu, F_t,mu, A_c, real-time
 factor, command-to-wrench latency) and plots. Then a wall-time phase: a second twin node on
 the wall clock (``use_sim_time`` false) at the realtime level, the scene's full seed-1 tool,
 driven by the robot emulator on the wall clock (a slow plunge: approach, dwell, retract in
-about 1.1 s); its summary line gives the real-time factor, missed deadlines and latency.
+about 3 s); its summary line gives the real-time factor, missed deadlines and latency.
 
 Embedded default (CPU): seed-1 round brush at v_b = 30 m/s (the seed's top speed:
 the shortest pass), a_e = 1 mm, 8 elements per filament, approach from a 0.2 mm
@@ -61,7 +61,7 @@ class DemoConfig:
     wall_phase: bool = True  #: run the wall-time phase after the sim-time chain
     wall_fidelity: str = "realtime"  #: level of the wall-time twin
     wall_feed_rate: float = 0.05  #: [m/s] approach/retract of the wall-time plunge (30 ms each)
-    wall_dwell: float = 1.0  #: [s] at full infeed in the wall-time phase
+    wall_dwell: float = 3.0  #: [s] at full infeed in the wall-time phase (the first contact costs the level a moment)
     wall_wrench_rate: float = 1000.0  #: [Hz] wrench of the wall-time twin
     backend_factory: Any = None  #: tests: a stand-in twin backend (brush_sim.twin.Backend)
 

@@ -20,7 +20,8 @@ def test_demo_chain_with_stand_in_twin(tmp_path):
     from brush_nodes.demo import DemoConfig, demo_timing, run_demo
 
     FakeBackend.instances.clear()
-    cfg = DemoConfig(out=tmp_path / "demo", backend_factory=FakeBackend, patch_arc=0.004, timeout=120.0)
+    cfg = DemoConfig(out=tmp_path / "demo", backend_factory=FakeBackend, patch_arc=0.004, timeout=120.0,
+                     wall_dwell=1.0)
     s = run_demo(cfg)
     twin = FakeBackend.instances[0]  # the sim-time twin (the wall-time phase builds the next)
     tm = demo_timing(cfg)
