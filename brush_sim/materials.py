@@ -20,13 +20,18 @@ class Material:
     nu: float  #: Poisson ratio [-]
     rho: float  #: density [kg/m^3]
     source: str
-    assumed: tuple[str, ...] = ()  #: which of E, nu, rho are assumptions, not measurements
+    assumed: tuple[str, ...] = ()  #: which of E, nu, rho, yield_strength are assumptions, not measurements
+    yield_strength: float | None = None  #: sigma_y [Pa], 0.2 % offset (the health guard's stress bound)
+    yield_source: str = ""
 
     @property
     def G(self) -> float:
         """Shear modulus ``E / (2 (1 + nu))`` [Pa]."""
         return self.E / (2.0 * (1.0 + self.nu))
 
+
+#: [Pa] see the pa612_sic entry (an assumption, stated there)
+YIELD_PA612 = 200e6
 
 MATERIALS: dict[str, Material] = {
     m.name: m
@@ -36,12 +41,23 @@ MATERIALS: dict[str, Material] = {
             source=("seed 000 (Hoyer & Uhlmann 2024) measured its filament values but did not publish "
                     "them; PA 6.12 filament tensile modulus ~480 kpsi (3.3 GPa), SiC-filled PA 6.12 "
                     "filament 1.25 g/cm3 (manufacturer data sheets), nu of PA 6.12 ~0.38"),
-            assumed=("E", "nu", "rho"),
+            assumed=("E", "nu", "rho", "yield_strength"),
+            yield_strength=YIELD_PA612,
+            yield_source=("assumed: drawn (oriented) PA 6.12 bristle is far stronger than the moulding grade "
+                          "(tensile yield ~60 MPa, data sheets) and SiC filling weakens it; 200 MPa (6 % strain at "
+                          "E = 3.3 GPa) is taken as the stress beyond which the filament no longer behaves as the "
+                          "elastic rod of the model"),
         ),
         Material(name="steel_16mncr5", E=210e9, nu=0.30, rho=7850.0,
-                 source="case-hardening steel 16MnCr5, handbook values (seed 000 workpiece)"),
+                 source="case-hardening steel 16MnCr5, handbook values (seed 000 workpiece)",
+                 yield_strength=590e6, yield_source="EN 10084 16MnCr5, quenched and tempered core, R_p0.2 >= 590 MPa"),
         Material(name="brass_c2600", E=110e9, nu=0.331, rho=8530.0,
-                 source="seed 001 (cup brush) Table 1, brass 70-30 C2600"),
+                 source="seed 001 (cup brush) Table 1, brass 70-30 C2600",
+                 yield_strength=435e6, assumed=("yield_strength",),
+                 yield_source=("C26000 cartridge brass, H04 (hard) temper: yield strength 0.2 % offset ~435 MPa "
+                               "(Copper Development Association data for C26000; annealed O61 ~105 MPa, "
+                               "spring H08 ~450 MPa); seed 001 does not state the temper: hard-drawn brush "
+                               "wire is assumed")),
         Material(name="steel_seed2", E=200e9, nu=0.31, rho=7930.0,
                  source="seed 001 (cup brush) Table 1, steel workpiece"),
     )

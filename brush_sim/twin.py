@@ -100,6 +100,12 @@ class Twin:
     def simulation(self):
         return self._sim
 
+    @property
+    def health(self) -> dict:
+        """The health guard's report of the running simulation (brush_sim.dem.health):
+        ``{status: ok|warn|stopped, bounds, maxima, warnings, violations, ...}``."""
+        return self._sim.health
+
     # ------------------------------------------------------------ commands
     def set_spindle_speed(self, omega_rad_s: float) -> None:
         why = self.follower.command_spindle_speed(omega_rad_s)
@@ -138,7 +144,7 @@ class Twin:
             sim.check_clearance(st.position)
             sim.driver.set_keyframes([t0, t1] if t1 > t0 else [t0], [p0, st.position] if t1 > t0 else [p0])
             sim.control.set_hub_speed(st.spindle_speed)
-            t, f, q = sim.advance_steps(max(1, sim.steps_for(t1 - t0)))
+            t, f, q = sim.advance(max(1, sim.steps_for(t1 - t0)))  # the health guard checks every chunk
             ts.append(t), fs.append(f), qs.append(q)
         wall = _time.perf_counter() - wall0
         self._wall += wall

@@ -31,6 +31,8 @@ def register(sub) -> None:
                         "one pass through the contact zone at full infeed")
     p.add_argument("--max-time", type=float, default=None, metavar="S", help="stop after S seconds of sim time")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--keep-going", action="store_true",
+                   help="record health-guard violations in summary.json (health) instead of stopping the run")
     p.add_argument("--clamps", default=None, metavar="NPZ",
                    help="tool clamps instead of the scene's pattern: .npz with positions (N, 3) [m] and directions "
                         "(N, 3) in brush_tool (e.g. made on a machine with the pattern engine's scipy)")
@@ -38,16 +40,35 @@ def register(sub) -> None:
     p.set_defaults(func=_run)
 
 
-def _jsonable(v):
+def _jsonable(v, path: str = "", non_finite: dict | None = None):
+    """Plain JSON data; a NaN/inf becomes null and its key path goes into ``non_finite`` (path -> "nan"/"inf")."""
     if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
+        return {k: _jsonable(x, f"{path}.{k}" if path else str(k), non_finite) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
+        return [_jsonable(x, f"{path}.{i}", non_finite) for i, x in enumerate(v)]
     if isinstance(v, (np.floating, float)):
-        return None if not math.isfinite(float(v)) else float(v)
+        if not math.isfinite(float(v)):
+            if non_finite is not None:
+                non_finite[path] = str(float(v))
+            return None
+        return float(v)
     if isinstance(v, np.integer):
         return int(v)
     return v
+
+
+def summary_json(summary) -> dict:
+    """summary.json data of a RunSummary (or dict): every NaN/inf written as null is listed under
+    ``undefined`` with its reason (the run's own, else "nan"/"inf"), never silently."""
+    d = summary.as_dict() if hasattr(summary, "as_dict") else dict(summary)
+    bad: dict = {}
+    out = _jsonable(d, non_finite=bad)
+    why = dict(out.get("undefined") or {})
+    for k, val in bad.items():
+        why.setdefault(k, f"non-finite value ({val})")
+    if why:
+        out["undefined"] = why
+    return out
 
 
 def write_outputs(result, out: Path, *, plots: bool = True, written: list | None = None) -> dict:
@@ -56,7 +77,7 @@ def write_outputs(result, out: Path, *, plots: bool = True, written: list | None
     The paths of the files written are appended to ``written`` when given."""
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "summary.json", out / "wrench.npz"]
-    summary = _jsonable(result.summary)
+    summary = summary_json(result.summary)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     np.savez_compressed(out / "wrench.npz", times=result.times, force=result.force, torque=result.torque)
     maps = {}
@@ -178,8 +199,15 @@ def _run(args) -> int:
         sector_plan(scene, args.sector)  # a too-small sector fails now, not after building the tool
     warp_device(args.device)  # an unknown or missing device fails now, before the output folder is made
     out = output_dir(args.out)  # an unusable --out fails now, not after the whole simulation
-    result = run_process(scene, device=args.device, sector_deg=args.sector, max_time=args.max_time,
-                         base_dir=base, clamps=clamps)
+    from brush_sim.dem.health import HealthError
+
+    try:
+        result = run_process(scene, device=args.device, sector_deg=args.sector, max_time=args.max_time,
+                             base_dir=base, clamps=clamps, keep_going=args.keep_going)
+    except HealthError as exc:  # nothing lost: the guard's report goes where the summary would
+        (out / "summary.json").write_text(json.dumps(summary_json({"scene": scene.name, "error": str(exc),
+                                                                   "health": exc.report}), indent=2))
+        raise
     plots = scene.outputs.plots and not args.no_plots
     if plots:
         try:
@@ -190,8 +218,13 @@ def _run(args) -> int:
     written: list[Path] = []
     s = write_outputs(result, out, plots=plots, written=written)
     keys = ("mean_normal_force", "mean_tangential_force", "contact_area", "pressure_max", "pressure_mean",
-            "contact_frequency", "time_step", "steps", "wall_time", "contact_slot_overflow")
+            "contact_frequency", "time_step", "steps", "wall_time", "contact_slot_overflow", "window_samples")
     for k in keys:
-        print(f"{k:>24}: {s.get(k)}")
+        if k in s:
+            print(f"{k:>24}: {s.get(k)}" + (f"  ({s['undefined'][k]})" if k in s.get("undefined", {}) else ""))
+    h = s["health"]
+    print(f"{'health':>24}: {h['status']}" + "".join(f"\n{'':>26}{w}" for w in h["warnings"] + h["violations"]))
+    for n in s.get("notes", []):
+        print(f"{'note':>24}: {n}")
     print(f"wrote {out}/" + ", ".join(p.name for p in written))
     return 0

@@ -19,13 +19,14 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from brush_sim.errors import UserError
 
-__all__ = ["Simulation", "RunResult", "run_process", "sector_plan", "check_max_time"]
+__all__ = ["Simulation", "RunResult", "RunSummary", "run_process", "sector_plan", "check_max_time",
+           "window_sample_rate", "MIN_WINDOW_SAMPLES"]
 
 CHUNK_STEPS = 20000
 
@@ -57,7 +58,7 @@ class Simulation:
     scene's pattern; ``sector`` cuts a round brush; ``hub_angle`` [rad] at t = 0."""
 
     def __init__(self, scene, *, device="cpu", clamps=None, sector=None, hub_angle: float = 0.0,
-                 program=None, base_dir=None):
+                 program=None, base_dir=None, keep_going: bool = False, wrench_sample_rate: float | None = None):
         import warp as wp
 
         from brush_sim.dem.analyzer import analyze
@@ -90,14 +91,15 @@ class Simulation:
         o = scene.outputs
         grid = MapGrid.covering(x_range=(-wpc.size[0] / 2, wpc.size[0] / 2),
                                 z_range=(-wpc.size[1] / 2, wpc.size[1] / 2), pitch=scene.model.node_pitch)
-        spec = SensorSpec(wrench_sample_rate=o.wrench_sample_rate, force_map=eff["sensor_force_map"].on,
+        rate = float(wrench_sample_rate or o.wrench_sample_rate)
+        spec = SensorSpec(wrench_sample_rate=rate, force_map=eff["sensor_force_map"].on,
                           contact_frequency=eff["sensor_contact_frequency"].on,
                           slipped_length=eff["sensor_slipped_length"].on and self.contact.friction,
                           total_contact_area=eff["sensor_total_contact_area"].on,
                           tip_forces=eff["sensor_tip_forces"].on, grid=grid,
                           dynamometer_origin=(0.0, -wpc.thickness, 0.0))
         self.sensors = Sensors(spec, dt=self.dt, filament_count=self.model.filament_count, device=device,
-                               series_capacity=CHUNK_STEPS // max(1, round(1 / (o.wrench_sample_rate * self.dt))) + 4)
+                               series_capacity=CHUNK_STEPS // max(1, round(1 / (rate * self.dt))) + 4)
         self.sensors.pose = self.workpiece.pose
         self.driver = WorkpieceDriver(self.workpiece, self.sensors.arrays.time, clearance_check=self.check_clearance)
         self.state = self.model.state(hub_angle=hub_angle, hub_speed=self.omega)
@@ -114,6 +116,9 @@ class Simulation:
         self.graph_note = "graphs as the solver decides"
         self.steps = 0
         self.wall_time = 0.0
+        from brush_sim.dem.health import HealthGuard
+
+        self.guard = HealthGuard(self, keep_going=keep_going)
 
     def _filament_contacts(self, cls):
         """Element-element contacts with the initial overlaps pinned.
@@ -172,24 +177,45 @@ class Simulation:
         for ev in self.evaluators:
             for k, v in getattr(ev, "launched", {}).items():
                 out[k] = out.get(k, 0) + v
+        if self.guard.launched:
+            out["health"] = self.guard.launched
         return out
 
-    def advance_steps(self, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Run ``steps`` substeps; returns the wrench samples written meanwhile (times, force, torque)."""
+    @property
+    def health(self) -> dict:
+        """The health guard's report (brush_sim.dem.health): ``{status: ok|warn|stopped, bounds,
+        maxima, warnings, violations, ...}``, plain data."""
+        return self.guard.as_dict()
+
+    def advance(self, steps: int, *, on_chunk=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Run ``steps`` substeps in chunks of at most ``CHUNK_STEPS``; after every chunk the wrench
+        samples are read, the health guard checks the state (HealthError on a crossed bound unless
+        the simulation keeps going) and ``on_chunk(steps, wall_s, times, force, torque)`` is called.
+        Returns the wrench samples written meanwhile (times (n,) [s], force (n, 3) [N], torque
+        (n, 3) [N m]). The one stepping loop of run_process, the Twin facade and the twin node."""
         ts, fs, qs = [], [], []
         done = 0
-        t0 = _time.perf_counter()
+        self.guard.start()
         while done < steps:
             n = min(CHUNK_STEPS, steps - done)
+            t0 = _time.perf_counter()
             self.solver.simulate(self.state, self.control, n)
             t, f, q = self.sensors.read_series()
             ts.append(t), fs.append(f), qs.append(q)
+            self.guard.check(t, f, n * self.dt)
+            wall = _time.perf_counter() - t0  # the check is part of the cost of a chunk
+            self.steps += n
+            self.wall_time += wall
             done += n
-        self.steps += steps
-        self.wall_time += _time.perf_counter() - t0
+            if on_chunk is not None:
+                on_chunk(n, wall, t, f, q)
         if not ts:
             return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
         return np.concatenate(ts), np.concatenate(fs), np.concatenate(qs)
+
+    def advance_steps(self, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``advance(steps)`` (the name callers used before the chunk hook existed)."""
+        return self.advance(steps)
 
     def steps_for(self, duration: float) -> int:
         return max(0, int(round(duration / self.dt)))
@@ -238,9 +264,93 @@ def check_max_time(max_time: float | None) -> None:
         raise UserError(f"--max-time {max_time:g}: expected a positive sim time in seconds")
 
 
+MIN_WINDOW_SAMPLES = 20  #: wrench samples every averaging window must hold
+
+
+def window_sample_rate(requested: float, window: float, dt: float) -> tuple[float, str | None]:
+    """The wrench sample rate [Hz] to use so that a ``window`` [s] holds at least
+    ``MIN_WINDOW_SAMPLES`` samples: ``requested`` if it does, else raised (with a note); a
+    `UserError` if even one sample per step ``dt`` [s] is not enough."""
+    need = MIN_WINDOW_SAMPLES / window if window > 0 else math.inf
+    if requested >= need:
+        return float(requested), None
+    if need > 1.0 / dt:
+        raise UserError(f"the averaging window of {window:.4g} s holds {window / dt:.0f} steps of {dt:.3g} s: fewer "
+                        f"than the {MIN_WINDOW_SAMPLES} wrench samples a mean needs; run longer (process.dwell, "
+                        f"--sector) or lower the spindle speed")
+    # whole steps per sample, so that the rate is exact
+    steps = max(1, int(1.0 / (need * dt)))
+    rate = 1.0 / (steps * dt)
+    return rate, (f"outputs.wrench_sample_rate {requested:g} Hz would give {requested * window:.1f} samples in the "
+                  f"{window:.4g} s averaging window; raised to {rate:.6g} Hz ({steps} steps per sample) for at "
+                  f"least {MIN_WINDOW_SAMPLES}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunSummary:
+    """The SI summary of a process run (docs/physics.md section 6); ``as_dict()`` is summary.json.
+
+    Means are over the averaging ``window`` [s]; a value that cannot be measured is NaN and
+    ``undefined`` says why (summary.json writes it as null next to that reason)."""
+
+    scene: str
+    mean_normal_force: float  #: F_n,mu [N]
+    mean_tangential_force: float  #: F_t,mu [N]
+    contact_area: float | None  #: A_c [m^2] (force map on)
+    pressure_max: float | None  #: [Pa]
+    pressure_mean: float | None  #: [Pa]
+    contact_frequency: float | None  #: element-element onsets [Hz] (None: sensor off)
+    slipped_length: float | None  #: [m]
+    total_contact_area: float | None  #: [m^2] sum over wrench samples
+    total_contact_area_sample_rate: float | None  #: [Hz]
+    time_step: float  #: [s]
+    dt_crit: float  #: [s]
+    dt_binding_mode: str
+    steps: int
+    sim_time: float  #: [s]
+    wall_time: float  #: [s]
+    real_time_factor: float  #: [-]
+    device: str
+    effects: dict
+    contact_slot_overflow: int
+    contact_slots: int
+    neighbor_overflow: int
+    neighbor_rebuilds: int
+    initial_overlaps: dict
+    window: tuple[float, float]  #: [s]
+    program: str
+    filament_count: int
+    element_count: int
+    contact_stiffness_workpiece: float  #: [N/m]
+    contact_stiffness_filament: float  #: [N/m]
+    kernels_launched: dict
+    graphs: str
+    reduced: dict | None
+    wrench_sample_rate: float  #: [Hz] used (raised from outputs.wrench_sample_rate when the window needs it)
+    window_samples: int  #: wrench samples inside the averaging window
+    health: dict  #: brush_sim.dem.health report
+    notes: tuple[str, ...] = ()
+    undefined: dict = field(default_factory=dict)  #: key -> why it is NaN/None
+
+    def as_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["window"] = list(self.window)
+        d["notes"] = list(self.notes)
+        if d["contact_frequency"] is None:  # sensor off: neither computed nor reported
+            del d["contact_frequency"]
+        return d
+
+    # mapping access, for callers that read the summary as the dict it used to be
+    def __getitem__(self, key):
+        return self.as_dict()[key]
+
+    def get(self, key, default=None):
+        return self.as_dict().get(key, default)
+
+
 @dataclass(kw_only=True)
 class RunResult:
-    summary: dict
+    summary: RunSummary
     times: np.ndarray  #: (n,) [s]
     force: np.ndarray  #: (n, 3) [N], dynamometer frame
     torque: np.ndarray  #: (n, 3) [N m]
@@ -251,16 +361,18 @@ class RunResult:
 
 
 def run_process(scene, *, device="cpu", sector_deg: float | None = None, progress: bool = True,
-                base_dir=None, max_time: float | None = None, clamps=None) -> RunResult:
-    """Run the scene's program (or the reduced sector pass) and measure (module doc)."""
+                base_dir=None, max_time: float | None = None, clamps=None, keep_going: bool = False) -> RunResult:
+    """Run the scene's program (or the reduced sector pass) and measure (module doc).
+
+    The health guard checks every chunk (brush_sim.dem.health): a crossed bound raises
+    `HealthError` unless ``keep_going``, which records it in the summary's ``health`` instead."""
     from brush_sim.dem.sensors import contact_metrics
-    from brush_sim.process import MotionProgram
+    from brush_sim.process import MotionProgram, program_from_scene
 
     check_max_time(max_time)
     plan = sector_plan(scene, sector_deg) if sector_deg else None
+    sector = None
     if plan is not None:
-        from brush_sim.process import program_from_scene
-
         full = program_from_scene(scene)
         t0, _ = full.dwell_window
         p = full.position(t0)
@@ -269,17 +381,31 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
                              spindle_speed_rad_s=full.spindle_speed_rad_s, surface_normal=full.surface_normal,
                              orientation_xyzw=full.orientation_xyzw, tip_envelope=full.tip_envelope,
                              analysis_windows=(("dwell",) + plan.window,))
-        sim = Simulation(scene, device=device, sector=plan.sector, program=prog, base_dir=base_dir, clamps=clamps)
+        sector = plan.sector
     else:
-        sim = Simulation(scene, device=device, base_dir=base_dir, clamps=clamps)
-        prog = sim.program
+        prog = program_from_scene(scene)
+    w0, w1 = prog.dwell_window
+    end = prog.duration if max_time is None else min(prog.duration, max_time)
+    notes: list[str] = []
+    if end <= w0:
+        raise UserError(f"--max-time {max_time:g} s ends before the averaging window [{w0:.6g}, {w1:.6g}] s of "
+                        f"program {prog.name} starts: no mean force could be measured; use --max-time above "
+                        f"{w0:.6g} s or leave it out")
+    if end < w1:
+        notes.append(f"--max-time {max_time:g} s cuts the averaging window to [{w0:.6g}, {end:.6g}] s of "
+                     f"[{w0:.6g}, {w1:.6g}] s")
+    w1 = min(w1, end)
+    from brush_sim.derived import derive
+
+    rate, note = window_sample_rate(scene.outputs.wrench_sample_rate, w1 - w0, derive(scene).time_step)
+    if note:
+        notes.append(note)
+    sim = Simulation(scene, device=device, sector=sector, program=prog, base_dir=base_dir, clamps=clamps,
+                     keep_going=keep_going, wrench_sample_rate=rate)
     for pos in prog.positions:
         sim.check_clearance(pos)
     overlaps = sim.initial_overlaps()
     sim.driver.set_keyframes(prog.times, prog.positions)
-    w0, w1 = prog.dwell_window
-    end = prog.duration if max_time is None else min(prog.duration, max_time)
-    w1 = min(w1, end)
     edges = sorted({0.0, min(w0, end), w1, end})
     bar = None
     try:
@@ -289,25 +415,24 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
     if progress:
         bar = tqdm(total=end, unit="s(sim)", bar_format="{l_bar}{bar}| {n:.4f}/{total:.4f} s sim "
                                                         "[{elapsed}<{remaining}{postfix}]")
+
+    def on_chunk(n, wall, t, f, q):
+        if bar is not None:
+            bar.update(min(n * sim.dt, bar.total - bar.n))
+            bar.set_postfix_str(f"RTF {n * sim.dt / max(wall, 1e-9):.2e}")
+
     ts, fs, qs = [], [], []
     t_now = 0.0
-    for a, b in zip(edges[:-1], edges[1:]):
-        sim.sensors.set_window(w0 <= a < w1)
-        steps_total = sim.steps_for(b - t_now)
-        done = 0
-        while done < steps_total:
-            n = min(CHUNK_STEPS, steps_total - done)
-            wall0 = _time.perf_counter()
-            t, f, q = sim.advance_steps(n)
+    try:
+        for a, b in zip(edges[:-1], edges[1:]):
+            sim.sensors.set_window(w0 <= a < w1)
+            steps_total = sim.steps_for(b - t_now)
+            t, f, q = sim.advance(steps_total, on_chunk=on_chunk)
             ts.append(t), fs.append(f), qs.append(q)
-            done += n
-            if bar is not None:
-                wall = _time.perf_counter() - wall0
-                bar.update(min(n * sim.dt, bar.total - bar.n))
-                bar.set_postfix_str(f"RTF {n * sim.dt / max(wall, 1e-9):.2e}")
-        t_now += steps_total * sim.dt
-    if bar is not None:
-        bar.close()
+            t_now += steps_total * sim.dt
+    finally:
+        if bar is not None:
+            bar.close()
     times, force, torque = np.concatenate(ts), np.concatenate(fs), np.concatenate(qs)
     in_win = (times > w0) & (times <= w1 + 1e-12)
     sign = 1.0 if sim.omega >= 0 else -1.0
@@ -317,44 +442,39 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
     cfmap = sim.sensors.contact_frequency_map()
     cnt = sim.sensors.counters()
     metrics = contact_metrics(fmap, sim.sensors.spec.grid.node_area) if fmap is not None else {}
-    summary = {
-        "scene": scene.name,
-        "mean_normal_force": float(fn[in_win].mean()) if in_win.any() else float("nan"),
-        "mean_tangential_force": float(ft[in_win].mean()) if in_win.any() else float("nan"),
-        "contact_area": metrics.get("contact_area"),
-        "pressure_max": metrics.get("pressure_max"),
-        "pressure_mean": metrics.get("pressure_mean"),
-        "contact_frequency": sim.sensors.contact_frequency() if sim.contact.inter_filament else 0.0,
-        "slipped_length": sim.sensors.slipped_length(),
-        "total_contact_area": sim.sensors.total_contact_area(),
-        "total_contact_area_sample_rate": scene.outputs.wrench_sample_rate,
-        "time_step": sim.dt,
-        "dt_crit": sim.solver.dt_crit,
-        "dt_binding_mode": sim.solver.limit.mode,
-        "steps": sim.steps,
-        "sim_time": sim.steps * sim.dt,
-        "wall_time": sim.wall_time,
-        "real_time_factor": sim.steps * sim.dt / max(sim.wall_time, 1e-12),
-        "device": sim.device,
-        "effects": sim.analysis.as_dict(),
-        "contact_slot_overflow": cnt["slot_overflow"],
-        "contact_slots": sim.contact.slots,
-        "neighbor_overflow": cnt["neighbor_overflow"],
-        "neighbor_rebuilds": cnt["neighbor_rebuilds"],
-        "initial_overlaps": overlaps,
-        "window": [w0, w1],
-        "program": prog.name,
-        "filament_count": sim.model.filament_count,
-        "element_count": sim.model.element_count,
-        "contact_stiffness_workpiece": sim.contact.k_workpiece,
-        "contact_stiffness_filament": sim.contact.k_filament,
-        "kernels_launched": sim.launched(),
-        "graphs": sim.graph_note if sim.solver.use_graphs else "off",
-        "reduced": None if plan is None else {
+    undefined = {}
+    n_win = int(in_win.sum())
+    if not n_win:
+        why = f"no wrench sample fell in the averaging window [{w0:.6g}, {w1:.6g}] s"
+        undefined.update(mean_normal_force=why, mean_tangential_force=why)
+    mean_fn = float(fn[in_win].mean()) if n_win else float("nan")
+    mean_ft = float(ft[in_win].mean()) if n_win else float("nan")
+    for key, val in (("mean_normal_force", mean_fn), ("mean_tangential_force", mean_ft)):
+        if n_win and not math.isfinite(val):
+            undefined[key] = "non-finite wrench samples in the window (see health)"
+    cf_on = sim.sensors.spec.contact_frequency
+    summary = RunSummary(
+        scene=scene.name, mean_normal_force=mean_fn, mean_tangential_force=mean_ft,
+        contact_area=metrics.get("contact_area"), pressure_max=metrics.get("pressure_max"),
+        pressure_mean=metrics.get("pressure_mean"),
+        contact_frequency=sim.sensors.contact_frequency() if cf_on else None,
+        slipped_length=sim.sensors.slipped_length(), total_contact_area=sim.sensors.total_contact_area(),
+        total_contact_area_sample_rate=sim.sensors.spec.wrench_sample_rate if sim.sensors.spec.total_contact_area else None,
+        time_step=sim.dt, dt_crit=sim.solver.dt_crit, dt_binding_mode=sim.solver.limit.mode, steps=sim.steps,
+        sim_time=sim.steps * sim.dt, wall_time=sim.wall_time,
+        real_time_factor=sim.steps * sim.dt / max(sim.wall_time, 1e-12), device=sim.device,
+        effects=sim.analysis.as_dict(), contact_slot_overflow=cnt["slot_overflow"], contact_slots=sim.contact.slots,
+        neighbor_overflow=cnt["neighbor_overflow"], neighbor_rebuilds=cnt["neighbor_rebuilds"],
+        initial_overlaps=overlaps, window=(w0, w1), program=prog.name, filament_count=sim.model.filament_count,
+        element_count=sim.model.element_count, contact_stiffness_workpiece=sim.contact.k_workpiece,
+        contact_stiffness_filament=sim.contact.k_filament, kernels_launched=sim.launched(),
+        graphs=sim.graph_note if sim.solver.use_graphs else "off",
+        reduced=None if plan is None else {
             "sector_deg": float(sector_deg), "filaments": sim.model.filament_count,
             "of_full_tool": sim.layout.full_count,
             "note": "sector of the full pattern (same density); plate at full infeed from t=0 (approach "
                     "skipped), means while the sector covers the whole contact zone"},
-    }
+        wrench_sample_rate=sim.sensors.spec.wrench_sample_rate, window_samples=n_win, health=sim.health,
+        notes=tuple(notes), undefined=undefined)
     return RunResult(summary=summary, times=times, force=force, torque=torque, force_map=fmap,
                      contact_frequency_map=cfmap, grid=sim.sensors.spec.grid, extra={"simulation": sim})
