@@ -12,8 +12,9 @@ element speed      |v - omega x r| (relative to the rigid hub rotation) <= 3 (om
                    v_workpiece) + 2 pi f1 sqrt(2 l_free max(a_e, d_f)): the kinematic speeds plus
                    the free vibration of a filament released from the deflection the infeed forces
 energy             elastic + kinetic (relative to the rigid rotation) <= E_0 + 2 W_in + N_f x 1 uJ,
-                   with W_in = sum over wrench samples of |F| (|v_workpiece| + omega r_tip) dt, an
-                   upper estimate of the work the workpiece and the hub drive put in
+                   with W_in = sum over steps of |F| (v_workpiece + omega r_tip) dt (the sensor tick
+                   sums it on the device; v_workpiece the program's largest speed), an upper
+                   estimate of the work the workpiece and the hub drive put in
 slot overflow      element-element contacts that found no history slot <= 0.1 % of the
                    contact-steps (any at all is a warning)
 stress             |sigma_axial| + sigma_bending at any joint <= the filament material's yield
@@ -132,7 +133,7 @@ class HealthGuard:
         self.maxima = {"speed": 0.0, "stress": 0.0, "axial_stress": 0.0, "bending_stress": 0.0, "force": 0.0,
                        "energy": 0.0, "energy_allowed": 0.0, "slot_overflow_ratio": 0.0, "nonfinite_elements": 0}
         self._last_counters = {"slot_overflow": 0, "element_contact_steps": 0, "neighbor_overflow": 0}
-        self._last_pos = None
+        self._speed_work = 0.0  #: [J] from spindle-speed changes
         self._last_omega = None
         self._warned: set[str] = set()
 
@@ -164,8 +165,11 @@ class HealthGuard:
         if self.energy0 is None:
             r = self.reduce()
             self.energy0 = float(r["energy"]) if math.isfinite(r["energy"]) else 0.0
-            self._last_pos = np.asarray(self.sim.workpiece.position, float)
             self._last_omega = float(self.sim.control.hub_speed.numpy()[0])
+            self._set_work_speed(self._last_omega)
+
+    def _set_work_speed(self, omega: float) -> None:
+        self.sim.sensors.arrays.work_speed.fill_(float(self.bounds.workpiece_speed + abs(omega) * self.sim.scene.tool.tip_radius))
 
     def _where(self, per_element) -> str:
         m = self.sim.model
@@ -193,21 +197,16 @@ class HealthGuard:
         self.start()
         self.checks += 1
         t_now = sim.sim_time
-        pos = np.asarray(sim.workpiece.position, float)
-        v_wp = float(np.linalg.norm(pos - self._last_pos) / dt_chunk) if dt_chunk > 0 else 0.0
-        v_wp = max(v_wp, float(np.linalg.norm(sim.workpiece.velocity.numpy()[0])))
-        self._last_pos = pos
         omega = float(sim.control.hub_speed.numpy()[0])
         if self._last_omega is not None and omega != self._last_omega:
             # a spindle-speed change turns rigid-rotation energy into relative kinetic energy
             r_tip = sim.scene.tool.tip_radius
-            self.work_in += 0.5 * self._total_mass * ((omega - self._last_omega) * r_tip) ** 2
+            self._speed_work += 0.5 * self._total_mass * ((omega - self._last_omega) * r_tip) ** 2
+            self._set_work_speed(omega)
         self._last_omega = omega
+        w = float(sim.sensors.arrays.work_acc.numpy()[0])
+        self.work_in = (w if math.isfinite(w) else self.work_in) + self._speed_work
         fmag = np.linalg.norm(force, axis=1) if len(force) else np.zeros(0)
-        if len(fmag):
-            span = sim.sensors.steps_per_sample * sim.dt  # each sample averages this span [s]
-            finite = np.isfinite(fmag)
-            self.work_in += float(np.sum(fmag[finite]) * span * (v_wp + abs(omega) * sim.scene.tool.tip_radius))
         r = self.reduce()
         problems: list[tuple[str, str]] = []  # (message, where-kind)
         mx = self.maxima

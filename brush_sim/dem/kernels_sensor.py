@@ -60,6 +60,8 @@ class SensorArrays:
     slip_acc: wp.array(dtype=float)  # (1,) cumulative slipped length [m]
     tip_on: int
     tip_force: wp.array(dtype=wp.vec2)  # (filament_count,) tip element normal, tangential force [N]
+    work_speed: wp.array(dtype=float)  # (1,) speed scale of the health guard's work estimate [m/s] (host-set)
+    work_acc: wp.array(dtype=wp.float64)  # (1,) sum over steps of |F| work_speed dt [J] (brush_sim.dem.health)
 
 
 @wp.func
@@ -104,6 +106,7 @@ def sensor_tick_kernel(sens: SensorArrays, pose: wp.array(dtype=wp.transform), d
     f = sens.wrench[WRENCH_F]
     tq = sens.wrench[WRENCH_T]
     sens.wrench[WRENCH_SUM_F] = sens.wrench[WRENCH_SUM_F] + f
+    sens.work_acc[0] = sens.work_acc[0] + wp.float64(wp.length(f) * sens.work_speed[0] * dt)
     sens.wrench[WRENCH_SUM_T] = sens.wrench[WRENCH_SUM_T] + tq
     sens.wrench[WRENCH_F] = wp.vec3(0.0)
     sens.wrench[WRENCH_T] = wp.vec3(0.0)

@@ -102,6 +102,8 @@ class Sensors:
         a.slip_acc = wp.zeros(1, dtype=float, device=device)
         a.tip_on = int(spec.tip_forces)
         a.tip_force = wp.zeros(filament_count if spec.tip_forces else 1, dtype=wp.vec2, device=device)
+        a.work_speed = wp.zeros(1, dtype=float, device=device)
+        a.work_acc = wp.zeros(1, dtype=wp.float64, device=device)
         self.arrays = a
         self.pose = None  # set by the pipeline: the workpiece pose array
         self.launched: dict[str, int] = {}

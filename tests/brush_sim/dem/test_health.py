@@ -1,0 +1,119 @@
+"""Runtime health guard (brush_sim.dem.health): reductions against formulas, each bound trips, reports."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+# a tiny round brush (as tests/brush_sim/dem/test_run.py): 200 filaments x 4 elements
+SMALL = ["tool.filament_count=200", "model.elements_per_filament=4", "model.contact_stiffness_factor=0.1",
+         "process.brushing_velocity=30", "outputs.wrench_sample_rate=20000", "model.node_pitch=0.0005",
+         "effects.inter_filament_contact=off"]
+
+
+def _sim(*extra, scene="seed1_round_brush", **kw):
+    from brush_sim.dem.run import Simulation
+    from brush_sim.scene import load_scene
+
+    return Simulation(load_scene(scene, overrides=(SMALL if scene == "seed1_round_brush" else []) + list(extra)), **kw)
+
+
+def test_bending_stress_and_elastic_energy_of_a_bent_filament_match_beam_theory():
+    """A filament bent to a constant curvature kappa: outer-fibre stress E kappa r and elastic
+    energy E I kappa^2 l / 2 (beam theory, from E and d alone), 1 %."""
+    from brush_sim.materials import get_material
+
+    sim = _sim("model.elements_per_filament=8", "effects.gravity=off")
+    sim.control.set_hub_speed(0.0)  # no rotation: speed and kinetic energy are zero
+    sim.state.v.zero_()
+    sim.state.w.zero_()
+    tool = sim.scene.tool
+    n = 8
+    el = tool.filament_length / n
+    theta = 0.01  # [rad] per joint; the clamp joint gets half (half an element from the clamp)
+    # kernels_rod: the clamp joint is twice as stiff (half lever), so it takes theta/2 for the same moment
+    angles = np.cumsum([theta / 2] + [theta] * (n - 1))
+    sim.state.bend_filament(sim.model, 0, angles, axis=np.cross(sim.model.host["filament_direction"][0], [0, 0, 1]))
+    r = sim.guard.reduce()
+    E = get_material(tool.material).E
+    kappa = theta / el
+    rad = tool.filament_diameter / 2
+    assert r["bending_stress"] == pytest.approx(E * kappa * rad, rel=0.01)
+    assert r["axial_stress"] < 1e-2 * r["bending_stress"]  # float32 rounding of the joint gaps only
+    I = math.pi * tool.filament_diameter**4 / 64
+    # n joints: n - 1 interior ones over a full element each, the clamp's over half an element
+    assert r["elastic"] == pytest.approx(0.5 * E * I * kappa**2 * (n - 0.5) * el, rel=0.01)
+    assert r["speed"] == 0.0 and r["nonfinite"] == 0
+    assert sim.launched().get("health", 0) >= 1
+
+
+def test_non_finite_state_stops_with_one_line_naming_the_filament():
+    from brush_sim.dem.health import HealthError
+
+    sim = _sim()
+    sim.advance(40)
+    v = sim.state.v.numpy()
+    k = int(sim.model.host["filament_start"][7]) + 2
+    v[k, 0] = np.nan
+    sim.state.v.assign(v)
+    with pytest.raises(HealthError) as err:
+        sim.advance(1)
+    msg = str(err.value)
+    assert "\n" not in msg and "non-finite" in msg and "first at filament 7," in msg and "safety_factor" in msg
+    assert "t = " in msg and sim.health["status"] == "stopped"
+
+
+def test_keep_going_records_instead_and_status_says_so():
+    sim = _sim(keep_going=True)
+    sim.advance(40)
+    assert sim.health["status"] == "ok" and sim.health["violations"] == []
+    sim.state.v.assign(np.full((sim.model.element_count, 3), 500.0, np.float32))  # far beyond the speed bound
+    sim.advance(1)
+    h = sim.health
+    assert h["status"] == "warn" and any("element speed" in v for v in h["violations"])
+    assert h["maxima"]["speed"] > h["bounds"]["speed"]
+    assert set(h) >= {"status", "bounds", "maxima", "warnings", "violations"}
+
+
+def test_the_published_cup_brush_is_stopped_at_first_contact_by_rod_yield():
+    """seed 2 pressed at the issue's pace (start_gap 0, feed 0.2 m/s): the tips stick (F_t/F_n ~ tan 10 deg
+    < mu = 0.44) and the rods are loaded as columns; the guard stops it within 0.1 ms, where it used to
+    run on to 25 kN."""
+    from brush_sim.dem.health import HealthError
+
+    sim = _sim("process.start_gap=0", "process.feed_rate=0.2", scene="seed2_cup_brush")
+    sim.driver.set_keyframes(sim.program.times, sim.program.positions)
+    with pytest.raises(HealthError, match=r"rod stress .* crossed the yield strength 435 MPa of brass_c2600"):
+        for _ in range(8):
+            sim.advance(sim.steps_for(2.5e-5))
+    assert sim.sim_time <= 1.0e-4 + 1e-9
+
+
+def test_summary_has_health_window_samples_and_refuses_max_time_before_the_window():
+    from brush_sim.dem.run import MIN_WINDOW_SAMPLES, run_process, window_sample_rate
+    from brush_sim.errors import UserError
+    from brush_sim.scene import load_scene
+
+    scene = load_scene("seed1_round_brush", overrides=SMALL + ["outputs.wrench_sample_rate=1000"])
+    with pytest.raises(UserError, match="ends before the averaging window"):
+        run_process(scene, sector_deg=60, max_time=1e-4, progress=False)
+    r = run_process(scene, sector_deg=60, progress=False)
+    s = r.summary.as_dict()
+    assert s["health"]["status"] in ("ok", "warn") and s["health"]["checks"] >= 1
+    assert s["window_samples"] >= MIN_WINDOW_SAMPLES  # 1 kHz asked for: raised, and said so
+    assert s["wrench_sample_rate"] > 1000 and any("raised to" in n for n in s["notes"])
+    assert "contact_frequency" not in s  # inter-filament contact off: the sensor is off, not reported
+    assert r.summary["mean_normal_force"] == s["mean_normal_force"]
+    # a window too short even at one sample per step is refused
+    with pytest.raises(UserError, match="fewer than the 20 wrench samples"):
+        window_sample_rate(1e4, 10 * 1e-8, 1e-8)
+
+
+def test_non_finite_summary_values_are_listed_with_a_reason(tmp_path):
+    from brush_sim.commands.run import summary_json
+
+    out = summary_json({"a": float("nan"), "b": {"c": float("inf")}, "undefined": {"a": "no samples"}})
+    assert out["a"] is None and out["b"]["c"] is None
+    assert out["undefined"] == {"a": "no samples", "b.c": "non-finite value (inf)"}
