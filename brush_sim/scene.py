@@ -229,9 +229,12 @@ SwitchField = Annotated[Switch, BeforeValidator(_switch_from_bool)]
 class Effects(_Frozen):
     """Physical effects; ``auto`` lets the scene analyzer decide (and say why in the run summary)."""
 
-    inter_filament_contact: SwitchField = Switch.auto
+    inter_filament_contact: SwitchField = Switch.auto  #: element-element contacts between filaments
+    self_contact: SwitchField = Switch.auto  #: within one filament, elements more than one joint apart; auto = as inter_filament_contact
     friction: SwitchField = Switch.auto
     gravity: SwitchField = Switch.off
+    #: [m/s^2] in the tool (brush_tool) frame; None = standard gravity towards the workpiece (-surface normal of the program)
+    gravity_vector: tuple[float, float, float] | None = None
     air_drag: SwitchField = Switch.off
 
 

@@ -104,6 +104,13 @@ def analyze(scene, layout) -> Analysis:
     else:
         out["inter_filament_contact"] = Decision(on=s == "on" and layout.count > 1,
                                                  why=f"scene sets effects.inter_filament_contact = {s}")
+    # self-contact (a filament bending back onto itself): its own switch; auto follows inter-filament contact
+    s = _switch(getattr(eff, "self_contact", "auto"))
+    if s == "auto":
+        on = out["inter_filament_contact"].on
+        out["self_contact"] = Decision(on=on, why=f"auto: as inter-filament contact ({'on' if on else 'off'})")
+    else:
+        out["self_contact"] = Decision(on=s == "on", why=f"scene sets effects.self_contact = {s}")
     # gravity / air drag (M's effects): auto decided by the force ratio
     mat = get_material(tool.material)
     w_el = mat.rho * section(tool.filament_diameter).area * tool.filament_length * 9.81

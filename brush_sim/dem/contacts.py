@@ -61,7 +61,8 @@ class ContactSettings:
     mu_workpiece: float = 0.3  #: [-]
     mu_filament: float = 0.3  #: [-]
     friction: bool = True  #: tangential forces and history at all
-    inter_filament: bool = True  #: element-element contacts at all
+    inter_filament: bool = True  #: element-element contacts at all (between filaments and/or within one)
+    pair_mask: int = 3  #: which element-element pairs: 1 between filaments, 2 within a filament (self-contact)
     slots: int = 8  #: history slots per element for element-element contacts
     neighbor_capacity: int = 48  #: neighbour-list entries (j > i) per element
     skin: float = 0.2e-3  #: Verlet skin [m]
@@ -215,7 +216,7 @@ class FilamentContacts:
                           model.element_filament, model.element_index, model.element_kinematic, state.hub_angle,
                           self.centers_hub,
                           float(self.query_radius), float(self.skin),
-                          int(self.params.geometry), float(self.params.radius_scale)],
+                          int(self.params.geometry), float(self.params.radius_scale), int(self.settings.pair_mask)],
                   outputs=[self.nbr, self.nbr_count, self.ref_a, self.ref_b, self.sensors.arrays.counters],
                   device=self.device)
 

@@ -19,7 +19,7 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})
 
-__all__ = ["Gravity", "AirDrag", "gravity_kernel", "air_drag_kernel"]
+__all__ = ["Gravity", "AirDrag", "gravity_kernel", "air_drag_kernel", "gravity_towards", "STANDARD_GRAVITY"]
 
 STANDARD_GRAVITY = 9.80665  #: [m/s^2]
 
@@ -48,7 +48,8 @@ def air_drag_kernel(element_radius: wp.array(dtype=float), element_half_length: 
 
 @dataclass(frozen=True, kw_only=True)
 class Gravity:
-    """Uniform gravity ``acceleration`` [m/s^2] in the world (brush_tool) frame."""
+    """Uniform gravity ``acceleration`` [m/s^2] in the world (brush_tool) frame (a scene's default:
+    :func:`gravity_towards`, standard gravity towards the workpiece)."""
 
     acceleration: tuple[float, float, float] = (0.0, 0.0, -STANDARD_GRAVITY)
     name: str = "gravity"
@@ -57,6 +58,14 @@ class Gravity:
         wp.launch(gravity_kernel, dim=model.element_count,
                   inputs=[model.element_mass, wp.vec3(*self.acceleration)], outputs=[state.f],
                   device=model.device)
+
+
+def gravity_towards(surface_normal, *, g: float = STANDARD_GRAVITY) -> tuple[float, float, float]:
+    """Gravity [m/s^2] of magnitude ``g`` pointing against ``surface_normal`` (the workpiece surface
+    normal, pointing towards the tool, in the tool frame): down onto the workpiece."""
+    n = [float(v) for v in surface_normal]
+    norm = sum(v * v for v in n) ** 0.5
+    return tuple(-g * v / norm for v in n)
 
 
 @dataclass(frozen=True, kw_only=True)

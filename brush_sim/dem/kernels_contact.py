@@ -219,6 +219,7 @@ def build_neighbors_kernel(
     skin: float,
     geometry: int,
     radius_scale: float,
+    pair_mask: int,
     nbr: wp.array(dtype=wp.int32, ndim=2),
     nbr_count: wp.array(dtype=wp.int32),
     ref_a: wp.array(dtype=wp.vec3),
@@ -226,7 +227,8 @@ def build_neighbors_kernel(
     counters: wp.array(dtype=wp.int32),
 ):
     """Pairs (i, j > i) whose shapes are closer than the skin, excluding joint neighbours and pairs of
-    fixed (kinematic) root elements."""
+    fixed (kinematic) root elements; ``pair_mask`` bit 1 keeps pairs of different filaments, bit 2
+    pairs within one filament (self-contact, the scene's effects.self_contact)."""
     i = wp.tid()
     rq = hub_rotation(hub_angle[0])
     ax_i = element_axis(q[i]) * half_length[i]
@@ -245,7 +247,10 @@ def build_neighbors_kernel(
     while wp.hash_grid_query_next(query, j):
         if j <= i:
             continue
-        if element_filament[j] == fil and wp.abs(element_index[j] - idx) <= 1:
+        if element_filament[j] == fil:
+            if (pair_mask & 2) == 0 or wp.abs(element_index[j] - idx) <= 1:
+                continue
+        elif (pair_mask & 1) == 0:
             continue
         if element_kinematic[i] != 0 and element_kinematic[j] != 0:
             continue  # both move rigidly with the hub: they never meet

@@ -49,7 +49,10 @@ def _contact_settings(scene, analysis):
         law=ContactLaw(m.contact_law), geometry=ContactGeometry(m.contact_geometry), k_workpiece=k_w,
         k_filament=k_f, restitution=m.restitution, tangential_ratio=m.tangential_stiffness_ratio,
         mu_workpiece=analysis.mu_workpiece, mu_filament=analysis.mu_filament,
-        friction=analysis.effects["friction"].on, inter_filament=analysis.effects["inter_filament_contact"].on,
+        friction=analysis.effects["friction"].on,
+        inter_filament=analysis.effects["inter_filament_contact"].on or analysis.effects["self_contact"].on,
+        pair_mask=(1 if analysis.effects["inter_filament_contact"].on else 0)
+        | (2 if analysis.effects["self_contact"].on else 0),
         slots=min(m.contact_slots, 31), skin=max(m.verlet_skin, 1e-6))
 
 
@@ -78,12 +81,18 @@ class Simulation:
         self.analysis = analyze(scene, self.layout)
         self.contact = _contact_settings(scene, self.analysis)
         eff = self.analysis.effects
+        self.program = program or program_from_scene(scene)
+        gravity = None
+        if eff["gravity"].on:
+            from brush_sim.dem.effects import Gravity, gravity_towards
+
+            gv = scene.effects.gravity_vector
+            gravity = Gravity(acceleration=tuple(gv) if gv is not None else gravity_towards(self.program.surface_normal))
         self.solver = Solver(self.model, dt=scene.model.time_step, safety_factor=scene.model.safety_factor,
                              contact_unloading_stiffness=self.contact.k_unload_max,
-                             gravity=True if eff["gravity"].on else None,
+                             gravity=gravity,
                              air_drag=True if eff["air_drag"].on else None)
         self.dt = self.solver.dt
-        self.program = program or program_from_scene(scene)
         self.omega = float(self.program.spindle_speed_rad_s)
         wpc = scene.workpiece
         self.workpiece = workpiece_from_scene(scene, device=device, orientation_xyzw=self.program.orientation_xyzw,
