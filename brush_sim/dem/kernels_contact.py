@@ -28,6 +28,7 @@ __all__ = [
     "GEOM_SPHERE",
     "normal_force",
     "tangential_force",
+    "tangential_stiffness",
     "closest_segment_segment",
     "closest_point_segment",
     "element_axis",
@@ -61,6 +62,21 @@ def normal_force(law: int, delta: float, delta_rate: float, delta0: float,
     if f_unl >= f_load:
         return f_load, delta * (1.0 - k_load / k_unload)
     return wp.max(f_unl, 0.0), delta0
+
+
+@wp.func
+def tangential_stiffness(law: int, delta: float, f_n: float, k_load: float, k_unload: float, t_ratio: float) -> float:
+    """Tangential spring stiffness K_t [N/m] = r_t x the normal stiffness of the branch the contact is on.
+
+    Hysteretic law: ``r_t K_L`` while loading, ``r_t K_U`` on the unloading/reloading line (the
+    flattened contact is stiffer, and at low restitution its normal force comes in short stiff
+    pulses that a ``r_t K_L`` spring cannot follow: F_t/F_n fell to 0.078 at e = 0.05 in sliding,
+    docs/contacts.md). Spring-dashpot: ``r_t k_n``.
+    """
+    if law == LAW_HYSTERETIC:
+        if f_n < k_load * delta:
+            return t_ratio * k_unload
+    return t_ratio * k_load
 
 
 @wp.func
@@ -464,7 +480,7 @@ def element_contact_kernel(
         fn, delta0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
         force = fn * n
         if par.friction != 0:
-            k_t = par.t_ratio * par.k_load
+            k_t = tangential_stiffness(par.law, delta, fn, par.k_load, par.k_unload, par.t_ratio)
             c_t = float(0.0)
             if par.law == LAW_SPRING_DASHPOT:
                 c_t = damping_coefficient(par.zeta, m_eff, k_t)

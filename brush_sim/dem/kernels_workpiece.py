@@ -8,7 +8,7 @@ import warp as wp
 
 from brush_sim.dem.kernels_contact import (
     GEOM_CAPSULE, GEOM_SPHERE, LAW_SPRING_DASHPOT, ContactParams, closest_point_segment, damping_coefficient,
-    element_axis, normal_force, tangential_force,
+    element_axis, normal_force, tangential_force, tangential_stiffness,
 )
 from brush_sim.dem.kernels_sensor import C_WP_CONTACTS, WRENCH_F, WRENCH_T, SensorArrays, deposit_bilinear
 
@@ -212,7 +212,7 @@ def workpiece_contact_kernel(
     force = fn * n
     ft_mag = float(0.0)
     if par.friction != 0:
-        k_t = par.t_ratio * par.k_load
+        k_t = tangential_stiffness(par.law, delta, fn, par.k_load, par.k_unload, par.t_ratio)
         c_t = float(0.0)
         if par.law == LAW_SPRING_DASHPOT:
             c_t = damping_coefficient(par.zeta, m, k_t)
