@@ -340,6 +340,10 @@ class RunSummary:
     health: dict  #: brush_sim.dem.health report
     notes: tuple[str, ...] = ()
     undefined: dict = field(default_factory=dict)  #: key -> why it is NaN/None
+    #: analysis windows of the program: start/end [s] and the cumulative sensors (slipped length [m],
+    #: total contact area [m^2]) read at those times
+    windows: dict = field(default_factory=dict)
+    tip_force_max: dict | None = None  #: largest tip normal/tangential force [N] (tip_forces sensor on)
 
     def as_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -415,7 +419,9 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         sim.check_clearance(pos)
     overlaps = sim.initial_overlaps()
     sim.driver.set_keyframes(prog.times, prog.positions)
-    edges = sorted({0.0, min(w0, end), w1, end})
+    # every analysis window's ends are chunk edges too: the cumulative sensors are read there
+    marks = {float(t) for _, a, b in prog.analysis_windows for t in (a, b) if 0.0 < t < end}
+    edges = sorted({0.0, min(w0, end), w1, end} | marks)
     bar = None
     try:
         from tqdm import tqdm
@@ -425,13 +431,19 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         bar = tqdm(total=end, unit="s(sim)", bar_format="{l_bar}{bar}| {n:.4f}/{total:.4f} s sim "
                                                         "[{elapsed}<{remaining}{postfix}]")
 
+    tips = sim.sensors.spec.tip_forces
+    tip_max = np.zeros(2)
+
     def on_chunk(n, wall, t, f, q):
+        if tips:  # tip forces are a snapshot: the largest over the chunk ends
+            np.maximum(tip_max, sim.sensors.tip_forces().max(axis=0), out=tip_max)
         if bar is not None:
             bar.update(min(n * sim.dt, bar.total - bar.n))
             bar.set_postfix_str(f"RTF {n * sim.dt / max(wall, 1e-9):.2e}")
 
     ts, fs, qs = [], [], []
     t_now = 0.0
+    at_marks = {}
     try:
         for a, b in zip(edges[:-1], edges[1:]):
             sim.sensors.set_window(w0 <= a < w1)
@@ -439,6 +451,9 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
             t, f, q = sim.advance(steps_total, on_chunk=on_chunk)
             ts.append(t), fs.append(f), qs.append(q)
             t_now += steps_total * sim.dt
+            if b in marks:
+                at_marks[b] = {"time": sim.sim_time, "slipped_length": sim.sensors.slipped_length(),
+                               "total_contact_area": sim.sensors.total_contact_area()}
     finally:
         if bar is not None:
             bar.close()
@@ -484,6 +499,10 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
             "note": "sector of the full pattern (same density); plate at full infeed from t=0 (approach "
                     "skipped), means while the sector covers the whole contact zone"},
         wrench_sample_rate=sim.sensors.spec.wrench_sample_rate, window_samples=n_win, health=sim.health,
-        notes=tuple(notes), undefined=undefined)
+        notes=tuple(notes), undefined=undefined,
+        windows={name: {"start": a, "end": b, "at_start": at_marks.get(a), "at_end": at_marks.get(b)}
+                 for name, a, b in prog.analysis_windows},
+        tip_force_max=None if not tips else {"normal": float(tip_max[0]), "tangential": float(tip_max[1]),
+                                             "note": "largest of the per-tip snapshots at the chunk ends"})
     return RunResult(summary=summary, times=times, force=force, torque=torque, force_map=fmap,
                      contact_frequency_map=cfmap, grid=sim.sensors.spec.grid, extra={"simulation": sim})
