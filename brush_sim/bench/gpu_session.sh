@@ -2,7 +2,7 @@
 # One GPU session (see docs/gpu.md): checks the machine, then runs the GPU benchmarks and
 # full-size scenes, writing everything under $OUT (default ./out/gpu). Usage, on the GPU machine:
 #   bash .gpu/b/setup.sh && export PYTHONPATH=/tmp/site:$PWD && bash brush_sim/bench/gpu_session.sh STAGE...
-# Stages: check, mechanics, run-short, fidelity, grid. Each is time-limited so one hang cannot eat the lease.
+# Stages: check, mechanics, run-short, fidelity, grid, cup. Each is time-limited so one hang cannot eat the lease.
 set -u
 DEST=${OUT:-out/gpu}            # the device tool brings back at most 8 files: results go into one tarball
 OUT=/tmp/gpu_work; mkdir -p "$OUT" "$DEST"
@@ -30,6 +30,19 @@ for stage in "$@"; do
     fidelity)
       log bench fidelity full tool
       timeout 500 $PY -m brush_sim.cli bench fidelity --device cuda --filaments 4094 --results "$OUT/benchmarks_gpu.md" --plot "$OUT/fidelity_gpu.png"
+      ;;
+    cup)
+      # seed 2's process (brush_sim/scenes/seed2_cup_brush.yaml, 1.137 s of sim time) at the five speeds,
+      # dt = 0.45 dt_crit = 1.115e-7 s: 10.2 M steps each, so all five fit in ~8.5 min at <= 10 us/step.
+      # --keep-going: the rods pass the brass yield at first contact (docs/stability.md); the summaries
+      # record it under health and run on as the seed's elastic model did.
+      for rpm in 300 450 600 750 900; do
+        log "cup brush, seed 2 process, $rpm rpm"
+        w=$($PY -c "import math; print($rpm * 2 * math.pi / 60)")
+        timeout 110 $PY -m brush_sim.cli run seed2_cup_brush --device cuda --keep-going --no-plots \
+          --set process.spindle_speed=$w --out "$OUT/cup_$rpm"
+        cp "$OUT/cup_$rpm/summary.json" "$OUT/cup_${rpm}_summary.json" 2>/dev/null || echo "cup $rpm rpm: no summary (timeout?)"
+      done
       ;;
     *) echo "unknown stage $stage" ;;
   esac
