@@ -12,9 +12,9 @@ element speed      |v - omega x r| (relative to the rigid hub rotation) <= 3 (om
                    v_workpiece) + 2 pi f1 sqrt(2 l_free max(a_e, d_f)): the kinematic speeds plus
                    the free vibration of a filament released from the deflection the infeed forces
 energy             elastic + kinetic (relative to the rigid rotation) <= E_0 + 2 W_in + N_f x 1 uJ,
-                   with W_in = sum over steps of |F| (v_workpiece + omega r_tip) dt (the sensor tick
-                   sums it on the device; v_workpiece the program's largest speed), an upper
-                   estimate of the work the workpiece and the hub drive put in
+                   with W_in = sum over steps of |F| (|v_workpiece| + omega r_tip) dt (the sensor
+                   tick sums it on the device), an upper estimate of the work the workpiece and
+                   the hub drive put in
 slot overflow      element-element contacts that found no history slot <= 0.1 % of the
                    contact-steps (any at all is a warning)
 stress             |sigma_axial| + sigma_bending at any joint <= the filament material's yield
@@ -169,7 +169,7 @@ class HealthGuard:
             self._set_work_speed(self._last_omega)
 
     def _set_work_speed(self, omega: float) -> None:
-        self.sim.sensors.arrays.work_speed.fill_(float(self.bounds.workpiece_speed + abs(omega) * self.sim.scene.tool.tip_radius))
+        self.sim.sensors.arrays.work_speed.fill_(float(abs(omega) * self.sim.scene.tool.tip_radius))
 
     def _where(self, per_element) -> str:
         m = self.sim.model

@@ -60,8 +60,8 @@ class SensorArrays:
     slip_acc: wp.array(dtype=float)  # (1,) cumulative slipped length [m]
     tip_on: int
     tip_force: wp.array(dtype=wp.vec2)  # (filament_count,) tip element normal, tangential force [N]
-    work_speed: wp.array(dtype=float)  # (1,) speed scale of the health guard's work estimate [m/s] (host-set)
-    work_acc: wp.array(dtype=wp.float64)  # (1,) sum over steps of |F| work_speed dt [J] (brush_sim.dem.health)
+    work_speed: wp.array(dtype=float)  # (1,) omega r_tip [m/s] of the health guard's work estimate (host-set)
+    work_acc: wp.array(dtype=wp.float64)  # (1,) sum over steps of |F| (|v_workpiece| + work_speed) dt [J] (dem.health)
 
 
 @wp.func
@@ -101,12 +101,13 @@ def deposit_nearest(grid: wp.array(dtype=float, ndim=2), origin: wp.vec2, pitch:
 
 
 @wp.kernel
-def sensor_tick_kernel(sens: SensorArrays, pose: wp.array(dtype=wp.transform), dt: float):
+def sensor_tick_kernel(sens: SensorArrays, pose: wp.array(dtype=wp.transform), pose_vel: wp.array(dtype=wp.vec3),
+                       dt: float):
     """End of a step (one thread): sum the wrench, write a sample when due, advance time."""
     f = sens.wrench[WRENCH_F]
     tq = sens.wrench[WRENCH_T]
     sens.wrench[WRENCH_SUM_F] = sens.wrench[WRENCH_SUM_F] + f
-    sens.work_acc[0] = sens.work_acc[0] + wp.float64(wp.length(f) * sens.work_speed[0] * dt)
+    sens.work_acc[0] = sens.work_acc[0] + wp.float64(wp.length(f) * (wp.length(pose_vel[0]) + sens.work_speed[0]) * dt)
     sens.wrench[WRENCH_SUM_T] = sens.wrench[WRENCH_SUM_T] + tq
     sens.wrench[WRENCH_F] = wp.vec3(0.0)
     sens.wrench[WRENCH_T] = wp.vec3(0.0)

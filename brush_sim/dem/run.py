@@ -110,6 +110,7 @@ class Simulation:
         self.sensors = Sensors(spec, dt=self.dt, filament_count=self.model.filament_count, device=device,
                                series_capacity=CHUNK_STEPS // max(1, round(1 / (rate * self.dt))) + 4)
         self.sensors.pose = self.workpiece.pose
+        self.sensors.pose_velocity = self.workpiece.velocity
         self.driver = WorkpieceDriver(self.workpiece, self.sensors.arrays.time, clearance_check=self.check_clearance)
         self.state = self.model.state(hub_angle=hub_angle, hub_speed=self.omega)
         self.control = self.model.control(hub_speed=self.omega)

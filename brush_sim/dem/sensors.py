@@ -106,12 +106,16 @@ class Sensors:
         a.work_acc = wp.zeros(1, dtype=wp.float64, device=device)
         self.arrays = a
         self.pose = None  # set by the pipeline: the workpiece pose array
+        self.pose_velocity = None  # the workpiece velocity array [m/s] (the health guard's work estimate)
         self.launched: dict[str, int] = {}
         self._area_samples = 0
 
     # ------------------------------------------------------------ device side
     def eval(self, model, state, control, dt):
-        wp.launch(ks.sensor_tick_kernel, dim=1, inputs=[self.arrays, self.pose, float(dt)], device=self.device)
+        if self.pose_velocity is None:
+            self.pose_velocity = wp.zeros(1, dtype=wp.vec3, device=self.device)
+        wp.launch(ks.sensor_tick_kernel, dim=1, inputs=[self.arrays, self.pose, self.pose_velocity, float(dt)],
+                  device=self.device)
         self.launched["sensor_tick"] = self.launched.get("sensor_tick", 0) + 1
 
     # ------------------------------------------------------------ host side

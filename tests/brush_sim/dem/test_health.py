@@ -77,6 +77,21 @@ def test_keep_going_records_instead_and_status_says_so():
     assert set(h) >= {"status", "bounds", "maxima", "warnings", "violations"}
 
 
+def test_energy_beyond_the_work_put_in_is_a_violation():
+    """20 m/s of relative motion appears with no work done: below the speed bound, above the energy one."""
+    sim = _sim(keep_going=True)
+    sim.advance(40)
+    assert not sim.health["violations"]
+    v = sim.state.v.numpy()
+    v[:, 2] += 20.0  # along the spindle axis: not a rigid rotation
+    sim.state.v.assign(v)
+    sim.advance(1)
+    h = sim.health
+    assert h["maxima"]["speed"] < h["bounds"]["speed"]
+    assert [line for line in h["violations"] if "mechanical energy" in line and "W_in" in line]
+    assert h["maxima"]["energy"] > h["maxima"]["energy_allowed"]
+
+
 def test_the_published_cup_brush_is_stopped_at_first_contact_by_rod_yield():
     """seed 2 pressed at the issue's pace (start_gap 0, feed 0.2 m/s): the tips stick (F_t/F_n ~ tan 10 deg
     < mu = 0.44) and the rods are loaded as columns; the guard stops it within 0.1 ms, where it used to
