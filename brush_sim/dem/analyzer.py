@@ -111,7 +111,7 @@ def analyze(scene, layout) -> Analysis:
         out["self_contact"] = Decision(on=on, why=f"auto: as inter-filament contact ({'on' if on else 'off'})")
     else:
         out["self_contact"] = Decision(on=s == "on", why=f"scene sets effects.self_contact = {s}")
-    # gravity / air drag (M's effects): auto decided by the force ratio
+    # gravity / air drag: auto decided by the force ratio
     mat = get_material(tool.material)
     w_el = mat.rho * section(tool.filament_diameter).area * tool.filament_length * 9.81
     s = _switch(eff.gravity)
