@@ -9,8 +9,8 @@ interlocked pattern, the published cup brush with its root overlaps, and a filam
 90 degrees released in the running brush. Each case is a short run of a small tool (a 60 degree
 sector of a 200-filament round brush, 4 elements per filament, plate at full infeed from t = 0,
 the same reduced set-up as the tests) for ``--duration`` of sim time: the suite probes robustness,
-not accuracy. ``--quick`` runs the CI-sized subset (the tests run it). Prints a markdown table,
-appends it to docs/stability.md (``--results``).
+not accuracy. ``--quick`` runs the CI-sized subset (the tests run it). Prints a markdown table
+and puts it into its area of docs/benchmarks.md (``--results``); docs/stability.md explains it.
 """
 
 from __future__ import annotations
@@ -161,7 +161,7 @@ def run(args) -> int:
           r["reason"].replace("|", "/")] for r in rows])
     print(table)
     cmd = "brush-sim bench stability" + (" --quick" if args.quick else "") + f" --duration {args.duration:g}"
-    path = append_section("Stability suite", table + "\n\nvm timings: wall [s] per case on the machine above.",
-                          command=cmd, device=args.device, path=args.results or "docs/stability.md")
+    path = append_section("Stability suite", table + "\n\nwall [s]: per case on the machine above (compiles included).",
+                          command=cmd, device=args.device, path=args.results, area="Stability (hard-case suite)")
     print(f"appended to {path}")
     return 0
