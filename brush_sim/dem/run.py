@@ -345,6 +345,7 @@ class RunSummary:
     #: total contact area [m^2]) read at those times
     windows: dict = field(default_factory=dict)
     tip_force_max: dict | None = None  #: largest tip normal/tangential force [N] (tip_forces sensor on)
+    spindle_speed: float | None = None  #: [rad/s] of the program
 
     def as_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -503,6 +504,7 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         notes=tuple(notes), undefined=undefined,
         windows={name: {"start": a, "end": b, "at_start": at_marks.get(a), "at_end": at_marks.get(b)}
                  for name, a, b in prog.analysis_windows},
+        spindle_speed=float(prog.spindle_speed_rad_s),
         tip_force_max=None if not tips else {"normal": float(tip_max[0]), "tangential": float(tip_max[1]),
                                              "note": "largest of the per-tip snapshots at the chunk ends"})
     return RunResult(summary=summary, times=times, force=force, torque=torque, force_map=fmap,
