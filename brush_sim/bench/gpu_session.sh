@@ -43,6 +43,8 @@ for stage in "$@"; do
           --set process.spindle_speed=$w --out "$OUT/cup_$rpm"
         cp "$OUT/cup_$rpm/summary.json" "$OUT/cup_${rpm}_summary.json" 2>/dev/null || echo "cup $rpm rpm: no summary (timeout?)"
       done
+      ls "$OUT"/cup_*_summary.json >/dev/null 2>&1 && timeout 60 $PY -m brush_sim.cli bench seed2 "$OUT"/cup_*_summary.json \
+        --results "$OUT/benchmarks_gpu.md" --plot "$OUT/seed2_comparison.png"
       ;;
     *) echo "unknown stage $stage" ;;
   esac
