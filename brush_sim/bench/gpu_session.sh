@@ -32,8 +32,8 @@ for stage in "$@"; do
       timeout 500 $PY -m brush_sim.cli bench fidelity --device cuda --filaments 4094 --results "$OUT/benchmarks_gpu.md" --plot "$OUT/fidelity_gpu.png"
       ;;
     cup)
-      # seed 2's process (brush_sim/scenes/seed2_cup_brush.yaml, 1.137 s of sim time) at the five speeds,
-      # dt = 0.45 dt_crit = 1.115e-7 s: 10.2 M steps each, so all five fit in ~8.5 min at <= 10 us/step.
+      # seed 2's process (brush_sim/scenes/seed2_cup_brush.yaml, 0.973 s of sim time) at the five speeds,
+      # dt = 0.45 dt_crit = 1.115e-7 s: 8.7 M steps each, so all five fit in ~7.3 min at 10 us/step (110 s: 12.6).
       # --keep-going: the rods pass the brass yield at first contact (docs/stability.md); the summaries
       # record it under health and run on as the seed's elastic model did.
       for rpm in 300 450 600 750 900; do

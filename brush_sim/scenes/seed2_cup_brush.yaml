@@ -41,7 +41,8 @@ process:
   feed_rate: 0.01          # vertical feed [m/s]
   lateral_speed: 0.15      # [m/s]
   path_length: 0.0515      # [m]
-  dwell: 0.05
+  dwell: 0.001            # [s] at full penetration before each pass; with start_gap 0.2 mm pass 1
+  start_gap: 0.0002        # starts at 0.121 s, as the seed's first cleaning interval does
 model:
   elements_per_filament: 10
   safety_factor: 0.45      # largest stable step measured on CPU (0.6: speeds grow 3x, 0.9: NaN in 1 ms)
