@@ -44,15 +44,17 @@ class Twin:
     """The digital twin of one brushing cell (module doc)."""
 
     def __init__(self, scene, *, device: str = "cpu", clamps=None, limits=None, chunk_s: float = 1.0e-3,
-                 sector=None):
+                 sector=None, keep_going: bool = False):
         """``limits``: :class:`brush_sim.process.MotionLimits` of the follower; ``chunk_s`` [s]: longest
         DEM chunk per follower segment; ``sector``: :class:`brush_sim.dem.brush.Sector` to simulate only
-        part of a round brush (the reduced tool)."""
+        part of a round brush (the reduced tool); ``keep_going``: the health guard records a crossed
+        bound in ``health`` instead of raising HealthError (brush_sim.dem.health)."""
         from brush_sim.process import TargetFollower, program_from_scene, workspace_from_scene
 
         self.scene = scene
         self.device = device
         self.sector = sector
+        self.keep_going = bool(keep_going)
         self.chunk_s = float(chunk_s)
         self._program = program_from_scene(scene, program="live")
         start = self._program.position(0.0)
@@ -70,7 +72,7 @@ class Twin:
         omega = self.follower.state.spindle_speed
         hub = 0.0 if self._sim is None else float(self._sim.state.hub_angle.numpy()[0])
         self._sim = Simulation(self.scene, device=self.device, clamps=clamps, program=self._program, hub_angle=hub,
-                               sector=self.sector)
+                               sector=self.sector, keep_going=self.keep_going)
         sim = self._sim
         sim.sensors.set_time(time)
         sim.sensors.set_window(True)

@@ -132,3 +132,14 @@ def test_non_finite_summary_values_are_listed_with_a_reason(tmp_path):
     out = summary_json({"a": float("nan"), "b": {"c": float("inf")}, "undefined": {"a": "no samples"}})
     assert out["a"] is None and out["b"]["c"] is None
     assert out["undefined"] == {"a": "no samples", "b.c": "non-finite value (inf)"}
+
+
+def test_twin_runs_the_guard_every_chunk_and_reports_it():
+    from brush_sim.scene import load_scene
+    from brush_sim.twin import Twin
+
+    twin = Twin(load_scene("seed1_round_brush", overrides=SMALL), chunk_s=1e-4, keep_going=True)
+    twin.advance(3e-4)
+    h = twin.health
+    assert h["status"] == "ok" and h["checks"] == 3 and h["keep_going"] is True
+    assert h["bounds"]["speed"] > 0 and h["maxima"]["speed"] < h["bounds"]["speed"]
