@@ -212,11 +212,13 @@ class Simulation:
             self.solver.simulate(self.state, self.control, n)
             t, f, q = self.sensors.read_series()
             ts.append(t), fs.append(f), qs.append(q)
-            self.guard.check(t, f, n * self.dt)
-            wall = _time.perf_counter() - t0  # the check is part of the cost of a chunk
             self.steps += n
-            self.wall_time += wall
             done += n
+            try:
+                self.guard.check(t, f, n * self.dt)
+            finally:  # the check is part of the cost of a chunk (also when it stops the run)
+                wall = _time.perf_counter() - t0
+                self.wall_time += wall
             if on_chunk is not None:
                 on_chunk(n, wall, t, f, q)
         if not ts:
