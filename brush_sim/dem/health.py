@@ -134,6 +134,7 @@ class HealthGuard:
                        "energy": 0.0, "energy_allowed": 0.0, "slot_overflow_ratio": 0.0, "nonfinite_elements": 0}
         self._last_counters = {"slot_overflow": 0, "element_contact_steps": 0, "neighbor_overflow": 0}
         self._speed_work = 0.0  #: [J] from spindle-speed changes
+        self._omega_max = abs(float(sim.omega))
         self._last_omega = None
         self._warned: set[str] = set()
 
@@ -190,10 +191,10 @@ class HealthGuard:
         return f"first at filament {int(self.sim.model.host['element_filament'][k])}, element {int(self.sim.model.host['element_index'][k])}"
 
     # ------------------------------------------------------------ per chunk
-    def check(self, times: np.ndarray, force: np.ndarray, dt_chunk: float) -> None:
-        """Check the state after a chunk of ``dt_chunk`` [s] whose wrench samples are ``times``
-        (n,) [s] and ``force`` (n, 3) [N]; raise HealthError (or record it with keep_going)."""
-        sim, b = self.sim, self.bounds
+    def check(self, times: np.ndarray, force: np.ndarray) -> None:
+        """Check the state after a chunk whose wrench samples are ``times`` (n,) [s] and ``force``
+        (n, 3) [N]; raise HealthError (or record it with keep_going)."""
+        sim = self.sim
         self.start()
         self.checks += 1
         t_now = sim.sim_time
@@ -203,7 +204,12 @@ class HealthGuard:
             r_tip = sim.scene.tool.tip_radius
             self._speed_work += 0.5 * self._total_mass * ((omega - self._last_omega) * r_tip) ** 2
             self._set_work_speed(omega)
+            if abs(omega) > self._omega_max:  # a faster spindle (twin commands): the speed bound follows
+                self._omega_max = abs(omega)
+                self.bounds = health_bounds(sim.scene, filament_count=sim.model.filament_count, omega=omega,
+                                            workpiece_speed=self.bounds.workpiece_speed)
         self._last_omega = omega
+        b = self.bounds
         w = float(sim.sensors.arrays.work_acc.numpy()[0])
         self.work_in = (w if math.isfinite(w) else self.work_in) + self._speed_work
         fmag = np.linalg.norm(force, axis=1) if len(force) else np.zeros(0)

@@ -215,7 +215,7 @@ class Simulation:
             self.steps += n
             done += n
             try:
-                self.guard.check(t, f, n * self.dt)
+                self.guard.check(t, f)
             finally:  # the check is part of the cost of a chunk (also when it stops the run)
                 wall = _time.perf_counter() - t0
                 self.wall_time += wall

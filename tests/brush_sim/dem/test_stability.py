@@ -27,7 +27,7 @@ def test_the_published_cup_brush_is_stopped_with_the_reason():
     row = run_case(_case("cup brush, published"), duration=2e-3)
     assert row["outcome"] == "stopped"
     assert "crossed the yield strength" in row["reason"] and "\n" not in row["reason"]
-    assert row["sim_time"] < 2e-3
+    assert row["sim_time"] <= 2e-3 + 2e-7  # stopped at the first check after the bound was crossed
 
 
 def test_every_case_is_named_once_and_the_matrix_covers_the_issue():
