@@ -3,6 +3,8 @@ health bounds or is refused/stopped with a one-line reason naming the bound."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from brush_sim.bench.stability import CASES, run_case
@@ -24,10 +26,13 @@ def test_hard_cases_run_to_the_end_inside_the_bounds(text):
 
 
 def test_the_published_cup_brush_is_stopped_with_the_reason():
-    row = run_case(_case("cup brush, published"), duration=2e-3)
+    # the suite's case at the issue's 0.2 m/s feed (CI-sized: it crosses the bound within 0.1 ms)
+    case = dataclasses.replace(_case("cup brush, published"), extra={"duration": 1e-4},
+                               overrides=_case("cup brush, published").overrides + ("process.feed_rate=0.2",))
+    row = run_case(case, duration=1e-4)
     assert row["outcome"] == "stopped"
     assert "crossed the yield strength" in row["reason"] and "\n" not in row["reason"]
-    assert row["sim_time"] <= 2e-3 + 2e-7  # stopped at the first check after the bound was crossed
+    assert row["sim_time"] <= 1e-4 + 2e-7  # stopped at the first check after the bound was crossed
 
 
 def test_every_case_is_named_once_and_the_matrix_covers_the_issue():
