@@ -263,7 +263,7 @@ def _run(args) -> int:
                              "keep_going": args.keep_going})
     s = write_outputs(result, out, plots=plots, written=written, provenance=prov)
     for name, value in summary_lines(s):
-        print(f"{name:>24}: {value}" + (f"  ({s['undefined'][name]})" if name in s.get("undefined", {}) else ""))
+        print(f"{name:>24}: {value}" + (f"\n{'':>26}({s['undefined'][name]})" if name in s.get("undefined", {}) else ""))
     h = s["health"]
     print(f"{'health':>24}: {h['status']}" + "".join(f"\n{'':>26}{w}" for w in h["warnings"] + h["violations"]))
     for n in s.get("notes", []):

@@ -404,17 +404,20 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
     w0, w1 = prog.dwell_window
     end = prog.duration if max_time is None else min(prog.duration, max_time)
     notes: list[str] = []
+    early = None
     if end <= w0:
-        raise UserError(f"--max-time {max_time:g} s ends before the averaging window [{w0:.6g}, {w1:.6g}] s of "
-                        f"program {prog.name} starts: no mean force could be measured; use --max-time above "
-                        f"{w0:.6g} s or leave it out")
-    if end < w1:
+        early = (f"--max-time {max_time:g} s ends before the averaging window [{w0:.6g}, {w1:.6g}] s of program "
+                 f"{prog.name} starts: no mean can be measured (use --max-time above {w0:.6g} s or leave it out)")
+        notes.append(early)
+    elif end < w1:
         notes.append(f"--max-time {max_time:g} s cuts the averaging window to [{w0:.6g}, {end:.6g}] s of "
                      f"[{w0:.6g}, {w1:.6g}] s")
     w1 = min(w1, end)
     from brush_sim.derived import derive
 
-    rate, note = window_sample_rate(scene.outputs.wrench_sample_rate, w1 - w0, derive(scene).time_step)
+    rate, note = scene.outputs.wrench_sample_rate, None
+    if early is None:
+        rate, note = window_sample_rate(rate, w1 - w0, derive(scene).time_step)
     if note:
         notes.append(note)
     sim = Simulation(scene, device=device, sector=sector, program=prog, base_dir=base_dir, clamps=clamps,
@@ -473,7 +476,7 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
     undefined = {}
     n_win = int(in_win.sum())
     if not n_win:
-        why = f"no wrench sample fell in the averaging window [{w0:.6g}, {w1:.6g}] s"
+        why = early or f"no wrench sample fell in the averaging window [{w0:.6g}, {w1:.6g}] s"
         undefined.update(mean_normal_force=why, mean_tangential_force=why)
     mean_fn = float(fn[in_win].mean()) if n_win else float("nan")
     mean_ft = float(ft[in_win].mean()) if n_win else float("nan")

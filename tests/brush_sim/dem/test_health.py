@@ -106,14 +106,16 @@ def test_the_published_cup_brush_is_stopped_at_first_contact_by_rod_yield():
     assert sim.sim_time <= 1.0e-4 + 1e-9
 
 
-def test_summary_has_health_window_samples_and_refuses_max_time_before_the_window():
+def test_summary_has_health_window_samples_and_explains_a_max_time_before_the_window():
     from brush_sim.dem.run import MIN_WINDOW_SAMPLES, run_process, window_sample_rate
     from brush_sim.errors import UserError
     from brush_sim.scene import load_scene
 
     scene = load_scene("seed1_round_brush", overrides=SMALL + ["outputs.wrench_sample_rate=1000"])
-    with pytest.raises(UserError, match="ends before the averaging window"):
-        run_process(scene, sector_deg=60, max_time=1e-4, progress=False)
+    early = run_process(scene, sector_deg=60, max_time=1e-4, progress=False).summary.as_dict()
+    assert math.isnan(early["mean_normal_force"]) and early["window_samples"] == 0
+    why = early["undefined"]["mean_normal_force"]
+    assert "ends before the averaging window" in why and why in early["notes"]  # explained, not silent
     r = run_process(scene, sector_deg=60, progress=False)
     s = r.summary.as_dict()
     assert s["health"]["status"] in ("ok", "warn") and s["health"]["checks"] >= 1
