@@ -128,6 +128,9 @@ def _plot(rows, path: Path) -> None:
     b.legend(fontsize=8)
     for ax in (a, b):
         ax.grid(alpha=0.3)
+    t = sorted({round(r["sim_time"], 4) for r in rows})
+    fig.suptitle(f"runs: {', '.join(f'{v:g}' for v in t)} s of sim time; seed 2: its whole process (~0.95 s)",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
