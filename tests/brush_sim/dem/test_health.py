@@ -145,3 +145,22 @@ def test_twin_runs_the_guard_every_chunk_and_reports_it():
     h = twin.health
     assert h["status"] == "ok" and h["checks"] == 3 and h["keep_going"] is True
     assert h["bounds"]["speed"] > 0 and h["maxima"]["speed"] < h["bounds"]["speed"]
+
+
+def test_health_kernel_compiles_for_cuda(tmp_path_factory):
+    """NVRTC -> PTX for sm_90 (H100/H200), as tests/brush_sim/dem/test_contact_cuda_compile.py does for
+    the contact kernels: a construct valid only on CPU fails here, not first on the GPU machine."""
+    import os
+
+    import warp as wp
+    from warp._src import context as warp_context
+
+    from brush_sim.dem import kernels_health
+
+    wp.init()
+    runtime = warp_context.runtime
+    if runtime.toolkit_version is None or 90 not in runtime.nvrtc_supported_archs:  # pragma: no cover
+        pytest.skip("this Warp build has no NVRTC for sm_90")
+    out_dir = os.path.join(wp.config.kernel_cache_dir or str(tmp_path_factory.mktemp("aot")), "aot_sm90")
+    paths = wp.compile_aot_module(kernels_health, device=None, arch=90, module_dir=out_dir, use_ptx=True)
+    assert paths and all(os.path.getsize(p) > 0 for p in paths)
