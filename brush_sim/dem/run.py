@@ -29,6 +29,9 @@ __all__ = ["Simulation", "RunResult", "RunSummary", "run_process", "sector_plan"
            "window_sample_rate", "MIN_WINDOW_SAMPLES"]
 
 CHUNK_STEPS = 20000
+#: substeps between two health checks (brush_sim.dem.health): a run that goes wrong is stopped within
+#: this many steps (0.25-0.5 ms of sim time at typical steps); one reduction and a few reads each
+CHECK_STEPS = 5000
 
 
 def _contact_settings(scene, analysis):
@@ -198,7 +201,7 @@ class Simulation:
         return self.guard.as_dict()
 
     def advance(self, steps: int, *, on_chunk=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Run ``steps`` substeps in chunks of at most ``CHUNK_STEPS``; after every chunk the wrench
+        """Run ``steps`` substeps in chunks of at most ``CHECK_STEPS``; after every chunk the wrench
         samples are read, the health guard checks the state (HealthError on a crossed bound unless
         the simulation keeps going) and ``on_chunk(steps, wall_s, times, force, torque)`` is called.
         Returns the wrench samples written meanwhile (times (n,) [s], force (n, 3) [N], torque
@@ -207,7 +210,7 @@ class Simulation:
         done = 0
         self.guard.start()
         while done < steps:
-            n = min(CHUNK_STEPS, steps - done)
+            n = min(CHECK_STEPS, steps - done)
             t0 = _time.perf_counter()
             self.solver.simulate(self.state, self.control, n)
             t, f, q = self.sensors.read_series()
