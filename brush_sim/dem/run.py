@@ -301,6 +301,11 @@ def window_sample_rate(requested: float, window: float, dt: float) -> tuple[floa
                   f"least {MIN_WINDOW_SAMPLES}")
 
 
+#: summary keys of the sensors (outputs.*): absent from the summary when their sensor is off
+_SENSOR_KEYS = ("contact_area", "pressure_max", "pressure_mean", "contact_frequency", "slipped_length",
+                "total_contact_area", "total_contact_area_sample_rate", "tip_force_max")
+
+
 @dataclass(frozen=True, kw_only=True)
 class RunSummary:
     """The SI summary of a process run (docs/physics.md section 6); ``as_dict()`` is summary.json.
@@ -356,8 +361,9 @@ class RunSummary:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         d["window"] = list(self.window)
         d["notes"] = list(self.notes)
-        if d["contact_frequency"] is None:  # sensor off: neither computed nor reported
-            del d["contact_frequency"]
+        for key in _SENSOR_KEYS:  # a sensor that is off is neither computed nor reported
+            if d[key] is None:
+                del d[key]
         return d
 
     # mapping access, for callers that read the summary as the dict it used to be

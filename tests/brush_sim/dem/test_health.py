@@ -122,6 +122,7 @@ def test_summary_has_health_window_samples_and_explains_a_max_time_before_the_wi
     assert s["window_samples"] >= MIN_WINDOW_SAMPLES  # 1 kHz asked for: raised, and said so
     assert s["wrench_sample_rate"] > 1000 and any("raised to" in n for n in s["notes"])
     assert "contact_frequency" not in s  # inter-filament contact off: the sensor is off, not reported
+    assert "slipped_length" not in s and "total_contact_area" not in s and "contact_area" in s
     assert r.summary["mean_normal_force"] == s["mean_normal_force"]
     # a window too short even at one sample per step is refused
     with pytest.raises(UserError, match="fewer than the 20 wrench samples"):

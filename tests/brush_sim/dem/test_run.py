@@ -122,9 +122,10 @@ def test_sector_against_plate_force_rises_with_infeed_and_cli_writes_outputs(tmp
         assert ("force.png" in wrote[0]) == (i == 1) and "plots" not in wrote[0]  # says what it wrote
         s = json.loads((out / "summary.json").read_text())
         for key in ("mean_normal_force", "mean_tangential_force", "contact_area", "pressure_max", "pressure_mean",
-                    "contact_frequency", "slipped_length", "time_step", "steps", "wall_time", "device", "effects",
-                    "contact_slot_overflow"):
+                    "contact_frequency", "time_step", "steps", "wall_time", "device", "effects",
+                    "contact_slot_overflow", "health", "window_samples"):
             assert key in s
+        assert "slipped_length" not in s and "tip_force_max" not in s  # sensors off: not reported
         assert s["reduced"]["sector_deg"] == 60 and s["device"] == "cpu"
         assert (out / "wrench.npz").exists() and (out / "maps.npz").exists()
         fn.append(s["mean_normal_force"])
