@@ -11,7 +11,8 @@ non-finite state   any NaN/inf in x, q, v, w
 element speed      |v - omega x r| (relative to the rigid hub rotation) <= 3 (omega r_tip +
                    v_workpiece) + 2 pi f1 sqrt(2 l_free max(a_e, d_f)): the kinematic speeds plus
                    the free vibration of a filament released from the deflection the infeed forces
-energy             elastic + kinetic (relative to the rigid rotation) <= E_0 + 2 W_in + N_f x 1 uJ,
+energy             elastic + kinetic (relative to the rigid rotation) - centrifugal potential (the
+                   energy in the rotating hub frame) <= E_0 + 2 W_in + N_f x 1 uJ,
                    with W_in = sum over steps of |F| (|v_workpiece| + omega r_tip) dt (the sensor
                    tick sums it on the device), an upper estimate of the work the workpiece and
                    the hub drive put in
@@ -119,7 +120,9 @@ class HealthGuard:
         m = sim.model
         self.bounds = health_bounds(sim.scene, filament_count=m.filament_count, omega=sim.omega,
                                     workpiece_speed=_program_speed(sim.program))
-        self._acc = wp.zeros(7, dtype=float, device=m.device)
+        from brush_sim.dem.kernels_health import ACC_COUNT
+
+        self._acc = wp.zeros(ACC_COUNT, dtype=float, device=m.device)
         self._speed = wp.zeros(m.element_count, dtype=float, device=m.device)
         self._stress = wp.zeros(m.element_count, dtype=float, device=m.device)
         self._total_mass = float(m.host["element_mass"].sum())
@@ -152,14 +155,14 @@ class HealthGuard:
                   inputs=[st.x, st.q, st.v, st.w, st.hub_angle, sim.control.hub_speed, m.element_mass,
                           m.element_inertia, m.element_radius, m.element_half_length, m.element_kinematic,
                           m.element_index, m.element_filament, m.filament_root, m.filament_root_q,
-                          m.joint_stiffness],
+                          m.joint_stiffness, m.element_rest_x],
                   outputs=[self._acc, self._speed, self._stress], device=m.device)
         self.launched += 1
         a = self._acc.numpy().astype(np.float64)
         return {"nonfinite": int(round(a[kh.ACC_NONFINITE])), "speed": a[kh.ACC_SPEED], "stress": a[kh.ACC_STRESS],
                 "axial_stress": a[kh.ACC_AXIAL], "bending_stress": a[kh.ACC_BENDING],
-                "kinetic": a[kh.ACC_KINETIC], "elastic": a[kh.ACC_ELASTIC],
-                "energy": a[kh.ACC_KINETIC] + a[kh.ACC_ELASTIC]}
+                "kinetic": a[kh.ACC_KINETIC], "elastic": a[kh.ACC_ELASTIC], "centrifugal": a[kh.ACC_CENTRIFUGAL],
+                "energy": a[kh.ACC_KINETIC] + a[kh.ACC_ELASTIC] - a[kh.ACC_CENTRIFUGAL]}
 
     def start(self) -> None:
         """Record the initial energy E_0 (before the first step; later calls do nothing)."""
@@ -241,7 +244,8 @@ class HealthGuard:
             mx["energy_allowed"] = allowed
             if energy > allowed:
                 problems.append((f"mechanical energy {energy:.4g} J (elastic {r['elastic']:.4g} + kinetic "
-                                 f"{r['kinetic']:.4g}) crossed E_0 + {b.energy_work_factor:g} W_in + margin = "
+                                 f"{r['kinetic']:.4g} - centrifugal {r['centrifugal']:.4g}, hub frame) crossed "
+                                 f"E_0 + {b.energy_work_factor:g} W_in + margin = "
                                  f"{allowed:.4g} J (W_in = {self.work_in:.4g} J put in)",
                                  "lower model.safety_factor or model.time_step; check initial_overlaps in the summary"))
         if len(fmag) and np.all(np.isfinite(fmag)):

@@ -10,7 +10,11 @@
 - ``ACC_ELASTIC``: sum of the joint potentials [J], exactly those of kernels_rod
   (``k_sh |g|^2 / 2 + (k_ax - k_sh)(g.e_a)^2 / 2 + 2 (k_b u_x^2 + k_b u_y^2 + k_t u_z^2)``, as
   brush_sim.dem.solver.mechanical_energy computes them on the host);
-- ``ACC_AXIAL`` and ``ACC_BENDING``: max |sigma_axial| and max sigma_bending [Pa] on their own.
+- ``ACC_AXIAL`` and ``ACC_BENDING``: max |sigma_axial| and max sigma_bending [Pa] on their own;
+- ``ACC_CENTRIFUGAL``: sum of ``m omega^2 (r_perp^2 - r_rest^2) / 2`` [J] (free elements; r_rest
+  from the rest pose, so that no large sums cancel), so that kinetic + elastic - centrifugal is
+  the energy in the rotating hub frame (the Jacobi integral, conserved in free rotation at a
+  constant spindle speed) relative to the rest pose.
 
 Per element it also writes ``speed`` and ``stress`` so that the host can name the element (and
 filament) behind a maximum, read only when a bound is crossed. Stresses come from the joint
@@ -23,7 +27,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})
 
 __all__ = ["health_kernel", "ACC_COUNT", "ACC_NONFINITE", "ACC_SPEED", "ACC_STRESS", "ACC_KINETIC",
-           "ACC_ELASTIC", "ACC_AXIAL", "ACC_BENDING"]
+           "ACC_ELASTIC", "ACC_AXIAL", "ACC_BENDING", "ACC_CENTRIFUGAL"]
 
 ACC_NONFINITE = wp.constant(0)
 ACC_SPEED = wp.constant(1)
@@ -32,7 +36,8 @@ ACC_KINETIC = wp.constant(3)
 ACC_ELASTIC = wp.constant(4)
 ACC_AXIAL = wp.constant(5)
 ACC_BENDING = wp.constant(6)
-ACC_COUNT = 7
+ACC_CENTRIFUGAL = wp.constant(7)
+ACC_COUNT = 8
 
 
 @wp.func
@@ -48,7 +53,7 @@ def health_kernel(x: wp.array(dtype=wp.vec3), q: wp.array(dtype=wp.quat), v: wp.
                   element_half_length: wp.array(dtype=float), element_kinematic: wp.array(dtype=wp.int32),
                   element_index: wp.array(dtype=wp.int32), element_filament: wp.array(dtype=wp.int32),
                   filament_root: wp.array(dtype=wp.vec3), filament_root_q: wp.array(dtype=wp.quat),
-                  joint_stiffness: wp.array(dtype=wp.vec4),
+                  joint_stiffness: wp.array(dtype=wp.vec4), element_rest_x: wp.array(dtype=wp.vec3),
                   acc: wp.array(dtype=float), speed: wp.array(dtype=float), stress: wp.array(dtype=float)):
     i = wp.tid()
     xi = x[i]
@@ -77,6 +82,9 @@ def health_kernel(x: wp.array(dtype=wp.vec3), q: wp.array(dtype=wp.quat), v: wp.
     ke = 0.5 * m * wp.dot(v_rel, v_rel) + 0.5 * (inertia[0] * wb[0] * wb[0] + inertia[1] * wb[1] * wb[1]
                                                  + inertia[2] * wb[2] * wb[2])
     wp.atomic_add(acc, ACC_KINETIC, ke)
+    x0 = element_rest_x[i]
+    dr2 = (xi[0] * xi[0] + xi[1] * xi[1]) - (x0[0] * x0[0] + x0[1] * x0[1])
+    wp.atomic_add(acc, ACC_CENTRIFUGAL, 0.5 * m * om[2] * om[2] * dr2)
     # the joint at this element's root end: parent element (or the clamp anchor turned by the hub)
     z = wp.vec3(0.0, 0.0, 1.0)
     xa = wp.vec3(0.0)

@@ -165,3 +165,19 @@ def test_health_kernel_compiles_for_cuda(tmp_path_factory):
     out_dir = os.path.join(wp.config.kernel_cache_dir or str(tmp_path_factory.mktemp("aot")), "aot_sm90")
     paths = wp.compile_aot_module(kernels_health, device=None, arch=90, module_dir=out_dir, use_ptx=True)
     assert paths and all(os.path.getsize(p) > 0 for p in paths)
+
+
+def test_free_rotation_at_100_m_s_is_in_bounds():
+    """Centrifugal stretching at 100 m/s is no energy 'beyond the work put in': the guard uses the energy
+    of the rotating hub frame (with the centrifugal potential), which free rotation conserves or damps."""
+    from brush_sim.process import hold
+
+    sim = _sim("process.brushing_velocity=100", program=hold(position=(0, -0.09, 0), spindle_speed=100 / 0.075,
+                                                            surface_normal=(0, 1, 0), orientation_xyzw=(0, 0, 0, 1),
+                                                            tip_envelope=0.075), keep_going=True)
+    sim.advance(sim.steps_for(5e-4))
+    h = sim.health
+    assert h["status"] == "ok", h["violations"]
+    r = sim.guard.reduce()
+    assert r["elastic"] > 10 * h["bounds"]["energy_margin"]  # the filaments did stretch
+    assert r["energy"] <= h["maxima"]["energy_allowed"]
