@@ -36,11 +36,14 @@ for stage in "$@"; do
       # dt = 0.45 dt_crit = 1.115e-7 s: 8.7 M steps each, so all five fit in ~7.3 min at 10 us/step (110 s: 12.6).
       # --keep-going: the rods pass the brass yield at first contact (docs/stability.md); the summaries
       # record it under health and run on as the seed's elastic model did.
+      # the seed's bumpy part: three 4 mm holes, 1 mm deep, along pass 1 (plate z = -15 mm + tip radius)
+      HOLES='[{kind: hole, center: [-0.0175, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0175, -0.01034], width: 0.004, depth: 0.001}]'
       for rpm in 300 450 600 750 900; do
         log "cup brush, seed 2 process, $rpm rpm"
         w=$($PY -c "import math; print($rpm * 2 * math.pi / 60)")
         timeout 110 $PY -m brush_sim.cli run seed2_cup_brush --device cuda --keep-going --no-plots \
-          --set process.spindle_speed=$w --out "$OUT/cup_$rpm"
+          --set process.spindle_speed=$w --set workpiece.kind=heightfield --set workpiece.heightfield.pitch=0.00025 \
+          --set "workpiece.heightfield.features=$HOLES" --out "$OUT/cup_$rpm"
         cp "$OUT/cup_$rpm/summary.json" "$OUT/cup_${rpm}_summary.json" 2>/dev/null || echo "cup $rpm rpm: no summary (timeout?)"
       done
       ls "$OUT"/cup_*_summary.json >/dev/null 2>&1 && timeout 60 $PY -m brush_sim.cli bench seed2 "$OUT"/cup_*_summary.json \

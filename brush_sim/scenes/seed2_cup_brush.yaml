@@ -3,8 +3,11 @@
 # circle (one inner + two outer rods form a tuft), mount angle 10 deg, 10 particles per rod with the
 # 2 root particles fixed, 300-900 rpm, against a steel part. Note: the published outer circle makes
 # neighbouring rods overlap at the root (48 pairs, 0.31 mm); the model pins them (initial overlaps).
-# The seed's part: a bumpy part (grooves and a middle hole) cleaned on pass 1, a flat part on pass 2;
-# here three 4 mm holes, 1 mm deep, along pass 1 stand for the bumpy part (pass 2 runs on flat plate).
+# The seed's part: a bumpy part (grooves and a middle hole) cleaned on pass 1, a flat part on pass 2.
+# The plate here is flat (the realtime level models plates only); the GPU stage `cup`
+# (brush_sim/bench/gpu_session.sh) adds three 4 mm holes, 1 mm deep, along pass 1 for the bumpy part:
+#   --set workpiece.kind=heightfield --set workpiece.heightfield.features=[{kind: hole, center:
+#   [-0.0175, -0.01034], width: 0.004, depth: 0.001}, ... at x = 0 and 0.0175]
 # Measured (docs/stability.md): at first contact the tips stick (F_t/F_n = tan 10 deg < mu = 0.44) and
 # the rods carry the penetration as columns and wound-up cantilevers; the stress passes the brass
 # yield strength before they slip, already at 2 um of penetration. The health guard stops such a run
@@ -23,16 +26,10 @@ tool:
   fixed_root_elements: 2
   material: brass_c2600
 workpiece:
-  kind: heightfield
+  kind: plate
   material: steel_seed2
   size: [0.0515, 0.030]
   thickness: 0.005
-  heightfield:
-    pitch: 0.00025
-    features:   # along pass 1 (plate z = -15 mm + tip radius 4.66 mm)
-      - {kind: hole, center: [-0.0175, -0.01034], width: 0.004, depth: 0.001}
-      - {kind: hole, center: [0.0, -0.01034], width: 0.004, depth: 0.001}
-      - {kind: hole, center: [0.0175, -0.01034], width: 0.004, depth: 0.001}
 process:
   program: cup_path
   spindle_speed: 31.41592653589793   # 300 rpm [rad/s]; grid 300, 450, 600, 750, 900 rpm

@@ -1,6 +1,6 @@
 # realtime-level constants (brush_sim.realtime), written by `brush-sim calibrate`; see docs/fidelity.md
 constants:
-  force_scale: 1.1053588041059248
+  force_scale: 1.1367949598736025
   speed_exponent: 0.0
   speed_exponent_packed: 0.0
   reference_speed: 10.0
@@ -12,7 +12,7 @@ source:
   command: brush-sim calibrate seed1_round_brush --set tool.filament_count=400 --set
     model.elements_per_filament=5 --set model.contact_stiffness_factor=0.1 --point
     process.brushing_velocity=30,process.infeed=0.002 --sector 60 --out tests/brush_sim/realtime/data/small.calibration.yaml
-  date: 2026-12-15 09:08
+  date: 2026-12-15 09:29
   base_overrides:
   - tool.filament_count=400
   - model.elements_per_filament=5
@@ -29,18 +29,18 @@ source:
       process.brushing_velocity: 30
       process.infeed: 0.002
     dem:
-      mean_normal_force: 19.61678397655487
-      mean_tangential_force: 5.659047901630402
-      contact_area: 0.00011325
-      wall_time: 5.434325676999833
+      mean_normal_force: 20.17468090057373
+      mean_tangential_force: 5.525410592556
+      contact_area: 0.00011856249999999999
+      wall_time: 3.833721326000159
       steps: 6939.0
       filament_count: 66.0
       element_count: 330.0
     model:
-      mean_normal_force: 19.616784035478346
-      mean_tangential_force: 5.885035210643504
+      mean_normal_force: 20.174680950131886
+      mean_tangential_force: 6.052404285039566
       contact_area: 0.000323125
     error:
-      mean_normal_force: 3.0037277110039895e-09
-      mean_tangential_force: 0.03993380387326173
-      contact_area: 1.8532008830022075
+      mean_normal_force: 2.4564530409776353e-09
+      mean_tangential_force: 0.0953763858189196
+      contact_area: 1.7253558249868215
