@@ -21,7 +21,9 @@ class Material:
     rho: float  #: density [kg/m^3]
     source: str
     assumed: tuple[str, ...] = ()  #: which of E, nu, rho, yield_strength are assumptions, not measurements
-    yield_strength: float | None = None  #: sigma_y [Pa], 0.2 % offset (the health guard's stress bound)
+    #: sigma_y [Pa], 0.2 % offset: the health guard's stress bound (it stops a run beyond it; if
+    #: "yield_strength" is in ``assumed``, it warns instead)
+    yield_strength: float | None = None
     yield_source: str = ""
 
     @property
@@ -53,11 +55,11 @@ MATERIALS: dict[str, Material] = {
                  yield_strength=590e6, yield_source="EN 10084 16MnCr5, quenched and tempered core, R_p0.2 >= 590 MPa"),
         Material(name="brass_c2600", E=110e9, nu=0.331, rho=8530.0,
                  source="seed 001 (cup brush) Table 1, brass 70-30 C2600",
-                 yield_strength=435e6, assumed=("yield_strength",),
-                 yield_source=("C26000 cartridge brass, H04 (hard) temper: yield strength 0.2 % offset ~435 MPa "
-                               "(Copper Development Association data for C26000; annealed O61 ~105 MPa, "
-                               "spring H08 ~450 MPa); seed 001 does not state the temper: hard-drawn brush "
-                               "wire is assumed")),
+                 yield_strength=450e6,
+                 yield_source=("C26000 cartridge brass, yield strength 0.2 % offset: ~105 MPa annealed (O61), "
+                               "~435 MPa hard (H04), ~450 MPa spring (H08) (Copper Development Association data "
+                               "for C26000); seed 001 does not state the temper, so the spring temper's, the "
+                               "highest, is taken: beyond it the rod yields whatever its temper")),
         Material(name="steel_seed2", E=200e9, nu=0.31, rho=7930.0,
                  source="seed 001 (cup brush) Table 1, steel workpiece"),
     )

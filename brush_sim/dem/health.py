@@ -19,7 +19,8 @@ energy             elastic + kinetic (relative to the rigid rotation) - centrifu
 slot overflow      element-element contacts that found no history slot <= 0.1 % of the
                    contact-steps (any at all is a warning)
 stress             |sigma_axial| + sigma_bending at any joint <= the filament material's yield
-                   strength (brush_sim.materials)
+                   strength (brush_sim.materials); a warning instead where that strength is an
+                   assumption (Material.assumed), a stop where it is sourced
 force              |F| on the workpiece <= N_f x sigma_y x A_f (every filament at its axial
                    yield load at once)
 =================  ==========================================================================
@@ -62,6 +63,7 @@ class HealthBounds:
 
     speed: float  #: [m/s] element speed relative to the rigid rotation
     stress: float | None  #: [Pa] yield strength of the filament material (None: unknown, not checked)
+    stress_assumed: bool  #: the yield strength is an assumption: crossing it warns, it does not stop
     force: float  #: [N] workpiece force magnitude
     overflow_ratio: float  #: [-] slot overflows per element-element contact-step
     energy_margin: float  #: [J] added to E_0 + 2 W_in
@@ -94,6 +96,7 @@ def health_bounds(scene, *, filament_count: int, omega: float, workpiece_speed: 
     sigma_y = mat.yield_strength
     f_axial = (sigma_y if sigma_y else 0.01 * mat.E) * area
     return HealthBounds(speed=SPEED_KINEMATIC_FACTOR * (tip + workpiece_speed) + release, stress=sigma_y,
+                        stress_assumed="yield_strength" in mat.assumed,
                         force=filament_count * f_axial, overflow_ratio=OVERFLOW_RATIO_MAX,
                         energy_margin=filament_count * ENERGY_MARGIN_PER_FILAMENT,
                         energy_work_factor=ENERGY_WORK_FACTOR, workpiece_speed=float(workpiece_speed),
@@ -232,7 +235,12 @@ class HealthGuard:
                                  f"bound {b.speed:.4g} m/s ({self._where(self._speed)})",
                                  "lower model.safety_factor or model.time_step, raise model.damping_ratio, or "
                                  "check model.contact_stiffness_factor"))
-            if b.stress is not None and r["stress"] > b.stress:
+            if b.stress is not None and r["stress"] > b.stress and b.stress_assumed:
+                self._warn("stress", f"rod stress {r['stress'] / 1e6:.4g} MPa by t = {t_now:.6g} s passed the assumed "
+                                     f"yield strength {b.stress / 1e6:.4g} MPa of {sim.scene.tool.material} "
+                                     f"({self._where(self._stress)}); an assumption, so a warning, not a stop "
+                                     f"(maxima.stress has the largest)")
+            elif b.stress is not None and r["stress"] > b.stress:
                 problems.append((f"rod stress {r['stress'] / 1e6:.4g} MPa (axial {r['axial_stress'] / 1e6:.4g} + "
                                  f"bending {r['bending_stress'] / 1e6:.4g} MPa at most) crossed the yield strength "
                                  f"{b.stress / 1e6:.4g} MPa of {sim.scene.tool.material} ({self._where(self._stress)})",

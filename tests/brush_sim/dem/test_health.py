@@ -100,7 +100,7 @@ def test_the_published_cup_brush_is_stopped_at_first_contact_by_rod_yield():
 
     sim = _sim("process.start_gap=0", "process.feed_rate=0.2", scene="seed2_cup_brush")
     sim.driver.set_keyframes(sim.program.times, sim.program.positions)
-    with pytest.raises(HealthError, match=r"rod stress .* crossed the yield strength 435 MPa of brass_c2600"):
+    with pytest.raises(HealthError, match=r"rod stress .* crossed the yield strength 450 MPa of brass_c2600"):
         for _ in range(8):
             sim.advance(sim.steps_for(2.5e-5))
     assert sim.sim_time <= 1.0e-4 + 1e-9

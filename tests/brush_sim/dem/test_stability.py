@@ -41,3 +41,11 @@ def test_every_case_is_named_once_and_the_matrix_covers_the_issue():
     for text in ("v_b 10 m/s", "v_b 100 m/s", "a_e 0 mm", "a_e 10 mm", "safety factor 0.9", "zeta 0", "zeta 1",
                  "e 0.05", "e 0.99", "mu 0", "mu 2", "infeed step", "hole", "dense", "cup brush", "past 90"):
         assert any(text in n for n in names), text
+
+
+def test_an_assumed_yield_strength_warns_instead_of_stopping():
+    # PA 6.12's yield strength is an assumption (brush_sim.materials): 100 m/s at 10 mm passes it
+    row = run_case(_case("v_b 100 m/s, a_e 10 mm"), duration=1e-3)
+    assert row["outcome"] == "in bounds"
+    assert row["maxima"]["stress"] > row["bounds"]["stress"] and row["bounds"]["stress_assumed"]
+    assert "assumed yield strength" in row["reason"]
