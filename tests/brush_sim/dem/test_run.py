@@ -140,7 +140,7 @@ def test_sweep_runs_the_grid_and_writes_table_and_plots(tmp_path):
 
     assert parse_grid(["process.infeed=0.001,0.002", "a.b=x"]) == [("process.infeed", [0.001, 0.002]), ("a.b", ["x"])]
     # written as 1e-3 (no dot): a float, as in the scene files, so the sweep plots can use it
-    args = ["sweep", "seed1_round_brush", "--grid", "process.infeed=1e-3,2e-3", "--sector", "60",
+    args = ["sweep", "seed1_round_brush", "--grid", "process.infeed=1e-3,3e-3", "--sector", "60",
             "--no-plots", "--out", str(tmp_path), "--results", str(tmp_path / "results.md")]
     for o in SMALL + ["effects.inter_filament_contact=off"]:
         args += ["--set", o]
@@ -148,7 +148,7 @@ def test_sweep_runs_the_grid_and_writes_table_and_plots(tmp_path):
     section = (tmp_path / "results.md").read_text()
     assert "Sweep process.infeed" in section and " dt " in section and "F_n,mu [N]" in section
     rows = json.loads((tmp_path / "sweep.json").read_text())["points"]
-    assert [r["point"]["process.infeed"] for r in rows] == [0.001, 0.002]
+    assert [r["point"]["process.infeed"] for r in rows] == [0.001, 0.003]
     assert (tmp_path / "fn.png").exists() and (tmp_path / "ac.png").exists()
     assert "F_n,mu [N]" in (tmp_path / "sweep.md").read_text()
     assert len((tmp_path / "sweep.csv").read_text().splitlines()) == 3
