@@ -25,6 +25,19 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _announce_folder(path: str, what: str) -> None:
+    """Check that ``path`` can be written; say so when its folder has to be created."""
+    from pathlib import Path
+
+    from brush_sim.outputs import output_file
+
+    folder = Path(path).parent
+    existed = folder.is_dir()
+    output_file(path, what=what)
+    if not existed:
+        print(f"note: created folder {folder} for {what} {path}")
+
+
 def run(args) -> int:
     import time
     import warnings
@@ -36,10 +49,14 @@ def run(args) -> int:
 
     if len(args.scans) > 2:
         raise UserError(f"detect takes one or two half scans, got {len(args.scans)}")
-    scans = [load_scan(s) for s in args.scans]
+    # options and output places are checked before the (possibly 1-2 GB) scans are read
     kw = {} if args.method is None else {"method": args.method}
     cfg = DetectConfig(filament_diameter=args.filament_diameter, sensitivity=args.sensitivity,
                        circumference=args.circumference, expect_full_revolution=not args.partial, **kw)
+    for path, what in ((args.out, "--out"), (args.debug_png, "--debug-png")):
+        if path:
+            _announce_folder(path, what)
+    scans = [load_scan(s) for s in args.scans]
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

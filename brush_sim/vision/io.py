@@ -143,6 +143,13 @@ def load_scan(path: str | Path) -> Scan:
     path = Path(path)
     if not path.is_file():
         raise UserError(f"{path}: no such heightmap file (expected an .npz with 'height' and 'pitch')")
+    with path.open("rb") as fh:
+        magic = fh.read(4)
+    if magic != b"PK\x03\x04":  # an .npz is a zip archive; np.load would call anything else "pickled"
+        kind = "empty" if not magic else ("a single .npy array" if magic.startswith(b"\x93NUM")
+                                          else "not a zip archive (text or another format?)")
+        raise UserError(f"{path}: not an .npz heightmap: the file is {kind}; expected an .npz "
+                        "(numpy.savez) with 'height' [m] and 'pitch' [dy, dx] in m")
     try:
         data = np.load(path, allow_pickle=False)
     except Exception as exc:  # zip/format errors come in many types

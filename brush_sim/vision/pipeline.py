@@ -24,7 +24,7 @@ from brush_sim.vision.refine import refine_centers
 from brush_sim.vision.stitch import StitchResult, stitch_halves, suppress_close
 
 __all__ = ["DetectConfig", "HalfResult", "DetectionReport", "detect_scan", "detect_clamps",
-           "METHODS", "DEFAULT_SENSITIVITY"]
+           "METHODS", "DEFAULT_SENSITIVITY", "check_filament_diameter"]
 
 METHODS = ("phase", "opencv", "opencv-gradient")
 DEFAULT_SENSITIVITY = {"phase": 0.995, "opencv": 0.2, "opencv-gradient": 0.85}
@@ -63,6 +63,8 @@ class DetectConfig:
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
 
     def __post_init__(self) -> None:
+        if self.filament_diameter is not None:
+            check_filament_diameter(self.filament_diameter, "filament diameter")
         if self.method not in METHODS:
             raise UserError(f"detection method must be one of {METHODS}, got '{self.method}'")
         if self.sensitivity is not None and not 0 < self.sensitivity < 1:
@@ -94,14 +96,21 @@ class DetectionReport:
     axial_offset: float | None
 
 
+def check_filament_diameter(d_f: float, what: str = "filament diameter") -> float:
+    """``d_f`` [m] if it lies in 0.05-10 mm, else UserError (0, negative, NaN and mm values included)."""
+    if not (isinstance(d_f, (int, float)) and math.isfinite(d_f) and 50e-6 < d_f < 10e-3):
+        raise UserError(f"{what} {d_f!r} m is not allowed: it must be a length in metres between "
+                        "5e-05 and 0.01 (e.g. 0.0011 for 1.1 mm)")
+    return float(d_f)
+
+
 def _filament_diameter(scan: Scan, cfg: DetectConfig) -> float:
-    d_f = cfg.filament_diameter or scan.filament_diameter
-    if d_f is None:
+    if cfg.filament_diameter is not None:  # an explicit value, even 0, is never replaced by the file's
+        return check_filament_diameter(cfg.filament_diameter)
+    if scan.filament_diameter is None:
         raise UserError(f"{scan.source}: filament diameter unknown; pass --filament-diameter [m] "
                         "(e.g. 0.0011) or store 'filament_diameter' in the .npz")
-    if not 50e-6 < d_f < 10e-3:
-        raise UserError(f"filament diameter {d_f} m is outside 0.05-10 mm; it must be in metres")
-    return float(d_f)
+    return check_filament_diameter(scan.filament_diameter, f"{scan.source}: 'filament_diameter'")
 
 
 def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> np.ndarray:

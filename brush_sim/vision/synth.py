@@ -81,7 +81,9 @@ def clamp_properties(pattern: np.ndarray, preset: SynthPreset, *, seed: int = 0,
 
     Keys: ``u``, ``v`` [m], ``radius`` [m], ``height`` [m], ``harm_amp`` (N, 4)
     relative amplitudes of harmonics 2..5, ``harm_phase`` (N, 4) [rad],
-    ``edge_drop`` (N,) bool (shadowed edge reads NaN).
+    ``edge_drop`` (N,) bool (shadowed edge reads NaN), ``axis_ratio`` / ``axis_angle``
+    (N,) elliptical stub b/a and orientation [rad], ``chip_depth`` (N,) depth of the chord cut
+    off (fraction of the radius, 0 = whole) at ``chip_angle`` [rad].
     """
     pattern = np.asarray(pattern, dtype=float)
     if pattern.ndim != 2 or pattern.shape[1] != 2 or len(pattern) == 0:
@@ -90,7 +92,7 @@ def clamp_properties(pattern: np.ndarray, preset: SynthPreset, *, seed: int = 0,
     rng = np.random.default_rng(seed + 7919)
     n = len(pattern)
     k = np.arange(2, 6)
-    return {
+    props = {
         "u": pattern[:, 0].copy(), "v": pattern[:, 1].copy(),
         "radius": d_f / 2 * (1 + preset.radius_std_rel * rng.standard_normal(n)).clip(0.85, 1.15),
         "height": np.maximum(preset.clamp_height + preset.clamp_height_std * rng.standard_normal(n),
@@ -99,6 +101,17 @@ def clamp_properties(pattern: np.ndarray, preset: SynthPreset, *, seed: int = 0,
         "harm_phase": rng.uniform(0, 2 * math.pi, (n, 4)),
         "edge_drop": rng.uniform(size=n) < preset.edge_dropout,
     }
+    # damage and relief spread draw from their own stream: the older presets keep their scans
+    rng2 = np.random.default_rng(seed + 15485863)
+    if preset.relief_max > 0:
+        lo, hi = math.log(preset.relief_min), math.log(preset.relief_max)
+        props["height"] = np.exp(rng2.uniform(lo, hi, n))
+    props["axis_ratio"] = 1.0 - preset.ellipse_rel * rng2.uniform(0, 1, n)
+    props["axis_angle"] = rng2.uniform(0, math.pi, n)
+    chipped = rng2.uniform(size=n) < preset.chip_fraction
+    props["chip_depth"] = np.where(chipped, preset.chip_depth_rel * rng2.uniform(0.3, 1.0, n), 0.0)
+    props["chip_angle"] = rng2.uniform(0, 2 * math.pi, n)
+    return props
 
 
 class _BodyFields:
@@ -107,7 +120,7 @@ class _BodyFields:
     def __init__(self, preset: SynthPreset, geom: ScanGeometry, seed: int) -> None:
         rng = np.random.default_rng(seed + 104729)
         self.c = geom.circumference
-        ks = rng.choice(np.arange(1, 40), size=6, replace=False)
+        ks = rng.choice(np.arange(1, max(preset.trend_k_max, 7)), size=6, replace=False)
         amps = rng.uniform(0.3, 1.0, 6)
         self.t_k, self.t_amp = ks, preset.trend_tangential * amps / amps.sum() * 2
         self.t_phase = rng.uniform(0, 2 * math.pi, 6)
@@ -123,6 +136,14 @@ class _BodyFields:
         self.v0 = -0.002
         self.epoxy = (preset.epoxy_roughness * rng.standard_normal((nu, nv))).astype(np.float32)
         self.top = (preset.top_roughness * rng.standard_normal((nu, nv))).astype(np.float32)
+        rng2 = np.random.default_rng(seed + 32452843)  # own stream: older presets unchanged
+        self.ripple = []
+        if preset.ripple_amplitude > 0:
+            for ang in rng2.uniform(0, math.pi, 3):
+                # whole waves per circumference, so the ripple is periodic in u
+                ku = round(math.cos(ang) * self.c / preset.ripple_wavelength) / self.c
+                kv = math.sin(ang) / preset.ripple_wavelength
+                self.ripple.append((ku, kv, rng2.uniform(0, 2 * math.pi), preset.ripple_amplitude / 3))
 
     def trend(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """(len(u), len(v)) tangential + axial + dark-region height [m]."""
@@ -130,12 +151,26 @@ class _BodyFields:
                                             + self.t_phase[None, :])).sum(1)
         tv = self.curv * ((v - self.width / 2) / (self.width / 2)) ** 2
         out = (tu[:, None] + tv[None, :]).astype(np.float32)
+        for ku, kv, ph, amp in self.ripple:
+            out += (amp * np.sin(2 * math.pi * (ku * u[:, None] + kv * v[None, :]) + ph)).astype(np.float32)
         for uc, vc, sig, depth in self.dark:
             du = (u - uc + self.c / 2) % self.c - self.c / 2
             rows = np.abs(du) < 3 * sig
             if rows.any() and (v.min() - 3 * sig < vc < v.max() + 3 * sig):
                 g = np.exp(-0.5 * (du[rows, None] ** 2 + (v[None, :] - vc) ** 2) / sig ** 2)
                 out[rows] -= (depth * g).astype(np.float32)
+        return out
+
+    def trend_points(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The same trend as :meth:`trend` at points (u[i], v[i]) -> (N,) [m]."""
+        tu = (self.t_amp[None, :] * np.sin(2 * math.pi * self.t_k[None, :] * u[:, None] / self.c
+                                            + self.t_phase[None, :])).sum(1)
+        out = tu + self.curv * ((v - self.width / 2) / (self.width / 2)) ** 2
+        for ku, kv, ph, amp in self.ripple:
+            out = out + amp * np.sin(2 * math.pi * (ku * u + kv * v) + ph)
+        for uc, vc, sig, depth in self.dark:
+            du = (u - uc + self.c / 2) % self.c - self.c / 2
+            out = out - depth * np.exp(-0.5 * (du ** 2 + (v - vc) ** 2) / sig ** 2)
         return out
 
     def sample(self, field: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -164,9 +199,15 @@ def _row_positions(geom: ScanGeometry, u_start: float, wobble: float, rng) -> np
     return u
 
 
-def _render_clamp(block, cover, nanmask, u_rows, v_cols, props, i, c, dx, v0, edge_w):
-    """Raise clamp ``i`` (and its periodic copies) into ``block``/``cover`` in place."""
-    r_max = props["radius"][i] * (1 + props["harm_amp"][i].sum()) + 3 * edge_w
+def _render_clamp(block, cover, nanmask, u_rows, v_cols, props, i, c, dx, v0, edge_w,
+                  trend=None, follow=1.0):
+    """Raise clamp ``i`` (and its periodic copies) into ``block``/``cover`` in place.
+
+    trend: the body trend on this block (rows, cols) [m]; with ``follow`` < 1 the clamp top
+    keeps (1 - follow) of the trend's level at its center instead of riding on the epoxy.
+    """
+    q = props["axis_ratio"][i]
+    r_max = props["radius"][i] * (1 + props["harm_amp"][i].sum()) / math.sqrt(q) + 3 * edge_w
     vc = props["v"][i]
     j0 = max(int(math.floor((vc - r_max - v0) / dx)), 0)
     j1 = min(int(math.ceil((vc + r_max - v0) / dx)) + 1, len(v_cols))
@@ -189,10 +230,24 @@ def _render_clamp(block, cover, nanmask, u_rows, v_cols, props, i, c, dx, v0, ed
         for h in range(4):
             edge += props["radius"][i] * props["harm_amp"][i, h] * np.cos((h + 2) * phi
                                                                         + props["harm_phase"][i, h])
+        if q < 1:  # elliptical stub, area kept: r(psi) = r / sqrt(q cos^2 psi + sin^2 psi / q)
+            psi = phi - props["axis_angle"][i]
+            edge /= np.sqrt(q * np.cos(psi) ** 2 + np.sin(psi) ** 2 / q)
+        depth = props["chip_depth"][i]
+        if depth > 0:  # a chord cut off at distance r (1 - depth) from the center
+            cos_c = np.cos(phi - props["chip_angle"][i])
+            with np.errstate(divide="ignore"):
+                chord = np.where(cos_c > 1e-6, props["radius"][i] * (1 - depth) / cos_c, np.inf)
+            edge = np.minimum(edge, chord)
         s = 0.5 * (1 + np.tanh((edge - rho) / edge_w))
         sub_b = block[i0:i1, j0:j1]
         sub_c = cover[i0:i1, j0:j1]
-        np.maximum(sub_b, (props["height"][i] * s).astype(np.float32), out=sub_b)
+        if follow < 1 and trend is not None:
+            rel = props["height"][i] + (1 - follow) * (props["trend_c"][i] - trend[i0:i1, j0:j1])
+            top = np.maximum(rel, 0.0) * s
+        else:
+            top = props["height"][i] * s
+        np.maximum(sub_b, top.astype(np.float32), out=sub_b)
         np.maximum(sub_c, s.astype(np.float32), out=sub_c)
         if props["edge_drop"][i]:
             # triangulation shadow: the edge facing +v reads nothing
@@ -227,22 +282,26 @@ def render_half(props: dict[str, np.ndarray], preset: SynthPreset, geom: ScanGeo
         from tqdm import tqdm
         starts = tqdm(starts, desc=f"render {half}", unit="block")
     u_sorted = props["u"][order]
+    if preset.top_follow < 1 and "trend_c" not in props:
+        props = {**props, "trend_c": fields.trend_points(props["u"], props["v"])}
     for r0 in starts:
         r1 = min(r0 + _BLOCK_ROWS, geom.rows)
         ub = u_rows[r0:r1]
         block = np.zeros((r1 - r0, geom.cols), dtype=np.float32)
         cover = np.zeros_like(block)
         nanmask = np.zeros(block.shape, dtype=bool)
-        r_max = 0.8 * preset.filament_diameter + 3 * edge_w
+        r_max = 0.8 * preset.filament_diameter / math.sqrt(1 - preset.ellipse_rel) + 3 * edge_w
         lo, hi = ub[0] - r_max, ub[-1] + r_max
         cand = []
         for kk in range(math.floor(lo / c) - 1, math.ceil(hi / c) + 1):
             a = np.searchsorted(u_sorted, lo - kk * c)
             b = np.searchsorted(u_sorted, hi - kk * c)
             cand.extend(order[a:b].tolist())
+        trend = fields.trend(ub, v_cols)
         for i in sorted(set(cand)):
-            _render_clamp(block, cover, nanmask, ub, v_cols, props, i, c, geom.dx, offset, edge_w)
-        h = fields.trend(ub, v_cols) + fields.sample(fields.epoxy, ub, v_cols)
+            _render_clamp(block, cover, nanmask, ub, v_cols, props, i, c, geom.dx, offset, edge_w,
+                          trend=trend, follow=preset.top_follow)
+        h = trend + fields.sample(fields.epoxy, ub, v_cols)
         h += block + cover * fields.sample(fields.top, ub, v_cols)
         h += (tilt * (v_cols - offset - geom.line_length / 2) + setup).astype(np.float32)[None, :]
         h += (preset.noise * rng.standard_normal(h.shape)).astype(np.float32)

@@ -40,6 +40,22 @@ class SynthPreset:
     dropout_fraction: area fraction of NaN blobs; edge_dropout: probability that a
         clamp's shadowed edge reads NaN; outlier_fraction: fraction of spike pixels.
     noise: sensor white noise RMS [m].
+    relief_min / relief_max: if relief_max > 0, clamp reliefs (top above the epoxy at the
+        clamp's center [m]) are log-uniform in [relief_min, relief_max] instead of
+        clamp_height +- clamp_height_std.
+    top_follow: how much of the body's trend (tangential, axial, ripple, dark regions) the
+        clamp tops follow across their own disc: 1 = the whole top rides on the epoxy
+        surface; 0 = a flat cut top at the trend's level at the clamp center, so the relief
+        changes across the disc where the epoxy slopes (and a low clamp can be flush on one side).
+    trend_k_max: highest harmonic (waves per circumference) of the tangential trend.
+    ripple_amplitude / ripple_wavelength: three plane waves in random directions [m] (a
+        cut body's washboard; periodic over the circumference).
+    min_spacing_rel: closest clamp centers in the patterns the bench and tests draw for
+        this preset, fraction of d_f (below 1: touching, merged stubs).
+    chip_fraction / chip_depth_rel: probability that a clamp is chipped, and the largest
+        depth of the chord cut off it (fraction of its radius).
+    ellipse_rel: stubs are elliptical with axis ratio b/a uniform in [1 - ellipse_rel, 1]
+        (area kept, random orientation), apart from the speed wobble's stretch.
     """
 
     name: str
@@ -61,8 +77,35 @@ class SynthPreset:
     edge_dropout: float = 0.05
     outlier_fraction: float = 0.0
     noise: float = 2e-6
+    relief_min: float = 0.0
+    relief_max: float = 0.0
+    top_follow: float = 1.0
+    trend_k_max: int = 40
+    ripple_amplitude: float = 0.0
+    ripple_wavelength: float = 4e-3
+    min_spacing_rel: float = 1.0
+    chip_fraction: float = 0.0
+    chip_depth_rel: float = 0.0
+    ellipse_rel: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.relief_max > 0 and not 0 < self.relief_min <= self.relief_max:
+            raise UserError(f"preset {self.name}: need 0 < relief_min <= relief_max, got "
+                            f"{self.relief_min}, {self.relief_max} m")
+        if not 0 <= self.top_follow <= 1:
+            raise UserError(f"preset {self.name}: top_follow must be in [0, 1], got {self.top_follow}")
+        if not 0.5 <= self.min_spacing_rel <= 2:
+            raise UserError(f"preset {self.name}: min_spacing_rel must be in [0.5, 2], got "
+                            f"{self.min_spacing_rel}")
+        if not (0 <= self.chip_depth_rel < 1 and 0 <= self.ellipse_rel < 1
+                and 0 <= self.chip_fraction <= 1):
+            raise UserError(f"preset {self.name}: chip_fraction in [0, 1], chip_depth_rel and "
+                            "ellipse_rel in [0, 1)")
 
 
+# the failure modes of real scans (docs/vision.md, "Synthetic scans"): each preset isolates one,
+# 'real' combines them
+_LOW = dict(relief_min=3e-6, relief_max=100e-6, clamp_height_std=0.0)
 PRESETS: dict[str, SynthPreset] = {
     "easy": SynthPreset(name="easy", clamp_height=120e-6, clamp_height_std=5e-6, radius_std_rel=0.01,
                         out_of_round_rel=0.01, top_roughness=2e-6, epoxy_roughness=3e-6,
@@ -77,6 +120,22 @@ PRESETS: dict[str, SynthPreset] = {
                         trend_tangential=400e-6, trend_axial=250e-6, dark_regions_per_m2=1500.0,
                         dark_depth=200e-6, speed_wobble=0.15, dropout_fraction=0.02,
                         edge_dropout=0.25, outlier_fraction=2e-4, noise=3e-6),
+    "lowrelief": SynthPreset(name="lowrelief", **_LOW),
+    "trend": SynthPreset(name="trend", relief_min=15e-6, relief_max=100e-6, top_follow=0.0,
+                         trend_tangential=300e-6, trend_axial=150e-6, trend_k_max=120,
+                         ripple_amplitude=15e-6, ripple_wavelength=4e-3, dark_regions_per_m2=1000.0,
+                         dark_depth=120e-6),
+    "touching": SynthPreset(name="touching", min_spacing_rel=0.8, radius_std_rel=0.05),
+    "damaged": SynthPreset(name="damaged", chip_fraction=0.3, chip_depth_rel=0.45, ellipse_rel=0.3,
+                           speed_wobble=0.10, dropout_fraction=0.01, edge_dropout=0.15,
+                           outlier_fraction=1e-4),
+    "real": SynthPreset(name="real", relief_min=5e-6, relief_max=100e-6, clamp_height_std=0.0,
+                        top_follow=0.0, trend_tangential=200e-6, trend_axial=100e-6,
+                        trend_k_max=80, ripple_amplitude=10e-6, dark_regions_per_m2=800.0,
+                        dark_depth=100e-6, min_spacing_rel=0.85, radius_std_rel=0.05,
+                        chip_fraction=0.15, chip_depth_rel=0.35, ellipse_rel=0.2,
+                        speed_wobble=0.05, dropout_fraction=0.005, edge_dropout=0.1,
+                        outlier_fraction=5e-5),
 }
 
 
