@@ -1,8 +1,9 @@
 """`brush-sim bench vision`: clamp detection on synthetic LLTS scans against independent truth.
 
-For each preset at d_f 1.1 and 0.6 mm a two-half patch of the seed-1 body is
-rendered at the sensor's resolution (5 um axial, 10.47 um tangential, 16 mm
-lines) and detected with every method; then a full mantle (two halves of one
+For each preset (docs/vision.md, "Synthetic scans") at d_f 1.1, 0.8 and 0.6 mm a
+two-half patch of the seed-1 body is rendered at the sensor's resolution (5 um
+axial, 10.47 um tangential, 16 mm lines) and detected with every method (the
+seed's pipeline as the baseline row); then a full mantle (two halves of one
 revolution + 1 %, ~31,000 x 3,200 px each, 4094 clamps). Every detection runs
 in a fresh process that loads the .npz files itself, so the time (load and
 detect, reported apart) and the peak resident memory are those of a user's
@@ -22,15 +23,18 @@ from pathlib import Path
 NAME = "vision"
 HELP = "clamp detection P/R, center error, time and memory on synthetic LLTS scans"
 
-TARGETS = {("paper", 1.1): (0.995, 0.995), ("thin", 0.6): (0.99, 0.98)}
+GOAL = (0.99, 0.98)  # P, R on every preset and diameter (issue 14)
+FULL_BUDGET = (10.0, 4096.0)  # full mantle: detect [s], peak RSS [MB] on 2 cores
+DEFAULT_PRESETS = "paper,lowrelief,trend,touching,damaged,real"
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--presets", default="easy,paper,thin,hard")
-    parser.add_argument("--diameters", default="1.1,0.6", help="d_f values [mm]")
-    parser.add_argument("--methods", default="phase,opencv,opencv-gradient")
+    parser.add_argument("--presets", default=DEFAULT_PRESETS)
+    parser.add_argument("--diameters", default="1.1,0.8,0.6", help="d_f values [mm]")
+    parser.add_argument("--methods", default="seed,phase")
     parser.add_argument("--arc", type=float, default=0.06, help="patch arc at d_f 1.1 mm [m] (scaled with d_f)")
-    parser.add_argument("--full-methods", default="phase,opencv-gradient",
+    parser.add_argument("--full-preset", default="paper", help="preset of the full mantle")
+    parser.add_argument("--full-methods", default="phase",
                         help="methods run on the full mantle ('' skips it)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workdir", default=None, help="where scans are written (default a temp dir)")
@@ -102,7 +106,7 @@ def _render(preset: str, d_f: float, arc: float | None, seed: int, work: Path):
         filament_diameter=d_f, circumference=length, width=geom.width)
     t0 = time.perf_counter()
     pattern = random_pattern(count=count, circumference=length, width=geom.width,
-                             min_distance=d_f, seed=seed, margin=0.55 * d_f)
+                             min_distance=pre.min_spacing_rel * d_f, seed=seed, margin=0.55 * d_f)
     scans, truth = render_scans(pattern, pre, geom, seed=seed, filament_diameter=d_f,
                                 progress=arc is None)
     t_render = time.perf_counter() - t0
@@ -143,7 +147,7 @@ def run(args) -> int:
     work.mkdir(parents=True, exist_ok=True)
     cases = [(p, d, args.arc * d / 1.1) for p in presets for d in diameters]
     if full_methods:
-        cases.append(("paper", 1.1, None))
+        cases.append((args.full_preset, 1.1, None))
     try:
         for preset, d_mm, arc in cases:
             d_f = d_mm * 1e-3
@@ -156,12 +160,10 @@ def run(args) -> int:
                 res = _run_child({"scans": paths, "d_f": d_f, "method": method, "out": out,
                                   "full": arc is None})
                 m = _evaluate(out, truth, geom, d_f, arc)
-                target = TARGETS.get((preset, d_mm)) if arc is not None else TARGETS.get(("paper", 1.1))
-                ok = ("" if target is None else
-                      ("yes" if m.precision >= target[0] and m.recall >= target[1] else "no"))
+                ok = "yes" if m.precision >= GOAL[0] and m.recall >= GOAL[1] else "no"
                 if arc is None:
-                    ok += ("" if not ok else ", ") + ("time/mem ok" if res["detect_s"] <= 10
-                                                      and res["peak_rss_mb"] <= 4096 else "time/mem over")
+                    ok += ", " + ("time/mem ok" if res["detect_s"] <= FULL_BUDGET[0]
+                                  and res["peak_rss_mb"] <= FULL_BUDGET[1] else "time/mem over")
                 rows.append([label, d_mm, method, m.true_positives + m.false_negatives,
                              f"{m.precision:.2%}", f"{m.recall:.2%}", round(m.center_rms * 1e6, 1),
                              round(float(np.median(m.center_errors)) * 1e6, 1) if len(m.center_errors) else "-",
@@ -180,16 +182,18 @@ def run(args) -> int:
         _plot(rows, args.plot)
         print(f"wrote {args.plot}")
     header = ["scan", "d_f [mm]", "method", "true clamps", "P", "R", "center RMS [um]", "median [um]",
-              "load [s]", "detect [s]", "detect CPU [s]", "peak RSS [MB]", "target met"]
+              "load [s]", "detect [s]", "detect CPU [s]", "peak RSS [MB]", "goal met"]
     table = markdown_table(header, rows)
     print(table)
     body = (table + "\n\nPatches: two 16 mm half scans of the seed-1 body (R 50 mm, 20 mm wide) at "
             "5 x 10.47 um, arc " + f"{args.arc*1e3:.0f} mm x d_f/1.1 mm" + ", counted inside the common arc "
-            "minus 1 d_f at each end. Full mantle: paper preset, 4094 clamps, two halves of "
-            "one revolution + 1 %. Detection in a fresh process per row (peak RSS includes the "
+            "minus 1 d_f at each end. Full mantle: " + args.full_preset + " preset, 4094 clamps, "
+            "two halves of one revolution + 1 %. Goal: P >= 99 %, R >= 98 % on every row; full "
+            "mantle detect <= 10 s and <= 4 GB. Detection in a fresh process per row (peak RSS includes the "
             "interpreter, libraries and both loaded scans; detect time excludes loading; detect CPU is "
             "the process's CPU time over both threads, which other agents' load does not inflate). "
-            "Tolerance 0.25 d_f, one-to-one matching. Other agents were using the same 2 cores.")
+            f"Tolerance 0.25 d_f, one-to-one matching; seed {args.seed}. Other processes were using the "
+            "same 2 cores (vm, 2-core, shared, loaded).")
     if notes:
         body += "\n\nWarnings:\n" + "\n".join(f"- {n}" for n in sorted(set(notes))[:12])
     if not args.no_write:

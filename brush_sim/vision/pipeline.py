@@ -21,13 +21,17 @@ from brush_sim.vision.hough_cv import find_circles_opencv
 from brush_sim.vision.io import Clamps, Scan
 from brush_sim.vision.preprocess import PreprocessConfig, WorkingImage, prepare
 from brush_sim.vision.refine import refine_centers
+from brush_sim.vision.relief import ReliefConfig, candidate_evidence, disc_peaks, prepare_relief
 from brush_sim.vision.stitch import StitchResult, stitch_halves, suppress_close
 
 __all__ = ["DetectConfig", "HalfResult", "DetectionReport", "detect_scan", "detect_clamps",
            "METHODS", "DEFAULT_SENSITIVITY", "check_filament_diameter"]
 
-METHODS = ("phase", "opencv", "opencv-gradient")
-DEFAULT_SENSITIVITY = {"phase": 0.995, "opencv": 0.2, "opencv-gradient": 0.85}
+METHODS = ("relief", "phase", "seed", "opencv", "opencv-gradient")
+DEFAULT_SENSITIVITY = {"relief": 0.995, "phase": 0.995, "seed": 0.995, "opencv": 0.2,
+                       "opencv-gradient": 0.85}
+# the seed's pipeline as published: plain adaptive threshold, phase-coded Hough, 0.8 d_f suppression
+SEED_PREPROCESS = PreprocessConfig(min_contrast=0.0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -35,11 +39,17 @@ class DetectConfig:
     """Clamp detection options.
 
     filament_diameter: d_f [m]; None takes the scan file's value.
-    method: 'phase' (phase-coded accumulator, imfindcircles-like; default),
+    method: 'relief' (default: epoxy surface fit, gate relative to the local relief,
+        phase-coded Hough, height + edge evidence per candidate; brush_sim.vision.relief),
+        'phase' (phase-coded accumulator on the global-relief binary image),
+        'seed' (seed 1's pipeline as published: garble, blur, subtract, normalize, resize,
+        plain adaptive threshold, phase-coded Hough at 0.995, 0.8 d_f suppression; no
+        relief gate, no disc tests, no edge fit; the baseline of the bench),
         'opencv' (cv2 HOUGH_GRADIENT_ALT) or 'opencv-gradient' (cv2 HOUGH_GRADIENT).
     sensitivity: None = the method's default (phase 0.995 as in the seed).
     radius_range_rel: searched radius range, fractions of d_f (seed: 0.4-0.6).
-    suppression_rel: of centers closer than this x d_f keep the higher metric (seed: 0.8).
+    suppression_rel: of centers closer than this x d_f keep the higher metric (seed: 0.8;
+        None = 0.8, or the relief config's 0.7 for 'relief', which finds touching clamps).
     circumference: mantle circumference [m]; None = 2 pi body_radius from the file.
     expect_full_revolution: warn if a scan is shorter than one revolution.
     refine: fit each detection's own edge for a sub-pixel center (see refine.py).
@@ -47,20 +57,29 @@ class DetectConfig:
         fraction (the fill of NaN areas beyond the brush faces makes ghost edges).
     min_fill: a clamp is a filled disc: drop circles whose inner 70 % (radius) is
         white in the binary image on less than this fraction (rings of epoxy speckle).
-    preprocess: pre-processing options.
+    preprocess: pre-processing options (working resolution; the gate of the other methods).
+    relief: options of the relief detector.
     """
 
     filament_diameter: float | None = None
-    method: str = "phase"
+    method: str = "relief"
     sensitivity: float | None = None
     radius_range_rel: tuple[float, float] = (0.4, 0.6)
-    suppression_rel: float = 0.8
+    suppression_rel: float | None = None
     circumference: float | None = None
     expect_full_revolution: bool = True
     refine: bool = True
     min_data_coverage: float = 0.75
     min_fill: float = 0.6
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+    relief: ReliefConfig = field(default_factory=ReliefConfig)
+
+    @property
+    def suppression(self) -> float:
+        """Suppression distance in d_f for this method."""
+        if self.suppression_rel is not None:
+            return self.suppression_rel
+        return self.relief.suppression_rel if self.method == "relief" else 0.8
 
     def __post_init__(self) -> None:
         if self.filament_diameter is not None:
@@ -76,12 +95,14 @@ class DetectConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class HalfResult:
-    """One scan's detections (its own frame), its working image and timings [s]."""
+    """One scan's detections (its own frame), its working image, timings [s] and the
+    candidates rejected by reason (counts)."""
 
     clamps: Clamps
     working: WorkingImage
     full_revolution: bool
     seconds: dict[str, float]
+    rejected: dict[str, int] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -113,27 +134,73 @@ def _filament_diameter(scan: Scan, cfg: DetectConfig) -> float:
     return check_filament_diameter(scan.filament_diameter, f"{scan.source}: 'filament_diameter'")
 
 
-def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> np.ndarray:
+def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> tuple[np.ndarray, dict[str, int]]:
+    """Circles (N, 4) (x, y, r, metric) [px] and the candidates rejected, counted by reason."""
     pix = 0.5 * (work.pixel[0] + work.pixel[1])
     r_min, r_max = (f * d_f / pix for f in cfg.radius_range_rel)
     sens = cfg.sensitivity if cfg.sensitivity is not None else DEFAULT_SENSITIVITY[cfg.method]
-    if cfg.method == "phase":
+    sup_px = cfg.suppression * d_f / pix
+    rejected: dict[str, int] = {}
+    if cfg.method == "seed":
         c = find_circles_phase(work.binary, r_min, r_max, sensitivity=sens)
+        px_set = Clamps(u=c[:, 1], v=c[:, 0], radius=c[:, 2], metric=c[:, 3])
+        keep = suppress_close(px_set, sup_px, circumference=None)
+        rejected["suppressed"] = len(c) - len(keep)
+        return np.column_stack([keep.v, keep.u, keep.radius, keep.metric]), rejected
+    extra = np.zeros((0, 4))
+    if cfg.method in ("phase", "relief"):
+        c = find_circles_phase(work.binary, r_min, r_max, sensitivity=sens)
+        if cfg.method == "relief":
+            extra = disc_peaks(work.disc_mean, work.sigma_disc, d_f / pix, cfg.relief,
+                               nodata=work.nodata)
     else:
         variant = "alt" if cfg.method == "opencv" else "gradient"
-        c = find_circles_opencv(work.binary, r_min, r_max, min_dist=cfg.suppression_rel * d_f / pix,
+        c = find_circles_opencv(work.binary, r_min, r_max, min_dist=sup_px,
                                 sensitivity=sens, variant=variant)
-    c = c[(_disc_fraction(work.valid >= 0.5, c) >= cfg.min_data_coverage)
-          & (_disc_fraction(work.binary > 0, c, inner=0.7) >= cfg.min_fill)]
+    n0 = len(c)
+    # the disc must lie on data: points outside the image count as no data (border discs)
+    c = c[_disc_fraction(work.valid >= 0.5, c) >= cfg.min_data_coverage]
+    rejected["off data or border"] = n0 - len(c)
+    n0 = len(c)
+    c = c[_disc_fraction(work.binary > 0, c, inner=0.7) >= cfg.min_fill]
+    rejected["not a filled disc"] = n0 - len(c)
+    if len(extra):  # low clamps: no binary disc to test; the evidence below decides
+        n0 = len(extra)
+        extra = extra[_disc_fraction(work.valid >= 0.5, extra) >= cfg.min_data_coverage]
+        rejected["off data or border"] += n0 - len(extra)
+        c = np.vstack([c, extra])
+    n0 = len(c)
     # suppress in pixels first so only survivors pay for the edge fit (again in m afterwards)
+    first = 0.3 * d_f / pix if cfg.method == "relief" else sup_px
     px_set = Clamps(u=c[:, 1], v=c[:, 0], radius=c[:, 2], metric=c[:, 3])
-    keep = suppress_close(px_set, cfg.suppression_rel * d_f / pix, circumference=None)
+    keep = suppress_close(px_set, first, circumference=None)
     c = np.column_stack([keep.v, keep.u, keep.radius, keep.metric])
-    return refine_centers(work.binary, c) if cfg.refine else c
+    suppressed = n0 - len(c)
+    if cfg.refine:
+        c = refine_centers(work.binary, c)
+    if cfg.method == "relief":
+        rc = cfg.relief
+        ev = candidate_evidence(work.relief, c, work.sigma, nodata=work.nodata,
+                                disc_mean=work.disc_mean, sigma_disc=work.sigma_disc)
+        weak = (((ev.z < rc.min_contrast_sigma) & (ev.z_disc < rc.min_disc_sigma))
+                | (ev.contrast < rc.min_contrast))
+        no_edge = ~weak & (ev.support < rc.min_edge_support)
+        rejected["weak relief"] = int(weak.sum())
+        rejected["no edge"] = int(no_edge.sum())
+        good = ~weak & ~no_edge
+        c = c[good]
+        c[:, 3] = ev.support[good] * np.minimum(np.maximum(ev.z[good], ev.z_disc[good] / 4), 50.0)
+        n1 = len(c)
+        keep = suppress_close(Clamps(u=c[:, 1], v=c[:, 0], radius=c[:, 2], metric=c[:, 3]), sup_px,
+                              circumference=None)
+        c = np.column_stack([keep.v, keep.u, keep.radius, keep.metric])
+        suppressed += n1 - len(c)
+    rejected["suppressed"] = suppressed
+    return c, rejected
 
 
 def _disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
-    """Fraction of points on each circle's disc (radius x ``inner``, inside the image) where mask is set."""
+    """Fraction of points on each circle's disc (radius x ``inner``) where mask is set (outside: unset)."""
     if len(circles) == 0:
         return np.zeros(0)
     t = np.linspace(0, 2 * math.pi, 16, endpoint=False)
@@ -146,7 +213,7 @@ def _disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -
     inside = (ix >= 0) & (ix < mask.shape[1]) & (iy >= 0) & (iy < mask.shape[0])
     ok = np.zeros(ix.shape, bool)
     ok[inside] = mask[iy[inside], ix[inside]]
-    return ok.sum(1) / np.maximum(inside.sum(1), 1)
+    return ok.sum(1) / ix.shape[1]  # beyond the image counts as unset: border discs get no credit
 
 
 def _detect_one(scan: Scan, cfg: DetectConfig) -> tuple[HalfResult, list[str]]:
@@ -158,12 +225,18 @@ def _detect_one(scan: Scan, cfg: DetectConfig) -> tuple[HalfResult, list[str]]:
     notes: list[str] = []
     t0 = time.perf_counter()
     try:
-        work = prepare(scan.height, scan.pitch, d_f, cfg.preprocess, circumference=circ,
-                       expect_full=cfg.expect_full_revolution, notes=notes)
+        if cfg.method == "relief":
+            work = prepare_relief(scan.height, scan.pitch, d_f, cfg.relief, cfg.preprocess,
+                                  circumference=circ, expect_full=cfg.expect_full_revolution,
+                                  notes=notes)
+        else:
+            pre = SEED_PREPROCESS if cfg.method == "seed" else cfg.preprocess
+            work = prepare(scan.height, scan.pitch, d_f, pre, circumference=circ,
+                           expect_full=cfg.expect_full_revolution, notes=notes)
     except UserError as exc:
         raise UserError(f"{scan.source}: {exc}") from None
     t1 = time.perf_counter()
-    c = _circles(work, d_f, cfg)
+    c, rejected = _circles(work, d_f, cfg)
     t2 = time.perf_counter()
     py, px = work.pixel
     u = work.origin[0] + c[:, 1] * py
@@ -173,12 +246,12 @@ def _detect_one(scan: Scan, cfg: DetectConfig) -> tuple[HalfResult, list[str]]:
     if full:
         keep &= (u >= 0) & (u < circ)
     clamps = Clamps(u=u[keep], v=v[keep], radius=c[keep, 2] * 0.5 * (py + px), metric=c[keep, 3])
-    clamps = suppress_close(clamps, cfg.suppression_rel * d_f, circumference=circ if full else None)
+    clamps = suppress_close(clamps, cfg.suppression * d_f, circumference=circ if full else None)
     t3 = time.perf_counter()
     if len(clamps) == 0:
         notes.append(f"no clamps found (d_f {d_f*1e3:.3g} mm, method {cfg.method}); "
                      "check --filament-diameter and the scan's pitch")
-    return (HalfResult(clamps=clamps, working=work, full_revolution=full,
+    return (HalfResult(clamps=clamps, working=work, full_revolution=full, rejected=rejected,
                        seconds={"preprocess": t1 - t0, "detect": t2 - t1, "suppress": t3 - t2}),
             [f"{scan.source}: {n}" for n in notes])
 
@@ -225,7 +298,7 @@ def detect_clamps(scans: list[Scan], cfg: DetectConfig, *, threads: bool = True)
     st = stitch_halves(halves[0].clamps, halves[1].clamps, filament_diameter=d_f,
                        left_width=left.shape[1] * left.pitch[1],
                        circumference=circ if full else None, expected_v=expected_v,
-                       suppression_rel=cfg.suppression_rel)
+                       suppression_rel=cfg.suppression)
     return DetectionReport(clamps=st.clamps, halves=halves, stitch=st,
                            circumference=circ if full else None, filament_diameter=d_f,
                            axial_offset=left.axial_offset)

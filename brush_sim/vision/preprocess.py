@@ -66,6 +66,9 @@ class WorkingImage:
     nodata: bool (rows, cols), True where no sample lies within ~1 d_f (binary forced to 0).
     rows_per_revolution: rows covering the circumference, or None for a partial scan.
     pad_rows: rows wrapped around at top and bottom (full revolutions only).
+    relief / sigma / epoxy: relief detector only (brush_sim.vision.relief): height above
+        the epoxy surface [m] (smoothed), the epoxy's noise sigma in it [m], epoxy pixels (bool);
+        disc_mean / sigma_disc: relief averaged over a disc of 0.35 d_f [m] and its noise sigma [m].
     """
 
     normalized: np.ndarray
@@ -76,6 +79,11 @@ class WorkingImage:
     origin: tuple[float, float]
     rows_per_revolution: int | None
     pad_rows: int
+    relief: np.ndarray | None = None
+    sigma: float | None = None
+    epoxy: np.ndarray | None = None
+    disc_mean: np.ndarray | None = None
+    sigma_disc: float | None = None
 
 
 def _warn(message: str, notes: list[str] | None) -> None:

@@ -36,7 +36,7 @@ def test_missing_pitch_and_bad_shapes_are_user_errors(tmp_path):
     with pytest.raises(UserError, match="no such"):
         load_scan(tmp_path / "absent.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
-    with pytest.raises(UserError, match="readable"):
+    with pytest.raises(UserError, match="not a zip archive"):
         load_scan(tmp_path / "junk.npz")
 
 

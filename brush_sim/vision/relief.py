@@ -1,0 +1,365 @@
+"""The `relief` detector's image steps (docs/vision.md, "The relief detector"): epoxy surface,
+relief image, a gate relative to the local relief, and height + edge evidence per candidate.
+
+Pixel units at the working resolution unless a name says otherwise; images are
+(rows, cols) = (u, v). Heights in m.
+
+- :func:`epoxy_surface`: the body surface *between* the clamps. A grey opening
+  with a disc wider than a clamp gives the lower envelope; a robust fit then
+  follows the epoxy pixels only (those within 3 sigma of the epoxy level, sigma
+  from the lower side of the residual histogram, which clamps cannot reach),
+  with a normalized Gaussian convolution, twice. Clamp tops that do not follow
+  the body's trend leave this surface alone.
+- :func:`relative_binarize`: a pixel is clamp where its relief is above half the
+  local top (grey dilation over 0.3 d_f) and above a noise floor, so a 5 um clamp
+  among 100 um ones stays whole.
+- :func:`candidate_evidence`: per circle, the height contrast (inner disc against
+  the epoxy ring around it, in noise sigmas) and the edge support (fraction of
+  all 48 directions with an inward slope of at least a quarter of the contrast
+  per edge width). Directions outside the image or without data give no
+  support, so a disc cut by the border needs the same evidence as a whole one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+__all__ = ["ReliefConfig", "fill_nearest", "lower_side_sigma", "epoxy_surface", "relative_binarize",
+           "Evidence", "candidate_evidence"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReliefConfig:
+    """Options of the relief detector (lengths in d_f unless stated).
+
+    opening_radius_rel: radius of the disc of the grey opening (lower envelope).
+    fit_sigma_rel / fit_sigma_wide_rel: Gaussian of the epoxy fit, and the wider one used
+        where a cluster of clamps leaves little epoxy nearby.
+    epoxy_k: epoxy pixels are within this many sigma above the epoxy level.
+    fit_iterations: epoxy fits (each re-selects the epoxy pixels against the last fit).
+    smooth_px: Gaussian smoothing of the relief image [px] before gating and evidence.
+    top_radius_rel: radius of the grey dilation that gives the local top level.
+    top_fraction: a clamp pixel stands above this fraction of the local top.
+    floor_k: and above this many noise sigmas.
+    min_contrast_sigma: a candidate's inner disc must stand this many sigmas above its ring.
+    min_contrast: and at least this much [m] (sub-micrometre steps are not clamps).
+    min_edge_support: fraction of 48 directions with an inward edge (border ones count as none).
+    disc_radius_rel / peak_k: the disc average (matched filter) and the height, in its own noise
+        sigmas, of its maxima that become extra candidates (low clamps the binary image loses).
+    min_disc_sigma: a candidate's disc average must stand this many disc-noise sigmas above
+        its ring (either this or min_contrast_sigma suffices as height evidence).
+    suppression_rel: of accepted centers closer than this x d_f keep the stronger.
+    """
+
+    opening_radius_rel: float = 0.75
+    fit_sigma_rel: float = 0.6
+    fit_sigma_wide_rel: float = 2.0
+    epoxy_k: float = 3.0
+    fit_iterations: int = 3
+    smooth_px: float = 1.5
+    top_radius_rel: float = 0.3
+    top_fraction: float = 0.5
+    floor_k: float = 3.0
+    min_contrast_sigma: float = 5.0
+    min_contrast: float = 1.5e-6
+    min_edge_support: float = 0.4
+    disc_radius_rel: float = 0.35
+    peak_k: float = 6.0
+    min_disc_sigma: float = 8.0
+    suppression_rel: float = 0.7
+
+
+def fill_nearest(image: np.ndarray) -> np.ndarray:
+    """NaN pixels take the value of the nearest finite one (float32)."""
+    missing = ~np.isfinite(image)
+    if not missing.any():
+        return image.astype(np.float32, copy=False)
+    idx = ndimage.distance_transform_edt(missing, return_distances=False, return_indices=True)
+    return image[tuple(idx)].astype(np.float32)
+
+
+def lower_side_sigma(values: np.ndarray, bins: int = 512) -> tuple[float, float]:
+    """(mode, sigma) of a sample whose outliers are all on the high side (epoxy + clamps).
+
+    The mode is the peak of a smoothed histogram around the median; sigma is
+    1.4826 x the median distance below the mode of the values below it.
+    """
+    v = values[np.isfinite(values)]
+    if v.size < 10:
+        return 0.0, 1e-6
+    lo, hi = np.percentile(v, [0.5, 99.5])
+    if not hi > lo:
+        return float(lo), 1e-9
+    hist, edges = np.histogram(v, bins=bins, range=(lo, hi))
+    hist = ndimage.gaussian_filter1d(hist.astype(np.float64), 2.0)
+    k = int(np.argmax(hist))
+    mode = 0.5 * (edges[k] + edges[k + 1])
+    below = mode - v[v < mode]
+    sigma = 1.4826 * float(np.median(below)) if below.size > 10 else float(np.std(v))
+    return float(mode), max(sigma, 1e-9)
+
+
+def _disc(radius_px: float) -> np.ndarray:
+    k = max(int(round(radius_px)), 1)
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1))
+
+
+def _quadratic_fit(values: np.ndarray, weight: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Local quadratic fit (normalized convolution of order 2, Gaussian ``sigma`` [px]) of the
+    weighted pixels -> (fitted value at every pixel, Gaussian-mean weight there, 0-1).
+
+    A Gaussian-weighted least-squares quadratic in (dx, dy) around each pixel, from 15
+    moment images and 6 right-hand sides (separable filters), so a curved epoxy surface
+    (the crest of a 4 mm trend) is followed where a plain Gaussian average would cut it.
+    """
+    half = int(math.ceil(3 * sigma))
+    d = np.arange(-half, half + 1, dtype=np.float64) / sigma  # offsets in sigma
+    g = np.exp(-0.5 * d * d)
+    kern = [(g * d ** a).astype(np.float32) for a in range(5)]
+
+    def filt(img, a, b):  # sum_q img(q) g(q - p) dx^a dy^b, (dx, dy) = (q - p) / sigma
+        return cv2.sepFilter2D(img, cv2.CV_32F, kern[a], kern[b], anchor=(-1, -1),
+                               borderType=cv2.BORDER_REFLECT)
+
+    basis = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]  # 1, x, y, x^2, xy, y^2
+    offset = float(np.median(values))
+    scale = float(np.max(np.abs(values - offset))) or 1.0
+    w = weight.astype(np.float32)
+    wf = ((values - offset) / scale).astype(np.float32) * w
+    moments = {}
+    for ai, bi in basis:
+        for aj, bj in basis:
+            key = (ai + aj, bi + bj)
+            if key not in moments:
+                moments[key] = filt(w, *key)
+    rows, cols = values.shape
+    A = np.empty((rows, cols, 6, 6), np.float64)
+    for i, (ai, bi) in enumerate(basis):
+        for j, (aj, bj) in enumerate(basis):
+            A[..., i, j] = moments[(ai + aj, bi + bj)]
+    rhs = np.stack([filt(wf, a, b) for a, b in basis], axis=-1).astype(np.float64)
+    den = moments[(0, 0)].astype(np.float64)
+    A += (1e-3 * np.maximum(den, 1e-6))[..., None, None] * np.eye(6)
+    coef = np.linalg.solve(A, rhs[..., None])[..., 0, 0]
+    return (coef * scale + offset).astype(np.float32), (den / float(g.sum() ** 2)).astype(np.float32)
+
+
+def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
+                  nodata: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """Epoxy surface under a working image [m] -> (surface, epoxy mask, sigma of the epoxy [m]).
+
+    image: float32 heights, NaN-free (see :func:`fill_nearest`); nodata pixels are
+    not epoxy evidence.
+    """
+    img = cv2.medianBlur(image.astype(np.float32), 3)  # spikes must not make the envelope
+    # lower envelope on a 2x min-pooled image (16x cheaper; the disc is ~0.4 d_f there)
+    r, c = img.shape
+    pr, pc = -(-r // 2) * 2, -(-c // 2) * 2
+    pad = np.pad(img, ((0, pr - r), (0, pc - c)), mode="edge")
+    pooled = pad.reshape(pr // 2, 2, pc // 2, 2).min(axis=(1, 3))
+    kern = _disc(cfg.opening_radius_rel * d_px / 2)
+    env = cv2.dilate(cv2.erode(pooled, kern, borderType=cv2.BORDER_REFLECT), kern,
+                     borderType=cv2.BORDER_REFLECT)
+    surface = cv2.resize(env, (pc, pr), interpolation=cv2.INTER_LINEAR)[:r, :c]
+    ok = np.ones(img.shape, bool) if nodata is None else ~nodata
+    # the flat disc cuts the crests of a short trend; the quadratic fit of the epoxy pixels
+    # (at half resolution: the surface is smooth) follows them, and the next mask takes
+    # the crest pixels back
+    pooled_img = pad.reshape(pr // 2, 2, pc // 2, 2).mean(axis=(1, 3))
+    # pixels are classified on the smoothed residual: roughness averages out, discs do not
+    sm = cfg.smooth_px
+    resid = cv2.GaussianBlur(img - surface, (0, 0), sm)
+    mode, sigma = lower_side_sigma(resid[ok][:: max(1, int(ok.sum()) // 400_000)])
+    mask = ok & (resid < mode + cfg.epoxy_k * sigma)
+    for it in range(cfg.fit_iterations):
+        if it:  # against the fit: epoxy scatters both ways, clamps only upwards
+            resid = cv2.GaussianBlur(img - surface, (0, 0), sm)
+            neg = resid[mask & (resid < 0)]
+            sigma = float(np.sqrt(np.mean(neg * neg))) if neg.size > 100 else sigma
+            mask = ok & (resid < cfg.epoxy_k * sigma)
+        mpad = np.pad(mask, ((0, pr - r), (0, pc - c)), mode="edge")
+        w = mpad.reshape(pr // 2, 2, pc // 2, 2).mean(axis=(1, 3)).astype(np.float32)
+        near, den = _quadratic_fit(pooled_img, w, cfg.fit_sigma_rel * d_px / 2)
+        wide, _ = _quadratic_fit(pooled_img, w, cfg.fit_sigma_wide_rel * d_px / 2)
+        blend = np.clip(den / 0.15, 0.0, 1.0)
+        fit = (blend * near + (1 - blend) * wide).astype(np.float32)
+        surface = cv2.resize(fit, (pc, pr), interpolation=cv2.INTER_LINEAR)[:r, :c]
+    resid = img - surface
+    _, sigma = lower_side_sigma(resid[mask][:: max(1, int(mask.sum()) // 400_000)])
+    return surface, mask, sigma
+
+
+def disc_average(image: np.ndarray, radius_px: float) -> np.ndarray:
+    """Mean over a disc of ``radius_px`` around every pixel (a matched filter for a clamp's top)."""
+    k = _disc(radius_px).astype(np.float32)
+    return cv2.filter2D(image, cv2.CV_32F, k / k.sum(), borderType=cv2.BORDER_REFLECT)
+
+
+def disc_peaks(disc_mean: np.ndarray, sigma_disc: float, d_px: float, cfg: ReliefConfig, *,
+               nodata: np.ndarray | None = None) -> np.ndarray:
+    """Candidates the binary image cannot show (clamps a few sigma proud): local maxima of the
+    disc average over 0.7 d_f that stand ``peak_k`` disc-noise sigmas up -> (N, 4) (x, y, r, 0)."""
+    size = max(int(round(0.7 * d_px)) | 1, 3)
+    peak = (disc_mean == ndimage.maximum_filter(disc_mean, size=size)) \
+        & (disc_mean > cfg.peak_k * sigma_disc)
+    if nodata is not None:
+        peak &= ~nodata
+    y, x = np.nonzero(peak)
+    return np.column_stack([x, y, np.full(x.size, 0.5 * d_px), np.zeros(x.size)]).astype(np.float64)
+
+
+def relative_binarize(relief: np.ndarray, d_px: float, sigma: float, cfg: ReliefConfig, *,
+                      nodata: np.ndarray | None = None) -> np.ndarray:
+    """255 where the (smoothed) relief [m] is above ``top_fraction`` of the local top and the floor."""
+    top = cv2.dilate(relief, _disc(cfg.top_radius_rel * d_px))
+    gate = np.maximum(cfg.top_fraction * top, cfg.floor_k * sigma)
+    binary = np.where(relief > gate, 255, 0).astype(np.uint8)
+    if nodata is not None:
+        binary[nodata] = 0
+    return binary
+
+
+@dataclass(frozen=True, kw_only=True)
+class Evidence:
+    """Per candidate (N,): contrast [m], contrast / sigma, disc-average contrast / its sigma,
+    edge support (0-1), visible fraction."""
+
+    contrast: np.ndarray
+    z: np.ndarray
+    z_disc: np.ndarray
+    support: np.ndarray
+    visible: np.ndarray
+
+
+def _sample(image: np.ndarray, ok: np.ndarray, x: np.ndarray, y: np.ndarray):
+    """Bilinear samples of ``image`` at (x, y) [px]; second array: inside the image and with data."""
+    h, w = image.shape
+    inside = (x >= 0) & (x <= w - 1) & (y >= 0) & (y <= h - 1)
+    xc, yc = np.clip(x, 0, w - 1), np.clip(y, 0, h - 1)
+    x0, y0 = np.minimum(xc.astype(np.int64), w - 2), np.minimum(yc.astype(np.int64), h - 2)
+    fx, fy = xc - x0, yc - y0
+    val = (image[y0, x0] * (1 - fx) * (1 - fy) + image[y0, x0 + 1] * fx * (1 - fy)
+           + image[y0 + 1, x0] * (1 - fx) * fy + image[y0 + 1, x0 + 1] * fx * fy)
+    good = inside & ok[np.rint(yc).astype(np.int64), np.rint(xc).astype(np.int64)]
+    return val, good
+
+
+def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
+                       nodata: np.ndarray | None = None, directions: int = 48,
+                       disc_mean: np.ndarray | None = None,
+                       sigma_disc: float | None = None) -> Evidence:
+    """Height contrast and edge support of circles (N, >=3) (x, y, r) [px] on a relief image [m].
+
+    Inner level: median over the disc to 0.6 r. Ring level: 30th percentile over
+    1.3-1.7 r (touching neighbours cover part of the ring; the gaps show its epoxy).
+    Edge support: of ``directions`` rays, those whose inward slope (best over radii
+    0.8-1.2 r) reaches contrast / 4 per edge width (2.5 px), among rays with data.
+    """
+    n = len(circles)
+    if n == 0:
+        z = np.zeros(0)
+        return Evidence(contrast=z, z=z, z_disc=z, support=z, visible=z)
+    ok = np.ones(relief.shape, bool) if nodata is None else ~nodata
+    x0, y0, r = circles[:, 0:1], circles[:, 1:2], circles[:, 2:3]
+    t = np.linspace(0, 2 * math.pi, directions, endpoint=False)[None, :]
+    ct, st = np.cos(t), np.sin(t)
+    inner_f = np.array([0.0, 0.2, 0.4, 0.6])
+    vals, good = [], []
+    for f in inner_f:
+        v, g = _sample(relief, ok, x0 + f * r * ct, y0 + f * r * st)
+        vals.append(v)
+        good.append(g)
+    inner = np.where(np.concatenate(good, 1), np.concatenate(vals, 1), np.nan)
+    ring = []
+    for f in (1.3, 1.5, 1.7):
+        v, g = _sample(relief, ok, x0 + f * r * ct, y0 + f * r * st)
+        ring.append(np.where(g, v, np.nan))
+    ring = np.concatenate(ring, 1)
+    with np.errstate(all="ignore"):
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            inner_lvl = np.nanmedian(inner, axis=1)
+            ring_lvl = np.nanpercentile(ring, 30, axis=1)
+    contrast = np.nan_to_num(inner_lvl - ring_lvl, nan=0.0)
+    # edge: inward slope across the rim, at radii 0.8 ... 1.2 r, step +-1.25 px around each
+    need = np.maximum(contrast, 0.0)[:, None] / 4.0
+    best = np.full((n, directions), -np.inf)
+    vis = np.zeros((n, directions), bool)
+    for f in (0.8, 0.9, 1.0, 1.1, 1.2):
+        rr = f * r
+        a, ga = _sample(relief, ok, x0 + (rr - 1.25) * ct, y0 + (rr - 1.25) * st)
+        b, gb = _sample(relief, ok, x0 + (rr + 1.25) * ct, y0 + (rr + 1.25) * st)
+        g = ga & gb
+        best = np.where(g, np.maximum(best, a - b), best)
+        vis |= g
+    support = ((best >= need) & vis).sum(1) / directions
+    z_disc = np.zeros(n)
+    if disc_mean is not None and sigma_disc:
+        dm, g = _sample(disc_mean, ok, x0[:, 0], y0[:, 0])
+        z_disc = np.where(g, np.nan_to_num(dm - ring_lvl, nan=0.0), 0.0) / max(sigma_disc, 1e-12)
+    return Evidence(contrast=contrast, z=contrast / max(sigma, 1e-12), z_disc=z_disc,
+                    support=support, visible=vis.mean(1))
+
+
+def prepare_relief(height: np.ndarray, pitch: tuple[float, float], filament_diameter: float,
+                   cfg: ReliefConfig, pre, *, circumference: float | None = None,
+                   expect_full: bool = True, notes: list[str] | None = None):
+    """Steps 1-5 of the relief detector: raw heights [m] -> :class:`WorkingImage` with ``relief``.
+
+    pre: the :class:`~brush_sim.vision.preprocess.PreprocessConfig` (working resolution).
+    """
+    from brush_sim.errors import UserError
+    from brush_sim.vision.preprocess import (WorkingImage, _warn, resize_equal_axes,
+                                             trim_revolution, working_pixel)
+
+    pixel = working_pixel(filament_diameter, pitch, pre, notes=notes)
+    trimmed, full = trim_revolution(height, pitch[0], circumference, expect_full=expect_full,
+                                    notes=notes)
+    img, frac, (py, px) = resize_equal_axes(trimmed, pitch, pixel)
+    if not np.isfinite(img).any():
+        raise UserError("scan has no valid height samples (all NaN); nothing to detect")
+    missing = ~np.isfinite(img)
+    if missing.mean() > 0.5:
+        _warn(f"{missing.mean():.0%} of the scan has no data; detections cover the rest only", notes)
+    d_px = filament_diameter / max(py, px)
+    dist = cv2.distanceTransform(missing.astype(np.uint8), cv2.DIST_L2, 5)
+    nodata = dist > 0.25 * d_px
+    pad = int(math.ceil(1.0 * d_px)) if full else 0
+    pad_bg = 3 * pad  # the background sees 3 d_f of the wrapped mantle beyond each end
+    filled = fill_nearest(img)
+    if pad:
+        filled = np.pad(filled, ((pad_bg, pad_bg), (0, 0)), mode="wrap")
+        nodata_bg = np.pad(nodata, ((pad_bg, pad_bg), (0, 0)), mode="wrap")
+    else:
+        nodata_bg = nodata
+    surface, mask, _ = epoxy_surface(filled, d_px, cfg, nodata=nodata_bg)
+    relief = cv2.GaussianBlur(filled - surface, (0, 0), cfg.smooth_px)
+    _, sigma = lower_side_sigma(relief[mask][:: max(1, int(mask.sum()) // 400_000)])
+    if pad:
+        cut = slice(pad_bg - pad, relief.shape[0] - (pad_bg - pad))
+        relief, mask = relief[cut], mask[cut]
+        nodata = np.pad(nodata, ((pad, pad), (0, 0)), mode="wrap")
+        frac = np.pad(frac, ((pad, pad), (0, 0)), mode="wrap")
+    ok = ~nodata
+    span = np.percentile(relief[ok], 99) - np.percentile(relief[ok], 1) if ok.any() else 0.0
+    if not span > 2e-6:
+        raise UserError(f"scan is flat after trend removal (1-99 % height range {span*1e6:.3g} um); "
+                        "clamps must stand proud of the body by at least a few um")
+    relief = np.where(nodata, 0.0, relief).astype(np.float32)
+    binary = relative_binarize(relief, d_px, sigma, cfg, nodata=nodata)
+    disc_mean = disc_average(relief, cfg.disc_radius_rel * d_px)
+    _, sigma_disc = lower_side_sigma(disc_mean[mask][:: max(1, int(mask.sum()) // 400_000)])
+    top = max(float(np.percentile(relief[ok], 99.5)), 1e-9)
+    origin = (0.5 * py - 0.5 * pitch[0] - pad * py, 0.5 * px - 0.5 * pitch[1])
+    return WorkingImage(normalized=np.clip(relief / top, 0, 1).astype(np.float32), binary=binary,
+                        valid=frac, nodata=nodata, pixel=(py, px), origin=origin,
+                        rows_per_revolution=img.shape[0] if full else None, pad_rows=pad,
+                        relief=relief, sigma=sigma, epoxy=mask, disc_mean=disc_mean,
+                        sigma_disc=sigma_disc)
