@@ -21,7 +21,8 @@ from brush_sim.vision.hough_cv import find_circles_opencv
 from brush_sim.vision.io import Clamps, Scan
 from brush_sim.vision.preprocess import PreprocessConfig, WorkingImage, prepare
 from brush_sim.vision.refine import refine_centers
-from brush_sim.vision.relief import ReliefConfig, candidate_evidence, disc_peaks, prepare_relief
+from brush_sim.vision.relief import (ReliefConfig, candidate_evidence, disc_peaks,
+                                    distance_peaks, low_clamps, prepare_relief)
 from brush_sim.vision.stitch import StitchResult, stitch_halves, suppress_close
 
 __all__ = ["DetectConfig", "HalfResult", "DetectionReport", "detect_scan", "detect_clamps",
@@ -149,10 +150,12 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> tuple[np.ndar
         return np.column_stack([keep.v, keep.u, keep.radius, keep.metric]), rejected
     extra = np.zeros((0, 4))
     if cfg.method in ("phase", "relief"):
-        c = find_circles_phase(work.binary, r_min, r_max, sensitivity=sens)
+        c = find_circles_phase(work.normalized if cfg.method == "relief" and cfg.relief.gray_hough
+                               else work.binary, r_min, r_max, sensitivity=sens)
         if cfg.method == "relief":
-            extra = disc_peaks(work.disc_mean, work.sigma_disc, d_f / pix, cfg.relief,
-                               nodata=work.nodata)
+            extra = np.vstack([disc_peaks(work.disc_mean, work.sigma_disc, d_f / pix, cfg.relief,
+                                          nodata=work.nodata),
+                               distance_peaks(work.binary, d_f / pix)])
     else:
         variant = "alt" if cfg.method == "opencv" else "gradient"
         c = find_circles_opencv(work.binary, r_min, r_max, min_dist=sup_px,
@@ -171,7 +174,7 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> tuple[np.ndar
         c = np.vstack([c, extra])
     n0 = len(c)
     # suppress in pixels first so only survivors pay for the edge fit (again in m afterwards)
-    first = 0.3 * d_f / pix if cfg.method == "relief" else sup_px
+    first = cfg.relief.merge_rel * d_f / pix if cfg.method == "relief" else sup_px
     px_set = Clamps(u=c[:, 1], v=c[:, 0], radius=c[:, 2], metric=c[:, 3])
     keep = suppress_close(px_set, first, circumference=None)
     c = np.column_stack([keep.v, keep.u, keep.radius, keep.metric])
@@ -195,6 +198,10 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> tuple[np.ndar
                               circumference=None)
         c = np.column_stack([keep.v, keep.u, keep.radius, keep.metric])
         suppressed += n1 - len(c)
+        if rc.second_pass:
+            low, n_low = low_clamps(work, c, d_f / pix, rc)
+            rejected["weak relief"] += n_low
+            c = np.vstack([c, low])
     rejected["suppressed"] = suppressed
     return c, rejected
 

@@ -42,6 +42,8 @@ class ReliefConfig:
         where a cluster of clamps leaves little epoxy nearby.
     epoxy_k: epoxy pixels are within this many sigma above the epoxy level.
     fit_iterations: epoxy fits (each re-selects the epoxy pixels against the last fit).
+    low_clamp_k: pixels where the disc average of the residual stands this many of its sigmas
+        up need only half of epoxy_k to leave the epoxy (0 disables).
     smooth_px: Gaussian smoothing of the relief image [px] before gating and evidence.
     top_radius_rel: radius of the grey dilation that gives the local top level.
     top_fraction: a clamp pixel stands above this fraction of the local top.
@@ -54,6 +56,11 @@ class ReliefConfig:
     min_disc_sigma: a candidate's disc average must stand this many disc-noise sigmas above
         its ring (either this or min_contrast_sigma suffices as height evidence).
     suppression_rel: of accepted centers closer than this x d_f keep the stronger.
+    merge_rel: candidates closer than this x d_f are merged (the strongest vote) before the
+        edge fit and the evidence; the suppression proper comes after the evidence.
+    second_pass: look again for low clamps with the accepted ones masked out (:func:`low_clamps`).
+    gray_hough: the Hough votes on the relative relief (relief / local top, 0-1), where the
+        seams between pressed clamps show, instead of the binary image.
     """
 
     opening_radius_rel: float = 0.75
@@ -61,6 +68,7 @@ class ReliefConfig:
     fit_sigma_wide_rel: float = 2.0
     epoxy_k: float = 3.0
     fit_iterations: int = 3
+    low_clamp_k: float = 4.0
     smooth_px: float = 1.5
     top_radius_rel: float = 0.3
     top_fraction: float = 0.5
@@ -72,6 +80,9 @@ class ReliefConfig:
     peak_k: float = 6.0
     min_disc_sigma: float = 8.0
     suppression_rel: float = 0.7
+    merge_rel: float = 0.15
+    second_pass: bool = True
+    gray_hough: bool = True
 
 
 def fill_nearest(image: np.ndarray) -> np.ndarray:
@@ -178,10 +189,18 @@ def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
     mask = ok & (resid < mode + cfg.epoxy_k * sigma)
     for it in range(cfg.fit_iterations):
         if it:  # against the fit: epoxy scatters both ways, clamps only upwards
-            resid = cv2.GaussianBlur(img - surface, (0, 0), sm)
+            raw = img - surface
+            resid = cv2.GaussianBlur(raw, (0, 0), sm)
             neg = resid[mask & (resid < 0)]
             sigma = float(np.sqrt(np.mean(neg * neg))) if neg.size > 100 else sigma
             mask = ok & (resid < cfg.epoxy_k * sigma)
+            if cfg.low_clamp_k > 0:
+                # a low clamp hides in the pixel noise but not in its disc average: where the
+                # disc average stands out, pixels need only half the margin to be clamp
+                dm = disc_average(raw, cfg.disc_radius_rel * d_px)
+                negd = dm[mask & (dm < 0)]
+                sig_d = float(np.sqrt(np.mean(negd * negd))) if negd.size > 100 else sigma
+                mask &= ~((dm > cfg.low_clamp_k * sig_d) & (resid > 0.5 * cfg.epoxy_k * sigma))
         mpad = np.pad(mask, ((0, pr - r), (0, pc - c)), mode="edge")
         w = mpad.reshape(pr // 2, 2, pc // 2, 2).mean(axis=(1, 3)).astype(np.float32)
         near, den = _quadratic_fit(pooled_img, w, cfg.fit_sigma_rel * d_px / 2)
@@ -211,6 +230,21 @@ def disc_peaks(disc_mean: np.ndarray, sigma_disc: float, d_px: float, cfg: Relie
         peak &= ~nodata
     y, x = np.nonzero(peak)
     return np.column_stack([x, y, np.full(x.size, 0.5 * d_px), np.zeros(x.size)]).astype(np.float64)
+
+
+def distance_peaks(binary: np.ndarray, d_px: float) -> np.ndarray:
+    """Candidates for touching clamps: maxima of the distance transform of the binary image.
+
+    Two discs of radius r whose centers are s apart merge into one blob, but the distance to
+    its boundary still peaks at both centers (r there, sqrt(r^2 - s^2/4) at the waist), which
+    a Hough vote of the blob's outline may not show -> (N, 4) (x, y, r, 0) [px].
+    """
+    dt = cv2.distanceTransform((binary > 0).astype(np.uint8), cv2.DIST_L2, 5)
+    size = max(int(round(0.5 * d_px)) | 1, 3)
+    peak = (dt == ndimage.maximum_filter(dt, size=size)) & (dt >= 0.3 * d_px)
+    y, x = np.nonzero(peak)
+    r = np.clip(dt[y, x], 0.4 * d_px, 0.6 * d_px)
+    return np.column_stack([x, y, r, np.zeros(x.size)]).astype(np.float64)
 
 
 def relative_binarize(relief: np.ndarray, d_px: float, sigma: float, cfg: ReliefConfig, *,
@@ -356,10 +390,66 @@ def prepare_relief(height: np.ndarray, pitch: tuple[float, float], filament_diam
     binary = relative_binarize(relief, d_px, sigma, cfg, nodata=nodata)
     disc_mean = disc_average(relief, cfg.disc_radius_rel * d_px)
     _, sigma_disc = lower_side_sigma(disc_mean[mask][:: max(1, int(mask.sum()) // 400_000)])
-    top = max(float(np.percentile(relief[ok], 99.5)), 1e-9)
+    # the relief relative to its local top: every clamp ~1 whatever its height, seams visible
+    top = np.maximum(cv2.dilate(relief, _disc(cfg.top_radius_rel * d_px)), 2 * cfg.floor_k * sigma)
+    relative = np.clip(relief / top, 0.0, 1.0).astype(np.float32)
+    relative[nodata] = 0.0
     origin = (0.5 * py - 0.5 * pitch[0] - pad * py, 0.5 * px - 0.5 * pitch[1])
-    return WorkingImage(normalized=np.clip(relief / top, 0, 1).astype(np.float32), binary=binary,
+    return WorkingImage(normalized=relative, binary=binary,
                         valid=frac, nodata=nodata, pixel=(py, px), origin=origin,
                         rows_per_revolution=img.shape[0] if full else None, pad_rows=pad,
                         relief=relief, sigma=sigma, epoxy=mask, disc_mean=disc_mean,
                         sigma_disc=sigma_disc)
+
+
+def low_clamps(work, found: np.ndarray, d_px: float, cfg: ReliefConfig) -> tuple[np.ndarray, int]:
+    """Second pass for clamps a few um proud next to tall ones -> (circles (M, 4) [px], rejected).
+
+    The clamps already ``found`` (N, >=3) (x, y, r) [px] are masked out (radius + 0.15 d_f),
+    the disc average is taken over the remaining pixels only (normalized convolution),
+    so a low clamp's own maximum is no longer drowned by its neighbour's; its maxima
+    that stand ``peak_k`` disc sigmas up, mostly unmasked, are tested for the same height
+    evidence (``min_disc_sigma`` over the ring of unmasked pixels) and edge support
+    (among the rays that are not masked or off the data).
+    """
+    from scipy.spatial import cKDTree
+
+    relief = work.relief
+    cover = work.nodata.astype(np.uint8).copy()
+    for x, y, r in found[:, :3]:
+        cv2.circle(cover, (int(round(x)), int(round(y))), int(round(r + 0.15 * d_px)), 1, -1)
+    wgt = (cover == 0).astype(np.float32)
+    k = _disc(cfg.disc_radius_rel * d_px).astype(np.float32)
+    k /= k.sum()
+    num = cv2.filter2D(relief * wgt, cv2.CV_32F, k, borderType=cv2.BORDER_CONSTANT)
+    den = cv2.filter2D(wgt, cv2.CV_32F, k, borderType=cv2.BORDER_CONSTANT)
+    dm = np.where(den > 0.7, num / np.maximum(den, 1e-6), 0.0).astype(np.float32)
+    size = max(int(round(0.7 * d_px)) | 1, 3)
+    sig = float(work.sigma_disc)
+    peak = (dm == ndimage.maximum_filter(dm, size=size)) & (dm > cfg.peak_k * sig) & (den > 0.7)
+    y, x = np.nonzero(peak)
+    if x.size == 0:
+        return np.zeros((0, 4)), 0
+    cand = np.column_stack([x, y, np.full(x.size, 0.5 * d_px), np.zeros(x.size)]).astype(np.float64)
+    if len(found):
+        dist, _ = cKDTree(found[:, :2]).query(cand[:, :2])
+        cand = cand[dist >= cfg.suppression_rel * d_px]
+    ev = candidate_evidence(relief, cand, work.sigma, nodata=cover.astype(bool), disc_mean=dm,
+                            sigma_disc=sig)
+    seen = np.maximum(ev.visible, 1e-6)
+    good = ((ev.z_disc >= cfg.min_disc_sigma) & (ev.contrast >= cfg.min_contrast)
+            & (ev.visible >= 0.5) & (ev.support / seen >= cfg.min_edge_support))
+    out = cand[good]
+    out[:, 3] = (ev.support / seen)[good] * np.minimum(ev.z_disc[good] / 4, 50.0)
+    if len(out) > 1:  # one per clamp: the strongest of maxima closer than the suppression
+        order = np.argsort(-out[:, 3])
+        out = out[order]
+        keep = np.ones(len(out), bool)
+        tree = cKDTree(out[:, :2])
+        for i in range(len(out)):
+            if keep[i]:
+                for j in tree.query_ball_point(out[i, :2], cfg.suppression_rel * d_px):
+                    if j > i:
+                        keep[j] = False
+        out = out[keep]
+    return out, int(len(cand) - len(out))

@@ -24,7 +24,7 @@ from brush_sim.vision.io import Clamps, Scan
 from brush_sim.vision.synth_presets import (REFERENCE_COUNT, REFERENCE_DF, REFERENCE_WIDTH,
                                             ScanGeometry, SynthPreset)
 
-__all__ = ["random_pattern", "reference_count", "clamp_properties", "render_half",
+__all__ = ["random_pattern", "reference_count", "clamp_properties", "contact_planes", "render_half",
            "render_scans", "truth_in_frame"]
 
 _BLOCK_ROWS = 2048
@@ -199,8 +199,37 @@ def _row_positions(geom: ScanGeometry, u_start: float, wobble: float, rng) -> np
     return u
 
 
+def contact_planes(props: dict[str, np.ndarray], circumference: float) -> dict[int, np.ndarray]:
+    """Clamps closer than the sum of their radii are pressed flat against each other.
+
+    Filaments cannot overlap: where two stubs' discs would, they share a flat contact face
+    on the radical line (the power-diagram boundary). Returns, per such clamp i, rows
+    (n_u, n_v, a): the unit normal towards the neighbour and the face's distance from
+    i's center [m]; the renderer cuts the disc there, so the seam shows as a groove of
+    the edge width on both sides.
+    """
+    uv = np.column_stack([props["u"] % circumference, props["v"]])
+    span = float(uv[:, 1].max() - uv[:, 1].min()) + 1.0
+    tree = cKDTree(np.column_stack([uv[:, 0], uv[:, 1] - uv[:, 1].min()]),
+                   boxsize=[circumference, 4 * span])
+    r = props["radius"]
+    pairs = tree.query_pairs(2 * float(r.max()), output_type="ndarray")
+    out: dict[int, list] = {}
+    for i, j in pairs:
+        d = uv[j] - uv[i]
+        d[0] -= circumference * round(d[0] / circumference)
+        dist = math.hypot(d[0], d[1])
+        if dist <= 1e-9 or dist >= r[i] + r[j]:
+            continue
+        n = d / dist
+        a_i = (dist * dist + r[i] ** 2 - r[j] ** 2) / (2 * dist)
+        out.setdefault(int(i), []).append((n[0], n[1], a_i))
+        out.setdefault(int(j), []).append((-n[0], -n[1], dist - a_i))
+    return {k: np.array(v) for k, v in out.items()}
+
+
 def _render_clamp(block, cover, nanmask, u_rows, v_cols, props, i, c, dx, v0, edge_w,
-                  trend=None, follow=1.0):
+                  trend=None, follow=1.0, contacts=None):
     """Raise clamp ``i`` (and its periodic copies) into ``block``/``cover`` in place.
 
     trend: the body trend on this block (rows, cols) [m]; with ``follow`` < 1 the clamp top
@@ -239,7 +268,11 @@ def _render_clamp(block, cover, nanmask, u_rows, v_cols, props, i, c, dx, v0, ed
             with np.errstate(divide="ignore"):
                 chord = np.where(cos_c > 1e-6, props["radius"][i] * (1 - depth) / cos_c, np.inf)
             edge = np.minimum(edge, chord)
-        s = 0.5 * (1 + np.tanh((edge - rho) / edge_w))
+        inside = edge - rho
+        if contacts is not None and i in contacts:  # flat contact faces with pressed neighbours
+            for n_u, n_v, a in contacts[i]:
+                inside = np.minimum(inside, a - (du * n_u + dv * n_v))
+        s = 0.5 * (1 + np.tanh(inside / edge_w))
         sub_b = block[i0:i1, j0:j1]
         sub_c = cover[i0:i1, j0:j1]
         if follow < 1 and trend is not None:
@@ -282,6 +315,7 @@ def render_half(props: dict[str, np.ndarray], preset: SynthPreset, geom: ScanGeo
         from tqdm import tqdm
         starts = tqdm(starts, desc=f"render {half}", unit="block")
     u_sorted = props["u"][order]
+    contacts = contact_planes(props, c)
     if preset.top_follow < 1 and "trend_c" not in props:
         props = {**props, "trend_c": fields.trend_points(props["u"], props["v"])}
     for r0 in starts:
@@ -300,7 +334,7 @@ def render_half(props: dict[str, np.ndarray], preset: SynthPreset, geom: ScanGeo
         trend = fields.trend(ub, v_cols)
         for i in sorted(set(cand)):
             _render_clamp(block, cover, nanmask, ub, v_cols, props, i, c, geom.dx, offset, edge_w,
-                          trend=trend, follow=preset.top_follow)
+                          trend=trend, follow=preset.top_follow, contacts=contacts)
         h = trend + fields.sample(fields.epoxy, ub, v_cols)
         h += block + cover * fields.sample(fields.top, ub, v_cols)
         h += (tilt * (v_cols - offset - geom.line_length / 2) + setup).astype(np.float32)[None, :]
