@@ -14,7 +14,10 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, metavar="CLAMPS.csv", help="u_m,v_m,radius_m,metric")
     p.add_argument("--truth", metavar="TRUTH.csv", help="true clamps (same frame): print P, R, center RMS")
     p.add_argument("--debug-png", metavar="OVERLAY.png", help="binarized scan with detections drawn")
-    p.add_argument("--method", default=None, help="phase (default) | opencv | opencv-gradient")
+    p.add_argument("--method", default=None,
+                   help="relief (default) | phase | seed (the seed's pipeline) | opencv | opencv-gradient")
+    p.add_argument("--quality-json", metavar="QUALITY.json",
+                   help="write the scan quality report (relief, coverage, dropouts, wobble, rejections)")
     p.add_argument("--sensitivity", type=float, default=None, help="detector sensitivity in (0, 1)")
     p.add_argument("--circumference", type=float, default=None,
                    help="mantle circumference [m] (default 2 pi body_radius from the file)")
@@ -53,7 +56,8 @@ def run(args) -> int:
     kw = {} if args.method is None else {"method": args.method}
     cfg = DetectConfig(filament_diameter=args.filament_diameter, sensitivity=args.sensitivity,
                        circumference=args.circumference, expect_full_revolution=not args.partial, **kw)
-    for path, what in ((args.out, "--out"), (args.debug_png, "--debug-png")):
+    for path, what in ((args.out, "--out"), (args.debug_png, "--debug-png"),
+                       (args.quality_json, "--quality-json")):
         if path:
             _announce_folder(path, what)
     scans = [load_scan(s) for s in args.scans]
@@ -80,6 +84,17 @@ def run(args) -> int:
         st = report.stitch
         print(f"stitched: right half at du {st.offset_u*1e3:.3f} mm, dv {st.offset_v*1e3:.3f} mm, "
               f"{st.overlap_matches} clamps matched in the overlap ({st.overlap_fraction:.0%})")
+    from brush_sim.vision.quality import quality_lines, quality_report
+
+    quality = quality_report(report, cfg.preprocess)
+    for line in quality_lines(quality):
+        print(line)
+    if args.quality_json:
+        import json
+
+        with open(args.quality_json, "w") as fh:
+            json.dump(quality, fh, indent=1)
+        print(f"wrote {args.quality_json}")
     match = truth = None
     if args.truth:
         truth = load_clamps(args.truth)

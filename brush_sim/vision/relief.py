@@ -59,13 +59,15 @@ class ReliefConfig:
     merge_rel: candidates closer than this x d_f are merged (the strongest vote) before the
         edge fit and the evidence; the suppression proper comes after the evidence.
     second_pass: look again for low clamps with the accepted ones masked out (:func:`low_clamps`).
+    low_min_contrast: the second pass's clamps stand at least this much [m] above their ring
+        (epoxy undulations of 1-2 um pass the disc-noise test on smooth bodies).
     gray_hough: the Hough votes on the relative relief (relief / local top, 0-1), where the
         seams between pressed clamps show, instead of the binary image.
     """
 
     opening_radius_rel: float = 0.75
-    fit_sigma_rel: float = 0.6
-    fit_sigma_wide_rel: float = 2.0
+    fit_sigma_rel: float = 0.5
+    fit_sigma_wide_rel: float = 1.2
     epoxy_k: float = 3.0
     fit_iterations: int = 3
     low_clamp_k: float = 4.0
@@ -82,6 +84,7 @@ class ReliefConfig:
     suppression_rel: float = 0.7
     merge_rel: float = 0.15
     second_pass: bool = True
+    low_min_contrast: float = 3e-6
     gray_hough: bool = True
 
 
@@ -160,6 +163,32 @@ def _quadratic_fit(values: np.ndarray, weight: np.ndarray, sigma: float) -> tupl
     return (coef * scale + offset).astype(np.float32), (den / float(g.sum() ** 2)).astype(np.float32)
 
 
+def _pool(image: np.ndarray, k: int, how: str = "mean") -> np.ndarray:
+    """k x k block mean (or min) of an image padded at its edges to a multiple of k."""
+    r, c = image.shape
+    pr, pc = -(-r // k) * k, -(-c // k) * k
+    pad = np.pad(image, ((0, pr - r), (0, pc - c)), mode="edge")
+    blocks = pad.reshape(pr // k, k, pc // k, k)
+    return blocks.min(axis=(1, 3)) if how == "min" else blocks.mean(axis=(1, 3), dtype=np.float32)
+
+
+def _upsample(small: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
+    """Bilinear upsampling of a k x k pooled image back onto ``shape`` (block centers aligned)."""
+    R, C = small.shape
+    return cv2.resize(small.astype(np.float32), (C * k, R * k),
+                      interpolation=cv2.INTER_LINEAR)[: shape[0], : shape[1]]
+
+
+def _masked_fit(img: np.ndarray, mask: np.ndarray, sigma_px: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Quadratic fit of the masked pixels on a k x k pooled grid (mean of the masked pixels
+    per block, weighted by their share) -> (fit, weight share) at full resolution."""
+    m = mask.astype(np.float32)
+    w = _pool(m, k)
+    v = _pool(img * m, k) / np.maximum(w, 1e-6)
+    fit, den = _quadratic_fit(v, w, sigma_px / k)
+    return _upsample(fit, k, img.shape), _upsample(den, k, img.shape)
+
+
 def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
                   nodata: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """Epoxy surface under a working image [m] -> (surface, epoxy mask, sigma of the epoxy [m]).
@@ -169,24 +198,21 @@ def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
     """
     img = cv2.medianBlur(image.astype(np.float32), 3)  # spikes must not make the envelope
     # lower envelope on a 2x min-pooled image (16x cheaper; the disc is ~0.4 d_f there)
-    r, c = img.shape
-    pr, pc = -(-r // 2) * 2, -(-c // 2) * 2
-    pad = np.pad(img, ((0, pr - r), (0, pc - c)), mode="edge")
-    pooled = pad.reshape(pr // 2, 2, pc // 2, 2).min(axis=(1, 3))
     kern = _disc(cfg.opening_radius_rel * d_px / 2)
-    env = cv2.dilate(cv2.erode(pooled, kern, borderType=cv2.BORDER_REFLECT), kern,
+    env = cv2.dilate(cv2.erode(_pool(img, 2, "min"), kern, borderType=cv2.BORDER_REFLECT), kern,
                      borderType=cv2.BORDER_REFLECT)
-    surface = cv2.resize(env, (pc, pr), interpolation=cv2.INTER_LINEAR)[:r, :c]
+    surface = _upsample(env, 2, img.shape)
     ok = np.ones(img.shape, bool) if nodata is None else ~nodata
     # the flat disc cuts the crests of a short trend; the quadratic fit of the epoxy pixels
-    # (at half resolution: the surface is smooth) follows them, and the next mask takes
-    # the crest pixels back
-    pooled_img = pad.reshape(pr // 2, 2, pc // 2, 2).mean(axis=(1, 3))
-    # pixels are classified on the smoothed residual: roughness averages out, discs do not
+    # (on a coarse grid: the surface is smooth) follows them, and the next mask takes the
+    # crest pixels back. Pixels are classified on the smoothed residual: roughness
+    # averages out, discs do not.
     sm = cfg.smooth_px
     resid = cv2.GaussianBlur(img - surface, (0, 0), sm)
     mode, sigma = lower_side_sigma(resid[ok][:: max(1, int(ok.sum()) // 400_000)])
     mask = ok & (resid < mode + cfg.epoxy_k * sigma)
+    k_near = max(1, int(round(cfg.fit_sigma_rel * d_px / 3)))   # ~3 coarse px per sigma
+    k_wide = max(1, int(round(cfg.fit_sigma_wide_rel * d_px / 3)))
     for it in range(cfg.fit_iterations):
         if it:  # against the fit: epoxy scatters both ways, clamps only upwards
             raw = img - surface
@@ -201,13 +227,10 @@ def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
                 negd = dm[mask & (dm < 0)]
                 sig_d = float(np.sqrt(np.mean(negd * negd))) if negd.size > 100 else sigma
                 mask &= ~((dm > cfg.low_clamp_k * sig_d) & (resid > 0.5 * cfg.epoxy_k * sigma))
-        mpad = np.pad(mask, ((0, pr - r), (0, pc - c)), mode="edge")
-        w = mpad.reshape(pr // 2, 2, pc // 2, 2).mean(axis=(1, 3)).astype(np.float32)
-        near, den = _quadratic_fit(pooled_img, w, cfg.fit_sigma_rel * d_px / 2)
-        wide, _ = _quadratic_fit(pooled_img, w, cfg.fit_sigma_wide_rel * d_px / 2)
+        near, den = _masked_fit(img, mask, cfg.fit_sigma_rel * d_px, k_near)
+        wide, _ = _masked_fit(img, mask, cfg.fit_sigma_wide_rel * d_px, k_wide)
         blend = np.clip(den / 0.15, 0.0, 1.0)
-        fit = (blend * near + (1 - blend) * wide).astype(np.float32)
-        surface = cv2.resize(fit, (pc, pr), interpolation=cv2.INTER_LINEAR)[:r, :c]
+        surface = (blend * near + (1 - blend) * wide).astype(np.float32)
     resid = img - surface
     _, sigma = lower_side_sigma(resid[mask][:: max(1, int(mask.sum()) // 400_000)])
     return surface, mask, sigma
@@ -232,7 +255,7 @@ def disc_peaks(disc_mean: np.ndarray, sigma_disc: float, d_px: float, cfg: Relie
     return np.column_stack([x, y, np.full(x.size, 0.5 * d_px), np.zeros(x.size)]).astype(np.float64)
 
 
-def distance_peaks(binary: np.ndarray, d_px: float) -> np.ndarray:
+def distance_peaks(binary: np.ndarray, d_px: float, min_rel: float = 0.3) -> np.ndarray:
     """Candidates for touching clamps: maxima of the distance transform of the binary image.
 
     Two discs of radius r whose centers are s apart merge into one blob, but the distance to
@@ -241,7 +264,7 @@ def distance_peaks(binary: np.ndarray, d_px: float) -> np.ndarray:
     """
     dt = cv2.distanceTransform((binary > 0).astype(np.uint8), cv2.DIST_L2, 5)
     size = max(int(round(0.5 * d_px)) | 1, 3)
-    peak = (dt == ndimage.maximum_filter(dt, size=size)) & (dt >= 0.3 * d_px)
+    peak = (dt == ndimage.maximum_filter(dt, size=size)) & (dt >= min_rel * d_px)
     y, x = np.nonzero(peak)
     r = np.clip(dt[y, x], 0.4 * d_px, 0.6 * d_px)
     return np.column_stack([x, y, r, np.zeros(x.size)]).astype(np.float64)
@@ -437,7 +460,7 @@ def low_clamps(work, found: np.ndarray, d_px: float, cfg: ReliefConfig) -> tuple
     ev = candidate_evidence(relief, cand, work.sigma, nodata=cover.astype(bool), disc_mean=dm,
                             sigma_disc=sig)
     seen = np.maximum(ev.visible, 1e-6)
-    good = ((ev.z_disc >= cfg.min_disc_sigma) & (ev.contrast >= cfg.min_contrast)
+    good = ((ev.z_disc >= cfg.min_disc_sigma) & (ev.contrast >= cfg.low_min_contrast)
             & (ev.visible >= 0.5) & (ev.support / seen >= cfg.min_edge_support))
     out = cand[good]
     out[:, 3] = (ev.support / seen)[good] * np.minimum(ev.z_disc[good] / 4, 50.0)
