@@ -125,6 +125,8 @@ TOPICS: dict[str, Topic] = dict([
        "downscaled binarized scan with the detected circles drawn"),
     _t("clock", "/clock", "rosgraph_msgs/msg/Clock", "reliable",
        "sim time, published by the twin (or the player with --clock)"),
+    _t("vision_diagnostics", "vision/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable",
+       "per-scan quality report of the clamp detection: relief, coverage, dropouts, wobble, rejections"),
     _t("diagnostics", "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "reliable",
        "node health (ROS convention): rejected inputs, vision clamp count and quality"),
     _t("llts_joint_state", "llts/joint_state", "sensor_msgs/msg/JointState", "sensor",

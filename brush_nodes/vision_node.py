@@ -11,7 +11,8 @@ local, clamp centers on the body in ``brush_tool``, filament direction as +x of
 each pose), ``vision/clamp_cloud`` (x, y, z, u, v, radius, metric),
 ``vision/debug_image`` (downscaled binary scan with the circles, rgb8) and a
 ``/diagnostics`` entry (clamp count, quality, P/R if ``truth_csv`` is given,
-rejected inputs).
+rejected inputs); ``vision/diagnostics`` carries the scan quality report
+(brush_sim.vision.quality: relief, coverage, dropouts, wobble, rejections by reason).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from brush_nodes.params import ParamSpec, declare
 
 __all__ = ["VisionNode", "ProfileAccumulator", "SPECS", "main"]
 
-_METHODS = ("phase", "opencv", "opencv-gradient")
+_METHODS = ("phase", "relief", "seed", "opencv", "opencv-gradient")
 
 SPECS = (
     ParamSpec(name="filament_diameter", default=0.0011, low=5e-5, high=0.01, unit="m",
@@ -170,6 +171,7 @@ class VisionNode(Node):
         self.cloud_pub = make_publisher(self, "clamp_cloud")
         self.debug_pub = make_publisher(self, "debug_image")
         self.diag_pub = make_publisher(self, "diagnostics")
+        self.quality_pub = make_publisher(self, "vision_diagnostics")
         # The contract's sensor QoS (best effort) with a deeper local queue: a scan needs every row.
         key = "llts_profile"
         self.create_subscription(message_class(key), TOPICS[key].name, self._on_profile,
@@ -330,6 +332,7 @@ class VisionNode(Node):
         self._publish_debug(report, clamps)
         level = 0 if len(clamps) and missing <= 0.05 * scan.shape[0] else 1
         self._publish_diag(level=level, message=f"{len(clamps)} clamps", values=values)
+        self._publish_quality(report, cfg)
         self.scans_done += 1
         self.get_logger().info(f"scan {scan.shape[0]} x {scan.shape[1]}: {len(clamps)} clamps in "
                                f"{seconds:.2f} s" + "".join(f", {k} {v:.3g}" for k, v in quality.items()))
@@ -389,6 +392,19 @@ class VisionNode(Node):
                                         hardware_id="llts", level=level, message=message,
                                         values=list(values) + self.rejects.values())]
         self.diag_pub.publish(arr)
+
+    def _publish_quality(self, report: Any, cfg: Any) -> None:
+        """The scan quality report (brush_sim.vision.quality) on vision/diagnostics."""
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from brush_sim.vision.quality import quality_report, quality_statuses
+
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [diagnostic_status(name=f"{self.get_name()}: {name}", hardware_id="llts",
+                                        level=level, message=msg, values=kv)
+                      for name, level, msg, kv in quality_statuses(quality_report(report, cfg.preprocess))]
+        self.quality_pub.publish(arr)
 
     def close(self) -> None:
         """Wait for a running detection (at most 30 s)."""

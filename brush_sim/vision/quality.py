@@ -9,9 +9,9 @@ For each half scan, from its working image and its detections:
   not), and the scanned arc;
 - dropouts: the share of samples missing on the body (NaN holes, shadowed edges);
 - wobble: the rotation-speed variation estimated from the clamps' stretch along u
-  (a speed change eps stretches a clamp by 1 + eps along u; sqrt(2) x the robust
-  spread of the clamps' u/v aspect ratio; clamps that are elliptical or out of round
-  by themselves add to it, so it is an upper bound);
+  (a speed change eps stretches every clamp of those profiles by 1 + eps along u:
+  the spread of the mean u/v aspect ratio of bins of d_f along u, less the part the
+  clamps' own scatter explains, x sqrt(2) for a sine);
 - rejected: candidate circles dropped, by reason.
 
 :func:`quality_report` returns a plain dict (JSON-ready, SI units); :func:`quality_lines`
@@ -25,10 +25,10 @@ import math
 
 import numpy as np
 
-__all__ = ["quality_report", "quality_lines", "quality_warnings", "LIMITS"]
+__all__ = ["quality_report", "quality_lines", "quality_warnings", "quality_statuses", "LIMITS"]
 
 # beyond these the bench (docs/vision.md) no longer backs the result
-LIMITS = {"coverage_min": 0.9, "dropouts_max": 0.02, "wobble_max": 0.10, "low_relief_max": 0.05}
+LIMITS = {"coverage_min": 0.9, "dropouts_max": 0.02, "wobble_max": 0.04, "low_relief_max": 0.05}
 
 
 def _relief_image(work, pre) -> np.ndarray:
@@ -93,6 +93,30 @@ def _aspect(mask: np.ndarray, circles: np.ndarray) -> np.ndarray:
     return out
 
 
+def _wobble(u: np.ndarray, aspect: np.ndarray, d_f: float) -> float | None:
+    """Speed wobble from the clamps' u/v aspect ratios: all clamps of one profile time share it.
+
+    Clamps are binned along u (bins of d_f, a dozen clamps across the line); the spread
+    of the bin means, less what their own scatter explains (out-of-round stubs, pixels),
+    is the stretch (1 + eps sin) seen along u: eps = sqrt(2) x that spread.
+    """
+    ok = np.isfinite(aspect)
+    if ok.sum() < 20:
+        return None
+    u, a = u[ok], aspect[ok]
+    b = np.floor((u - u.min()) / d_f).astype(np.int64)
+    n = np.bincount(b)
+    s1 = np.bincount(b, a)
+    s2 = np.bincount(b, a * a)
+    use = n >= 4
+    if use.sum() < 5:
+        return None
+    mean = s1[use] / n[use]
+    within = (s2[use] / n[use] - mean ** 2) * n[use] / (n[use] - 1)
+    var = float(np.var(mean) - np.mean(within / n[use]))
+    return float(math.sqrt(2 * max(var, 0.0)))
+
+
 def quality_report(report, pre=None) -> dict:
     """Quality figures of a :class:`~brush_sim.vision.pipeline.DetectionReport` (per half + all)."""
     from brush_sim.vision.preprocess import PreprocessConfig
@@ -113,9 +137,7 @@ def quality_report(report, pre=None) -> dict:
         circles = _clamp_pixels(half)
         relief = _relief_at(_relief_image(w, pre), circles, ~w.nodata)
         aspect = _aspect(w.binary > 0, circles)
-        a = aspect[np.isfinite(aspect)]
-        wobble = (float(math.sqrt(2) * 1.4826 * np.median(np.abs(a - np.median(a))))
-                  if a.size >= 10 else None)
+        wobble = _wobble(half.clamps.u, aspect, report.filament_diameter)
         py, _ = w.pixel
         arc = (w.valid.shape[0] - 2 * pad) * py
         pct = (np.percentile(relief, [10, 50, 90]).tolist() if relief.size else [None] * 3)
@@ -170,6 +192,27 @@ def quality_lines(q: dict) -> list[str]:
         lines.append(f"quality half {h['half']}: {h['clamps']} clamps, relief p10/50/90 "
                      f"{um(h['relief_p10_m'])}/{um(h['relief_median_m'])}/{um(h['relief_p90_m'])} um "
                      f"({low} < 10 um), coverage {h['coverage']:.1%}, dropouts {h['dropouts']:.2%}, "
-                     f"wobble <= {wob}; candidates rejected: {rej}")
+                     f"wobble ~{wob}; candidates rejected: {rej}")
     lines += [f"quality warning: {m}" for m in q["warnings"]]
     return lines
+
+
+def quality_statuses(q: dict) -> list[tuple[str, int, str, list[tuple[str, str]]]]:
+    """The report as diagnostic statuses: (name suffix, level 0 OK / 1 WARN, message, key-values).
+
+    One status per half (figures in SI units, fractions 0-1) and one for the whole scan.
+    """
+    out = []
+    for h in q["halves"]:
+        kv = [(k, "" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v)))
+              for k, v in h.items() if k != "rejected"]
+        kv += [(f"rejected_{k.replace(' ', '_')}", str(v)) for k, v in h["rejected"].items()]
+        warn = [m for m in q["warnings"] if m.startswith(f"half {h['half']}:")]
+        out.append((f"scan quality half {h['half']}", 1 if warn else 0,
+                    "; ".join(warn) or f"{h['clamps']} clamps", kv))
+    kv = [("clamps", str(q["clamps"])), ("filament_diameter_m", f"{q['filament_diameter_m']:.6g}")]
+    if "stitch_overlap_fraction" in q:
+        kv.append(("stitch_overlap_fraction", f"{q['stitch_overlap_fraction']:.4g}"))
+    out.append(("scan quality", 1 if q["warnings"] else 0,
+                f"{len(q['warnings'])} warning(s)" if q["warnings"] else "ok", kv))
+    return out

@@ -10,7 +10,7 @@ EXPECTED_KEYS = {"workpiece_pose", "workpiece_twist", "spindle_speed_cmd", "wren
                  "contact_map_info", "contact_map_preview", "contact_frequency",
                  "contact_frequency_info", "metrics", "filaments", "llts_profile",
                  "llts_heightmap", "clamps", "clamp_cloud", "debug_image", "clock",
-                 "diagnostics", "llts_joint_state"}
+                 "diagnostics", "llts_joint_state", "vision_diagnostics"}
 
 
 def test_keys_and_names():
