@@ -31,10 +31,10 @@ DEFAULT_PRESETS = "paper,lowrelief,trend,touching,damaged,real"
 def add_arguments(parser) -> None:
     parser.add_argument("--presets", default=DEFAULT_PRESETS)
     parser.add_argument("--diameters", default="1.1,0.8,0.6", help="d_f values [mm]")
-    parser.add_argument("--methods", default="seed,phase")
+    parser.add_argument("--methods", default="seed,phase,relief")
     parser.add_argument("--arc", type=float, default=0.06, help="patch arc at d_f 1.1 mm [m] (scaled with d_f)")
     parser.add_argument("--full-preset", default="paper", help="preset of the full mantle")
-    parser.add_argument("--full-methods", default="phase",
+    parser.add_argument("--full-methods", default="relief,phase",
                         help="methods run on the full mantle ('' skips it)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workdir", default=None, help="where scans are written (default a temp dir)")
@@ -92,7 +92,8 @@ def _render(preset: str, d_f: float, arc: float | None, seed: int, work: Path):
     from dataclasses import replace
 
     from brush_sim.vision.io import save_scan
-    from brush_sim.vision.synth import random_pattern, reference_count, render_scans
+    from brush_sim.vision.synth import (clamp_properties, random_pattern, reference_count,
+                                        render_scans, truth_in_frame)
     from brush_sim.vision.synth_presets import get_preset, reference_geometry
 
     pre = replace(get_preset(preset), filament_diameter=d_f)
@@ -117,19 +118,39 @@ def _render(preset: str, d_f: float, arc: float | None, seed: int, work: Path):
         paths.append(str(p))
     shape = scans[0].shape
     del scans
-    return paths, truth, geom, t_render, shape
+    # each true clamp's relief (top above the epoxy at its center) [m], in truth's order
+    props = clamp_properties(pattern, pre, seed=seed, filament_diameter=d_f)
+    relief = truth_in_frame({**props, "radius": props["height"]}, geom, half="left",
+                            halves=("left", "right")).radius
+    return paths, truth, geom, t_render, shape, relief
 
 
-def _evaluate(out_csv: str, truth, geom, d_f: float, arc: float | None):
+RELIEF_BINS = ((0.0, 10e-6), (10e-6, 30e-6), (30e-6, float("inf")))  # m
+
+
+def _evaluate(out_csv: str, truth, geom, d_f: float, arc: float | None, relief):
+    """Match against truth; also the recall of the clamps in each RELIEF_BINS range (None if none)."""
+    import numpy as np
+
     from brush_sim.vision.evaluate import match_clamps
     from brush_sim.vision.io import load_clamps
 
     det = load_clamps(out_csv)
     if arc is None:
-        return match_clamps(det, truth, tolerance=0.25 * d_f, circumference=geom.circumference)
-    du = geom.u_start_right - geom.u_start_left
-    roi = (max(0.0, du) + d_f, min(arc, du + arc) - d_f)
-    return match_clamps(det, truth, tolerance=0.25 * d_f, roi_u=roi)
+        m = match_clamps(det, truth, tolerance=0.25 * d_f, circumference=geom.circumference)
+        counted = np.ones(len(truth), bool)
+    else:
+        du = geom.u_start_right - geom.u_start_left
+        roi = (max(0.0, du) + d_f, min(arc, du + arc) - d_f)
+        m = match_clamps(det, truth, tolerance=0.25 * d_f, roi_u=roi)
+        counted = (truth.u >= roi[0]) & (truth.u <= roi[1])
+    found = np.zeros(len(truth), bool)
+    found[m.pairs[:, 1]] = True
+    by_relief = []
+    for lo, hi in RELIEF_BINS:
+        sel = counted & (relief >= lo) & (relief < hi)
+        by_relief.append(float(found[sel].mean()) if sel.any() else None)
+    return m, by_relief
 
 
 def run(args) -> int:
@@ -151,7 +172,7 @@ def run(args) -> int:
     try:
         for preset, d_mm, arc in cases:
             d_f = d_mm * 1e-3
-            paths, truth, geom, t_render, shape = _render(preset, d_f, arc, args.seed, work)
+            paths, truth, geom, t_render, shape, relief = _render(preset, d_f, arc, args.seed, work)
             label = f"{preset} (full mantle)" if arc is None else preset
             print(f"{label} d_f {d_mm} mm: {shape[0]} x {shape[1]} px per half, "
                   f"{len(truth)} true clamps, rendered in {t_render:.1f} s", flush=True)
@@ -159,13 +180,15 @@ def run(args) -> int:
                 out = str(work / f"det_{preset}_{d_mm}_{method}_{'full' if arc is None else 'patch'}.csv")
                 res = _run_child({"scans": paths, "d_f": d_f, "method": method, "out": out,
                                   "full": arc is None})
-                m = _evaluate(out, truth, geom, d_f, arc)
+                m, by_relief = _evaluate(out, truth, geom, d_f, arc, relief)
                 ok = "yes" if m.precision >= GOAL[0] and m.recall >= GOAL[1] else "no"
                 if arc is None:
                     ok += ", " + ("time/mem ok" if res["detect_s"] <= FULL_BUDGET[0]
                                   and res["peak_rss_mb"] <= FULL_BUDGET[1] else "time/mem over")
                 rows.append([label, d_mm, method, m.true_positives + m.false_negatives,
-                             f"{m.precision:.2%}", f"{m.recall:.2%}", round(m.center_rms * 1e6, 1),
+                             f"{m.precision:.2%}", f"{m.recall:.2%}",
+                             *("-" if r is None else f"{r:.0%}" for r in by_relief),
+                             round(m.center_rms * 1e6, 1),
                              round(float(np.median(m.center_errors)) * 1e6, 1) if len(m.center_errors) else "-",
                              round(res["load_s"], 2), round(res["detect_s"], 2), round(res["cpu_s"], 2),
                              round(res["peak_rss_mb"]), ok])
@@ -181,7 +204,8 @@ def run(args) -> int:
     if args.plot:
         _plot(rows, args.plot)
         print(f"wrote {args.plot}")
-    header = ["scan", "d_f [mm]", "method", "true clamps", "P", "R", "center RMS [um]", "median [um]",
+    header = ["scan", "d_f [mm]", "method", "true clamps", "P", "R", "R < 10 um", "R 10-30 um",
+              "R > 30 um", "center RMS [um]", "median [um]",
               "load [s]", "detect [s]", "detect CPU [s]", "peak RSS [MB]", "goal met"]
     table = markdown_table(header, rows)
     print(table)
@@ -192,7 +216,8 @@ def run(args) -> int:
             "mantle detect <= 10 s and <= 4 GB. Detection in a fresh process per row (peak RSS includes the "
             "interpreter, libraries and both loaded scans; detect time excludes loading; detect CPU is "
             "the process's CPU time over both threads, which other agents' load does not inflate). "
-            f"Tolerance 0.25 d_f, one-to-one matching; seed {args.seed}. Other processes were using the "
+            f"Tolerance 0.25 d_f, one-to-one matching; seed {args.seed}. R < 10 um, 10-30 um, > 30 um: "
+            "recall of the clamps whose relief (top above the epoxy at the center) is in that range. Other processes were using the "
             "same 2 cores (vm, 2-core, shared, loaded).")
     if notes:
         body += "\n\nWarnings:\n" + "\n".join(f"- {n}" for n in sorted(set(notes))[:12])
