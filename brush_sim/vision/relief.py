@@ -218,14 +218,16 @@ def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
             raw = img - surface
             resid = cv2.GaussianBlur(raw, (0, 0), sm)
             neg = resid[mask & (resid < 0)]
-            sigma = float(np.sqrt(np.mean(neg * neg))) if neg.size > 100 else sigma
+            # half-normal: the median of |r| below the fit is 0.6745 sigma (robust to the
+            # few places the last fit missed)
+            sigma = float(np.median(-neg)) / 0.6745 if neg.size > 100 else sigma
             mask = ok & (resid < cfg.epoxy_k * sigma)
             if cfg.low_clamp_k > 0:
                 # a low clamp hides in the pixel noise but not in its disc average: where the
                 # disc average stands out, pixels need only half the margin to be clamp
                 dm = disc_average(raw, cfg.disc_radius_rel * d_px)
                 negd = dm[mask & (dm < 0)]
-                sig_d = float(np.sqrt(np.mean(negd * negd))) if negd.size > 100 else sigma
+                sig_d = float(np.median(-negd)) / 0.6745 if negd.size > 100 else sigma
                 mask &= ~((dm > cfg.low_clamp_k * sig_d) & (resid > 0.5 * cfg.epoxy_k * sigma))
         near, den = _masked_fit(img, mask, cfg.fit_sigma_rel * d_px, k_near)
         wide, _ = _masked_fit(img, mask, cfg.fit_sigma_wide_rel * d_px, k_wide)

@@ -21,7 +21,8 @@ def make_patch(preset: str, *, d_f: float = D_F, seed: int = 0, halves=("left",)
     geom = small_geometry(arc=arc)
     length = arc + 0.004
     n = reference_count(filament_diameter=d_f, circumference=length, width=geom.width)
-    pattern = random_pattern(count=n, circumference=length, width=geom.width, min_distance=d_f,
+    pattern = random_pattern(count=n, circumference=length, width=geom.width,
+                             min_distance=get_preset(preset).min_spacing_rel * d_f,
                              seed=seed, margin=0.55 * d_f)
     scans, truth = render_scans(pattern, get_preset(preset), geom, halves=halves, seed=seed,
                                 filament_diameter=d_f)

@@ -46,3 +46,38 @@ def test_detect_bad_input_exits_2_with_a_message(tmp_path, capsys):
     assert main(["detect", str(tmp_path / "nopitch.npz"), "--out", str(tmp_path / "x.csv")]) == 2
     assert "pitch" in capsys.readouterr().err
     assert main(["scan-synth", str(tmp_path / "absent.csv"), "--out", str(tmp_path / "s.npz")]) == 2
+
+
+def test_detect_refuses_bad_diameters_before_loading_and_names_non_npz_files(tmp_path, capsys):
+    missing = str(tmp_path / "never_read.npz")  # an option error must come before any file is read
+    for bad in ("0", "-0.0011", "1.1"):
+        assert main(["detect", missing, "--filament-diameter", bad, "--out", str(tmp_path / "x.csv")]) == 2
+        err = capsys.readouterr().err
+        assert "filament diameter" in err and "never_read" not in err, err
+    (tmp_path / "notes.npz").write_text("u_m,v_m\n0.1,0.2\n")
+    assert main(["detect", str(tmp_path / "notes.npz"), "--out", str(tmp_path / "x.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "not a zip archive" in err and "pickle" not in err
+
+
+def test_detect_says_when_it_creates_output_folders(tmp_path, capsys):
+    from brush_sim.vision.synth import render_scans
+    from brush_sim.vision.synth_presets import ScanGeometry, get_preset
+    from brush_sim.vision.io import save_scan
+
+    geom = ScanGeometry(width=0.006, line_length=0.006, left_offset=0.0, arc_length=0.004)
+    pat = random_pattern(count=12, circumference=0.008, width=0.006, min_distance=1.1e-3, seed=2,
+                         margin=0.6e-3)
+    scans, _ = render_scans(pat, get_preset("easy"), geom, halves=("left",), seed=2)
+    save_scan(tmp_path / "s.npz", scans[0])
+    out = tmp_path / "new" / "deeper" / "det.csv"
+    q = tmp_path / "q" / "quality.json"
+    assert main(["detect", str(tmp_path / "s.npz"), "--out", str(out), "--partial",
+                 "--quality-json", str(q)]) == 0
+    text = capsys.readouterr().out
+    assert f"created folder {out.parent}" in text and f"created folder {q.parent}" in text
+    assert "quality half 0:" in text and out.is_file()
+    import json
+
+    rep = json.loads(q.read_text())
+    assert rep["halves"][0]["clamps"] == len(load_clamps(out)) and "rejected" in rep["halves"][0]

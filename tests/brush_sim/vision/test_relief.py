@@ -1,0 +1,86 @@
+"""The relief detector's steps and its gain on the failure-mode presets (small cropped scans)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from brush_sim.vision.evaluate import match_clamps
+from brush_sim.vision.pipeline import DetectConfig, detect_scan
+from brush_sim.vision.relief import ReliefConfig, epoxy_surface, lower_side_sigma
+
+from .conftest import make_patch
+
+
+def test_lower_side_sigma_ignores_the_high_side():
+    rng = np.random.default_rng(0)
+    epoxy = rng.normal(5e-6, 2e-6, 60_000)
+    clamps = rng.uniform(10e-6, 100e-6, 40_000)  # 40 % of the pixels, all above
+    mode, sigma = lower_side_sigma(np.concatenate([epoxy, clamps]))
+    assert mode == pytest.approx(5e-6, abs=0.3e-6) and sigma == pytest.approx(2e-6, rel=0.1)
+
+
+def test_epoxy_surface_follows_a_curved_body_not_the_clamps():
+    """Analytic image: a 60 um sinusoidal trend (8 d_f wavelength) with discs of 5 and 80 um on it."""
+    d_px = 20.0
+    yy, xx = np.mgrid[0:400, 0:300].astype(np.float64)
+    trend = 60e-6 * np.sin(2 * math.pi * yy / (8 * d_px)) + 20e-6 * np.cos(2 * math.pi * xx / (11 * d_px))
+    rng = np.random.default_rng(1)
+    discs = np.zeros_like(trend)
+    centers = [(30 + 34 * i + 8 * (j % 2), 30 + 30 * j) for i in range(10) for j in range(8)]
+    heights = []
+    for k, (cy, cx) in enumerate(centers):
+        h = 5e-6 if k % 3 == 0 else 80e-6
+        heights.append(h)
+        discs = np.maximum(discs, h * ((yy - cy) ** 2 + (xx - cx) ** 2 <= 10.0 ** 2))
+    img = (trend + discs + rng.normal(0, 0.5e-6, trend.shape)).astype(np.float32)
+    surface, mask, sigma = epoxy_surface(img, d_px, ReliefConfig())
+    epoxy = discs == 0
+    inside = (xx > 30) & (xx < 270) & (yy > 30) & (yy < 370)  # 1.5 d_f from the image's borders
+    err = (surface - trend)[epoxy & inside]
+    assert float(np.sqrt(np.mean(err ** 2))) < 2e-6  # follows the crests (60 um) within 2 um
+    relief = img - surface
+    low = [relief[int(cy), int(cx)] for (cy, cx), h in zip(centers, heights) if h == 5e-6
+           and inside[int(cy), int(cx)]]
+    assert np.median(low) > 3.5e-6  # the 5 um clamps keep most of their relief
+    assert sigma < 2e-6
+
+
+@pytest.mark.parametrize("preset", ["lowrelief", "touching"])
+def test_relief_detector_beats_the_global_gate(preset):
+    scans, truth, geom = make_patch(preset, seed=22, arc=0.02)
+    roi_u, roi_v = (1.1e-3 + geom.u_start_left, geom.u_start_left + geom.arc_length - 1.1e-3), (1.1e-3, 0.0069)
+    res = {}
+    for method in ("phase", "relief"):
+        rep = detect_scan(scans[0], DetectConfig(filament_diameter=1.1e-3, method=method,
+                                                 expect_full_revolution=False))
+        res[method] = match_clamps(rep.clamps, truth, tolerance=0.275e-3, roi_u=roi_u, roi_v=roi_v)
+    assert res["relief"].true_positives > 50
+    assert res["relief"].precision >= 0.95, res["relief"].summary()
+    assert res["relief"].recall >= res["phase"].recall + 0.08, (res["relief"].summary(),
+                                                                res["phase"].summary())
+
+
+def test_border_discs_need_the_same_evidence(easy_patch):
+    """Clamps cut by the scan's first row and last columns are not reported from their visible part."""
+    scans, truth, geom = easy_patch
+    scan = scans[0]
+    from brush_sim.vision.io import Scan
+
+    d_f = 1.1e-3
+    # cut the scan through clamp centers: first row and last column pass through clamps
+    tu = truth.u[(truth.u > 2 * d_f) & (truth.v > d_f) & (truth.v < 0.006)]
+    tv = truth.v[(truth.v > 0.004) & (truth.v < 0.007)]
+    r0 = int(round((tu.min() - geom.u_start_left) / scan.pitch[0]))
+    c1 = int(round(tv.max() / scan.pitch[1]))
+    cut = Scan(height=scan.height[r0:, :c1].copy(), pitch=scan.pitch, source="cut")
+    for method in ("relief", "phase"):
+        rep = detect_scan(cut, DetectConfig(filament_diameter=d_f, method=method,
+                                            expect_full_revolution=False))
+        c = rep.clamps
+        rows, cols = cut.shape
+        near_top = c.u < 0.25 * d_f
+        near_right = c.v > cols * scan.pitch[1] - 0.25 * d_f
+        assert not (near_top | near_right).any(), (method, c.uv[near_top | near_right])
