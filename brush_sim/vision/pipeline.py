@@ -40,9 +40,10 @@ class DetectConfig:
     """Clamp detection options.
 
     filament_diameter: d_f [m]; None takes the scan file's value.
-    method: 'relief' (default: epoxy surface fit, gate relative to the local relief,
-        phase-coded Hough, height + edge evidence per candidate; brush_sim.vision.relief),
-        'phase' (phase-coded accumulator on the global-relief binary image),
+    method: 'phase' (default: phase-coded accumulator on the binary image gated by the
+        whole image's relief), 'relief' (epoxy surface fit, gate relative to the local
+        relief, height + edge evidence per candidate: brush_sim.vision.relief; for bodies
+        with low or varying relief, docs/vision.md),
         'seed' (seed 1's pipeline as published: garble, blur, subtract, normalize, resize,
         plain adaptive threshold, phase-coded Hough at 0.995, 0.8 d_f suppression; no
         relief gate, no disc tests, no edge fit; the baseline of the bench),
@@ -63,7 +64,7 @@ class DetectConfig:
     """
 
     filament_diameter: float | None = None
-    method: str = "relief"
+    method: str = "phase"
     sensitivity: float | None = None
     radius_range_rel: tuple[float, float] = (0.4, 0.6)
     suppression_rel: float | None = None
@@ -201,6 +202,9 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> tuple[np.ndar
         if rc.second_pass:
             low, n_low = low_clamps(work, c, d_f / pix, rc)
             rejected["weak relief"] += n_low
+            n0 = len(low)
+            low = low[_disc_fraction(work.valid >= 0.5, low) >= cfg.min_data_coverage]
+            rejected["off data or border"] += n0 - len(low)
             c = np.vstack([c, low])
     rejected["suppressed"] = suppressed
     return c, rejected

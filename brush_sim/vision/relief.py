@@ -83,7 +83,7 @@ class ReliefConfig:
     min_disc_sigma: float = 8.0
     suppression_rel: float = 0.7
     merge_rel: float = 0.15
-    second_pass: bool = True
+    second_pass: bool = False
     low_min_contrast: float = 3e-6
     gray_hough: bool = True
 

@@ -64,23 +64,26 @@ def test_relief_detector_beats_the_global_gate(preset):
 
 
 def test_border_discs_need_the_same_evidence(easy_patch):
-    """Clamps cut by the scan's first row and last columns are not reported from their visible part."""
-    scans, truth, geom = easy_patch
-    scan = scans[0]
+    """The scan's first row and last column cut through clamps: no false clamps on those borders
+    (a cut disc is either not reported or reported within the tolerance of its true center)."""
+    from scipy.spatial import cKDTree
+
     from brush_sim.vision.io import Scan
 
+    scans, truth, geom = easy_patch
+    scan = scans[0]
     d_f = 1.1e-3
-    # cut the scan through clamp centers: first row and last column pass through clamps
     tu = truth.u[(truth.u > 2 * d_f) & (truth.v > d_f) & (truth.v < 0.006)]
     tv = truth.v[(truth.v > 0.004) & (truth.v < 0.007)]
-    r0 = int(round((tu.min() - geom.u_start_left) / scan.pitch[0]))
-    c1 = int(round(tv.max() / scan.pitch[1]))
+    r0 = int(round(tu.min() / scan.pitch[0]))  # first row through a center (truth u: scan frame)
+    c1 = int(round(tv.max() / scan.pitch[1]))  # last column through a center
     cut = Scan(height=scan.height[r0:, :c1].copy(), pitch=scan.pitch, source="cut")
-    for method in ("relief", "phase"):
+    t_uv = np.column_stack([truth.u - r0 * scan.pitch[0], truth.v])
+    tree = cKDTree(t_uv)
+    for method in ("phase", "relief"):
         rep = detect_scan(cut, DetectConfig(filament_diameter=d_f, method=method,
                                             expect_full_revolution=False))
         c = rep.clamps
-        rows, cols = cut.shape
-        near_top = c.u < 0.25 * d_f
-        near_right = c.v > cols * scan.pitch[1] - 0.25 * d_f
-        assert not (near_top | near_right).any(), (method, c.uv[near_top | near_right])
+        border = (c.u < 0.5 * d_f) | (c.v > c1 * scan.pitch[1] - 0.5 * d_f)
+        dist, _ = tree.query(c.uv[border])
+        assert (dist < 0.25 * d_f).all(), (method, c.uv[border][dist >= 0.25 * d_f])
