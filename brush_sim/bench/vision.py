@@ -40,6 +40,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--workdir", default=None, help="where scans are written (default a temp dir)")
     parser.add_argument("--no-write", action="store_true", help="do not append to the results file")
     parser.add_argument("--plot", default=None, metavar="PNG", help="also plot P and R per scan and method")
+    parser.add_argument("--wobble", action="store_true",
+                        help="only the response of the quality report's wobble estimate to rendered wobble")
 
 
 def _hwm_mb() -> float:
@@ -153,8 +155,58 @@ def _evaluate(out_csv: str, truth, geom, d_f: float, arc: float | None, relief):
     return m, by_relief
 
 
+WOBBLES = (0.0, 0.05, 0.15, 0.30)
+
+
+def _wobble_response(args) -> int:
+    """Quality report's wobble estimate against the rendered speed wobble (paper preset, 40 mm patch)."""
+    import warnings
+    from dataclasses import replace
+
+    from brush_sim.bench._results import append_section, markdown_table
+    from brush_sim.vision.pipeline import DetectConfig, detect_clamps
+    from brush_sim.vision.quality import quality_report
+    from brush_sim.vision.synth import random_pattern, reference_count, render_scans
+    from brush_sim.vision.synth_presets import ScanGeometry, get_preset
+
+    d_f = 1.1e-3
+    geom = ScanGeometry(width=0.016, line_length=0.016, left_offset=0.0, u_start_left=0.001,
+                        arc_length=0.04)
+    n = reference_count(filament_diameter=d_f, circumference=0.044, width=geom.width)
+    pat = random_pattern(count=n, circumference=0.044, width=geom.width, min_distance=d_f,
+                         seed=args.seed, margin=0.55 * d_f)
+    rows = []
+    for wob in WOBBLES:
+        pre = replace(get_preset("paper"), speed_wobble=wob)
+        # rendered profile spacing: three sines of relative amplitude wob / 3 -> RMS wob / sqrt(6)
+        scans, _ = render_scans(pat, pre, geom, halves=("left",), seed=args.seed)
+        row = [f"{wob:.0%}", f"{wob / 6 ** 0.5:.1%}"]
+        for method in ("phase", "relief"):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                rep = detect_clamps(scans, DetectConfig(filament_diameter=d_f, method=method,
+                                                        expect_full_revolution=False))
+            est = quality_report(rep)["halves"][0]["wobble_estimate"]
+            row.append("-" if est is None else f"{est:.1%}")
+        rows.append(row)
+        print(row, flush=True)
+    table = markdown_table(["rendered speed_wobble", "its RMS speed change", "estimate (phase)",
+                            "estimate (relief)"], rows)
+    print(table)
+    if not args.no_write:
+        path = append_section("Vision: wobble estimate of the scan quality report", table +
+                              "\n\nPaper preset, one 16 mm x 40 mm half scan at the sensor's pitch, "
+                              f"seed {args.seed}.", command="brush-sim bench vision --wobble "
+                              + " ".join(a for a in sys.argv[3:] if a != "--wobble"), path=args.results)
+        print(f"appended to {path}")
+    return 0
+
+
 def run(args) -> int:
     import numpy as np
+
+    if args.wobble:
+        return _wobble_response(args)
 
     from brush_sim.bench._results import append_section, markdown_table
 
