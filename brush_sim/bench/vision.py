@@ -267,10 +267,10 @@ def run(args) -> int:
             "two halves of one revolution + 1 %. Goal: P >= 99 %, R >= 98 % on every row; full "
             "mantle detect <= 10 s and <= 4 GB. Detection in a fresh process per row (peak RSS includes the "
             "interpreter, libraries and both loaded scans; detect time excludes loading; detect CPU is "
-            "the process's CPU time over both threads, which other agents' load does not inflate). "
+            "the process's CPU time over both threads, which other processes' load does not inflate). "
             f"Tolerance 0.25 d_f, one-to-one matching; seed {args.seed}. R < 10 um, 10-30 um, > 30 um: "
-            "recall of the clamps whose relief (top above the epoxy at the center) is in that range. Other processes were using the "
-            "same 2 cores (vm, 2-core, shared, loaded).")
+            "recall of the clamps whose relief (top above the epoxy at the center) is in that range. "
+            "Other processes were using the same 2 cores (vm, 2-core, shared, loaded).")
     if notes:
         body += "\n\nWarnings:\n" + "\n".join(f"- {n}" for n in sorted(set(notes))[:12])
     if not args.no_write:
