@@ -8,8 +8,11 @@ Pixel units at the working resolution unless a name says otherwise; images are
   with a disc wider than a clamp gives the lower envelope; a robust fit then
   follows the epoxy pixels only (those within 3 sigma of the epoxy level, sigma
   from the lower side of the residual histogram, which clamps cannot reach),
-  with a normalized Gaussian convolution, twice. Clamp tops that do not follow
-  the body's trend leave this surface alone.
+  with a local quadratic (normalized convolution of order 2), three times, each
+  time re-selecting the epoxy against the last fit. Clamp tops that do not
+  follow the body's trend leave this surface alone.
+- :func:`disc_peaks`, :func:`distance_peaks`: extra candidates, for clamps a few
+  sigma proud and for touching clamps merged in the binary image.
 - :func:`relative_binarize`: a pixel is clamp where its relief is above half the
   local top (grey dilation over 0.3 d_f) and above a noise floor, so a 5 um clamp
   among 100 um ones stays whole.
@@ -339,13 +342,12 @@ def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
         v, g = _sample(relief, ok, x0 + f * r * ct, y0 + f * r * st)
         ring.append(np.where(g, v, np.nan))
     ring = np.concatenate(ring, 1)
-    with np.errstate(all="ignore"):
-        import warnings
+    import warnings
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            inner_lvl = np.nanmedian(inner, axis=1)
-            ring_lvl = np.nanpercentile(ring, 30, axis=1)
+    with warnings.catch_warnings():  # all-NaN rows (no data around a candidate) give NaN, then 0
+        warnings.simplefilter("ignore", RuntimeWarning)
+        inner_lvl = np.nanmedian(inner, axis=1)
+        ring_lvl = np.nanpercentile(ring, 30, axis=1)
     contrast = np.nan_to_num(inner_lvl - ring_lvl, nan=0.0)
     # edge: inward slope across the rim, at radii 0.8 ... 1.2 r, step +-1.25 px around each
     need = np.maximum(contrast, 0.0)[:, None] / 4.0
