@@ -28,10 +28,13 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 
 from brush_msgs_py.contract import TOOL_FRAME, TOPICS, WORKPIECE_FRAME
 from brush_msgs_py.stamps import to_stamp
+from brush_msgs_py.metrics import RealTimeFactor, format_value
+from brush_nodes.diagnostics import DiagnosticsPublisher, twin_report
+from brush_nodes.lifecycle import AUTOSTART, ManagedNode, lifecycle_state
+from brush_nodes.tf import TfPublisher
 from brush_nodes.node_common import (RejectLog, diagnostic_status, make_publisher,
                                      make_subscription, node_kwargs, run_node, sim_seconds)
 from brush_nodes.params import ParamSpec, declare
@@ -91,6 +94,7 @@ SPECS = (
     ParamSpec(name="publish_clock", default=True, description="publish /clock (sim time)"),
     ParamSpec(name="paused", default=False,
               description="hold sim time (the twin is built and answers, but does not advance)"),
+    AUTOSTART,
 )
 
 
@@ -113,8 +117,10 @@ def _quat_ok(q: Any) -> str | None:
     return None
 
 
-class TwinNode(Node):
-    """The twin node. ``twin_factory(scene, device=..., clamps=..., **kw)`` builds the twin
+class TwinNode(ManagedNode):
+    """The twin node, a managed node (brush_nodes.lifecycle): configure builds the twin in the
+    worker, activate advances it, deactivate holds sim time, cleanup frees it.
+    ``twin_factory(scene, device=..., clamps=..., **kw)`` builds the twin
     (default :class:`brush_sim.twin.Twin`; tests pass a stand-in)."""
 
     def __init__(self, *, name: str = "twin", twin_factory: Callable[..., Any] | None = None,
@@ -133,9 +139,10 @@ class TwinNode(Node):
             max_velocity=p.max_velocity, max_acceleration=p.max_acceleration,
             max_jump=p.max_jump, max_spindle_speed=max(p.max_spindle_speed, 1e-9),
             extrapolation=p.extrapolation)
-        self.follower = TargetFollower(position=self.program.position(0.0), limits=self._limits(),
-                                       workspace=self.workspace,
-                                       spindle_speed=self.program.spindle_speed_rad_s)
+        self._new_follower = lambda: TargetFollower(  # noqa: E731 (again at lifecycle cleanup)
+            position=self.program.position(0.0), limits=self._limits(), workspace=self.workspace,
+            spindle_speed=self.program.spindle_speed_rad_s)
+        self.follower = self._new_follower()
         for key in ("max_velocity", "max_acceleration", "max_jump", "max_spindle_speed",
                     "extrapolation"):
             p.on_change(key, lambda _v: self._update_limits())
@@ -152,13 +159,52 @@ class TwinNode(Node):
         self.samples_published = 0
         self._next = {"metrics": 0.0, "map": 0.0, "markers": 0.0}
         self._grid_sent: dict[str, tuple] = {}
-        self._wall0 = None
-        self._sim0 = 0.0
+        self.rtf_meter = RealTimeFactor()  # the one real-time factor (brush_msgs_py.metrics)
         self.rtf = float("nan")
         self.last_state = self.follower.state
         self._make_io()
+        self.tf = TfPublisher(self)  # /tf, /tf_static where tf2_msgs is installed (brush_nodes.tf)
+        self.diag = DiagnosticsPublisher(self, what="twin", hardware_id=self.scene.name,
+                                         collect=lambda: twin_report(self))
+        self._worker: threading.Thread | None = None
+        self._starting = True
+        self.autostart()  # configure + activate unless autostart:=false
+        self._starting = False
+
+    # -- lifecycle (brush_nodes.lifecycle)
+    def configure_node(self) -> str | None:
+        """Start the worker, which builds the twin (after the first clamps with wait_for_clamps);
+        outside start-up, wait for the build and fail the transition if it failed."""
+        self._stop.clear()
+        self.ready.clear()
+        self.error = None
         self._worker = threading.Thread(target=self._run, name="twin-worker", daemon=True)
         self._worker.start()
+        if self._starting or self.params.wait_for_clamps:
+            return None
+        while not self.ready.wait(0.1):
+            if not self._worker.is_alive():
+                break
+        return self.error
+
+    def cleanup_node(self) -> str | None:
+        """Stop the worker and free the twin; counters, rejections and the follower start afresh."""
+        self.close()
+        with self._lock:
+            self.twin, self.error, self._pending_clamps = None, None, None
+            self.follower = self._new_follower()
+            self._last_cmd_stamp = -math.inf
+        self.rejects.clear()
+        self.chunks = self.samples_published = 0
+        self._next = {"metrics": 0.0, "map": 0.0, "markers": 0.0}
+        self._grid_sent = {}
+        self.rtf_meter, self.rtf = RealTimeFactor(), float("nan")
+        self.ready.clear()
+        return None
+
+    def paused_now(self) -> bool:
+        """True while sim time is held: the ``paused`` parameter, or not in the active state."""
+        return self.params.paused or not self.active
 
     # -- ROS interface
     def _make_io(self) -> None:
@@ -277,10 +323,15 @@ class TwinNode(Node):
             self.get_logger().info(
                 f"twin ready: scene {self.scene.name}, device {self.params.device}, "
                 f"dt {self.twin.time_step:.3e} s, chunk {self.params.chunk:g} s, input {self.params.input}")
-            self._wall0, self._sim0 = time.monotonic(), self.twin.sim_time
             self._publish_clock(self.twin.sim_time)  # sim-time followers can start commanding
+            self.tf.send_static(thickness=self.scene.workpiece.thickness)
             while not self._stop.is_set():
-                if self.params.paused or not self._step():
+                held = self.paused_now()  # paused, or not active (lifecycle)
+                if held:
+                    self.rtf_meter.pause()
+                else:
+                    self.rtf_meter.start(self.twin.sim_time)
+                if held or not self._step():
                     self._stop.wait(0.05)
         except Exception as exc:  # keep the node alive; report the failure in the metrics
             self.error = f"{type(exc).__name__}: {exc}"
@@ -366,13 +417,11 @@ class TwinNode(Node):
                 self._cmd.wait(min(left, 0.05))
 
     def _throttle(self) -> None:
-        cap = self.params.real_time_factor_max
-        wall = time.monotonic() - self._wall0
-        sim = self.twin.sim_time - self._sim0
-        if cap > 0 and sim / cap > wall:
-            self._stop.wait(sim / cap - wall)
-            wall = time.monotonic() - self._wall0
-        self.rtf = sim / wall if wall > 0 else float("nan")
+        cap, meter = self.params.real_time_factor_max, self.rtf_meter
+        meter.update(self.twin.sim_time)
+        if cap > 0 and meter.sim_seconds / cap > meter.wall_seconds:
+            self._stop.wait(meter.sim_seconds / cap - meter.wall_seconds)
+        self.rtf = meter.value
 
     # -- outputs
     def _publish_chunk(self, chunk: Any, t_end: float) -> None:
@@ -383,6 +432,9 @@ class TwinNode(Node):
         for t, f, m in zip(times, force, torque):
             self.wrench_pub.publish(wrench_to_msg(f, m, stamp=int(round(t * 1e9))))
         self.samples_published += len(times)
+        if self.tf.enabled:
+            pos = self.last_state.position if self.last_state is not None else self.program.position(t_end)
+            self.tf.send_workpiece(pos, self.program.orientation_xyzw, stamp_ns=int(round(t_end * 1e9)))
         self._publish_clock(t_end)
         self._periodic(t_end)
 
@@ -454,13 +506,13 @@ class TwinNode(Node):
         self.markers_pub.publish(MarkerArray(markers=[m]))
 
     def metric_values(self) -> list[tuple[str, str]]:
-        """Key/values of twin/metrics: the twin's metrics, follower state, RTF, rejections."""
+        """Key/values of twin/metrics (keys: brush_msgs_py.metrics): the twin's metrics, follower
+        state, the node's real-time factor, rejections."""
         vals: list[tuple[str, str]] = []
         if self.twin is not None:
-            vals += [("sim_time_s", f"{self.twin.sim_time:.9f}"), ("chunks", str(self.chunks)),
-                     ("real_time_factor_node", f"{self.rtf:.6g}")]
-            for k, v in sorted(self.twin.metrics().items()):
-                vals.append((str(k), f"{v:.6g}" if isinstance(v, float) else str(v)))
+            m = {**self.twin.metrics(), "sim_time": f"{self.twin.sim_time:.9f}", "chunks": self.chunks,
+                 "real_time_factor": self.rtf}
+            vals += [(str(k), format_value(v)) for k, v in sorted(m.items())]
         s = self.last_state
         if s is not None:
             vals += [("workpiece_position_m", " ".join(f"{c:.9f}" for c in s.position)),
@@ -470,6 +522,7 @@ class TwinNode(Node):
             vals.append(("contact_map_preview_vmax_N", f"{self.map_vmax:.6g}"))
         if self.error:
             vals.append(("error", self.error))
+        vals.append(("lifecycle_state", lifecycle_state(self)))
         return vals + self.rejects.values()
 
     def _publish_metrics(self, force: bool = False) -> None:
@@ -478,10 +531,9 @@ class TwinNode(Node):
         arr = DiagnosticArray()
         t = self.twin.sim_time if self.twin is not None else 0.0
         arr.header.stamp = to_stamp(int(round(t * 1e9)))
-        level = 2 if self.error else (1 if self.rejects.total else 0)
-        msg = self.error or ("running" if self.twin is not None else "loading")
+        level, msg, values = twin_report(self)
         arr.status = [diagnostic_status(name=f"{self.get_name()}: twin", hardware_id=self.scene.name,
-                                        level=level, message=msg, values=self.metric_values())]
+                                        level=level, message=msg, values=values)]
         self.metrics_pub.publish(arr)
 
     def close(self) -> None:
@@ -489,7 +541,8 @@ class TwinNode(Node):
         self._stop.set()
         with self._cmd:
             self._cmd.notify_all()
-        self._worker.join(timeout=60.0)
+        if self._worker is not None:
+            self._worker.join(timeout=60.0)
 
 
 def main(args: list[str] | None = None) -> int:
