@@ -1,8 +1,9 @@
 """`brush-sim bench vision`: clamp detection on synthetic LLTS scans against independent truth.
 
-For each preset at d_f 1.1 and 0.6 mm a two-half patch of the seed-1 body is
-rendered at the sensor's resolution (5 um axial, 10.47 um tangential, 16 mm
-lines) and detected with every method; then a full mantle (two halves of one
+For each preset (docs/vision.md, "Synthetic scans") at d_f 1.1, 0.8 and 0.6 mm a
+two-half patch of the seed-1 body is rendered at the sensor's resolution (5 um
+axial, 10.47 um tangential, 16 mm lines) and detected with every method (the
+seed's pipeline as the baseline row); then a full mantle (two halves of one
 revolution + 1 %, ~31,000 x 3,200 px each, 4094 clamps). Every detection runs
 in a fresh process that loads the .npz files itself, so the time (load and
 detect, reported apart) and the peak resident memory are those of a user's
@@ -22,20 +23,25 @@ from pathlib import Path
 NAME = "vision"
 HELP = "clamp detection P/R, center error, time and memory on synthetic LLTS scans"
 
-TARGETS = {("paper", 1.1): (0.995, 0.995), ("thin", 0.6): (0.99, 0.98)}
+GOAL = (0.99, 0.98)  # P, R on every preset and diameter (issue 14)
+FULL_BUDGET = (10.0, 4096.0)  # full mantle: detect [s], peak RSS [MB] on 2 cores
+DEFAULT_PRESETS = "paper,lowrelief,trend,touching,damaged,real"
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--presets", default="easy,paper,thin,hard")
-    parser.add_argument("--diameters", default="1.1,0.6", help="d_f values [mm]")
-    parser.add_argument("--methods", default="phase,opencv,opencv-gradient")
+    parser.add_argument("--presets", default=DEFAULT_PRESETS)
+    parser.add_argument("--diameters", default="1.1,0.8,0.6", help="d_f values [mm]")
+    parser.add_argument("--methods", default="seed,phase,relief")
     parser.add_argument("--arc", type=float, default=0.06, help="patch arc at d_f 1.1 mm [m] (scaled with d_f)")
-    parser.add_argument("--full-methods", default="phase,opencv-gradient",
+    parser.add_argument("--full-preset", default="paper", help="preset of the full mantle")
+    parser.add_argument("--full-methods", default="relief,phase",
                         help="methods run on the full mantle ('' skips it)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workdir", default=None, help="where scans are written (default a temp dir)")
     parser.add_argument("--no-write", action="store_true", help="do not append to the results file")
     parser.add_argument("--plot", default=None, metavar="PNG", help="also plot P and R per scan and method")
+    parser.add_argument("--wobble", action="store_true",
+                        help="only the response of the quality report's wobble estimate to rendered wobble")
 
 
 def _hwm_mb() -> float:
@@ -88,7 +94,8 @@ def _render(preset: str, d_f: float, arc: float | None, seed: int, work: Path):
     from dataclasses import replace
 
     from brush_sim.vision.io import save_scan
-    from brush_sim.vision.synth import random_pattern, reference_count, render_scans
+    from brush_sim.vision.synth import (clamp_properties, random_pattern, reference_count,
+                                        render_scans, truth_in_frame)
     from brush_sim.vision.synth_presets import get_preset, reference_geometry
 
     pre = replace(get_preset(preset), filament_diameter=d_f)
@@ -102,7 +109,7 @@ def _render(preset: str, d_f: float, arc: float | None, seed: int, work: Path):
         filament_diameter=d_f, circumference=length, width=geom.width)
     t0 = time.perf_counter()
     pattern = random_pattern(count=count, circumference=length, width=geom.width,
-                             min_distance=d_f, seed=seed, margin=0.55 * d_f)
+                             min_distance=pre.min_spacing_rel * d_f, seed=seed, margin=0.55 * d_f)
     scans, truth = render_scans(pattern, pre, geom, seed=seed, filament_diameter=d_f,
                                 progress=arc is None)
     t_render = time.perf_counter() - t0
@@ -113,23 +120,93 @@ def _render(preset: str, d_f: float, arc: float | None, seed: int, work: Path):
         paths.append(str(p))
     shape = scans[0].shape
     del scans
-    return paths, truth, geom, t_render, shape
+    # each true clamp's relief (top above the epoxy at its center) [m], in truth's order
+    props = clamp_properties(pattern, pre, seed=seed, filament_diameter=d_f)
+    relief = truth_in_frame({**props, "radius": props["height"]}, geom, half="left",
+                            halves=("left", "right")).radius
+    return paths, truth, geom, t_render, shape, relief
 
 
-def _evaluate(out_csv: str, truth, geom, d_f: float, arc: float | None):
+RELIEF_BINS = ((0.0, 10e-6), (10e-6, 30e-6), (30e-6, float("inf")))  # m
+
+
+def _evaluate(out_csv: str, truth, geom, d_f: float, arc: float | None, relief):
+    """Match against truth; also the recall of the clamps in each RELIEF_BINS range (None if none)."""
+    import numpy as np
+
     from brush_sim.vision.evaluate import match_clamps
     from brush_sim.vision.io import load_clamps
 
     det = load_clamps(out_csv)
     if arc is None:
-        return match_clamps(det, truth, tolerance=0.25 * d_f, circumference=geom.circumference)
-    du = geom.u_start_right - geom.u_start_left
-    roi = (max(0.0, du) + d_f, min(arc, du + arc) - d_f)
-    return match_clamps(det, truth, tolerance=0.25 * d_f, roi_u=roi)
+        m = match_clamps(det, truth, tolerance=0.25 * d_f, circumference=geom.circumference)
+        counted = np.ones(len(truth), bool)
+    else:
+        du = geom.u_start_right - geom.u_start_left
+        roi = (max(0.0, du) + d_f, min(arc, du + arc) - d_f)
+        m = match_clamps(det, truth, tolerance=0.25 * d_f, roi_u=roi)
+        counted = (truth.u >= roi[0]) & (truth.u <= roi[1])
+    found = np.zeros(len(truth), bool)
+    found[m.pairs[:, 1]] = True
+    by_relief = []
+    for lo, hi in RELIEF_BINS:
+        sel = counted & (relief >= lo) & (relief < hi)
+        by_relief.append(float(found[sel].mean()) if sel.any() else None)
+    return m, by_relief
+
+
+WOBBLES = (0.0, 0.05, 0.15, 0.30)
+
+
+def _wobble_response(args) -> int:
+    """Quality report's wobble estimate against the rendered speed wobble (paper preset, 40 mm patch)."""
+    import warnings
+    from dataclasses import replace
+
+    from brush_sim.bench._results import append_section, markdown_table
+    from brush_sim.vision.pipeline import DetectConfig, detect_clamps
+    from brush_sim.vision.quality import quality_report
+    from brush_sim.vision.synth import random_pattern, reference_count, render_scans
+    from brush_sim.vision.synth_presets import ScanGeometry, get_preset
+
+    d_f = 1.1e-3
+    geom = ScanGeometry(width=0.016, line_length=0.016, left_offset=0.0, u_start_left=0.001,
+                        arc_length=0.04)
+    n = reference_count(filament_diameter=d_f, circumference=0.044, width=geom.width)
+    pat = random_pattern(count=n, circumference=0.044, width=geom.width, min_distance=d_f,
+                         seed=args.seed, margin=0.55 * d_f)
+    rows = []
+    for wob in WOBBLES:
+        pre = replace(get_preset("paper"), speed_wobble=wob)
+        # rendered profile spacing: three sines of relative amplitude wob / 3 -> RMS wob / sqrt(6)
+        scans, _ = render_scans(pat, pre, geom, halves=("left",), seed=args.seed)
+        row = [f"{wob:.0%}", f"{wob / 6 ** 0.5:.1%}"]
+        for method in ("phase", "relief"):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                rep = detect_clamps(scans, DetectConfig(filament_diameter=d_f, method=method,
+                                                        expect_full_revolution=False))
+            est = quality_report(rep)["halves"][0]["wobble_estimate"]
+            row.append("-" if est is None else f"{est:.1%}")
+        rows.append(row)
+        print(row, flush=True)
+    table = markdown_table(["rendered speed_wobble", "its RMS speed change", "estimate (phase)",
+                            "estimate (relief)"], rows)
+    print(table)
+    if not args.no_write:
+        path = append_section("Vision: wobble estimate of the scan quality report", table +
+                              "\n\nPaper preset, one 16 mm x 40 mm half scan at the sensor's pitch, "
+                              f"seed {args.seed}.", command="brush-sim bench vision --wobble "
+                              + " ".join(a for a in sys.argv[3:] if a != "--wobble"), path=args.results)
+        print(f"appended to {path}")
+    return 0
 
 
 def run(args) -> int:
     import numpy as np
+
+    if args.wobble:
+        return _wobble_response(args)
 
     from brush_sim.bench._results import append_section, markdown_table
 
@@ -143,11 +220,11 @@ def run(args) -> int:
     work.mkdir(parents=True, exist_ok=True)
     cases = [(p, d, args.arc * d / 1.1) for p in presets for d in diameters]
     if full_methods:
-        cases.append(("paper", 1.1, None))
+        cases.append((args.full_preset, 1.1, None))
     try:
         for preset, d_mm, arc in cases:
             d_f = d_mm * 1e-3
-            paths, truth, geom, t_render, shape = _render(preset, d_f, arc, args.seed, work)
+            paths, truth, geom, t_render, shape, relief = _render(preset, d_f, arc, args.seed, work)
             label = f"{preset} (full mantle)" if arc is None else preset
             print(f"{label} d_f {d_mm} mm: {shape[0]} x {shape[1]} px per half, "
                   f"{len(truth)} true clamps, rendered in {t_render:.1f} s", flush=True)
@@ -155,15 +232,15 @@ def run(args) -> int:
                 out = str(work / f"det_{preset}_{d_mm}_{method}_{'full' if arc is None else 'patch'}.csv")
                 res = _run_child({"scans": paths, "d_f": d_f, "method": method, "out": out,
                                   "full": arc is None})
-                m = _evaluate(out, truth, geom, d_f, arc)
-                target = TARGETS.get((preset, d_mm)) if arc is not None else TARGETS.get(("paper", 1.1))
-                ok = ("" if target is None else
-                      ("yes" if m.precision >= target[0] and m.recall >= target[1] else "no"))
+                m, by_relief = _evaluate(out, truth, geom, d_f, arc, relief)
+                ok = "yes" if m.precision >= GOAL[0] and m.recall >= GOAL[1] else "no"
                 if arc is None:
-                    ok += ("" if not ok else ", ") + ("time/mem ok" if res["detect_s"] <= 10
-                                                      and res["peak_rss_mb"] <= 4096 else "time/mem over")
+                    ok += ", " + ("time/mem ok" if res["detect_s"] <= FULL_BUDGET[0]
+                                  and res["peak_rss_mb"] <= FULL_BUDGET[1] else "time/mem over")
                 rows.append([label, d_mm, method, m.true_positives + m.false_negatives,
-                             f"{m.precision:.2%}", f"{m.recall:.2%}", round(m.center_rms * 1e6, 1),
+                             f"{m.precision:.2%}", f"{m.recall:.2%}",
+                             *("-" if r is None else f"{r:.0%}" for r in by_relief),
+                             round(m.center_rms * 1e6, 1),
                              round(float(np.median(m.center_errors)) * 1e6, 1) if len(m.center_errors) else "-",
                              round(res["load_s"], 2), round(res["detect_s"], 2), round(res["cpu_s"], 2),
                              round(res["peak_rss_mb"]), ok])
@@ -179,17 +256,21 @@ def run(args) -> int:
     if args.plot:
         _plot(rows, args.plot)
         print(f"wrote {args.plot}")
-    header = ["scan", "d_f [mm]", "method", "true clamps", "P", "R", "center RMS [um]", "median [um]",
-              "load [s]", "detect [s]", "detect CPU [s]", "peak RSS [MB]", "target met"]
+    header = ["scan", "d_f [mm]", "method", "true clamps", "P", "R", "R < 10 um", "R 10-30 um",
+              "R > 30 um", "center RMS [um]", "median [um]",
+              "load [s]", "detect [s]", "detect CPU [s]", "peak RSS [MB]", "goal met"]
     table = markdown_table(header, rows)
     print(table)
     body = (table + "\n\nPatches: two 16 mm half scans of the seed-1 body (R 50 mm, 20 mm wide) at "
             "5 x 10.47 um, arc " + f"{args.arc*1e3:.0f} mm x d_f/1.1 mm" + ", counted inside the common arc "
-            "minus 1 d_f at each end. Full mantle: paper preset, 4094 clamps, two halves of "
-            "one revolution + 1 %. Detection in a fresh process per row (peak RSS includes the "
+            "minus 1 d_f at each end. Full mantle: " + args.full_preset + " preset, 4094 clamps, "
+            "two halves of one revolution + 1 %. Goal: P >= 99 %, R >= 98 % on every row; full "
+            "mantle detect <= 10 s and <= 4 GB. Detection in a fresh process per row (peak RSS includes the "
             "interpreter, libraries and both loaded scans; detect time excludes loading; detect CPU is "
             "the process's CPU time over both threads, which other processes' load does not inflate). "
-            "Tolerance 0.25 d_f, one-to-one matching. Other processes were using the same 2 cores.")
+            f"Tolerance 0.25 d_f, one-to-one matching; seed {args.seed}. R < 10 um, 10-30 um, > 30 um: "
+            "recall of the clamps whose relief (top above the epoxy at the center) is in that range. "
+            "Other processes were using the same 2 cores (vm, 2-core, shared, loaded).")
     if notes:
         body += "\n\nWarnings:\n" + "\n".join(f"- {n}" for n in sorted(set(notes))[:12])
     if not args.no_write:
