@@ -11,7 +11,8 @@ local, clamp centers on the body in ``brush_tool``, filament direction as +x of
 each pose), ``vision/clamp_cloud`` (x, y, z, u, v, radius, metric),
 ``vision/debug_image`` (downscaled binary scan with the circles, rgb8) and a
 ``/diagnostics`` entry (clamp count, quality, P/R if ``truth_csv`` is given,
-rejected inputs).
+rejected inputs); ``vision/diagnostics`` carries the scan quality report
+(brush_sim.vision.quality: relief, coverage, dropouts, wobble, rejections by reason).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from brush_nodes.params import ParamSpec, declare
 
 __all__ = ["VisionNode", "ProfileAccumulator", "SPECS", "main"]
 
-_METHODS = ("phase", "opencv", "opencv-gradient")
+_METHODS = ("phase", "relief", "seed", "opencv", "opencv-gradient")
 
 SPECS = (
     ParamSpec(name="filament_diameter", default=0.0011, low=5e-5, high=0.01, unit="m",
@@ -173,6 +174,7 @@ class VisionNode(ManagedNode):
         self.clamps_pub = make_publisher(self, "clamps")
         self.cloud_pub = make_publisher(self, "clamp_cloud")
         self.debug_pub = make_publisher(self, "debug_image")
+        self.quality_pub = make_publisher(self, "vision_diagnostics")
         self.last_error: str | None = None  # of the last detection (None: it succeeded or none ran)
         self.last_values: list[tuple[str, Any]] = []
         self.diag = DiagnosticsPublisher(self, what="clamp detection", hardware_id="llts",
@@ -366,6 +368,7 @@ class VisionNode(ManagedNode):
         self._publish_clamps(clamps)
         self._publish_debug(report, clamps)
         self.diag.publish()  # level from brush_nodes.diagnostics.vision_report
+        self._publish_quality(report, cfg)
         self.scans_done += 1
         self.get_logger().info(f"scan {scan.shape[0]} x {scan.shape[1]}: {len(clamps)} clamps in "
                                f"{seconds:.2f} s" + "".join(f", {k} {v:.3g}" for k, v in quality.items()))
@@ -415,6 +418,20 @@ class VisionNode(ManagedNode):
             img = cv2.resize(img, (max(int(img.shape[1] * scale), 1), max(int(img.shape[0] * scale), 1)),
                              interpolation=cv2.INTER_AREA)
         self.debug_pub.publish(array_to_image(img, "rgb8", stamp=self.get_clock().now().to_msg()))
+
+    def _publish_quality(self, report: Any, cfg: Any) -> None:
+        """The scan quality report (brush_sim.vision.quality) on vision/diagnostics."""
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from brush_nodes.node_common import diagnostic_status
+        from brush_sim.vision.quality import quality_report, quality_statuses
+
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [diagnostic_status(name=f"{self.get_name()}: {name}", hardware_id="llts",
+                                        level=level, message=msg, values=kv)
+                      for name, level, msg, kv in quality_statuses(quality_report(report, cfg.preprocess))]
+        self.quality_pub.publish(arr)
 
     def close(self) -> None:
         """Wait for a running detection (at most 30 s)."""

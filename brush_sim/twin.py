@@ -78,11 +78,11 @@ class DemBackend:
     ``contact_frequency_map``, ``filament_centerlines``, ``metrics``, ``check_clearance``."""
 
     def __init__(self, scene, *, clamps=None, hub_angle: float = 0.0, device: str = "cpu", sector=None,
-                 program=None, base_dir=None, position=None, window: bool = True):
+                 program=None, base_dir=None, position=None, window: bool = True, keep_going: bool = False):
         from brush_sim.dem.run import Simulation
 
         self.sim = Simulation(scene, device=device, clamps=clamps, program=program, hub_angle=hub_angle,
-                              sector=sector, base_dir=base_dir)
+                              sector=sector, base_dir=base_dir, keep_going=keep_going)
         self.sim.sensors.set_window(window)
         if position is not None:
             self.sim.workpiece.set_pose(position)
@@ -100,11 +100,8 @@ class DemBackend:
 
     @property
     def health(self) -> dict:
-        """The DEM's counters: contact-slot and neighbour-list overflows are warnings."""
-        c = self.sim.sensors.counters()
-        warnings = [f"{k} {c[k]}" for k in ("slot_overflow", "neighbor_overflow") if c.get(k)]
-        return {"status": "warn" if warnings else "ok", "bounds": {}, "warnings": warnings,
-                "maxima": {k: c[k] for k in ("slot_overflow", "neighbor_overflow", "neighbor_rebuilds")}}
+        """The health guard's report of the simulation (brush_sim.dem.health)."""
+        return self.sim.health
 
     def check_clearance(self, position) -> None:
         self.sim.check_clearance(position)
@@ -119,7 +116,7 @@ class DemBackend:
         self.sim.control.set_hub_speed(float(omega))
 
     def advance(self, duration: float):
-        return self.sim.advance_steps(max(1, self.sim.steps_for(duration)))
+        return self.sim.advance(max(1, self.sim.steps_for(duration)))  # the health guard checks every chunk
 
     def force_map(self, reset: bool = False):
         """(rows, cols) [N], or None when the scene's force-map sensor is off."""
@@ -204,13 +201,15 @@ class Twin:
     ``build``: build the backend now (else :meth:`build` later, e.g. on a worker thread, while the
     follower already takes commands); ``log``: a callable taking one line (what a build is doing);
     ``position`` [m]: the workpiece's start position in brush_tool (default: the live start pose, the
-    tips ``start_gap`` off the plate).
+    tips ``start_gap`` off the plate); ``keep_going``: the DEM's health guard records a crossed bound
+    in ``health`` instead of raising HealthError (brush_sim.dem.health).
     """
 
     def __init__(self, scene, *, fidelity: str = "scene", device: str = "cpu", clamps=None, limits=None,
                  workspace_margin: float = 0.05, chunk_s: float = 1.0e-3, sector=None,
                  backend: Callable[..., Any] | None = None, build: bool = True,
-                 log: Callable[[str], None] | None = None, base_dir=None, position=None):
+                 log: Callable[[str], None] | None = None, base_dir=None, position=None,
+                 keep_going: bool = False):
         from brush_sim.follower import TargetFollower, workspace_from_scene
         from brush_sim.motion import program_from_scene
 
@@ -224,6 +223,7 @@ class Twin:
         self._factory = backend
         self._log = log or (lambda _line: None)
         self._base_dir = base_dir
+        self.keep_going = bool(keep_going)
         self.program = program_from_scene(scene, program="live")
         start = self.program.position(0.0) if position is None else position
         self.follower = TargetFollower(position=start, limits=limits,
@@ -277,7 +277,7 @@ class Twin:
         else:
             backend = DemBackend(self.scene, clamps=clamps, hub_angle=hub, device=self.device, sector=self.sector,
                                  program=self.program, base_dir=self._base_dir,
-                                 position=self.follower.state.position)
+                                 position=self.follower.state.position, keep_going=self.keep_going)
         st = self.state
         backend.set_segment(backend.sim_time, backend.sim_time, st.position, st.position)
         backend.set_spindle_speed(st.spindle_speed)

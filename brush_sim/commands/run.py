@@ -31,6 +31,8 @@ def register(sub) -> None:
                         "one pass through the contact zone at full infeed")
     p.add_argument("--max-time", type=float, default=None, metavar="S", help="stop after S seconds of sim time")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--keep-going", action="store_true",
+                   help="record health-guard violations in summary.json (health) instead of stopping the run")
     p.add_argument("--clamps", default=None, metavar="NPZ",
                    help="tool clamps instead of the scene's pattern: .npz with positions (N, 3) [m] and directions "
                         "(N, 3) in brush_tool (e.g. made on a machine with the pattern engine's scipy)")
@@ -38,16 +40,35 @@ def register(sub) -> None:
     p.set_defaults(func=_run)
 
 
-def _jsonable(v):
+def _jsonable(v, path: str = "", non_finite: dict | None = None):
+    """Plain JSON data; a NaN/inf becomes null and its key path goes into ``non_finite`` (path -> "nan"/"inf")."""
     if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
+        return {k: _jsonable(x, f"{path}.{k}" if path else str(k), non_finite) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
+        return [_jsonable(x, f"{path}.{i}", non_finite) for i, x in enumerate(v)]
     if isinstance(v, (np.floating, float)):
-        return None if not math.isfinite(float(v)) else float(v)
+        if not math.isfinite(float(v)):
+            if non_finite is not None:
+                non_finite[path] = str(float(v))
+            return None
+        return float(v)
     if isinstance(v, np.integer):
         return int(v)
     return v
+
+
+def summary_json(summary) -> dict:
+    """summary.json data of a RunSummary (or dict): every NaN/inf written as null is listed under
+    ``undefined`` with its reason (the run's own, else "nan"/"inf"), never silently."""
+    d = summary.as_dict() if hasattr(summary, "as_dict") else dict(summary)
+    bad: dict = {}
+    out = _jsonable(d, non_finite=bad)
+    why = dict(out.get("undefined") or {})
+    for k, val in bad.items():
+        why.setdefault(k, f"non-finite value ({val})")
+    if why:
+        out["undefined"] = why
+    return out
 
 
 def write_outputs(result, out: Path, *, plots: bool = True, written: list | None = None,
@@ -58,7 +79,7 @@ def write_outputs(result, out: Path, *, plots: bool = True, written: list | None
     The paths of the files written are appended to ``written`` when given."""
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "summary.json", out / "wrench.npz"]
-    summary = _jsonable(result.summary)
+    summary = summary_json(result.summary)
     if provenance is not None:
         summary["provenance"] = _jsonable(provenance)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -84,7 +105,7 @@ def write_outputs(result, out: Path, *, plots: bool = True, written: list | None
 _CONSOLE = (("mean_normal_force", 1.0, "N"), ("mean_tangential_force", 1.0, "N"), ("contact_area", 1e6, "mm^2"),
             ("pressure_max", 1e-3, "mN/mm^2"), ("pressure_mean", 1e-3, "mN/mm^2"),
             ("contact_frequency", 1e-3, "kHz"), ("time_step", 1e9, "ns"), ("steps", 1, ""),
-            ("wall_time", 1.0, "s"), ("contact_slot_overflow", 1, "slots"))
+            ("wall_time", 1.0, "s"), ("contact_slot_overflow", 1, "slots"), ("window_samples", 1, "samples"))
 
 
 def summary_lines(summary: dict) -> list[tuple[str, str]]:
@@ -221,8 +242,15 @@ def _run(args) -> int:
     print("\n".join(plan.lines()), flush=True)
     print("building the tool and the model (Warp compiles its kernels on the first run on a machine) ...",
           flush=True)
-    result = run_process(scene, device=args.device, sector_deg=args.sector, max_time=args.max_time,
-                         base_dir=base, clamps=clamps)
+    from brush_sim.dem.health import HealthError
+
+    try:
+        result = run_process(scene, device=args.device, sector_deg=args.sector, max_time=args.max_time,
+                             base_dir=base, clamps=clamps, keep_going=args.keep_going)
+    except HealthError as exc:  # nothing lost: the guard's report goes where the summary would
+        (out / "summary.json").write_text(json.dumps(summary_json({"scene": scene.name, "error": str(exc),
+                                                                   "health": exc.report}), indent=2))
+        raise
     plots = scene.outputs.plots and not args.no_plots
     if plots:
         try:
@@ -235,9 +263,14 @@ def _run(args) -> int:
 
     prov = provenance(scene=scene, overrides=args.overrides, device=args.device,
                       extra={"command": "brush-sim run", "sector_deg": args.sector, "max_time": args.max_time,
-                             "clamps_file": args.clamps, "estimated_wall_time": plan.estimated_wall_time})
+                             "clamps_file": args.clamps, "estimated_wall_time": plan.estimated_wall_time,
+                             "keep_going": args.keep_going})
     s = write_outputs(result, out, plots=plots, written=written, provenance=prov)
     for name, value in summary_lines(s):
-        print(f"{name:>24}: {value}")
+        print(f"{name:>24}: {value}" + (f"\n{'':>26}({s['undefined'][name]})" if name in s.get("undefined", {}) else ""))
+    h = s["health"]
+    print(f"{'health':>24}: {h['status']}" + "".join(f"\n{'':>26}{w}" for w in h["warnings"] + h["violations"]))
+    for n in s.get("notes", []):
+        print(f"{'note':>24}: {n}")
     print(f"wrote {out}/" + ", ".join(p.name for p in written))
     return 0

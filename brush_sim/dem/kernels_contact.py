@@ -28,6 +28,7 @@ __all__ = [
     "GEOM_SPHERE",
     "normal_force",
     "tangential_force",
+    "tangential_stiffness",
     "closest_segment_segment",
     "closest_point_segment",
     "element_axis",
@@ -61,6 +62,21 @@ def normal_force(law: int, delta: float, delta_rate: float, delta0: float,
     if f_unl >= f_load:
         return f_load, delta * (1.0 - k_load / k_unload)
     return wp.max(f_unl, 0.0), delta0
+
+
+@wp.func
+def tangential_stiffness(law: int, delta: float, f_n: float, k_load: float, k_unload: float, t_ratio: float) -> float:
+    """Tangential spring stiffness K_t [N/m] = r_t x the normal stiffness of the branch the contact is on.
+
+    Hysteretic law: ``r_t K_L`` while loading, ``r_t K_U`` on the unloading/reloading line (the
+    flattened contact is stiffer, and at low restitution its normal force comes in short stiff
+    pulses that a ``r_t K_L`` spring cannot follow: F_t/F_n fell to 0.078 at e = 0.05 in sliding,
+    docs/contacts.md). Spring-dashpot: ``r_t k_n``.
+    """
+    if law == LAW_HYSTERETIC:
+        if f_n < k_load * delta:
+            return t_ratio * k_unload
+    return t_ratio * k_load
 
 
 @wp.func
@@ -219,6 +235,7 @@ def build_neighbors_kernel(
     skin: float,
     geometry: int,
     radius_scale: float,
+    pair_mask: int,
     nbr: wp.array(dtype=wp.int32, ndim=2),
     nbr_count: wp.array(dtype=wp.int32),
     ref_a: wp.array(dtype=wp.vec3),
@@ -226,7 +243,8 @@ def build_neighbors_kernel(
     counters: wp.array(dtype=wp.int32),
 ):
     """Pairs (i, j > i) whose shapes are closer than the skin, excluding joint neighbours and pairs of
-    fixed (kinematic) root elements."""
+    fixed (kinematic) root elements; ``pair_mask`` bit 1 keeps pairs of different filaments, bit 2
+    pairs within one filament (self-contact, the scene's effects.self_contact)."""
     i = wp.tid()
     rq = hub_rotation(hub_angle[0])
     ax_i = element_axis(q[i]) * half_length[i]
@@ -245,7 +263,10 @@ def build_neighbors_kernel(
     while wp.hash_grid_query_next(query, j):
         if j <= i:
             continue
-        if element_filament[j] == fil and wp.abs(element_index[j] - idx) <= 1:
+        if element_filament[j] == fil:
+            if (pair_mask & 2) == 0 or wp.abs(element_index[j] - idx) <= 1:
+                continue
+        elif (pair_mask & 1) == 0:
             continue
         if element_kinematic[i] != 0 and element_kinematic[j] != 0:
             continue  # both move rigidly with the hub: they never meet
@@ -459,7 +480,7 @@ def element_contact_kernel(
         fn, delta0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
         force = fn * n
         if par.friction != 0:
-            k_t = par.t_ratio * par.k_load
+            k_t = tangential_stiffness(par.law, delta, fn, par.k_load, par.k_unload, par.t_ratio)
             c_t = float(0.0)
             if par.law == LAW_SPRING_DASHPOT:
                 c_t = damping_coefficient(par.zeta, m_eff, k_t)

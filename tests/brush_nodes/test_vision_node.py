@@ -128,7 +128,7 @@ def test_vision_node_rejects_bad_inputs_and_keeps_running(rclpy_context):
         # still alive: a good heightmap gives clamps
         hm.publish(array_to_image(scan.height.astype(np.float32), "32FC1"))
         assert spin_until(ex, lambda: bool(clamps.msgs), 30.0)
-        assert len(clamps.msgs[-1].poses) > 5
+        assert len(clamps.msgs[-1].poses) > 3  # a 3 x 4 mm scan: most clamps are cut by its border
     finally:
         ex.shutdown()
         vision.close()
