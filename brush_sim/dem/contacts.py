@@ -23,6 +23,7 @@ import numpy as np
 import warp as wp
 
 from brush_sim.dem import kernels_contact as kc
+from brush_sim.dem import kernels_sensor as ks
 from brush_sim.dem import kernels_workpiece as kw
 from brush_sim.errors import UserError
 from brush_sim.mechanics import unloading_stiffness
@@ -35,6 +36,7 @@ __all__ = [
     "make_params",
     "WorkpieceContacts",
     "FilamentContacts",
+    "SlotFilamentContacts",
 ]
 
 
@@ -63,13 +65,21 @@ class ContactSettings:
     friction: bool = True  #: tangential forces and history at all
     inter_filament: bool = True  #: element-element contacts at all
     slots: int = 8  #: history slots per element for element-element contacts
-    neighbor_capacity: int = 48  #: neighbour-list entries (j > i) per element
+    neighbor_capacity: int = 48  #: neighbour-list entries (j > i) per element (slot path)
+    pair_capacity: int | None = None  #: pairs the CSR list holds (None: 3x the initial list + 4 per element)
     skin: float = 0.2e-3  #: Verlet skin [m]
+    separation_gap: float = 0.1  #: a pair has separated once its gap exceeds this x the element radius [-]
+    separation_time: float = 0.625e-3  #: ... for longer than this [s] (a quarter period of f1 = 400 Hz, seed 1)
     filament_radius_scale: float = 1.0  #: element-element contact radius / element radius [-]
 
     def __post_init__(self):
         if not 0.0 < self.restitution <= 1.0:
             raise UserError(f"model.restitution = {self.restitution}: expected 0 < e <= 1")
+        if not self.separation_gap > 0.0 or not self.separation_time >= 0.0:
+            raise UserError(f"contact separation gap {self.separation_gap} (x r) and time {self.separation_time} s: "
+                            "expected gap > 0 and time >= 0")
+        if not self.skin > 0.0:
+            raise UserError(f"model.verlet_skin = {self.skin}: expected > 0 m")
         if not 1 <= self.slots <= 31:
             raise UserError(f"model.contact_slots = {self.slots}: expected 1..31")
         for name in ("k_workpiece", "k_filament"):
@@ -143,8 +153,9 @@ class WorkpieceContacts:
         self.launched["workpiece_contact"] = self.launched.get("workpiece_contact", 0) + 1
 
 
-class FilamentContacts:
-    """Element-element contact force evaluator with a hub-frame Verlet neighbour list."""
+class SlotFilamentContacts:
+    """Element-element contacts with per-element neighbour rows and a slot table (the path before the
+    CSR pair list, kept for the before/after benchmark ``brush-sim bench contacts``)."""
 
     def __init__(self, model, settings: ContactSettings, sensors, workpiece, *, device=None):
         if not settings.inter_filament:
@@ -243,3 +254,218 @@ class FilamentContacts:
                           self.partner, self.offset, self.delta0, self.xi, self.workpiece.pose, self.sensors.arrays],
                   outputs=[state.f, state.t], device=self.device)
         self._count("element_contact")
+
+
+class FilamentContacts:
+    """Element-element contact force evaluator on a CSR pair list (kernels_contact "CSR pair list").
+
+    - The list holds the pairs whose shapes were closer than the skin at the last rebuild, sorted
+      by the lower element index, after a fixed prefix of *pinned* pairs (clamped neighbours that
+      overlap at t = 0; their initial overlap is an offset, so they start force-free). One thread per
+      pair computes its force; history lives with the pair and is carried across rebuilds.
+    - The first list comes from the host (`pin_initial_overlaps`: k-d tree, brush_sim.dem.pairlist),
+      later ones from the device: hash grid in the hub frame, count, scan, fill with the old
+      history, commit. A rebuild is flagged when an element end moved more than ``skin / 4`` in the
+      hub frame since the last one: the other quarter of the skin covers the lag of a rebuild
+      deferred to the end of a CUDA graph (32 substeps x 60 ns x 26 m/s of relative motion in the
+      hub frame), so the list misses no pair while every end moved less than ``skin / 2``.
+    - Collision onsets (f_cp) follow the separation rule: a touch is a new collision only if the
+      pair's gap exceeded ``separation_gap * r`` for longer than ``separation_time`` since it last
+      touched (docs/contacts.md); the rules "any gap" and "any touch" are counted beside it.
+    """
+
+    def __init__(self, model, settings: ContactSettings, sensors, workpiece, *, device=None):
+        if not settings.inter_filament:
+            raise ValueError("FilamentContacts built with inter_filament off: do not register it")
+        self.device = device or model.element_radius.device
+        self.settings = settings
+        self.sensors = sensors
+        self.workpiece = workpiece
+        self.params = make_params(settings, workpiece=False)
+        self.n = n = model.element_count
+        self._r_max = float(model.element_radius.numpy().max())
+        self._h_max = float(model.element_half_length.numpy().max())
+        self.skin = float(settings.skin)
+        self.trigger = 0.25 * self.skin
+        self.grid = wp.HashGrid(*(3 * (128 if n > 20000 else 64,)), device=self.device)
+        self.grid.reserve(n)
+        d = self.device
+        self.centers_hub = wp.zeros(n, dtype=wp.vec3, device=d)
+        big = np.full((n, 3), 1.0e6, dtype=np.float32)
+        self.ref_a = wp.array(big, dtype=wp.vec3, device=d)
+        self.ref_b = wp.array(big, dtype=wp.vec3, device=d)
+        self.flag = wp.zeros(1, dtype=wp.int32, device=d)
+        self.clock = wp.zeros(1, dtype=wp.int32, device=d)
+        self.counts = wp.zeros(n, dtype=wp.int32, device=d)
+        self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=d)
+        self._no_counters = wp.zeros(ks.COUNTER_COUNT, dtype=wp.int32, device=d)  # host-built list: no rebuild counted
+        self.pinned = 0
+        self.capacity = 0
+        self.launched: dict[str, int] = {}
+        self._allocate(0, max(64, 8 * n) if settings.pair_capacity is None else int(settings.pair_capacity),
+                       pin_offset=np.zeros(1, np.float32), pin_row_end=np.zeros(n, np.int32))
+
+    # ------------------------------------------------------------ list storage
+    def _allocate(self, pinned: int, capacity: int, *, pin_offset, pin_row_end):
+        d, n = self.device, self.n
+        fr = self.settings.friction
+        self.pinned = int(pinned)
+        self.capacity = cap = int(max(capacity, pinned + 1))
+        self.pin_offset = wp.array(np.asarray(pin_offset, np.float32).reshape(-1) if len(pin_offset) else
+                                   np.zeros(1, np.float32), dtype=float, device=d)
+        self.pin_row_end = wp.array(np.asarray(pin_row_end, np.int32), dtype=wp.int32, device=d)
+        self.row_end = wp.zeros(n, dtype=wp.int32, device=d)
+        self.new_row_end = wp.zeros(n, dtype=wp.int32, device=d)
+
+        def block():
+            return dict(i=wp.zeros(cap, dtype=wp.int32, device=d), j=wp.zeros(cap, dtype=wp.int32, device=d),
+                        delta0=wp.zeros(cap, dtype=float, device=d),
+                        xi=wp.zeros(cap if fr else 1, dtype=wp.vec3, device=d),
+                        touch=wp.full(cap, kc.NEVER, dtype=wp.int32, device=d),
+                        near=wp.full(cap, kc.NEVER, dtype=wp.int32, device=d))
+        self.live, self.scratch = block(), block()
+
+    def pin_initial_overlaps(self, model, state) -> dict:
+        """Build the first pair list on the host from ``state`` (brush_sim.dem.pairlist): pairs that
+        overlap get pinned with that overlap as offset. Returns ``{"pinned_pairs", "unpinned_pairs",
+        "pinned_max_overlap" [m], "listed_pairs", "pair_capacity"}``."""
+        from brush_sim.dem.pairlist import host_pairs
+
+        h = {k: getattr(model, k).numpy() for k in ("element_radius", "element_half_length", "element_filament",
+                                                   "element_index", "element_kinematic")}
+        hp = host_pairs(x=state.x.numpy(), q=state.q.numpy(), radius=h["element_radius"],
+                        half_length=h["element_half_length"], filament=h["element_filament"],
+                        index=h["element_index"], kinematic=h["element_kinematic"], is_tip=self.is_tip.numpy(),
+                        skin=self.skin, radius_scale=self.params.radius_scale,
+                        sphere=self.settings.geometry == ContactGeometry.SPHERE)
+        pin = hp.overlap > 0.0
+        n = self.n
+        pi_, pj_, po = hp.i[pin], hp.j[pin], hp.overlap[pin]
+        fi, fj = hp.i[~pin], hp.j[~pin]
+        P = len(pi_)
+        free = len(fi)
+        want = self.settings.pair_capacity
+        cap = P + (max(3 * free + 4 * n, 64) if want is None else int(want))
+        self._allocate(P, cap, pin_offset=po, pin_row_end=np.cumsum(np.bincount(pi_, minlength=n)).astype(np.int32))
+        keep = min(free, cap - P)
+        ii = np.concatenate([pi_, fi[:keep]]).astype(np.int32)
+        jj = np.concatenate([pj_, fj[:keep]]).astype(np.int32)
+        for name, arr in (("i", ii), ("j", jj)):
+            host = self.live[name].numpy()
+            host[:len(arr)] = arr
+            self.live[name].assign(host)
+        touch = self.live["touch"].numpy()
+        touch[:P] = int(self.clock.numpy()[0])  # pinned pairs are in contact now: no onset on their next push
+        self.live["touch"].assign(touch)
+        self.live["near"].assign(touch)
+        self.row_end.assign(np.cumsum(np.bincount(fi[:keep], minlength=n)).astype(np.int32))
+        self._prepare(model, state, count=False)
+        if free > keep:  # the initial list did not fit: counted like a device overflow
+            c = self.sensors.arrays.counters.numpy()
+            c[ks.C_NBR_OVERFLOW] += free - keep
+            self.sensors.arrays.counters.assign(c)
+        return {"pinned_pairs": int(P), "unpinned_pairs": 0,
+                "pinned_max_overlap": float(po.max()) if P else 0.0, "listed_pairs": int(P + keep),
+                "pair_capacity": int(cap)}
+
+    def pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The listed pairs (i, j) now (host read; pinned prefix first)."""
+        m = self.pinned + int(self.row_end.numpy()[-1])
+        m = min(m, self.capacity)
+        return self.live["i"].numpy()[:m].copy(), self.live["j"].numpy()[:m].copy()
+
+    def pair_history(self, i: int, j: int) -> dict | None:
+        """History of pair (i, j) (host read): delta0 [m], xi [m], last touch and near step, offset [m]."""
+        pi, pj = self.pairs()
+        hit = np.nonzero((pi == min(i, j)) & (pj == max(i, j)))[0]
+        if not len(hit):
+            return None
+        p = int(hit[0])
+        lv = self.live
+        return {"delta0": float(lv["delta0"].numpy()[p]),
+                "xi": lv["xi"].numpy()[p].copy() if self.settings.friction else np.zeros(3),
+                "touch": int(lv["touch"].numpy()[p]), "near": int(lv["near"].numpy()[p]),
+                "offset": float(self.pin_offset.numpy()[p]) if p < self.pinned else 0.0, "pinned": p < self.pinned}
+
+    # ------------------------------------------------------------ rebuild
+    def set_radius_scale(self, scale: float) -> None:
+        """Element-element contact radius / element radius (before the first step)."""
+        self.params.radius_scale = float(scale)
+
+    def _count(self, name):
+        self.launched[name] = self.launched.get(name, 0) + 1
+
+    @property
+    def query_radius(self) -> float:
+        return 2.0 * self._h_max + 2.0 * self._r_max * self.params.radius_scale + self.skin
+
+    def _prepare(self, model, state, *, count=True):
+        wp.launch(kc.pair_prepare_kernel, dim=self.n,
+                  inputs=[state.x, state.q, model.element_half_length, state.hub_angle],
+                  outputs=[self.centers_hub, self.ref_a, self.ref_b,
+                           self.sensors.arrays.counters if count else self._no_counters],
+                  device=self.device)
+
+    def _rebuild(self, model, state):
+        self._prepare(model, state)
+        self.grid.build(self.centers_hub, self.query_radius)
+        common = [self.grid.id, state.x, state.q, model.element_radius, model.element_half_length,
+                  model.element_filament, model.element_index, model.element_kinematic, self.centers_hub,
+                  self.ref_a, self.ref_b, self.pin_row_end]
+        geo = [float(self.query_radius), float(self.skin), int(self.params.geometry), float(self.params.radius_scale)]
+        wp.launch(kc.pair_count_kernel, dim=self.n, inputs=common + [self.live["j"]] + geo, outputs=[self.counts],
+                  device=self.device)
+        wp.utils.array_scan(self.counts, self.new_row_end, inclusive=True)
+        lv, sc = self.live, self.scratch
+        fr = int(self.settings.friction)
+        wp.launch(kc.pair_fill_kernel, dim=self.n,
+                  inputs=common + geo + [self.pinned, fr, self.counts, self.new_row_end, lv["j"], self.row_end,
+                                         lv["delta0"], lv["xi"], lv["touch"], lv["near"]],
+                  outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["near"],
+                           self.sensors.arrays.counters], device=self.device)
+        wp.launch(kc.pair_commit_kernel, dim=max(self.capacity, self.n),
+                  inputs=[self.pinned, fr, sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["near"],
+                          self.new_row_end],
+                  outputs=[lv["i"], lv["j"], lv["delta0"], lv["xi"], lv["touch"], lv["near"], self.row_end],
+                  device=self.device)
+
+    def after_graph(self, model, state) -> None:
+        """Between CUDA graph replays: rebuild the list if any substep flagged it (one host read per
+        graph). Only graphs captured on CUDA defer the rebuild (see `eval`)."""
+        if not wp.get_device(self.device).is_cuda:
+            return
+        if int(self.flag.numpy()[0]):
+            self._rebuild(model, state)
+            self.flag.zero_()
+
+    def steps_apart(self, dt: float) -> int:
+        """``separation_time`` in steps of ``dt`` [s] (at least 1)."""
+        return max(1, int(math.ceil(self.settings.separation_time / float(dt))))
+
+    def eval(self, model, state, control, dt):
+        # HashGrid.build and the scan use temporary device memory, which CUDA graph conditional
+        # bodies do not allow: while a CUDA graph is captured the flag accumulates over its substeps
+        # and `after_graph` rebuilds between replays (the trigger at skin / 4 covers that lag).
+        dev = wp.get_device(self.device)
+        deferred = dev.is_cuda and dev.is_capturing
+        if not deferred:
+            self.flag.zero_()
+        wp.launch(kc.pair_clock_check_kernel, dim=self.n,
+                  inputs=[state.x, state.q, model.element_half_length, state.hub_angle, self.ref_a, self.ref_b,
+                          float(self.trigger)],
+                  outputs=[self.flag, self.clock], device=self.device)
+        self._count("pair_clock_check")
+        if not deferred:
+            wp.capture_if(self.flag, on_true=self._rebuild, model=model, state=state)
+        self._count("pair_rebuild_branch")
+        lv = self.live
+        wp.launch(kc.pair_contact_kernel, dim=self.capacity,
+                  inputs=[state.x, state.q, state.v, state.w, model.element_radius, model.element_half_length,
+                          model.element_mass, self.is_tip, lv["i"], lv["j"], self.row_end, self.pinned,
+                          self.pin_offset, self.params, float(dt), float(self.settings.separation_gap * self._r_max
+                                                                         * self.params.radius_scale),
+                          self.steps_apart(dt), self.clock, lv["delta0"], lv["xi"], lv["touch"], lv["near"],
+                          self.workpiece.pose, self.sensors.arrays],
+                  outputs=[state.f, state.t], device=self.device)
+        self._count("pair_contact")
+

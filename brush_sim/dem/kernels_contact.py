@@ -18,7 +18,8 @@ kernels are in :mod:`brush_sim.dem.kernels_workpiece`, the sensor bookkeeping in
 import warp as wp
 
 from brush_sim.dem.kernels_sensor import (
-    C_EE_CONTACTS, C_NBR_OVERFLOW, C_ONSETS, C_REBUILDS, C_SLOT_OVERFLOW, SensorArrays, deposit_nearest,
+    C_EE_CONTACTS, C_NBR_OVERFLOW, C_ONSETS, C_ONSETS_GAP, C_ONSETS_TOUCH, C_REBUILDS, C_SLOT_OVERFLOW, SensorArrays,
+    deposit_nearest,
 )
 
 __all__ = [
@@ -477,3 +478,343 @@ def element_contact_kernel(
     for sidx in range(s_partner.shape[1]):
         if (touched & (1 << sidx)) == 0 and s_offset[i, sidx] <= 0.0:
             s_partner[i, sidx] = -1
+
+
+# --------------------------------------------------------------------------------------------
+# element - element, CSR pair list (one thread per pair; docs/contacts.md "pair list")
+#
+# The list holds every pair (i < j) whose shapes were closer than the Verlet skin at the last
+# rebuild, sorted by i: rows ``[row_end[i-1], row_end[i])`` after a prefix of ``pinned`` fixed pairs
+# (clamped neighbours that overlap at t = 0, with their initial overlap as offset). History is one
+# entry per pair (hysteresis offset, tangential spring, the last steps the pair touched and was
+# near); a rebuild writes the new list into scratch arrays, carries each surviving pair's history by
+# a search of the old row of i, then commits. Contact onsets follow the separation rule of
+# docs/contacts.md: a touch is a new collision only if the gap exceeded ``gap_sep`` for more than
+# ``steps_apart`` steps before it; the two simpler rules are counted beside it.
+
+NEVER = wp.constant(-(1 << 30))  #: step stamp of a pair that never touched / was never near
+
+
+@wp.kernel
+def pair_clock_check_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    half_length: wp.array(dtype=float),
+    hub_angle: wp.array(dtype=wp.float64),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    trigger: float,
+    flag: wp.array(dtype=wp.int32),
+    clock: wp.array(dtype=wp.int32),
+):
+    """Flag a rebuild if an element end moved more than ``trigger`` [m] in the hub frame since the
+    last rebuild; thread 0 advances the contact clock (steps)."""
+    i = wp.tid()
+    if i == 0:
+        clock[0] = clock[0] + 1
+    rq = hub_rotation(hub_angle[0])
+    ax = element_axis(q[i]) * half_length[i]
+    xa = wp.quat_rotate(rq, x[i] - ax)
+    xb = wp.quat_rotate(rq, x[i] + ax)
+    if wp.length(xa - ref_a[i]) > trigger or wp.length(xb - ref_b[i]) > trigger:
+        flag[0] = 1
+
+
+@wp.kernel
+def pair_prepare_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    half_length: wp.array(dtype=float),
+    hub_angle: wp.array(dtype=wp.float64),
+    centers_hub: wp.array(dtype=wp.vec3),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    counters: wp.array(dtype=wp.int32),
+):
+    """Hub-frame centres (for the hash grid) and element ends (the rebuild reference)."""
+    i = wp.tid()
+    if i == 0:
+        wp.atomic_add(counters, C_REBUILDS, 1)
+    rq = hub_rotation(hub_angle[0])
+    ax = element_axis(q[i]) * half_length[i]
+    ref_a[i] = wp.quat_rotate(rq, x[i] - ax)
+    ref_b[i] = wp.quat_rotate(rq, x[i] + ax)
+    centers_hub[i] = wp.quat_rotate(rq, x[i])
+
+
+@wp.func
+def row_start(row_end: wp.array(dtype=wp.int32), i: int) -> int:
+    if i == 0:
+        return 0
+    return row_end[i - 1]
+
+
+@wp.func
+def listed_pair(i: int, j: int, x: wp.array(dtype=wp.vec3), q: wp.array(dtype=wp.quat),
+                radius: wp.array(dtype=float), half_length: wp.array(dtype=float),
+                element_filament: wp.array(dtype=wp.int32), element_index: wp.array(dtype=wp.int32),
+                element_kinematic: wp.array(dtype=wp.int32), centers_hub: wp.array(dtype=wp.vec3),
+                ref_a: wp.array(dtype=wp.vec3), ref_b: wp.array(dtype=wp.vec3),
+                pin_row_end: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
+                query_radius: float, skin: float, geometry: int, radius_scale: float) -> bool:
+    """Pair (i < j) belongs in the searched list: not joint neighbours, not both kinematic, not
+    pinned (pinned pairs live in the fixed prefix), shapes closer than contact distance + skin."""
+    if j <= i:
+        return False
+    if element_filament[j] == element_filament[i] and wp.abs(element_index[j] - element_index[i]) <= 1:
+        return False
+    if element_kinematic[i] != 0 and element_kinematic[j] != 0:
+        return False
+    if wp.length(centers_hub[i] - centers_hub[j]) > query_radius:
+        return False
+    dist = float(0.0)
+    if geometry == GEOM_SPHERE:
+        dist = wp.length(ref_b[i] - ref_b[j])
+    else:
+        s, u = closest_segment_segment(ref_a[i], ref_b[i], ref_a[j], ref_b[j])
+        dist = wp.length(ref_a[i] + (ref_b[i] - ref_a[i]) * s - ref_a[j] - (ref_b[j] - ref_a[j]) * u)
+    if dist >= (radius[i] + radius[j]) * radius_scale + skin:
+        return False
+    for k in range(row_start(pin_row_end, i), pin_row_end[i]):
+        if pair_j[k] == j:
+            return False
+    return True
+
+
+@wp.kernel
+def pair_count_kernel(
+    grid: wp.uint64,
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    radius: wp.array(dtype=float),
+    half_length: wp.array(dtype=float),
+    element_filament: wp.array(dtype=wp.int32),
+    element_index: wp.array(dtype=wp.int32),
+    element_kinematic: wp.array(dtype=wp.int32),
+    centers_hub: wp.array(dtype=wp.vec3),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    pin_row_end: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    query_radius: float,
+    skin: float,
+    geometry: int,
+    radius_scale: float,
+    counts: wp.array(dtype=wp.int32),
+):
+    """Searched pairs per element i (its row length)."""
+    i = wp.tid()
+    count = int(0)
+    query = wp.hash_grid_query(grid, centers_hub[i], query_radius)
+    j = int(0)
+    while wp.hash_grid_query_next(query, j):
+        if listed_pair(i, j, x, q, radius, half_length, element_filament, element_index, element_kinematic,
+                       centers_hub, ref_a, ref_b, pin_row_end, pair_j, query_radius, skin, geometry,
+                       radius_scale):
+            count += 1
+    counts[i] = count
+
+
+@wp.kernel
+def pair_fill_kernel(
+    grid: wp.uint64,
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    radius: wp.array(dtype=float),
+    half_length: wp.array(dtype=float),
+    element_filament: wp.array(dtype=wp.int32),
+    element_index: wp.array(dtype=wp.int32),
+    element_kinematic: wp.array(dtype=wp.int32),
+    centers_hub: wp.array(dtype=wp.vec3),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    pin_row_end: wp.array(dtype=wp.int32),
+    query_radius: float,
+    skin: float,
+    geometry: int,
+    radius_scale: float,
+    pinned: int,
+    friction: int,
+    counts: wp.array(dtype=wp.int32),
+    new_row_end: wp.array(dtype=wp.int32),
+    # the live list (read: history to carry)
+    pair_j: wp.array(dtype=wp.int32),
+    row_end: wp.array(dtype=wp.int32),
+    h_delta0: wp.array(dtype=float),
+    h_xi: wp.array(dtype=wp.vec3),
+    h_touch: wp.array(dtype=wp.int32),
+    h_near: wp.array(dtype=wp.int32),
+    # the new list (written)
+    n_pair_i: wp.array(dtype=wp.int32),
+    n_pair_j: wp.array(dtype=wp.int32),
+    n_delta0: wp.array(dtype=float),
+    n_xi: wp.array(dtype=wp.vec3),
+    n_touch: wp.array(dtype=wp.int32),
+    n_near: wp.array(dtype=wp.int32),
+    counters: wp.array(dtype=wp.int32),
+):
+    """Row i of the new list (same candidates in the same order as `pair_count_kernel`), each pair
+    with the history it had in the live list, or fresh history."""
+    i = wp.tid()
+    cap = n_pair_j.shape[0]
+    out = pinned + new_row_end[i] - counts[i]
+    old0 = pinned + row_start(row_end, i)
+    old1 = wp.min(pinned + row_end[i], cap)
+    query = wp.hash_grid_query(grid, centers_hub[i], query_radius)
+    j = int(0)
+    while wp.hash_grid_query_next(query, j):
+        if listed_pair(i, j, x, q, radius, half_length, element_filament, element_index, element_kinematic,
+                       centers_hub, ref_a, ref_b, pin_row_end, pair_j, query_radius, skin, geometry,
+                       radius_scale):
+            if out >= cap:
+                wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+                continue
+            n_pair_i[out] = i
+            n_pair_j[out] = j
+            n_delta0[out] = 0.0
+            n_touch[out] = NEVER
+            n_near[out] = NEVER
+            if friction != 0:
+                n_xi[out] = wp.vec3(0.0)
+            for k in range(old0, old1):
+                if pair_j[k] == j:
+                    n_delta0[out] = h_delta0[k]
+                    n_touch[out] = h_touch[k]
+                    n_near[out] = h_near[k]
+                    if friction != 0:
+                        n_xi[out] = h_xi[k]
+            out += 1
+
+
+@wp.kernel
+def pair_commit_kernel(
+    pinned: int,
+    friction: int,
+    n_pair_i: wp.array(dtype=wp.int32),
+    n_pair_j: wp.array(dtype=wp.int32),
+    n_delta0: wp.array(dtype=float),
+    n_xi: wp.array(dtype=wp.vec3),
+    n_touch: wp.array(dtype=wp.int32),
+    n_near: wp.array(dtype=wp.int32),
+    new_row_end: wp.array(dtype=wp.int32),
+    pair_i: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    h_delta0: wp.array(dtype=float),
+    h_xi: wp.array(dtype=wp.vec3),
+    h_touch: wp.array(dtype=wp.int32),
+    h_near: wp.array(dtype=wp.int32),
+    row_end: wp.array(dtype=wp.int32),
+):
+    """Copy the new list over the live one (the pinned prefix is never rewritten)."""
+    p = wp.tid()
+    if p < row_end.shape[0]:
+        row_end[p] = new_row_end[p]
+    n = new_row_end.shape[0]
+    if p < pinned or p >= pinned + new_row_end[n - 1] or p >= pair_i.shape[0]:
+        return
+    pair_i[p] = n_pair_i[p]
+    pair_j[p] = n_pair_j[p]
+    h_delta0[p] = n_delta0[p]
+    h_touch[p] = n_touch[p]
+    h_near[p] = n_near[p]
+    if friction != 0:
+        h_xi[p] = n_xi[p]
+
+
+@wp.kernel
+def pair_contact_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    v: wp.array(dtype=wp.vec3),
+    w: wp.array(dtype=wp.vec3),
+    radius: wp.array(dtype=float),
+    half_length: wp.array(dtype=float),
+    mass: wp.array(dtype=float),
+    element_is_tip: wp.array(dtype=wp.int32),
+    pair_i: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    row_end: wp.array(dtype=wp.int32),
+    pinned: int,
+    pin_offset: wp.array(dtype=float),
+    par: ContactParams,
+    dt: float,
+    gap_sep: float,
+    steps_apart: int,
+    clock: wp.array(dtype=wp.int32),
+    h_delta0: wp.array(dtype=float),
+    h_xi: wp.array(dtype=wp.vec3),
+    h_touch: wp.array(dtype=wp.int32),
+    h_near: wp.array(dtype=wp.int32),
+    pose: wp.array(dtype=wp.transform),
+    sens: SensorArrays,
+    f: wp.array(dtype=wp.vec3),
+    t: wp.array(dtype=wp.vec3),
+):
+    """One thread per listed pair (pinned prefix, then the searched rows): force, history, onsets.
+
+    The overlap used is the geometric one minus the pair's pinned offset (0 for searched pairs).
+    History (``delta0``, ``xi``) is used only if the pair also touched in the previous step, so a
+    pair that let go starts its next touch from fresh history without any reset write.
+    """
+    p = wp.tid()
+    n = row_end.shape[0]
+    if p >= pinned + row_end[n - 1] or p >= pair_i.shape[0]:
+        return
+    i = pair_i[p]
+    j = pair_j[p]
+    delta, dist, nrm, c = pair_geometry(x, q, radius, half_length, element_is_tip, par, i, j)
+    if dist <= 1.0e-12:
+        return
+    offset = float(0.0)
+    if p < pinned:
+        offset = pin_offset[p]
+        delta = delta - offset
+    if delta <= -gap_sep:
+        return
+    now = clock[0]
+    last_near = h_near[p]
+    h_near[p] = now
+    if delta <= 0.0:
+        return
+    last_touch = h_touch[p]
+    h_touch[p] = now
+    if sens.window_on[0] != 0:  # onsets are counted in the analysis window only
+        if now - last_near > steps_apart:
+            wp.atomic_add(sens.counters, C_ONSETS, 1)
+            if sens.cf_on != 0:
+                ok, pl = project_radially(c - nrm * (0.5 * offset), pose[0])
+                if ok:
+                    deposit_nearest(sens.cf_map, sens.map_origin, sens.map_pitch, pl[0], pl[1], 1.0)
+        if now - last_near > 1:
+            wp.atomic_add(sens.counters, C_ONSETS_GAP, 1)
+        if now - last_touch > 1:
+            wp.atomic_add(sens.counters, C_ONSETS_TOUCH, 1)
+    c = c - nrm * (0.5 * offset)
+    delta0 = float(0.0)
+    xi = wp.vec3(0.0)
+    if last_touch == now - 1:
+        delta0 = h_delta0[p]
+        if par.friction != 0:
+            xi = h_xi[p]
+    m_i = mass[i]
+    m_j = mass[j]
+    m_eff = m_i * m_j / (m_i + m_j)
+    v_rel = v[i] + wp.cross(w[i], c - x[i]) - v[j] - wp.cross(w[j], c - x[j])
+    rate = -wp.dot(v_rel, nrm)
+    c_n = damping_coefficient(par.zeta, m_eff, par.k_load)
+    fn, delta0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
+    force = fn * nrm
+    if par.friction != 0:
+        k_t = par.t_ratio * par.k_load
+        c_t = float(0.0)
+        if par.law == LAW_SPRING_DASHPOT:
+            c_t = damping_coefficient(par.zeta, m_eff, k_t)
+        ft, xi, slip = tangential_force(xi, nrm, v_rel, dt, k_t, c_t, par.mu, fn)
+        force = force + ft
+        h_xi[p] = xi
+    h_delta0[p] = delta0
+    wp.atomic_add(sens.counters, C_EE_CONTACTS, 1)
+    wp.atomic_add(f, i, force)
+    wp.atomic_add(f, j, -force)
+    wp.atomic_add(t, i, wp.cross(c - x[i], force))
+    wp.atomic_add(t, j, wp.cross(c - x[j], -force))

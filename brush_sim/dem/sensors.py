@@ -127,7 +127,8 @@ class Sensors:
                 "workpiece_contact_steps": int(c[ks.C_WP_CONTACTS]), "onsets": int(c[ks.C_ONSETS]),
                 "slot_overflow": int(c[ks.C_SLOT_OVERFLOW]), "neighbor_overflow": int(c[ks.C_NBR_OVERFLOW]),
                 "neighbor_rebuilds": int(c[ks.C_REBUILDS]), "element_contact_steps": int(c[ks.C_EE_CONTACTS]),
-                "window_steps": int(c[ks.C_WINDOW_STEPS])}
+                "window_steps": int(c[ks.C_WINDOW_STEPS]),
+                "onsets_gap_only": int(c[ks.C_ONSETS_GAP]), "onsets_any_touch": int(c[ks.C_ONSETS_TOUCH])}
 
     def read_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Samples since the last read: times (n,) [s], force (n, 3) [N], torque (n, 3) [N m]
@@ -153,6 +154,8 @@ class Sensors:
         self.arrays.cf_map.zero_()
         c = self.arrays.counters.numpy()
         c[ks.C_ONSETS] = 0
+        c[ks.C_ONSETS_GAP] = 0
+        c[ks.C_ONSETS_TOUCH] = 0
         c[ks.C_WINDOW_STEPS] = 0
         self.arrays.counters.assign(c)
 
@@ -174,9 +177,21 @@ class Sensors:
         return self.arrays.cf_map.numpy().astype(np.float64) / w if w > 0 else None
 
     def contact_frequency(self) -> float:
-        """Element-element contact onsets per second over the whole tool [Hz] in the window."""
+        """Element-element collision onsets per second over the whole tool [Hz] in the window
+        (a touch counts only after the pair really separated: docs/contacts.md)."""
         w = self.window_time()
         return self.counters()["onsets"] / w if w > 0 else 0.0
+
+    def contact_frequency_rules(self) -> dict[str, float]:
+        """f_cp [Hz] in the window under the three onset rules: ``separated`` (gap and time apart,
+        what `contact_frequency` reports), ``gap_only`` (beyond the gap for one step), ``any_touch``
+        (every touch after a step without overlap)."""
+        w = self.window_time()
+        c = self.counters()
+        if w <= 0:
+            return {"separated": 0.0, "gap_only": 0.0, "any_touch": 0.0}
+        return {"separated": c["onsets"] / w, "gap_only": c["onsets_gap_only"] / w,
+                "any_touch": c["onsets_any_touch"] / w}
 
     def slipped_length(self) -> float | None:
         return float(self.arrays.slip_acc.numpy()[0]) if self.spec.slipped_length else None

@@ -1,4 +1,5 @@
-"""Element-element history: kept across neighbour-list rebuilds by partner id; slot overflow counted."""
+"""Element-element history: kept with its pair across pair-list rebuilds; list overflow counted;
+collision onsets only after a real separation (gap and time apart)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ def _pair_contacts(bodies, **kw):
     wpc = Workpiece(kind="plate", size=(0.01, 0.01), thickness=0.001, position=(0.0, -1.0, 0.0))  # far away
     sens = sensors(bodies.n)
     sens.pose = wpc.pose
+    sens.set_window(True)
     return FilamentContacts(bodies.model, settings(**kw), sens, wpc), sens
 
 
@@ -39,19 +41,19 @@ def test_tangential_history_survives_a_neighbour_rebuild():
     expected = -k_t * v * dt * np.arange(1, 61)
     # (float32 geometry tilts the 4 N normal force by ~1e-7 rad: 1e-6 N of noise on the 1e-4..6e-3 N signal)
     assert np.array(ft) == pytest.approx(expected, abs=1e-6)
-    assert fc.partner.numpy()[0, 0] == 1  # element 0 owns the pair, keyed by partner id 1
+    assert [tuple(a) for a in zip(*fc.pairs())] == [(0, 1)]  # the pair, owned by the lower index
     assert sens.counters()["onsets"] == 1
 
 
-def test_full_slot_table_is_counted_not_hidden():
-    # element 0 touched by three others with one slot each
+def test_full_pair_list_is_counted_not_hidden():
+    # element 0 touched by three others; the list holds two pairs
     d = 2 * R - 2e-6
     b = Bodies(x=[(0, 0, 0), (d, 0, 0), (-d, 0, 0), (0, 0, d)], directions=[(0, 1, 0)] * 4)
-    fc, sens = _pair_contacts(b, slots=1)
+    fc, sens = _pair_contacts(b, pair_capacity=2)
     f = b.forces([fc], 1e-7)
     c = sens.counters()
-    assert c["slot_overflow"] == 2 and c["element_contact_steps"] == 3
-    assert np.linalg.norm(f.sum(axis=0)) < 1e-6 * np.abs(f).sum()  # forces still applied, balanced
+    assert c["neighbor_overflow"] == 1 and c["element_contact_steps"] == 2
+    assert np.linalg.norm(f.sum(axis=0)) < 1e-6 * np.abs(f).sum()  # the listed forces still balance
 
 
 def test_initial_overlap_is_pinned_force_free_and_pushes_beyond_it():
@@ -66,7 +68,28 @@ def test_initial_overlap_is_pinned_force_free_and_pushes_beyond_it():
     b.set(x=[(0.0, 0.0, 0.0), (2 * R - d0 - extra, 0.0, 0.0)])
     f = b.forces([fc], 1e-7)
     assert f[1, 0] == pytest.approx(2.0e6 * extra, rel=2e-3)  # K_L (filament) * extra overlap
-    b.set(x=[(0.0, 0.0, 0.0), (2 * R + 1e-3, 0.0, 0.0)])  # far apart: the pinned slot stays
+    b.set(x=[(0.0, 0.0, 0.0), (2 * R + 1e-3, 0.0, 0.0)])  # far apart: the pinned pair stays listed
     b.forces([fc], 1e-7)
-    assert fc.partner.numpy()[0, 0] == 1 and fc.offset.numpy()[0, 0] == pytest.approx(d0, rel=1e-3)
-    assert sens.counters()["onsets"] == 0  # a pinned pair pushing again is not a new contact
+    hist = fc.pair_history(0, 1)
+    assert hist["pinned"] and hist["offset"] == pytest.approx(d0, rel=1e-3)
+    assert sens.counters()["onsets"] == 0  # a pinned pair pushing on from t = 0 is not a new collision
+
+
+def test_a_collision_starts_only_after_a_real_separation():
+    """Onsets under the separation rule (gap > 0.1 r for longer than separation_time) against the
+    two simpler rules counted beside it, for a scripted gap history (steps of 0.1 us)."""
+    dt = 1e-7
+    b = Bodies(x=[(0.0, 0.0, 0.0), (2 * R + 1e-3, 0.0, 0.0)], directions=[(0, 1, 0), (0, 1, 0)])
+    fc, sens = _pair_contacts(b, friction=False, separation_time=5 * dt)  # 5 steps apart
+    assert fc.steps_apart(dt) == 5
+    touch, near, far = -1e-6, 0.5 * 0.1 * R, 2 * 0.1 * R  # overlap 1 um; gaps 0.05 r and 0.2 r
+    script = ([touch] * 3 + [near] * 2 + [touch] * 2   # chatter within the gap: one collision
+              + [far] * 2 + [touch]                     # apart for 2 steps only: still the same one
+              + [far] * 8 + [touch] * 2)                # apart for 8 steps: a new collision
+    for gap in script:
+        b.set(x=[(0.0, 0.0, 0.0), (2 * R + gap, 0.0, 0.0)])
+        b.forces([fc], dt)
+    c = sens.counters()
+    assert c["onsets"] == 2
+    assert c["onsets_gap_only"] == 3  # every touch after a step beyond the gap
+    assert c["onsets_any_touch"] == 4  # every touch after a step without overlap
