@@ -2,13 +2,31 @@
 # One GPU session (see docs/gpu.md): checks the machine, then runs the GPU benchmarks and
 # full-size scenes, writing everything under $OUT (default ./out/gpu). Usage, on the GPU machine:
 #   bash .gpu/b/setup.sh && export PYTHONPATH=/tmp/site:$PWD && bash brush_sim/bench/gpu_session.sh STAGE...
-# Stages: check, mechanics, run-short, fidelity, grid. Each is time-limited so one hang cannot eat the lease.
+# Stages: check, mechanics, run-short, fidelity, contacts, grid, grid-patterns. Each is time-limited so one hang
+# cannot eat the lease. grid / grid-patterns: the seed-1 grid on the full tool, one revolution of dwell after the
+# approach (MEASURED=clamps.csv for the measured-like pattern).
 set -u
 DEST=${OUT:-out/gpu}            # the device tool brings back at most 8 files: results go into one tarball
 OUT=/tmp/gpu_work; mkdir -p "$OUT" "$DEST"
 export PYTHONUNBUFFERED=1
 PY=${PY:-python3}
 log() { echo "== $(date -u +%H:%M:%S) $*"; }
+# grid_point NAME LIMIT_S --set ...: one revolution of dwell (pi d_b / v_b) after the approach; stops at the
+# end of the dwell (the retract is not simulated); summary and maps under $OUT/grid/NAME
+grid_point() {
+  local name=$1 limit=$2; shift 2
+  mkdir -p "$OUT/grid"
+  local v; v=$(echo "$@" | sed -n 's/.*brushing_velocity=\([0-9.]*\).*/\1/p')
+  local dwell; dwell=$($PY -c "import math; print(math.pi * 0.150 / $v)")
+  local end; end=$($PY -c "
+from brush_sim.scene import load_scene; from brush_sim.process import program_from_scene
+import sys; ov = [a for a in sys.argv[1:] if a != '--set'] + ['process.dwell=$dwell']
+print(program_from_scene(load_scene('seed1_round_brush', overrides=ov)).dwell_window[1])" "$@")
+  log "grid $name: dwell $dwell s, end $end s"
+  timeout "$limit" $PY -m brush_sim.cli run seed1_round_brush --device cuda --no-plots --out "$OUT/grid/$name" \
+    --set process.dwell=$dwell --max-time "$end" "$@" > "$OUT/grid/$name.log" 2>&1
+  echo "rc $? $(tail -c 300 "$OUT/grid/$name.log" | tr '\r' '\n' | tail -2)"
+}
 for stage in "$@"; do
   case "$stage" in
     check)
@@ -30,6 +48,24 @@ for stage in "$@"; do
     fidelity)
       log bench fidelity full tool
       timeout 500 $PY -m brush_sim.cli bench fidelity --device cuda --filaments 4094 --results "$OUT/benchmarks_gpu.md" --plot "$OUT/fidelity_gpu.png"
+      ;;
+    contacts)
+      log "bench contacts: CSR pair list vs slot table vs off, full tool"
+      timeout 420 $PY -m brush_sim.bench.contacts --device cuda --variants ${VARIANTS:-csr,slots,off} \
+        --steps ${STEPS:-20000} --results "$OUT/benchmarks_gpu.md" --json "$OUT/contacts.json"
+      ;;
+    grid)
+      for a in 0.001 0.002 0.003; do for v in 10 20 30; do
+        grid_point "rsa_v${v}_a${a}" 150 --set process.brushing_velocity=$v --set process.infeed=$a
+      done; done
+      ;;
+    grid-patterns)
+      [ -n "${MEASURED:-}" ] && for va in "10 0.003" "30 0.001"; do set -- $va
+        grid_point "measured_v$1_a$2" 150 --set process.brushing_velocity=$1 --set process.infeed=$2 \
+          --set tool.pattern.model=measured --set tool.pattern.file="$MEASURED"
+      done
+      grid_point "square_v30_a0.001" 100 --set process.brushing_velocity=30 --set process.infeed=0.001 \
+        --set tool.pattern.model=square
       ;;
     *) echo "unknown stage $stage" ;;
   esac

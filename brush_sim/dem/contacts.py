@@ -359,6 +359,12 @@ class FilamentContacts:
         self.live["touch"].assign(touch)
         self.live["near"].assign(touch)
         self.row_end.assign(np.cumsum(np.bincount(fi[:keep], minlength=n)).astype(np.int32))
+        if P:
+            wp.launch(kc.pair_pin_offset_kernel, dim=P,
+                      inputs=[state.x, state.q, model.element_radius, model.element_half_length, self.is_tip,
+                              self.live["i"], self.live["j"], self.params], outputs=[self.pin_offset],
+                      device=self.device)
+            po = self.pin_offset.numpy()
         self._prepare(model, state, count=False)
         if free > keep:  # the initial list did not fit: counted like a device overflow
             c = self.sensors.arrays.counters.numpy()

@@ -818,3 +818,22 @@ def pair_contact_kernel(
     wp.atomic_add(f, j, -force)
     wp.atomic_add(t, i, wp.cross(c - x[i], force))
     wp.atomic_add(t, j, wp.cross(c - x[j], -force))
+
+
+@wp.kernel
+def pair_pin_offset_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    radius: wp.array(dtype=float),
+    half_length: wp.array(dtype=float),
+    element_is_tip: wp.array(dtype=wp.int32),
+    pair_i: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    par: ContactParams,
+    pin_offset: wp.array(dtype=float),
+):
+    """Offsets of the pinned prefix: each pair's overlap now, in the contact kernel's own float32
+    geometry, so that a pinned pair at rest is exactly force-free."""
+    p = wp.tid()
+    delta, dist, nrm, c = pair_geometry(x, q, radius, half_length, element_is_tip, par, pair_i[p], pair_j[p])
+    pin_offset[p] = wp.max(delta, 0.0)

@@ -38,6 +38,7 @@ def _contact_settings(scene, analysis):
 
     m, tool = scene.model, scene.tool
     k_w = contact_loading_stiffness(scene)
+    f_mat = get_material(tool.material)
     if m.contact_stiffness is not None:
         k_f = m.contact_stiffness
     else:
@@ -49,7 +50,10 @@ def _contact_settings(scene, analysis):
         k_filament=k_f, restitution=m.restitution, tangential_ratio=m.tangential_stiffness_ratio,
         mu_workpiece=analysis.mu_workpiece, mu_filament=analysis.mu_filament,
         friction=analysis.effects["friction"].on, inter_filament=analysis.effects["inter_filament_contact"].on,
-        slots=min(m.contact_slots, 31), skin=max(m.verlet_skin, 1e-6))
+        slots=min(m.contact_slots, 31), skin=max(m.verlet_skin, 1e-6),
+        # collisions (f_cp): apart for a quarter period of the first bending mode (docs/contacts.md)
+        separation_time=0.25 / mechanics.cantilever_first_frequency(
+            E=f_mat.E, density=f_mat.rho, length=tool.filament_length, diameter=tool.filament_diameter))
 
 
 class Simulation:
@@ -325,6 +329,7 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         "pressure_max": metrics.get("pressure_max"),
         "pressure_mean": metrics.get("pressure_mean"),
         "contact_frequency": sim.sensors.contact_frequency() if sim.contact.inter_filament else 0.0,
+        "contact_frequency_rules": sim.sensors.contact_frequency_rules() if sim.contact.inter_filament else None,
         "slipped_length": sim.sensors.slipped_length(),
         "total_contact_area": sim.sensors.total_contact_area(),
         "total_contact_area_sample_rate": scene.outputs.wrench_sample_rate,

@@ -67,8 +67,8 @@ def test_inter_filament_off_builds_and_launches_nothing_for_it():
         launched = sim.launched()
         has = any(isinstance(ev, FilamentContacts) for ev in sim.solver.force_evaluators)
         assert has is expect
-        assert ("element_contact" in launched) is expect
-        assert ("hub_frame_check" in launched) is expect
+        assert ("pair_contact" in launched) is expect
+        assert ("pair_clock_check" in launched) is expect
         assert launched.get("workpiece_contact") == 4
         assert sim.analysis.effects["inter_filament_contact"].on is expect
 

@@ -1,0 +1,136 @@
+"""The CSR pair list (FilamentContacts) against a brute-force reference and against the slot table.
+
+1. Random capsules at rest, fresh history: every element's force and torque equal the sum over
+   *all* pairs of ``K_L delta n`` at the contact point, with the closest points found by
+   scipy.optimize (independent of the kernels' closed-form segment solution); the device list
+   equals the host k-d-tree list (brush_sim.dem.pairlist).
+2. A dense sector of the seed-1 tool (pinned initial overlaps) against the plate: the element
+   forces and the dynamometer series of the pair list equal those of the slot table it replaced.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from tests.brush_sim.dem._contact_harness import Bodies, sensors, settings
+
+R, H = 0.55e-3, 1.25e-3
+K_L = 2.0e6
+
+
+def _closest(a1, b1, a2, b2):
+    """Closest points of two segments by bounded minimisation from a few starts (reference)."""
+    def d2(st):
+        p = a1 + (b1 - a1) * st[0]
+        q = a2 + (b2 - a2) * st[1]
+        return float(np.sum((p - q) ** 2))
+
+    best = None
+    for s0 in (0.1, 0.5, 0.9):
+        for t0 in (0.1, 0.5, 0.9):
+            r = minimize(d2, [s0, t0], bounds=[(0, 1), (0, 1)], method="L-BFGS-B",
+                         options={"ftol": 1e-20, "gtol": 1e-14})
+            if best is None or r.fun < best.fun:
+                best = r
+    s, t = best.x
+    return a1 + (b1 - a1) * s, a2 + (b2 - a2) * t
+
+
+def _reference(x, axes):
+    n = len(x)
+    f = np.zeros((n, 3))
+    tq = np.zeros((n, 3))
+    for i in range(n):
+        for j in range(i + 1, n):
+            if np.linalg.norm(x[i] - x[j]) > 2 * H + 2 * R:
+                continue
+            p, q = _closest(x[i] - H * axes[i], x[i] + H * axes[i], x[j] - H * axes[j], x[j] + H * axes[j])
+            d = np.linalg.norm(p - q)
+            delta = 2 * R - d
+            if delta <= 0:
+                continue
+            nrm = (p - q) / d
+            c = p - nrm * (R - 0.5 * delta)
+            force = K_L * delta * nrm
+            f[i] += force
+            f[j] -= force
+            tq[i] += np.cross(c - x[i], force)
+            tq[j] -= np.cross(c - x[j], force)
+    return f, tq
+
+
+def test_pair_list_forces_equal_a_brute_force_reference():
+    from brush_sim.dem.contacts import FilamentContacts
+    from brush_sim.dem.pairlist import host_pairs
+    from brush_sim.dem.workpieces import Workpiece
+
+    rng = np.random.default_rng(7)
+    n = 24
+    x = rng.uniform(-2.2e-3, 2.2e-3, (n, 3))
+    d = rng.normal(size=(n, 3))
+    axes = d / np.linalg.norm(d, axis=1)[:, None]
+    b = Bodies(x=x, directions=axes, half_length=H)
+    wpc = Workpiece(kind="plate", size=(0.01, 0.01), thickness=0.001, position=(0.0, -1.0, 0.0))
+    sens = sensors(n)
+    sens.pose = wpc.pose
+    fc = FilamentContacts(b.model, settings(restitution=1.0, mu_filament=0.5), sens, wpc)
+    f = b.forces([fc], 1e-7)
+    tq = b.state.t.numpy().astype(np.float64)
+    f_ref, t_ref = _reference(x.astype(np.float32).astype(np.float64), axes)
+    assert sens.counters()["element_contact_steps"] > 10  # a crowded scene: many pairs touch
+    scale = np.abs(f_ref).max()
+    # float32 geometry: overlaps of um against 1e-3 m coordinates carry ~1e-10 m of rounding
+    assert np.abs(f - f_ref).max() < 1e-3 * scale
+    assert np.abs(tq - t_ref).max() < 1e-3 * scale * (H + R)
+    # the device list (built in that step) is the host k-d tree list
+    hp = host_pairs(x=b.state.x.numpy(), q=b.state.q.numpy(), radius=np.full(n, R), half_length=np.full(n, H),
+                    filament=np.arange(n), index=np.zeros(n, int), kinematic=np.zeros(n, int),
+                    is_tip=np.zeros(n, int), skin=fc.skin)
+    dev = set(zip(*(a.tolist() for a in fc.pairs())))
+    host = set(zip(hp.i.tolist(), hp.j.tolist()))
+    near_edge = np.abs(hp.distance - (2 * R + fc.skin)) < 1e-9
+    assert dev == host or dev.symmetric_difference(host) <= set(zip(hp.i[near_edge], hp.j[near_edge]))
+
+
+def _sector_sim(cls_name):
+    from brush_sim.dem import contacts
+    from brush_sim.dem.brush import Sector
+    from brush_sim.dem.run import Simulation
+    from brush_sim.scene import load_scene
+
+    scene = load_scene("seed1_round_brush", overrides=["model.elements_per_filament=5", "model.contact_slots=31",
+                                                       "process.infeed=0.003", "outputs.contact_frequency=false"])
+    cls = getattr(contacts, cls_name)
+
+    class Sim(Simulation):
+        def _filament_contacts(self, _cls):
+            return super()._filament_contacts(cls)
+
+    # a 5 deg sector just before the contact zone (plate at its start pose: 1.5 mm clearance)
+    return Sim(scene, sector=Sector(start=math.radians(-100.0), angle=math.radians(5.0)))
+
+
+def test_pair_list_reproduces_the_slot_table_on_a_dense_sector():
+    sims = {k: _sector_sim(k) for k in ("FilamentContacts", "SlotFilamentContacts")}
+    new, old = sims["FilamentContacts"], sims["SlotFilamentContacts"]
+    assert new.pinned["pinned_pairs"] == old.pinned["pinned_pairs"] > 20  # RSA roots overlap at t = 0
+    for sim in sims.values():
+        p = sim.program
+        sim.driver.set_keyframes(p.times, p.positions)
+        # bend the filaments: a fixed tip-ward kick, so that element pairs come and go
+        st = sim.state.numpy()
+        sim.state.set_numpy(v=st["v"] + np.array([0.0, 0.0, 3.0], np.float32))
+    for _ in range(6):
+        for sim in sims.values():
+            sim.advance_steps(60)
+        fa, fb = new.state.numpy(), old.state.numpy()
+        # the same forces summed in another order: float32 rounding only (one ulp of x at 0.07 m is 7.5e-9 m)
+        assert np.abs(fa["x"] - fb["x"]).max() < 4 * np.spacing(np.float32(0.08))
+        assert np.abs(fa["v"] - fb["v"]).max() < 1e-3 * np.abs(fb["v"]).max()
+    ca, cb = new.sensors.counters(), old.sensors.counters()
+    assert cb["slot_overflow"] == 0
+    assert ca["element_contact_steps"] == cb["element_contact_steps"] > 0
