@@ -55,9 +55,11 @@ for stage in "$@"; do
         --steps ${STEPS:-20000} --results "$OUT/benchmarks_gpu.md" --json "$OUT/contacts.json"
       ;;
     grid)
-      for a in 0.001 0.002 0.003; do for v in 10 20 30; do
-        grid_point "rsa_v${v}_a${a}" 150 --set process.brushing_velocity=$v --set process.infeed=$a
-      done; done
+      # the seed's two pressure cases first, then the rest of the 3 x 3 grid
+      for va in "30 0.001" "10 0.003" "20 0.002" "10 0.001" "30 0.003" "20 0.001" "10 0.002" "30 0.002" "20 0.003"; do
+        set -- $va
+        grid_point "rsa_v$1_a$2" 150 --set process.brushing_velocity=$1 --set process.infeed=$2
+      done
       ;;
     grid-patterns)
       [ -n "${MEASURED:-}" ] && for va in "10 0.003" "30 0.001"; do set -- $va

@@ -66,7 +66,7 @@ class ContactSettings:
     inter_filament: bool = True  #: element-element contacts at all
     slots: int = 8  #: history slots per element for element-element contacts
     neighbor_capacity: int = 48  #: neighbour-list entries (j > i) per element (slot path)
-    pair_capacity: int | None = None  #: pairs the CSR list holds (None: 3x the initial list + 4 per element)
+    pair_capacity: int | None = None  #: searched pairs the CSR list holds (None: 2x the initial list + 2 per element)
     skin: float = 0.2e-3  #: Verlet skin [m]
     separation_gap: float = 0.1  #: a pair has separated once its gap exceeds this x the element radius [-]
     separation_time: float = 0.625e-3  #: ... for longer than this [s] (a quarter period of f1 = 400 Hz, seed 1)
@@ -296,7 +296,11 @@ class FilamentContacts:
         self.ref_b = wp.array(big, dtype=wp.vec3, device=d)
         self.flag = wp.zeros(1, dtype=wp.int32, device=d)
         self.clock = wp.zeros(1, dtype=wp.int32, device=d)
-        self.counts = wp.zeros(n, dtype=wp.int32, device=d)
+        self.touch_count = wp.zeros(1, dtype=wp.int32, device=d)
+        self.touch_pair = wp.zeros(max(n, 64), dtype=wp.int32, device=d)  # pairs touching this step
+        self.touch_last_near = wp.zeros(max(n, 64), dtype=wp.int32, device=d)
+        self.counts = wp.zeros(27 * n, dtype=wp.int32, device=d)  # per (element, neighbour cell)
+        self.cell_end = wp.zeros(27 * n, dtype=wp.int32, device=d)
         self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=d)
         self._no_counters = wp.zeros(ks.COUNTER_COUNT, dtype=wp.int32, device=d)  # host-built list: no rebuild counted
         self.pinned = 0
@@ -345,7 +349,7 @@ class FilamentContacts:
         P = len(pi_)
         free = len(fi)
         want = self.settings.pair_capacity
-        cap = P + (max(3 * free + 4 * n, 64) if want is None else int(want))
+        cap = P + (max(2 * free + 2 * n, 64) if want is None else int(want))
         self._allocate(P, cap, pin_offset=po, pin_row_end=np.cumsum(np.bincount(pi_, minlength=n)).astype(np.int32))
         keep = min(free, cap - P)
         ii = np.concatenate([pi_, fi[:keep]]).astype(np.int32)
@@ -419,15 +423,15 @@ class FilamentContacts:
                   model.element_filament, model.element_index, model.element_kinematic, self.centers_hub,
                   self.ref_a, self.ref_b, self.pin_row_end]
         geo = [float(self.query_radius), float(self.skin), int(self.params.geometry), float(self.params.radius_scale)]
-        wp.launch(kc.pair_count_kernel, dim=self.n, inputs=common + [self.live["j"]] + geo, outputs=[self.counts],
-                  device=self.device)
-        wp.utils.array_scan(self.counts, self.new_row_end, inclusive=True)
+        wp.launch(kc.pair_count_kernel, dim=27 * self.n, inputs=common + [self.live["j"]] + geo,
+                  outputs=[self.counts], device=self.device)
+        wp.utils.array_scan(self.counts, self.cell_end, inclusive=True)
         lv, sc = self.live, self.scratch
         fr = int(self.settings.friction)
-        wp.launch(kc.pair_fill_kernel, dim=self.n,
-                  inputs=common + geo + [self.pinned, fr, self.counts, self.new_row_end, lv["j"], self.row_end,
+        wp.launch(kc.pair_fill_kernel, dim=27 * self.n,
+                  inputs=common + geo + [self.pinned, fr, self.counts, self.cell_end, lv["j"], self.row_end,
                                          lv["delta0"], lv["xi"], lv["touch"], lv["near"]],
-                  outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["near"],
+                  outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["near"], self.new_row_end,
                            self.sensors.arrays.counters], device=self.device)
         wp.launch(kc.pair_commit_kernel, dim=max(self.capacity, self.n),
                   inputs=[self.pinned, fr, sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["near"],
@@ -459,19 +463,25 @@ class FilamentContacts:
         wp.launch(kc.pair_clock_check_kernel, dim=self.n,
                   inputs=[state.x, state.q, model.element_half_length, state.hub_angle, self.ref_a, self.ref_b,
                           float(self.trigger)],
-                  outputs=[self.flag, self.clock], device=self.device)
+                  outputs=[self.flag, self.clock, self.touch_count], device=self.device)
         self._count("pair_clock_check")
         if not deferred:
             wp.capture_if(self.flag, on_true=self._rebuild, model=model, state=state)
         self._count("pair_rebuild_branch")
         lv = self.live
-        wp.launch(kc.pair_contact_kernel, dim=self.capacity,
+        gap = float(self.settings.separation_gap * self._r_max * self.params.radius_scale)
+        wp.launch(kc.pair_narrow_kernel, dim=self.capacity,
+                  inputs=[state.x, state.q, model.element_radius, model.element_half_length, self.is_tip, lv["i"],
+                          lv["j"], self.row_end, self.pinned, self.pin_offset, self.params, gap, self.clock],
+                  outputs=[lv["near"], self.touch_count, self.touch_pair, self.touch_last_near,
+                           self.sensors.arrays.counters], device=self.device)
+        self._count("pair_narrow")
+        wp.launch(kc.pair_force_kernel, dim=self.touch_pair.shape[0],
                   inputs=[state.x, state.q, state.v, state.w, model.element_radius, model.element_half_length,
-                          model.element_mass, self.is_tip, lv["i"], lv["j"], self.row_end, self.pinned,
-                          self.pin_offset, self.params, float(dt), float(self.settings.separation_gap * self._r_max
-                                                                         * self.params.radius_scale),
-                          self.steps_apart(dt), self.clock, lv["delta0"], lv["xi"], lv["touch"], lv["near"],
+                          model.element_mass, self.is_tip, lv["i"], lv["j"], self.pinned, self.pin_offset,
+                          self.params, float(dt), self.steps_apart(dt), self.clock, self.touch_count,
+                          self.touch_pair, self.touch_last_near, lv["delta0"], lv["xi"], lv["touch"],
                           self.workpiece.pose, self.sensors.arrays],
                   outputs=[state.f, state.t], device=self.device)
-        self._count("pair_contact")
+        self._count("pair_contact")  # narrow phase + forces: one contact step
 

@@ -506,12 +506,14 @@ def pair_clock_check_kernel(
     trigger: float,
     flag: wp.array(dtype=wp.int32),
     clock: wp.array(dtype=wp.int32),
+    touch_count: wp.array(dtype=wp.int32),
 ):
     """Flag a rebuild if an element end moved more than ``trigger`` [m] in the hub frame since the
-    last rebuild; thread 0 advances the contact clock (steps)."""
+    last rebuild; thread 0 advances the contact clock (steps) and empties the touch list."""
     i = wp.tid()
     if i == 0:
         clock[0] = clock[0] + 1
+        touch_count[0] = 0
     rq = hub_rotation(hub_angle[0])
     ax = element_axis(q[i]) * half_length[i]
     xa = wp.quat_rotate(rq, x[i] - ax)
@@ -581,6 +583,14 @@ def listed_pair(i: int, j: int, x: wp.array(dtype=wp.vec3), q: wp.array(dtype=wp
     return True
 
 
+@wp.func
+def cell_query(grid: wp.uint64, center: wp.vec3, cell: float, k: int):
+    """Query of the single hash-grid cell ``k`` (0..26) of the 3 x 3 x 3 block around ``center``."""
+    c = wp.vec3(wp.floor(center[0] / cell), wp.floor(center[1] / cell), wp.floor(center[2] / cell))
+    o = wp.vec3(float(k % 3 - 1), float((k / 3) % 3 - 1), float(k / 9 - 1))
+    return wp.hash_grid_query(grid, (c + o + wp.vec3(0.5)) * cell, 0.25 * cell)
+
+
 @wp.kernel
 def pair_count_kernel(
     grid: wp.uint64,
@@ -602,17 +612,20 @@ def pair_count_kernel(
     radius_scale: float,
     counts: wp.array(dtype=wp.int32),
 ):
-    """Searched pairs per element i (its row length)."""
-    i = wp.tid()
+    """Searched pairs of element i in neighbour cell k, one thread per (i, k): 27 threads per
+    element keep enough loads in flight (one thread walking all 27 cells was latency bound)."""
+    tid = wp.tid()
+    i = tid / 27
+    k = tid - 27 * i
     count = int(0)
-    query = wp.hash_grid_query(grid, centers_hub[i], query_radius)
+    query = cell_query(grid, centers_hub[i], query_radius, k)
     j = int(0)
     while wp.hash_grid_query_next(query, j):
         if listed_pair(i, j, x, q, radius, half_length, element_filament, element_index, element_kinematic,
                        centers_hub, ref_a, ref_b, pin_row_end, pair_j, query_radius, skin, geometry,
                        radius_scale):
             count += 1
-    counts[i] = count
+    counts[tid] = count
 
 
 @wp.kernel
@@ -636,7 +649,7 @@ def pair_fill_kernel(
     pinned: int,
     friction: int,
     counts: wp.array(dtype=wp.int32),
-    new_row_end: wp.array(dtype=wp.int32),
+    cell_end: wp.array(dtype=wp.int32),
     # the live list (read: history to carry)
     pair_j: wp.array(dtype=wp.int32),
     row_end: wp.array(dtype=wp.int32),
@@ -651,16 +664,22 @@ def pair_fill_kernel(
     n_xi: wp.array(dtype=wp.vec3),
     n_touch: wp.array(dtype=wp.int32),
     n_near: wp.array(dtype=wp.int32),
+    new_row_end: wp.array(dtype=wp.int32),
     counters: wp.array(dtype=wp.int32),
 ):
-    """Row i of the new list (same candidates in the same order as `pair_count_kernel`), each pair
-    with the history it had in the live list, or fresh history."""
-    i = wp.tid()
+    """The pairs of (i, k) (same candidates in the same order as `pair_count_kernel`) at their place
+    in row i of the new list (``cell_end``: inclusive scan of the counts over (i, k)), each with the
+    history it had in the live list, or fresh history."""
+    tid = wp.tid()
+    i = tid / 27
+    k = tid - 27 * i
+    if k == 26:
+        new_row_end[i] = cell_end[tid]
     cap = n_pair_j.shape[0]
-    out = pinned + new_row_end[i] - counts[i]
+    out = pinned + cell_end[tid] - counts[tid]
     old0 = pinned + row_start(row_end, i)
     old1 = wp.min(pinned + row_end[i], cap)
-    query = wp.hash_grid_query(grid, centers_hub[i], query_radius)
+    query = cell_query(grid, centers_hub[i], query_radius, k)
     j = int(0)
     while wp.hash_grid_query_next(query, j):
         if listed_pair(i, j, x, q, radius, half_length, element_filament, element_index, element_kinematic,
@@ -676,13 +695,13 @@ def pair_fill_kernel(
             n_near[out] = NEVER
             if friction != 0:
                 n_xi[out] = wp.vec3(0.0)
-            for k in range(old0, old1):
-                if pair_j[k] == j:
-                    n_delta0[out] = h_delta0[k]
-                    n_touch[out] = h_touch[k]
-                    n_near[out] = h_near[k]
+            for kk in range(old0, old1):
+                if pair_j[kk] == j:
+                    n_delta0[out] = h_delta0[kk]
+                    n_touch[out] = h_touch[kk]
+                    n_near[out] = h_near[kk]
                     if friction != 0:
-                        n_xi[out] = h_xi[k]
+                        n_xi[out] = h_xi[kk]
             out += 1
 
 
@@ -722,7 +741,55 @@ def pair_commit_kernel(
 
 
 @wp.kernel
-def pair_contact_kernel(
+def pair_narrow_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    radius: wp.array(dtype=float),
+    half_length: wp.array(dtype=float),
+    element_is_tip: wp.array(dtype=wp.int32),
+    pair_i: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    row_end: wp.array(dtype=wp.int32),
+    pinned: int,
+    pin_offset: wp.array(dtype=float),
+    par: ContactParams,
+    gap_sep: float,
+    clock: wp.array(dtype=wp.int32),
+    h_near: wp.array(dtype=wp.int32),
+    touch_count: wp.array(dtype=wp.int32),
+    touch_pair: wp.array(dtype=wp.int32),
+    touch_last_near: wp.array(dtype=wp.int32),
+    counters: wp.array(dtype=wp.int32),
+):
+    """One thread per listed pair (pinned prefix, then the searched rows): the overlap (geometric
+    minus the pinned offset); stamps pairs nearer than ``gap_sep`` [m] and appends the touching
+    ones to the touch list for `pair_force_kernel`. Small on purpose: most listed pairs do not
+    touch, and a lean kernel keeps many of them in flight."""
+    p = wp.tid()
+    n = row_end.shape[0]
+    if p >= pinned + row_end[n - 1] or p >= pair_i.shape[0]:
+        return
+    delta, dist, nrm, c = pair_geometry(x, q, radius, half_length, element_is_tip, par, pair_i[p], pair_j[p])
+    if dist <= 1.0e-12:
+        return
+    if p < pinned:
+        delta = delta - pin_offset[p]
+    if delta <= -gap_sep:
+        return
+    last_near = h_near[p]
+    h_near[p] = clock[0]
+    if delta <= 0.0:
+        return
+    s = wp.atomic_add(touch_count, 0, 1)
+    if s < touch_pair.shape[0]:
+        touch_pair[s] = p
+        touch_last_near[s] = last_near
+    else:
+        wp.atomic_add(counters, C_SLOT_OVERFLOW, 1)
+
+
+@wp.kernel
+def pair_force_kernel(
     x: wp.array(dtype=wp.vec3),
     q: wp.array(dtype=wp.quat),
     v: wp.array(dtype=wp.vec3),
@@ -733,63 +800,55 @@ def pair_contact_kernel(
     element_is_tip: wp.array(dtype=wp.int32),
     pair_i: wp.array(dtype=wp.int32),
     pair_j: wp.array(dtype=wp.int32),
-    row_end: wp.array(dtype=wp.int32),
     pinned: int,
     pin_offset: wp.array(dtype=float),
     par: ContactParams,
     dt: float,
-    gap_sep: float,
     steps_apart: int,
     clock: wp.array(dtype=wp.int32),
+    touch_count: wp.array(dtype=wp.int32),
+    touch_pair: wp.array(dtype=wp.int32),
+    touch_last_near: wp.array(dtype=wp.int32),
     h_delta0: wp.array(dtype=float),
     h_xi: wp.array(dtype=wp.vec3),
     h_touch: wp.array(dtype=wp.int32),
-    h_near: wp.array(dtype=wp.int32),
     pose: wp.array(dtype=wp.transform),
     sens: SensorArrays,
     f: wp.array(dtype=wp.vec3),
     t: wp.array(dtype=wp.vec3),
 ):
-    """One thread per listed pair (pinned prefix, then the searched rows): force, history, onsets.
+    """One thread per touching pair of this step: force, history, collision onsets.
 
-    The overlap used is the geometric one minus the pair's pinned offset (0 for searched pairs).
     History (``delta0``, ``xi``) is used only if the pair also touched in the previous step, so a
     pair that let go starts its next touch from fresh history without any reset write.
     """
-    p = wp.tid()
-    n = row_end.shape[0]
-    if p >= pinned + row_end[n - 1] or p >= pair_i.shape[0]:
+    s = wp.tid()
+    if s >= wp.min(touch_count[0], touch_pair.shape[0]):
         return
+    p = touch_pair[s]
     i = pair_i[p]
     j = pair_j[p]
     delta, dist, nrm, c = pair_geometry(x, q, radius, half_length, element_is_tip, par, i, j)
-    if dist <= 1.0e-12:
-        return
     offset = float(0.0)
     if p < pinned:
         offset = pin_offset[p]
         delta = delta - offset
-    if delta <= -gap_sep:
-        return
     now = clock[0]
-    last_near = h_near[p]
-    h_near[p] = now
-    if delta <= 0.0:
-        return
+    last_near = touch_last_near[s]
     last_touch = h_touch[p]
     h_touch[p] = now
+    c = c - nrm * (0.5 * offset)
     if sens.window_on[0] != 0:  # onsets are counted in the analysis window only
         if now - last_near > steps_apart:
             wp.atomic_add(sens.counters, C_ONSETS, 1)
             if sens.cf_on != 0:
-                ok, pl = project_radially(c - nrm * (0.5 * offset), pose[0])
+                ok, pl = project_radially(c, pose[0])
                 if ok:
                     deposit_nearest(sens.cf_map, sens.map_origin, sens.map_pitch, pl[0], pl[1], 1.0)
         if now - last_near > 1:
             wp.atomic_add(sens.counters, C_ONSETS_GAP, 1)
         if now - last_touch > 1:
             wp.atomic_add(sens.counters, C_ONSETS_TOUCH, 1)
-    c = c - nrm * (0.5 * offset)
     delta0 = float(0.0)
     xi = wp.vec3(0.0)
     if last_touch == now - 1:

@@ -27,7 +27,8 @@ C_STEP = wp.constant(0)  #: steps done since the sensors were reset
 C_SAMPLE = wp.constant(1)  #: wrench samples written into the series since the last read
 C_WP_CONTACTS = wp.constant(2)  #: element-workpiece contact-steps since the reset
 C_ONSETS = wp.constant(3)  #: element-element collision onsets since the last reset (separation rule, docs/contacts.md)
-C_SLOT_OVERFLOW = wp.constant(4)  #: element-element contacts that found no free history slot (per step, summed)
+C_SLOT_OVERFLOW = wp.constant(4)  #: element-element contacts without room: no history slot (slot table) or no
+#: place in the touch list (pair list), per step, summed
 C_NBR_OVERFLOW = wp.constant(5)  #: neighbour-list entries dropped for lack of capacity (summed over rebuilds)
 C_REBUILDS = wp.constant(6)  #: neighbour-list rebuilds
 C_EE_CONTACTS = wp.constant(7)  #: element-element contact-steps since the reset
