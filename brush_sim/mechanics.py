@@ -145,3 +145,14 @@ def unloading_stiffness(*, loading_stiffness: float, restitution: float) -> floa
     if not 0.0 < restitution <= 1.0:
         raise ValueError(f"restitution e = {restitution}: expected 0 < e <= 1")
     return loading_stiffness / restitution**2
+
+
+#: c of the damped explicit stability limit ``dt_max = dt_crit (sqrt(1 + (c zeta)^2) - c zeta)``
+#: (brush_sim.dem.timestep module doc: fitted conservatively on the chain)
+DAMPING_MODE_FACTOR = 1.9
+
+
+def damping_factor(zeta: float) -> float:
+    """``dt_max / dt_crit`` for joint damping ratio ``zeta``: ``sqrt(1 + (c zeta)^2) - c zeta``."""
+    z = DAMPING_MODE_FACTOR * max(0.0, float(zeta))
+    return (1.0 + z * z) ** 0.5 - z

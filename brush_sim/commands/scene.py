@@ -13,7 +13,8 @@ _UNITS = {
     "hub_radius": "m", "tip_radius": "m", "spindle_speed": "rad/s", "spindle_rpm": "1/min",
     "tip_speed": "m/s", "revolution_time": "s", "element_length": "m", "element_mass": "kg",
     "bending_stiffness": "N m^2", "first_bending_frequency": "Hz", "contact_stiffness": "N/m",
-    "contact_unloading_stiffness": "N/m", "critical_time_step": "s", "stable_time_step": "s", "time_step": "s",
+    "contact_unloading_stiffness": "N/m", "contact_stiffness_filament": "N/m",
+    "contact_unloading_stiffness_workpiece": "N/m", "contact_unloading_stiffness_filament": "N/m", "critical_time_step": "s", "stable_time_step": "s", "time_step": "s",
     "steps_per_second": "1/s",
 }
 

@@ -22,6 +22,7 @@ from enum import Enum
 import numpy as np
 import warp as wp
 
+from brush_sim.dem import flags
 from brush_sim.dem import kernels_contact as kc
 from brush_sim.dem import kernels_sensor as ks
 from brush_sim.dem import kernels_workpiece as kw
@@ -119,6 +120,9 @@ def make_params(s: ContactSettings, *, workpiece: bool) -> kc.ContactParams:
 
 
 def _tip_flags(model) -> np.ndarray:
+    """1 for the last element of each filament (``flags.TIP``), else 0."""
+    if getattr(model, "element_flags", None) is not None:
+        return ((model.element_flags.numpy() & flags.TIP) != 0).astype(np.int32)
     idx = model.element_index.numpy()
     fil = model.element_filament.numpy()
     counts = model.filament_element_count.numpy()

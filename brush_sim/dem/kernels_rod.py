@@ -32,15 +32,17 @@ which is exact: the increment rotates about the body angular velocity itself.
 
 import warp as wp
 
+from brush_sim.dem import flags
+
 # no fast-math: the compensated position update below must not be re-associated away
 wp.set_module_options({"enable_backward": False, "optimization_level": 3, "fast_math": False})
 
 __all__ = ["RodArrays", "BodyArrays", "ControlArrays", "JointArrays", "joint_wrench", "hub_quat",
            "wrap_angle", "step_filaments", "joint_wrenches", "integrate_filaments", "walk_filaments"]
 
-FLAG_KINEMATIC = wp.constant(1)  #: element moves rigidly with the hub (fixed root element)
-FLAG_ROOT = wp.constant(2)  #: element index 0: its parent is the hub anchor
-FLAG_TIP = wp.constant(4)  #: last element of its filament: no child joint, gets the tip load
+FLAG_KINEMATIC = wp.constant(flags.KINEMATIC)  #: element moves rigidly with the hub (fixed root element)
+FLAG_ROOT = wp.constant(flags.ROOT)  #: element index 0: its parent is the hub anchor
+FLAG_TIP = wp.constant(flags.TIP)  #: last element of its filament: no child joint, gets the tip load
 
 PI64 = wp.constant(wp.float64(3.141592653589793))
 TWO_PI64 = wp.constant(wp.float64(6.283185307179586))

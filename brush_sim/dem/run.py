@@ -32,19 +32,14 @@ CHUNK_STEPS = 20000
 
 def _contact_settings(scene, analysis):
     from brush_sim import mechanics
-    from brush_sim.derived import contact_loading_stiffness
+    from brush_sim.derived import contact_stiffnesses
     from brush_sim.dem.contacts import ContactGeometry, ContactLaw, ContactSettings
     from brush_sim.materials import get_material
 
     m, tool = scene.model, scene.tool
-    k_w = contact_loading_stiffness(scene)
+    ks = contact_stiffnesses(scene)
+    k_w, k_f = ks.workpiece, ks.filament
     f_mat = get_material(tool.material)
-    if m.contact_stiffness is not None:
-        k_f = m.contact_stiffness
-    else:
-        f = get_material(tool.material)
-        k_f = mechanics.contact_stiffness(E_eq=mechanics.equivalent_modulus(f.E, f.nu, f.E, f.nu),
-                                          diameter=tool.filament_diameter, factor=m.contact_stiffness_factor)
     return ContactSettings(
         law=ContactLaw(m.contact_law), geometry=ContactGeometry(m.contact_geometry), k_workpiece=k_w,
         k_filament=k_f, restitution=m.restitution, tangential_ratio=m.tangential_stiffness_ratio,

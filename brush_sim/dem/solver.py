@@ -258,7 +258,7 @@ def mechanical_energy(model, state) -> dict[str, float]:
     """
     import numpy as np
 
-    from brush_sim.dem.builder import quat_conjugate, quat_from_axis_angle, quat_multiply, quat_rotate
+    from brush_sim.dem.quat import quat_conjugate, quat_from_axis_angle, quat_multiply, quat_rotate
 
     h = model.host
     st = state.numpy()

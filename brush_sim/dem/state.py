@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from brush_sim.dem.builder import quat_from_axis_angle, quat_multiply, quat_rotate
+from brush_sim.dem.quat import quat_from_axis_angle, quat_multiply, quat_rotate
 
 __all__ = ["State", "Control"]
 
@@ -117,7 +117,7 @@ class State:
     def tip_rotations(self, model) -> np.ndarray:
         """Rotation vector [rad] (world) of every tip element relative to its rest orientation
         turned by the current hub angle, (filament_count, 3)."""
-        from brush_sim.dem.builder import quat_conjugate, quat_rotation_vector
+        from brush_sim.dem.quat import quat_conjugate, quat_rotation_vector
 
         tips = model.tip_elements
         q = self.q.numpy()[tips].astype(np.float64)

@@ -27,13 +27,8 @@ __all__ = ["StabilityWarning", "TimeStepLimit", "critical_time_step", "resolve_t
            "check_time_step", "damping_factor", "MAX_QUIET_SAFETY_FACTOR", "DAMPING_MODE_FACTOR"]
 
 MAX_QUIET_SAFETY_FACTOR = 0.5  #: above this fraction of dt_crit a step is allowed but warned about
-DAMPING_MODE_FACTOR = 1.9  #: c of the damped limit (module doc), fitted conservatively
-
-
-def damping_factor(zeta: float) -> float:
-    """``dt_max / dt_crit`` for joint damping ratio ``zeta``: ``sqrt(1 + (c zeta)^2) - c zeta``."""
-    z = DAMPING_MODE_FACTOR * max(0.0, float(zeta))
-    return (1.0 + z * z) ** 0.5 - z
+DAMPING_MODE_FACTOR = mechanics.DAMPING_MODE_FACTOR  #: c of the damped limit (module doc), fitted conservatively
+damping_factor = mechanics.damping_factor  #: ``dt_max / dt_crit`` for a joint damping ratio (one formula, in mechanics)
 
 
 class StabilityWarning(UserWarning):
