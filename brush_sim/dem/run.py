@@ -106,8 +106,10 @@ class Simulation:
         if self.contact.inter_filament:
             self.evaluators.append(self._filament_contacts(FilamentContacts))
         self.evaluators.append(self.sensors)
-        for ev in self.evaluators:
+        self.solver.add_driver(self.driver)
+        for ev in self.evaluators[1:-1]:
             self.solver.add_force_evaluator(ev)
+        self.solver.add_sensor(self.sensors)
         # on CUDA the neighbour rebuild runs between graph replays (FilamentContacts.after_graph),
         # so no conditional graph nodes are needed
         self.graph_note = "graphs as the solver decides"
@@ -167,11 +169,7 @@ class Simulation:
 
     def launched(self) -> dict[str, int]:
         """Kernel launches by name over all evaluators and the solver."""
-        out = dict(self.solver.kernels_launched)
-        for ev in self.evaluators:
-            for k, v in getattr(ev, "launched", {}).items():
-                out[k] = out.get(k, 0) + v
-        return out
+        return dict(self.solver.kernels_launched)  # the evaluators share the solver's record
 
     def advance_steps(self, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Run ``steps`` substeps; returns the wrench samples written meanwhile (times, force, torque)."""

@@ -1,8 +1,11 @@
 """`Solver`: one substep = force evaluators, then joints fused with the symplectic integration.
 
 ``step(state_in, state_out, control, dt)`` launches, in order:
-1. every registered force evaluator ``ev.eval(model, state_in, control, dt)`` (gravity, air drag,
-   contacts...), each adding into ``state_in.f`` / ``state_in.t`` with ``wp.atomic_add``;
+1. the registered `ForceEvaluator` s by role: *drivers* (``add_driver``: what moves the scene before
+   forces are taken, e.g. the workpiece driver), *force terms* (``add_force_evaluator``: gravity,
+   air drag, contacts..., each adding into ``state_in.f`` / ``state_in.t`` with ``wp.atomic_add``),
+   *sensors* (``add_sensor``: read what the force terms left, e.g. the sensor tick); each
+   ``ev.eval(model, state_in, control, dt)``;
 2. the rod kernels (kernels_rod: ``step_filaments`` fused, ``walk_filaments``, or
    ``joint_wrenches`` + ``integrate_filaments``): both joints of every element + the forces accumulated above + the
    control's tip loads (if it has them), integrated into ``state_out``; it zeroes ``state_in.f/t`` after reading them (so forces are
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 import warnings
 from collections import Counter
+from typing import Protocol, runtime_checkable
 
 import warp as wp
 
@@ -29,11 +33,25 @@ from brush_sim.dem import kernels_rod
 from brush_sim.dem.effects import AirDrag, Gravity
 from brush_sim.dem.timestep import check_time_step, resolve_time_step
 
-__all__ = ["Solver", "mechanical_energy", "PLANS"]
+__all__ = ["Solver", "ForceEvaluator", "mechanical_energy", "PLANS"]
 
 #: Launch plans of the rod kernels and the kernels each launches per substep (kernels_rod doc).
 PLANS = {"fused": ("step_filaments",), "split": ("joint_wrenches", "integrate_filaments"),
          "walk": ("walk_filaments",)}
+
+
+@runtime_checkable
+class ForceEvaluator(Protocol):
+    """What the solver calls every substep (driver, force term or sensor).
+
+    ``eval`` only launches kernels (graph capturable, no host reads). Optional members: ``name``
+    (the record's key for the evaluator itself, default the class name), ``launched`` (a dict of
+    kernel name -> launches: on registration the solver replaces it by its own shared counter
+    ``Solver.kernels_launched``, which graph replays advance too), ``post_step(model, state_out)``
+    and ``after_graph(model, state)`` (host work deferred to between graph replays).
+    """
+
+    def eval(self, model, state, control, dt: float) -> None: ...
 
 
 class Solver:
@@ -53,7 +71,9 @@ class Solver:
         self.model = model
         self.dt, self.limit = resolve_time_step(model, time_step=dt, safety_factor=safety_factor,
                                                 contact_unloading_stiffness=contact_unloading_stiffness)
-        self.force_evaluators: list = []
+        self.drivers: list = []  #: evaluators run first (scene motion)
+        self.force_evaluators: list = []  #: force terms
+        self.sensors: list = []  #: evaluators run after the force terms (read-out)
         self.kernels_launched: Counter = Counter()  #: launches (host calls + graph replays) by name
         if graph_steps < 2 or graph_steps % 2:
             raise ValueError(f"graph_steps {graph_steps} must be an even number >= 2")
@@ -87,15 +107,35 @@ class Solver:
 
     @property
     def effects(self) -> list[str]:
-        """Names of the registered force evaluators, in launch order."""
+        """Names of the registered force terms, in launch order."""
         return [getattr(ev, "name", type(ev).__name__) for ev in self.force_evaluators]
 
-    def add_force_evaluator(self, evaluator) -> None:
-        """Register ``evaluator`` (``eval(model, state, control, dt)``, optional ``post_step``)."""
-        if not callable(getattr(evaluator, "eval", None)):
+    @property
+    def evaluators(self) -> list:
+        """Every registered evaluator in launch order: drivers, force terms, sensors."""
+        return [*self.drivers, *self.force_evaluators, *self.sensors]
+
+    def _register(self, evaluator, role: list) -> None:
+        if not isinstance(evaluator, ForceEvaluator):
             raise TypeError(f"{evaluator!r} has no eval(model, state, control, dt) method")
-        self.force_evaluators.append(evaluator)
+        if isinstance(getattr(evaluator, "launched", None), dict):
+            for k, v in evaluator.launched.items():
+                self.kernels_launched[k] += v
+            evaluator.launched = self.kernels_launched  # one shared launch record
+        role.append(evaluator)
         self._graphs.clear()
+
+    def add_force_evaluator(self, evaluator) -> None:
+        """Register a force term (`ForceEvaluator`)."""
+        self._register(evaluator, self.force_evaluators)
+
+    def add_driver(self, evaluator) -> None:
+        """Register an evaluator that runs before the force terms (e.g. the workpiece driver)."""
+        self._register(evaluator, self.drivers)
+
+    def add_sensor(self, evaluator) -> None:
+        """Register an evaluator that runs after the force terms (e.g. the sensor tick)."""
+        self._register(evaluator, self.sensors)
 
     # ------------------------------------------------------------ one substep
     def step(self, state_in, state_out, control, dt: float | None = None) -> None:
@@ -106,13 +146,14 @@ class Solver:
             check_time_step(dt, self.limit, where="dt")
         cmds = self._command(state_in, state_out, control, dt)
         m = self.model
-        for ev in self.force_evaluators:
+        evaluators = self.evaluators
+        for ev in evaluators:
             ev.eval(m, state_in, control, dt)
             self.kernels_launched[getattr(ev, "name", type(ev).__name__)] += 1
         for cmd in cmds:
             cmd.launch()
         self.kernels_launched.update(self._plan_names)
-        for ev in self.force_evaluators:
+        for ev in evaluators:
             post = getattr(ev, "post_step", None)
             if post is not None:
                 post(m, state_out)
@@ -184,7 +225,7 @@ class Solver:
             graph = self._graph(state, control)
         if graph is not None:
             graph, delta = graph
-            hooks = [h for h in (getattr(ev, "after_graph", None) for ev in self.force_evaluators) if h]
+            hooks = [h for h in (getattr(ev, "after_graph", None) for ev in self.evaluators) if h]
             while steps - done >= self.graph_steps:
                 wp.capture_launch(graph)
                 self.kernels_launched.update(delta)
@@ -222,13 +263,19 @@ class Solver:
                 warnings.warn(f"graph capture on {self.model.device} failed ({exc}); stepping "
                               "without graphs", RuntimeWarning, stacklevel=3)
                 self.use_graphs = False
-                self.kernels_launched = before
+                self._restore_record(before)
                 return None
             delta = self.kernels_launched - before
-            self.kernels_launched = before  # captured, not run
+            self._restore_record(before)  # captured, not run
             self._graphs[key] = (capture.graph, delta, state, control)  # keep arrays alive
         graph, delta, _, _ = self._graphs[key]
         return graph, delta
+
+
+    def _restore_record(self, before: Counter) -> None:
+        """Set the shared launch record back in place (evaluators hold the same object)."""
+        self.kernels_launched.clear()
+        self.kernels_launched.update(before)
 
 
 def _rod(model):
