@@ -32,10 +32,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", type=Path,
                    help="bag directory (default rosbag2_YYYY_MM_DD-HH_MM_SS)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
+    p.add_argument("--tf-scene", default="seed1_round_brush", metavar="SCENE",
+                   help="scene whose plate thickness the bag's /tf_static uses, where tf2_msgs is not "
+                        "installed (docs/ros.md, Frames); '' = write no transforms")
     p.add_argument("--namespace", default=NAMESPACE, help="namespace of contract keys")
-    p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
-    p.add_argument("--zstd-level", type=int, default=1,
-                   help="zstd level 1 (fastest, default) .. 19 (smallest)")
+    p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd",
+                   help="chunk compression: zstd (mcap's level 3, default), lz4 (faster, larger), none")
     p.add_argument("--chunk-size", default="1M", help="chunk size, e.g. 768k, 1M (default 1M)")
     p.add_argument("--max-chunk-interval", type=float, default=0.5,
                    help="close a chunk after this many seconds [s] (default 0.5)")
@@ -53,14 +55,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import rclpy
 
-    from brush_nodes.bag.writer import WriterOptions
+    from brush_msgs_py.bag.writer import WriterOptions
     from brush_nodes.commands._common import init_rclpy, parse_size, resolve_topic
     from brush_nodes.recorder import Recorder, RecorderConfig
 
     if args.stats_json:  # found now, not after the recording
         output_file(args.stats_json, what="--stats-json")
     output = args.output or Path(_dt.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S"))
-    writer = WriterOptions(compression=args.compression, zstd_level=args.zstd_level,
+    writer = WriterOptions(compression=args.compression,
                            chunk_size=parse_size(args.chunk_size),
                            max_chunk_interval=args.max_chunk_interval,
                            split_size=parse_size(args.split_size) if args.split_size else None,
@@ -71,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         exclude=tuple(resolve_topic(t, args.namespace) for t in args.exclude),
         exclude_regex=args.exclude_regex, include_hidden=args.include_hidden, depth=args.depth,
         max_queue_bytes=parse_size(args.max_queue), use_sim_time=args.use_sim_time,
-        overwrite=args.overwrite, writer=writer)
+        overwrite=args.overwrite, writer=writer, tf_scene=args.tf_scene)
     stop = {"signal": None}
 
     def on_signal(signum: int, _frame: object) -> None:

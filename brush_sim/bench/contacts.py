@@ -225,7 +225,7 @@ def run(args) -> int:
     cmd = (f"brush-sim bench contacts --device {args.device} --variants {args.variants} --velocity {args.velocity:g} "
            f"--infeed {args.infeed:g} --steps {args.steps}")
     path = append_section("Contact step per kernel (DEM seed-1 tool)", body, command=cmd, device=args.device,
-                          path=args.results)
+                          path=args.results, area="GPU" if args.device.startswith("cuda") else None)
     print(f"appended to {path}")
     return 0
 

@@ -58,19 +58,21 @@ def _record_and_signal(ctx, tmp_path, sig):
 def _forces(path):
     from rclpy.serialization import deserialize_message
 
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.reader import BagReader
     from geometry_msgs.msg import WrenchStamped
 
     out = []
     for m in BagReader(path).messages():
+        if m.topic.type_name != "geometry_msgs/msg/WrenchStamped":
+            continue  # the recorder's /tf_static (brush_nodes.tf)
         w = deserialize_message(m.data, WrenchStamped)
         out.append((int(w.wrench.force.x), w.header.stamp.sec * 10**9 + w.header.stamp.nanosec))
     return out
 
 
 def test_sigterm_finishes_the_file(rclpy_context, tmp_path):
-    from brush_nodes.bag.inspect import check_bag
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.inspect import check_bag
+    from brush_msgs_py.bag.reader import BagReader
 
     proc, _kill_ns, published, _topic = _record_and_signal(rclpy_context, tmp_path,
                                                            signal.SIGTERM)
@@ -92,8 +94,8 @@ def test_sigterm_finishes_the_file(rclpy_context, tmp_path):
 
 
 def test_sigkill_leaves_recoverable_file(rclpy_context, tmp_path):
-    from brush_nodes.bag.inspect import recover_bag
-    from brush_nodes.bag.reader import BagReader
+    from brush_msgs_py.bag.inspect import recover_bag
+    from brush_msgs_py.bag.reader import BagReader
     from rosbags.highlevel import AnyReader
 
     proc, kill_ns, published, _topic = _record_and_signal(rclpy_context, tmp_path,
@@ -110,6 +112,6 @@ def test_sigkill_leaves_recoverable_file(rclpy_context, tmp_path):
     # one chunk interval, plus slack for a loaded machine (the writer thread may lag)
     assert lost_s <= CHUNK_INTERVAL + 0.75, f"lost {lost_s:.3f} s of data"
     n, _ = recover_bag(bag, tmp_path / "fixed")
-    assert n == len(ids)
+    assert n == len(ids) + 1  # and the recorder's /tf_static (brush_nodes.tf)
     with AnyReader([tmp_path / "fixed"]) as r:
         assert sum(1 for _ in r.messages()) == n
