@@ -280,8 +280,9 @@ class FilamentContacts:
       deferred to the end of a CUDA graph (32 substeps x 60 ns x 26 m/s of relative motion in the
       hub frame), so the list misses no pair while every end moved less than ``skin / 2``.
     - Collision onsets (f_cp) follow the separation rule: a touch is a new collision only if the
-      pair's gap exceeded ``separation_gap * r`` for longer than ``separation_time`` since it last
-      touched (docs/contacts.md); the rules "any gap" and "any touch" are counted beside it.
+      pair's gap exceeded ``separation_gap * r`` since its last touch and that touch is more than
+      ``separation_time`` ago (docs/contacts.md); the rules "gap only" and "any touch" are counted
+      beside it.
     """
 
     def __init__(self, model, settings: ContactSettings, sensors, workpiece, *, device=None):
@@ -308,7 +309,6 @@ class FilamentContacts:
         self.clock = wp.zeros(1, dtype=wp.int32, device=d)
         self.touch_count = wp.zeros(1, dtype=wp.int32, device=d)
         self.touch_pair = wp.zeros(max(n, 64), dtype=wp.int32, device=d)  # pairs touching this step
-        self.touch_last_near = wp.zeros(max(n, 64), dtype=wp.int32, device=d)
         self.counts = wp.zeros(27 * n, dtype=wp.int32, device=d)  # per (element, neighbour cell)
         self.cell_end = wp.zeros(27 * n, dtype=wp.int32, device=d)
         self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=d)
@@ -336,7 +336,7 @@ class FilamentContacts:
                         delta0=wp.zeros(cap, dtype=float, device=d),
                         xi=wp.zeros(cap if fr else 1, dtype=wp.vec3, device=d),
                         touch=wp.full(cap, kc.NEVER, dtype=wp.int32, device=d),
-                        near=wp.full(cap, kc.NEVER, dtype=wp.int32, device=d))
+                        far=wp.ones(cap, dtype=wp.int32, device=d))
         self.live, self.scratch = block(), block()
 
     def pin_initial_overlaps(self, model, state) -> dict:
@@ -369,9 +369,11 @@ class FilamentContacts:
             host[:len(arr)] = arr
             self.live[name].assign(host)
         touch = self.live["touch"].numpy()
+        far = self.live["far"].numpy()
         touch[:P] = int(self.clock.numpy()[0])  # pinned pairs are in contact now: no onset on their next push
+        far[:P] = 0
         self.live["touch"].assign(touch)
-        self.live["near"].assign(touch)
+        self.live["far"].assign(far)
         self.row_end.assign(np.cumsum(np.bincount(fi[:keep], minlength=n)).astype(np.int32))
         if P:
             wp.launch(kc.pair_pin_offset_kernel, dim=P,
@@ -395,7 +397,7 @@ class FilamentContacts:
         return self.live["i"].numpy()[:m].copy(), self.live["j"].numpy()[:m].copy()
 
     def pair_history(self, i: int, j: int) -> dict | None:
-        """History of pair (i, j) (host read): delta0 [m], xi [m], last touch and near step, offset [m]."""
+        """History of pair (i, j) (host read): delta0 [m], xi [m], last touch step, separated since, offset [m]."""
         pi, pj = self.pairs()
         hit = np.nonzero((pi == min(i, j)) & (pj == max(i, j)))[0]
         if not len(hit):
@@ -404,7 +406,7 @@ class FilamentContacts:
         lv = self.live
         return {"delta0": float(lv["delta0"].numpy()[p]),
                 "xi": lv["xi"].numpy()[p].copy() if self.settings.friction else np.zeros(3),
-                "touch": int(lv["touch"].numpy()[p]), "near": int(lv["near"].numpy()[p]),
+                "touch": int(lv["touch"].numpy()[p]), "separated": bool(lv["far"].numpy()[p]),
                 "offset": float(self.pin_offset.numpy()[p]) if p < self.pinned else 0.0, "pinned": p < self.pinned}
 
     # ------------------------------------------------------------ rebuild
@@ -440,13 +442,13 @@ class FilamentContacts:
         fr = int(self.settings.friction)
         wp.launch(kc.pair_fill_kernel, dim=27 * self.n,
                   inputs=common + geo + [self.pinned, fr, self.counts, self.cell_end, lv["j"], self.row_end,
-                                         lv["delta0"], lv["xi"], lv["touch"], lv["near"]],
-                  outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["near"], self.new_row_end,
+                                         lv["delta0"], lv["xi"], lv["touch"], lv["far"]],
+                  outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"], self.new_row_end,
                            self.sensors.arrays.counters], device=self.device)
         wp.launch(kc.pair_commit_kernel, dim=max(self.capacity, self.n),
-                  inputs=[self.pinned, fr, sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["near"],
+                  inputs=[self.pinned, fr, sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"],
                           self.new_row_end],
-                  outputs=[lv["i"], lv["j"], lv["delta0"], lv["xi"], lv["touch"], lv["near"], self.row_end],
+                  outputs=[lv["i"], lv["j"], lv["delta0"], lv["xi"], lv["touch"], lv["far"], self.row_end],
                   device=self.device)
 
     def after_graph(self, model, state) -> None:
@@ -482,15 +484,15 @@ class FilamentContacts:
         gap = float(self.settings.separation_gap * self._r_max * self.params.radius_scale)
         wp.launch(kc.pair_narrow_kernel, dim=self.capacity,
                   inputs=[state.x, state.q, model.element_radius, model.element_half_length, self.is_tip, lv["i"],
-                          lv["j"], self.row_end, self.pinned, self.pin_offset, self.params, gap, self.clock],
-                  outputs=[lv["near"], self.touch_count, self.touch_pair, self.touch_last_near,
-                           self.sensors.arrays.counters], device=self.device)
+                          lv["j"], self.row_end, self.pinned, self.pin_offset, self.params, gap],
+                  outputs=[lv["far"], self.touch_count, self.touch_pair, self.sensors.arrays.counters],
+                  device=self.device)
         self._count("pair_narrow")
         wp.launch(kc.pair_force_kernel, dim=self.touch_pair.shape[0],
                   inputs=[state.x, state.q, state.v, state.w, model.element_radius, model.element_half_length,
                           model.element_mass, self.is_tip, lv["i"], lv["j"], self.pinned, self.pin_offset,
                           self.params, float(dt), self.steps_apart(dt), self.clock, self.touch_count,
-                          self.touch_pair, self.touch_last_near, lv["delta0"], lv["xi"], lv["touch"],
+                          self.touch_pair, lv["delta0"], lv["xi"], lv["touch"], lv["far"],
                           self.workpiece.pose, self.sensors.arrays],
                   outputs=[state.f, state.t], device=self.device)
         self._count("pair_contact")  # narrow phase + forces: one contact step

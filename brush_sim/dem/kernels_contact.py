@@ -486,13 +486,14 @@ def element_contact_kernel(
 # The list holds every pair (i < j) whose shapes were closer than the Verlet skin at the last
 # rebuild, sorted by i: rows ``[row_end[i-1], row_end[i])`` after a prefix of ``pinned`` fixed pairs
 # (clamped neighbours that overlap at t = 0, with their initial overlap as offset). History is one
-# entry per pair (hysteresis offset, tangential spring, the last steps the pair touched and was
-# near); a rebuild writes the new list into scratch arrays, carries each surviving pair's history by
-# a search of the old row of i, then commits. Contact onsets follow the separation rule of
-# docs/contacts.md: a touch is a new collision only if the gap exceeded ``gap_sep`` for more than
-# ``steps_apart`` steps before it; the two simpler rules are counted beside it.
+# entry per pair (hysteresis offset, tangential spring, the last step the pair touched, and whether
+# its gap exceeded the separation gap since); a rebuild writes the new list into scratch arrays,
+# carries each surviving pair's history by a search of the old row of i, then commits. Contact
+# onsets follow the separation rule of docs/contacts.md: a touch is a new collision only if the gap
+# exceeded ``gap_sep`` since the pair's last touch, more than ``steps_apart`` steps ago; the two
+# simpler rules are counted beside it.
 
-NEVER = wp.constant(-(1 << 30))  #: step stamp of a pair that never touched / was never near
+NEVER = wp.constant(-(1 << 30))  #: step stamp of a pair that never touched
 
 
 @wp.kernel
@@ -656,14 +657,14 @@ def pair_fill_kernel(
     h_delta0: wp.array(dtype=float),
     h_xi: wp.array(dtype=wp.vec3),
     h_touch: wp.array(dtype=wp.int32),
-    h_near: wp.array(dtype=wp.int32),
+    h_far: wp.array(dtype=wp.int32),
     # the new list (written)
     n_pair_i: wp.array(dtype=wp.int32),
     n_pair_j: wp.array(dtype=wp.int32),
     n_delta0: wp.array(dtype=float),
     n_xi: wp.array(dtype=wp.vec3),
     n_touch: wp.array(dtype=wp.int32),
-    n_near: wp.array(dtype=wp.int32),
+    n_far: wp.array(dtype=wp.int32),
     new_row_end: wp.array(dtype=wp.int32),
     counters: wp.array(dtype=wp.int32),
 ):
@@ -692,14 +693,14 @@ def pair_fill_kernel(
             n_pair_j[out] = j
             n_delta0[out] = 0.0
             n_touch[out] = NEVER
-            n_near[out] = NEVER
+            n_far[out] = 1
             if friction != 0:
                 n_xi[out] = wp.vec3(0.0)
             for kk in range(old0, old1):
                 if pair_j[kk] == j:
                     n_delta0[out] = h_delta0[kk]
                     n_touch[out] = h_touch[kk]
-                    n_near[out] = h_near[kk]
+                    n_far[out] = h_far[kk]
                     if friction != 0:
                         n_xi[out] = h_xi[kk]
             out += 1
@@ -714,14 +715,14 @@ def pair_commit_kernel(
     n_delta0: wp.array(dtype=float),
     n_xi: wp.array(dtype=wp.vec3),
     n_touch: wp.array(dtype=wp.int32),
-    n_near: wp.array(dtype=wp.int32),
+    n_far: wp.array(dtype=wp.int32),
     new_row_end: wp.array(dtype=wp.int32),
     pair_i: wp.array(dtype=wp.int32),
     pair_j: wp.array(dtype=wp.int32),
     h_delta0: wp.array(dtype=float),
     h_xi: wp.array(dtype=wp.vec3),
     h_touch: wp.array(dtype=wp.int32),
-    h_near: wp.array(dtype=wp.int32),
+    h_far: wp.array(dtype=wp.int32),
     row_end: wp.array(dtype=wp.int32),
 ):
     """Copy the new list over the live one (the pinned prefix is never rewritten)."""
@@ -735,7 +736,7 @@ def pair_commit_kernel(
     pair_j[p] = n_pair_j[p]
     h_delta0[p] = n_delta0[p]
     h_touch[p] = n_touch[p]
-    h_near[p] = n_near[p]
+    h_far[p] = n_far[p]
     if friction != 0:
         h_xi[p] = n_xi[p]
 
@@ -754,17 +755,16 @@ def pair_narrow_kernel(
     pin_offset: wp.array(dtype=float),
     par: ContactParams,
     gap_sep: float,
-    clock: wp.array(dtype=wp.int32),
-    h_near: wp.array(dtype=wp.int32),
+    h_far: wp.array(dtype=wp.int32),
     touch_count: wp.array(dtype=wp.int32),
     touch_pair: wp.array(dtype=wp.int32),
-    touch_last_near: wp.array(dtype=wp.int32),
     counters: wp.array(dtype=wp.int32),
 ):
     """One thread per listed pair (pinned prefix, then the searched rows): the overlap (geometric
-    minus the pinned offset); stamps pairs nearer than ``gap_sep`` [m] and appends the touching
-    ones to the touch list for `pair_force_kernel`. Small on purpose: most listed pairs do not
-    touch, and a lean kernel keeps many of them in flight."""
+    minus the pinned offset); marks pairs whose gap exceeds ``gap_sep`` [m] as separated since
+    their last touch (``h_far``, written only when it changes) and appends the touching ones to the
+    touch list for `pair_force_kernel`. Small on purpose: most listed pairs do not touch, and a
+    lean kernel keeps many of them in flight."""
     p = wp.tid()
     n = row_end.shape[0]
     if p >= pinned + row_end[n - 1] or p >= pair_i.shape[0]:
@@ -775,15 +775,14 @@ def pair_narrow_kernel(
     if p < pinned:
         delta = delta - pin_offset[p]
     if delta <= -gap_sep:
+        if h_far[p] == 0:
+            h_far[p] = 1
         return
-    last_near = h_near[p]
-    h_near[p] = clock[0]
     if delta <= 0.0:
         return
     s = wp.atomic_add(touch_count, 0, 1)
     if s < touch_pair.shape[0]:
         touch_pair[s] = p
-        touch_last_near[s] = last_near
     else:
         wp.atomic_add(counters, C_SLOT_OVERFLOW, 1)
 
@@ -808,10 +807,10 @@ def pair_force_kernel(
     clock: wp.array(dtype=wp.int32),
     touch_count: wp.array(dtype=wp.int32),
     touch_pair: wp.array(dtype=wp.int32),
-    touch_last_near: wp.array(dtype=wp.int32),
     h_delta0: wp.array(dtype=float),
     h_xi: wp.array(dtype=wp.vec3),
     h_touch: wp.array(dtype=wp.int32),
+    h_far: wp.array(dtype=wp.int32),
     pose: wp.array(dtype=wp.transform),
     sens: SensorArrays,
     f: wp.array(dtype=wp.vec3),
@@ -820,7 +819,9 @@ def pair_force_kernel(
     """One thread per touching pair of this step: force, history, collision onsets.
 
     History (``delta0``, ``xi``) is used only if the pair also touched in the previous step, so a
-    pair that let go starts its next touch from fresh history without any reset write.
+    pair that let go starts its next touch from fresh history without any reset write. A touch is
+    a new collision if the pair was beyond the separation gap since its last touch and that touch
+    is more than ``steps_apart`` steps ago (a never-touched pair counts as separated).
     """
     s = wp.tid()
     if s >= wp.min(touch_count[0], touch_pair.shape[0]):
@@ -834,18 +835,20 @@ def pair_force_kernel(
         offset = pin_offset[p]
         delta = delta - offset
     now = clock[0]
-    last_near = touch_last_near[s]
     last_touch = h_touch[p]
+    far = h_far[p]
     h_touch[p] = now
+    if far != 0:
+        h_far[p] = 0
     c = c - nrm * (0.5 * offset)
     if sens.window_on[0] != 0:  # onsets are counted in the analysis window only
-        if now - last_near > steps_apart:
+        if far != 0 and now - last_touch > steps_apart:
             wp.atomic_add(sens.counters, C_ONSETS, 1)
             if sens.cf_on != 0:
                 ok, pl = project_radially(c, pose[0])
                 if ok:
                     deposit_nearest(sens.cf_map, sens.map_origin, sens.map_pitch, pl[0], pl[1], 1.0)
-        if now - last_near > 1:
+        if far != 0:
             wp.atomic_add(sens.counters, C_ONSETS_GAP, 1)
         if now - last_touch > 1:
             wp.atomic_add(sens.counters, C_ONSETS_TOUCH, 1)

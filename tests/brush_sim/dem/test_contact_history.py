@@ -76,8 +76,9 @@ def test_initial_overlap_is_pinned_force_free_and_pushes_beyond_it():
 
 
 def test_a_collision_starts_only_after_a_real_separation():
-    """Onsets under the separation rule (gap > 0.1 r for longer than separation_time) against the
-    two simpler rules counted beside it, for a scripted gap history (steps of 0.1 us)."""
+    """Onsets under the separation rule (beyond 0.1 r since the last touch, which is longer than
+    separation_time ago) against the two simpler rules counted beside it, for a scripted gap
+    history (steps of 0.1 us)."""
     dt = 1e-7
     b = Bodies(x=[(0.0, 0.0, 0.0), (2 * R + 1e-3, 0.0, 0.0)], directions=[(0, 1, 0), (0, 1, 0)])
     fc, sens = _pair_contacts(b, friction=False, separation_time=5 * dt)  # 5 steps apart
@@ -85,11 +86,12 @@ def test_a_collision_starts_only_after_a_real_separation():
     touch, near, far = -1e-6, 0.5 * 0.1 * R, 2 * 0.1 * R  # overlap 1 um; gaps 0.05 r and 0.2 r
     script = ([touch] * 3 + [near] * 2 + [touch] * 2   # chatter within the gap: one collision
               + [far] * 2 + [touch]                     # apart for 2 steps only: still the same one
-              + [far] * 8 + [touch] * 2)                # apart for 8 steps: a new collision
+              + [far] * 8 + [touch] * 2                 # apart for 8 steps: a new collision
+              + [far] * 8 + [near] * 3 + [touch])       # a slow approach through the gap band: new too
     for gap in script:
         b.set(x=[(0.0, 0.0, 0.0), (2 * R + gap, 0.0, 0.0)])
         b.forces([fc], dt)
     c = sens.counters()
-    assert c["onsets"] == 2
-    assert c["onsets_gap_only"] == 3  # every touch after a step beyond the gap
-    assert c["onsets_any_touch"] == 4  # every touch after a step without overlap
+    assert c["onsets"] == 3
+    assert c["onsets_gap_only"] == 4  # every touch after the gap was exceeded since the last touch
+    assert c["onsets_any_touch"] == 5  # every touch after a step without overlap

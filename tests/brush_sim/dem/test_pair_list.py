@@ -133,4 +133,7 @@ def test_pair_list_reproduces_the_slot_table_on_a_dense_sector():
         assert np.abs(fa["v"] - fb["v"]).max() < 1e-3 * np.abs(fb["v"]).max()
     ca, cb = new.sensors.counters(), old.sensors.counters()
     assert cb["slot_overflow"] == 0
-    assert ca["element_contact_steps"] == cb["element_contact_steps"] > 0
+    # pinned pairs sit at zero effective overlap, where float32 rounding decides touch or not: the
+    # contact-step counts agree to 1 % (forces of such touches are ~K_L * 1e-10 m, invisible above)
+    assert cb["element_contact_steps"] > 0
+    assert abs(ca["element_contact_steps"] - cb["element_contact_steps"]) <= 0.01 * cb["element_contact_steps"]
