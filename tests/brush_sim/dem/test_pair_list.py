@@ -2,7 +2,8 @@
 
 1. Random capsules at rest, fresh history: every element's force and torque equal the sum over
    *all* pairs of ``K_L delta n`` at the contact point, with the closest points found by
-   scipy.optimize (independent of the kernels' closed-form segment solution); the device list
+   a grid search refined by scipy.optimize (independent of the kernels' closed-form segment
+   solution); the device list
    equals the host k-d-tree list (brush_sim.dem.pairlist).
 2. A dense sector of the seed-1 tool (pinned initial overlaps) against the plate: the element
    forces and the dynamometer series of the pair list equal those of the slot table it replaced.
@@ -23,21 +24,21 @@ K_L = 2.0e6
 
 
 def _closest(a1, b1, a2, b2):
-    """Closest points of two segments by bounded minimisation from a few starts (reference)."""
-    def d2(st):
-        p = a1 + (b1 - a1) * st[0]
-        q = a2 + (b2 - a2) * st[1]
-        return float(np.sum((p - q) ** 2))
+    """Closest points of two segments: the best of a 41 x 41 grid of (s, t), refined by bounded
+    minimisation from there (reference, independent of the kernels' closed-form solution)."""
+    g = np.linspace(0.0, 1.0, 41)
+    s, t = np.meshgrid(g, g, indexing="ij")
+    p = a1 + (b1 - a1) * s[..., None]
+    q = a2 + (b2 - a2) * t[..., None]
+    k = np.unravel_index(np.argmin(np.sum((p - q) ** 2, axis=-1)), s.shape)
 
-    best = None
-    for s0 in (0.1, 0.5, 0.9):
-        for t0 in (0.1, 0.5, 0.9):
-            r = minimize(d2, [s0, t0], bounds=[(0, 1), (0, 1)], method="L-BFGS-B",
-                         options={"ftol": 1e-20, "gtol": 1e-14})
-            if best is None or r.fun < best.fun:
-                best = r
-    s, t = best.x
-    return a1 + (b1 - a1) * s, a2 + (b2 - a2) * t
+    def d2(st):
+        return float(np.sum((a1 + (b1 - a1) * st[0] - a2 - (b2 - a2) * st[1]) ** 2))
+
+    r = minimize(d2, [s[k], t[k]], bounds=[(0, 1), (0, 1)], method="L-BFGS-B",
+                 options={"ftol": 1e-20, "gtol": 1e-14})
+    s0, t0 = r.x
+    return a1 + (b1 - a1) * s0, a2 + (b2 - a2) * t0
 
 
 def _reference(x, axes):
