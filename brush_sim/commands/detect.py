@@ -14,7 +14,11 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, metavar="CLAMPS.csv", help="u_m,v_m,radius_m,metric")
     p.add_argument("--truth", metavar="TRUTH.csv", help="true clamps (same frame): print P, R, center RMS")
     p.add_argument("--debug-png", metavar="OVERLAY.png", help="binarized scan with detections drawn")
-    p.add_argument("--method", default=None, help="phase (default) | opencv | opencv-gradient")
+    p.add_argument("--method", default=None,
+                   help="phase (default) | relief (low or varying relief, docs/vision.md) | seed "
+                   "(the seed's pipeline) | opencv | opencv-gradient")
+    p.add_argument("--quality-json", metavar="QUALITY.json",
+                   help="write the scan quality report (relief, coverage, dropouts, wobble, rejections)")
     p.add_argument("--sensitivity", type=float, default=None, help="detector sensitivity in (0, 1)")
     p.add_argument("--circumference", type=float, default=None,
                    help="mantle circumference [m] (default 2 pi body_radius from the file)")
@@ -23,6 +27,19 @@ def register(sub) -> None:
                    help="v from the brush's left face (body, default; needs axial_offset in the file, "
                    "loads as a measured pattern) or from the scan's column 0")
     p.set_defaults(func=run)
+
+
+def _announce_folder(path: str, what: str) -> None:
+    """Check that ``path`` can be written; say so when its folder has to be created."""
+    from pathlib import Path
+
+    from brush_sim.outputs import output_file
+
+    folder = Path(path).parent
+    existed = folder.is_dir()
+    output_file(path, what=what)
+    if not existed:
+        print(f"note: created folder {folder} for {what} {path}")
 
 
 def run(args) -> int:
@@ -36,10 +53,15 @@ def run(args) -> int:
 
     if len(args.scans) > 2:
         raise UserError(f"detect takes one or two half scans, got {len(args.scans)}")
-    scans = [load_scan(s) for s in args.scans]
+    # options and output places are checked before the (possibly 1-2 GB) scans are read
     kw = {} if args.method is None else {"method": args.method}
     cfg = DetectConfig(filament_diameter=args.filament_diameter, sensitivity=args.sensitivity,
                        circumference=args.circumference, expect_full_revolution=not args.partial, **kw)
+    for path, what in ((args.out, "--out"), (args.debug_png, "--debug-png"),
+                       (args.quality_json, "--quality-json")):
+        if path:
+            _announce_folder(path, what)
+    scans = [load_scan(s) for s in args.scans]
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -63,6 +85,17 @@ def run(args) -> int:
         st = report.stitch
         print(f"stitched: right half at du {st.offset_u*1e3:.3f} mm, dv {st.offset_v*1e3:.3f} mm, "
               f"{st.overlap_matches} clamps matched in the overlap ({st.overlap_fraction:.0%})")
+    from brush_sim.vision.quality import quality_lines, quality_report
+
+    quality = quality_report(report, cfg.preprocess)
+    for line in quality_lines(quality):
+        print(line)
+    if args.quality_json:
+        import json
+
+        with open(args.quality_json, "w") as fh:
+            json.dump(quality, fh, indent=1)
+        print(f"wrote {args.quality_json}")
     match = truth = None
     if args.truth:
         truth = load_clamps(args.truth)

@@ -1,0 +1,482 @@
+"""The `relief` detector's image steps (docs/vision.md, "The relief detector"): epoxy surface,
+relief image, a gate relative to the local relief, and height + edge evidence per candidate.
+
+Pixel units at the working resolution unless a name says otherwise; images are
+(rows, cols) = (u, v). Heights in m.
+
+- :func:`epoxy_surface`: the body surface *between* the clamps. A grey opening
+  with a disc wider than a clamp gives the lower envelope; a robust fit then
+  follows the epoxy pixels only (those within 3 sigma of the epoxy level, sigma
+  from the lower side of the residual histogram, which clamps cannot reach),
+  with a local quadratic (normalized convolution of order 2), three times, each
+  time re-selecting the epoxy against the last fit. Clamp tops that do not
+  follow the body's trend leave this surface alone.
+- :func:`disc_peaks`, :func:`distance_peaks`: extra candidates, for clamps a few
+  sigma proud and for touching clamps merged in the binary image.
+- :func:`relative_binarize`: a pixel is clamp where its relief is above half the
+  local top (grey dilation over 0.3 d_f) and above a noise floor, so a 5 um clamp
+  among 100 um ones stays whole.
+- :func:`candidate_evidence`: per circle, the height contrast (inner disc against
+  the epoxy ring around it, in noise sigmas) and the edge support (fraction of
+  all 48 directions with an inward slope of at least a quarter of the contrast
+  per edge width). Directions outside the image or without data give no
+  support, so a disc cut by the border needs the same evidence as a whole one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+__all__ = ["ReliefConfig", "fill_nearest", "lower_side_sigma", "epoxy_surface", "relative_binarize",
+           "Evidence", "candidate_evidence"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReliefConfig:
+    """Options of the relief detector (lengths in d_f unless stated).
+
+    opening_radius_rel: radius of the disc of the grey opening (lower envelope).
+    fit_sigma_rel / fit_sigma_wide_rel: Gaussian of the epoxy fit, and the wider one used
+        where a cluster of clamps leaves little epoxy nearby.
+    epoxy_k: epoxy pixels are within this many sigma above the epoxy level.
+    fit_iterations: epoxy fits (each re-selects the epoxy pixels against the last fit).
+    low_clamp_k: pixels where the disc average of the residual stands this many of its sigmas
+        up need only half of epoxy_k to leave the epoxy (0 disables).
+    smooth_px: Gaussian smoothing of the relief image [px] before gating and evidence.
+    top_radius_rel: radius of the grey dilation that gives the local top level.
+    top_fraction: a clamp pixel stands above this fraction of the local top.
+    floor_k: and above this many noise sigmas.
+    min_contrast_sigma: a candidate's inner disc must stand this many sigmas above its ring.
+    min_contrast: and at least this much [m] (sub-micrometre steps are not clamps).
+    min_edge_support: fraction of 48 directions with an inward edge (border ones count as none).
+    disc_radius_rel / peak_k: the disc average (matched filter) and the height, in its own noise
+        sigmas, of its maxima that become extra candidates (low clamps the binary image loses).
+    min_disc_sigma: a candidate's disc average must stand this many disc-noise sigmas above
+        its ring (either this or min_contrast_sigma suffices as height evidence).
+    suppression_rel: of accepted centers closer than this x d_f keep the stronger.
+    merge_rel: candidates closer than this x d_f are merged (the strongest vote) before the
+        edge fit and the evidence; the suppression proper comes after the evidence.
+    second_pass: look again for low clamps with the accepted ones masked out (:func:`low_clamps`).
+    low_min_contrast: the second pass's clamps stand at least this much [m] above their ring
+        (epoxy undulations of 1-2 um pass the disc-noise test on smooth bodies).
+    gray_hough: the Hough votes on the relative relief (relief / local top, 0-1), where the
+        seams between pressed clamps show, instead of the binary image.
+    """
+
+    opening_radius_rel: float = 0.75
+    fit_sigma_rel: float = 0.5
+    fit_sigma_wide_rel: float = 1.2
+    epoxy_k: float = 3.0
+    fit_iterations: int = 3
+    low_clamp_k: float = 4.0
+    smooth_px: float = 1.5
+    top_radius_rel: float = 0.3
+    top_fraction: float = 0.5
+    floor_k: float = 3.0
+    min_contrast_sigma: float = 5.0
+    min_contrast: float = 1.5e-6
+    min_edge_support: float = 0.4
+    disc_radius_rel: float = 0.35
+    peak_k: float = 6.0
+    min_disc_sigma: float = 8.0
+    suppression_rel: float = 0.7
+    merge_rel: float = 0.15
+    second_pass: bool = False
+    low_min_contrast: float = 3e-6
+    gray_hough: bool = True
+
+
+def fill_nearest(image: np.ndarray) -> np.ndarray:
+    """NaN pixels take the value of the nearest finite one (float32)."""
+    missing = ~np.isfinite(image)
+    if not missing.any():
+        return image.astype(np.float32, copy=False)
+    idx = ndimage.distance_transform_edt(missing, return_distances=False, return_indices=True)
+    return image[tuple(idx)].astype(np.float32)
+
+
+def lower_side_sigma(values: np.ndarray, bins: int = 512) -> tuple[float, float]:
+    """(mode, sigma) of a sample whose outliers are all on the high side (epoxy + clamps).
+
+    The mode is the peak of a smoothed histogram around the median; sigma is
+    1.4826 x the median distance below the mode of the values below it.
+    """
+    v = values[np.isfinite(values)]
+    if v.size < 10:
+        return 0.0, 1e-6
+    lo, hi = np.percentile(v, [0.5, 99.5])
+    if not hi > lo:
+        return float(lo), 1e-9
+    hist, edges = np.histogram(v, bins=bins, range=(lo, hi))
+    hist = ndimage.gaussian_filter1d(hist.astype(np.float64), 2.0)
+    k = int(np.argmax(hist))
+    mode = 0.5 * (edges[k] + edges[k + 1])
+    below = mode - v[v < mode]
+    sigma = 1.4826 * float(np.median(below)) if below.size > 10 else float(np.std(v))
+    return float(mode), max(sigma, 1e-9)
+
+
+def _disc(radius_px: float) -> np.ndarray:
+    k = max(int(round(radius_px)), 1)
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1))
+
+
+def _quadratic_fit(values: np.ndarray, weight: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Local quadratic fit (normalized convolution of order 2, Gaussian ``sigma`` [px]) of the
+    weighted pixels -> (fitted value at every pixel, Gaussian-mean weight there, 0-1).
+
+    A Gaussian-weighted least-squares quadratic in (dx, dy) around each pixel, from 15
+    moment images and 6 right-hand sides (separable filters), so a curved epoxy surface
+    (the crest of a 4 mm trend) is followed where a plain Gaussian average would cut it.
+    """
+    half = int(math.ceil(3 * sigma))
+    d = np.arange(-half, half + 1, dtype=np.float64) / sigma  # offsets in sigma
+    g = np.exp(-0.5 * d * d)
+    kern = [(g * d ** a).astype(np.float32) for a in range(5)]
+
+    def filt(img, a, b):  # sum_q img(q) g(q - p) dx^a dy^b, (dx, dy) = (q - p) / sigma
+        return cv2.sepFilter2D(img, cv2.CV_32F, kern[a], kern[b], anchor=(-1, -1),
+                               borderType=cv2.BORDER_REFLECT)
+
+    basis = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]  # 1, x, y, x^2, xy, y^2
+    offset = float(np.median(values))
+    scale = float(np.max(np.abs(values - offset))) or 1.0
+    w = weight.astype(np.float32)
+    wf = ((values - offset) / scale).astype(np.float32) * w
+    moments = {}
+    for ai, bi in basis:
+        for aj, bj in basis:
+            key = (ai + aj, bi + bj)
+            if key not in moments:
+                moments[key] = filt(w, *key)
+    rows, cols = values.shape
+    A = np.empty((rows, cols, 6, 6), np.float64)
+    for i, (ai, bi) in enumerate(basis):
+        for j, (aj, bj) in enumerate(basis):
+            A[..., i, j] = moments[(ai + aj, bi + bj)]
+    rhs = np.stack([filt(wf, a, b) for a, b in basis], axis=-1).astype(np.float64)
+    den = moments[(0, 0)].astype(np.float64)
+    A += (1e-3 * np.maximum(den, 1e-6))[..., None, None] * np.eye(6)
+    coef = np.linalg.solve(A, rhs[..., None])[..., 0, 0]
+    return (coef * scale + offset).astype(np.float32), (den / float(g.sum() ** 2)).astype(np.float32)
+
+
+def _pool(image: np.ndarray, k: int, how: str = "mean") -> np.ndarray:
+    """k x k block mean (or min) of an image padded at its edges to a multiple of k."""
+    r, c = image.shape
+    pr, pc = -(-r // k) * k, -(-c // k) * k
+    pad = np.pad(image, ((0, pr - r), (0, pc - c)), mode="edge")
+    blocks = pad.reshape(pr // k, k, pc // k, k)
+    return blocks.min(axis=(1, 3)) if how == "min" else blocks.mean(axis=(1, 3), dtype=np.float32)
+
+
+def _upsample(small: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
+    """Bilinear upsampling of a k x k pooled image back onto ``shape`` (block centers aligned)."""
+    R, C = small.shape
+    return cv2.resize(small.astype(np.float32), (C * k, R * k),
+                      interpolation=cv2.INTER_LINEAR)[: shape[0], : shape[1]]
+
+
+def _masked_fit(img: np.ndarray, mask: np.ndarray, sigma_px: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Quadratic fit of the masked pixels on a k x k pooled grid (mean of the masked pixels
+    per block, weighted by their share) -> (fit, weight share) at full resolution."""
+    m = mask.astype(np.float32)
+    w = _pool(m, k)
+    v = _pool(img * m, k) / np.maximum(w, 1e-6)
+    fit, den = _quadratic_fit(v, w, sigma_px / k)
+    return _upsample(fit, k, img.shape), _upsample(den, k, img.shape)
+
+
+def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
+                  nodata: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """Epoxy surface under a working image [m] -> (surface, epoxy mask, sigma of the epoxy [m]).
+
+    image: float32 heights, NaN-free (see :func:`fill_nearest`); nodata pixels are
+    not epoxy evidence.
+    """
+    img = cv2.medianBlur(image.astype(np.float32), 3)  # spikes must not make the envelope
+    # lower envelope on a 2x min-pooled image (16x cheaper; the disc is ~0.4 d_f there)
+    kern = _disc(cfg.opening_radius_rel * d_px / 2)
+    env = cv2.dilate(cv2.erode(_pool(img, 2, "min"), kern, borderType=cv2.BORDER_REFLECT), kern,
+                     borderType=cv2.BORDER_REFLECT)
+    surface = _upsample(env, 2, img.shape)
+    ok = np.ones(img.shape, bool) if nodata is None else ~nodata
+    # the flat disc cuts the crests of a short trend; the quadratic fit of the epoxy pixels
+    # (on a coarse grid: the surface is smooth) follows them, and the next mask takes the
+    # crest pixels back. Pixels are classified on the smoothed residual: roughness
+    # averages out, discs do not.
+    sm = cfg.smooth_px
+    resid = cv2.GaussianBlur(img - surface, (0, 0), sm)
+    mode, sigma = lower_side_sigma(resid[ok][:: max(1, int(ok.sum()) // 400_000)])
+    mask = ok & (resid < mode + cfg.epoxy_k * sigma)
+    k_near = max(1, int(round(cfg.fit_sigma_rel * d_px / 3)))   # ~3 coarse px per sigma
+    k_wide = max(1, int(round(cfg.fit_sigma_wide_rel * d_px / 3)))
+    for it in range(cfg.fit_iterations):
+        if it:  # against the fit: epoxy scatters both ways, clamps only upwards
+            raw = img - surface
+            resid = cv2.GaussianBlur(raw, (0, 0), sm)
+            neg = resid[mask & (resid < 0)]
+            # half-normal: the median of |r| below the fit is 0.6745 sigma (robust to the
+            # few places the last fit missed)
+            sigma = float(np.median(-neg)) / 0.6745 if neg.size > 100 else sigma
+            mask = ok & (resid < cfg.epoxy_k * sigma)
+            if cfg.low_clamp_k > 0:
+                # a low clamp hides in the pixel noise but not in its disc average: where the
+                # disc average stands out, pixels need only half the margin to be clamp
+                dm = disc_average(raw, cfg.disc_radius_rel * d_px)
+                negd = dm[mask & (dm < 0)]
+                sig_d = float(np.median(-negd)) / 0.6745 if negd.size > 100 else sigma
+                mask &= ~((dm > cfg.low_clamp_k * sig_d) & (resid > 0.5 * cfg.epoxy_k * sigma))
+        near, den = _masked_fit(img, mask, cfg.fit_sigma_rel * d_px, k_near)
+        wide, _ = _masked_fit(img, mask, cfg.fit_sigma_wide_rel * d_px, k_wide)
+        blend = np.clip(den / 0.15, 0.0, 1.0)
+        surface = (blend * near + (1 - blend) * wide).astype(np.float32)
+    resid = img - surface
+    _, sigma = lower_side_sigma(resid[mask][:: max(1, int(mask.sum()) // 400_000)])
+    return surface, mask, sigma
+
+
+def disc_average(image: np.ndarray, radius_px: float) -> np.ndarray:
+    """Mean over a disc of ``radius_px`` around every pixel (a matched filter for a clamp's top)."""
+    k = _disc(radius_px).astype(np.float32)
+    return cv2.filter2D(image, cv2.CV_32F, k / k.sum(), borderType=cv2.BORDER_REFLECT)
+
+
+def disc_peaks(disc_mean: np.ndarray, sigma_disc: float, d_px: float, cfg: ReliefConfig, *,
+               nodata: np.ndarray | None = None) -> np.ndarray:
+    """Candidates the binary image cannot show (clamps a few sigma proud): local maxima of the
+    disc average over 0.7 d_f that stand ``peak_k`` disc-noise sigmas up -> (N, 4) (x, y, r, 0)."""
+    size = max(int(round(0.7 * d_px)) | 1, 3)
+    peak = (disc_mean == ndimage.maximum_filter(disc_mean, size=size)) \
+        & (disc_mean > cfg.peak_k * sigma_disc)
+    if nodata is not None:
+        peak &= ~nodata
+    y, x = np.nonzero(peak)
+    return np.column_stack([x, y, np.full(x.size, 0.5 * d_px), np.zeros(x.size)]).astype(np.float64)
+
+
+def distance_peaks(binary: np.ndarray, d_px: float, min_rel: float = 0.3) -> np.ndarray:
+    """Candidates for touching clamps: maxima of the distance transform of the binary image.
+
+    Two discs of radius r whose centers are s apart merge into one blob, but the distance to
+    its boundary still peaks at both centers (r there, sqrt(r^2 - s^2/4) at the waist), which
+    a Hough vote of the blob's outline may not show -> (N, 4) (x, y, r, 0) [px].
+    """
+    dt = cv2.distanceTransform((binary > 0).astype(np.uint8), cv2.DIST_L2, 5)
+    size = max(int(round(0.5 * d_px)) | 1, 3)
+    peak = (dt == ndimage.maximum_filter(dt, size=size)) & (dt >= min_rel * d_px)
+    y, x = np.nonzero(peak)
+    r = np.clip(dt[y, x], 0.4 * d_px, 0.6 * d_px)
+    return np.column_stack([x, y, r, np.zeros(x.size)]).astype(np.float64)
+
+
+def relative_binarize(relief: np.ndarray, d_px: float, sigma: float, cfg: ReliefConfig, *,
+                      nodata: np.ndarray | None = None) -> np.ndarray:
+    """255 where the (smoothed) relief [m] is above ``top_fraction`` of the local top and the floor."""
+    top = cv2.dilate(relief, _disc(cfg.top_radius_rel * d_px))
+    gate = np.maximum(cfg.top_fraction * top, cfg.floor_k * sigma)
+    binary = np.where(relief > gate, 255, 0).astype(np.uint8)
+    if nodata is not None:
+        binary[nodata] = 0
+    return binary
+
+
+@dataclass(frozen=True, kw_only=True)
+class Evidence:
+    """Per candidate (N,): contrast [m], contrast / sigma, disc-average contrast / its sigma,
+    edge support (0-1), visible fraction."""
+
+    contrast: np.ndarray
+    z: np.ndarray
+    z_disc: np.ndarray
+    support: np.ndarray
+    visible: np.ndarray
+
+
+def _sample(image: np.ndarray, ok: np.ndarray, x: np.ndarray, y: np.ndarray):
+    """Bilinear samples of ``image`` at (x, y) [px]; second array: inside the image and with data."""
+    h, w = image.shape
+    inside = (x >= 0) & (x <= w - 1) & (y >= 0) & (y <= h - 1)
+    xc, yc = np.clip(x, 0, w - 1), np.clip(y, 0, h - 1)
+    x0, y0 = np.minimum(xc.astype(np.int64), w - 2), np.minimum(yc.astype(np.int64), h - 2)
+    fx, fy = xc - x0, yc - y0
+    val = (image[y0, x0] * (1 - fx) * (1 - fy) + image[y0, x0 + 1] * fx * (1 - fy)
+           + image[y0 + 1, x0] * (1 - fx) * fy + image[y0 + 1, x0 + 1] * fx * fy)
+    good = inside & ok[np.rint(yc).astype(np.int64), np.rint(xc).astype(np.int64)]
+    return val, good
+
+
+def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
+                       nodata: np.ndarray | None = None, directions: int = 48,
+                       disc_mean: np.ndarray | None = None,
+                       sigma_disc: float | None = None) -> Evidence:
+    """Height contrast and edge support of circles (N, >=3) (x, y, r) [px] on a relief image [m].
+
+    Inner level: median over the disc to 0.6 r. Ring level: 30th percentile over
+    1.3-1.7 r (touching neighbours cover part of the ring; the gaps show its epoxy).
+    Edge support: of ``directions`` rays, those whose inward slope (best over radii
+    0.8-1.2 r) reaches contrast / 4 per edge width (2.5 px), among rays with data.
+    """
+    n = len(circles)
+    if n == 0:
+        z = np.zeros(0)
+        return Evidence(contrast=z, z=z, z_disc=z, support=z, visible=z)
+    ok = np.ones(relief.shape, bool) if nodata is None else ~nodata
+    x0, y0, r = circles[:, 0:1], circles[:, 1:2], circles[:, 2:3]
+    t = np.linspace(0, 2 * math.pi, directions, endpoint=False)[None, :]
+    ct, st = np.cos(t), np.sin(t)
+    inner_f = np.array([0.0, 0.2, 0.4, 0.6])
+    vals, good = [], []
+    for f in inner_f:
+        v, g = _sample(relief, ok, x0 + f * r * ct, y0 + f * r * st)
+        vals.append(v)
+        good.append(g)
+    inner = np.where(np.concatenate(good, 1), np.concatenate(vals, 1), np.nan)
+    ring = []
+    for f in (1.3, 1.5, 1.7):
+        v, g = _sample(relief, ok, x0 + f * r * ct, y0 + f * r * st)
+        ring.append(np.where(g, v, np.nan))
+    ring = np.concatenate(ring, 1)
+    import warnings
+
+    with warnings.catch_warnings():  # all-NaN rows (no data around a candidate) give NaN, then 0
+        warnings.simplefilter("ignore", RuntimeWarning)
+        inner_lvl = np.nanmedian(inner, axis=1)
+        ring_lvl = np.nanpercentile(ring, 30, axis=1)
+    contrast = np.nan_to_num(inner_lvl - ring_lvl, nan=0.0)
+    # edge: inward slope across the rim, at radii 0.8 ... 1.2 r, step +-1.25 px around each
+    need = np.maximum(contrast, 0.0)[:, None] / 4.0
+    best = np.full((n, directions), -np.inf)
+    vis = np.zeros((n, directions), bool)
+    for f in (0.8, 0.9, 1.0, 1.1, 1.2):
+        rr = f * r
+        a, ga = _sample(relief, ok, x0 + (rr - 1.25) * ct, y0 + (rr - 1.25) * st)
+        b, gb = _sample(relief, ok, x0 + (rr + 1.25) * ct, y0 + (rr + 1.25) * st)
+        g = ga & gb
+        best = np.where(g, np.maximum(best, a - b), best)
+        vis |= g
+    support = ((best >= need) & vis).sum(1) / directions
+    z_disc = np.zeros(n)
+    if disc_mean is not None and sigma_disc:
+        dm, g = _sample(disc_mean, ok, x0[:, 0], y0[:, 0])
+        z_disc = np.where(g, np.nan_to_num(dm - ring_lvl, nan=0.0), 0.0) / max(sigma_disc, 1e-12)
+    return Evidence(contrast=contrast, z=contrast / max(sigma, 1e-12), z_disc=z_disc,
+                    support=support, visible=vis.mean(1))
+
+
+def prepare_relief(height: np.ndarray, pitch: tuple[float, float], filament_diameter: float,
+                   cfg: ReliefConfig, pre, *, circumference: float | None = None,
+                   expect_full: bool = True, notes: list[str] | None = None):
+    """Steps 1-5 of the relief detector: raw heights [m] -> :class:`WorkingImage` with ``relief``.
+
+    pre: the :class:`~brush_sim.vision.preprocess.PreprocessConfig` (working resolution).
+    """
+    from brush_sim.errors import UserError
+    from brush_sim.vision.preprocess import (WorkingImage, _warn, resize_equal_axes,
+                                             trim_revolution, working_pixel)
+
+    pixel = working_pixel(filament_diameter, pitch, pre, notes=notes)
+    trimmed, full = trim_revolution(height, pitch[0], circumference, expect_full=expect_full,
+                                    notes=notes)
+    img, frac, (py, px) = resize_equal_axes(trimmed, pitch, pixel)
+    if not np.isfinite(img).any():
+        raise UserError("scan has no valid height samples (all NaN); nothing to detect")
+    missing = ~np.isfinite(img)
+    if missing.mean() > 0.5:
+        _warn(f"{missing.mean():.0%} of the scan has no data; detections cover the rest only", notes)
+    d_px = filament_diameter / max(py, px)
+    dist = cv2.distanceTransform(missing.astype(np.uint8), cv2.DIST_L2, 5)
+    nodata = dist > 0.25 * d_px
+    pad = int(math.ceil(1.0 * d_px)) if full else 0
+    pad_bg = 3 * pad  # the background sees 3 d_f of the wrapped mantle beyond each end
+    filled = fill_nearest(img)
+    if pad:
+        filled = np.pad(filled, ((pad_bg, pad_bg), (0, 0)), mode="wrap")
+        nodata_bg = np.pad(nodata, ((pad_bg, pad_bg), (0, 0)), mode="wrap")
+    else:
+        nodata_bg = nodata
+    surface, mask, _ = epoxy_surface(filled, d_px, cfg, nodata=nodata_bg)
+    relief = cv2.GaussianBlur(filled - surface, (0, 0), cfg.smooth_px)
+    _, sigma = lower_side_sigma(relief[mask][:: max(1, int(mask.sum()) // 400_000)])
+    if pad:
+        cut = slice(pad_bg - pad, relief.shape[0] - (pad_bg - pad))
+        relief, mask = relief[cut], mask[cut]
+        nodata = np.pad(nodata, ((pad, pad), (0, 0)), mode="wrap")
+        frac = np.pad(frac, ((pad, pad), (0, 0)), mode="wrap")
+    ok = ~nodata
+    span = np.percentile(relief[ok], 99) - np.percentile(relief[ok], 1) if ok.any() else 0.0
+    if not span > 2e-6:
+        raise UserError(f"scan is flat after trend removal (1-99 % height range {span*1e6:.3g} um); "
+                        "clamps must stand proud of the body by at least a few um")
+    relief = np.where(nodata, 0.0, relief).astype(np.float32)
+    binary = relative_binarize(relief, d_px, sigma, cfg, nodata=nodata)
+    disc_mean = disc_average(relief, cfg.disc_radius_rel * d_px)
+    _, sigma_disc = lower_side_sigma(disc_mean[mask][:: max(1, int(mask.sum()) // 400_000)])
+    # the relief relative to its local top: every clamp ~1 whatever its height, seams visible
+    top = np.maximum(cv2.dilate(relief, _disc(cfg.top_radius_rel * d_px)), 2 * cfg.floor_k * sigma)
+    relative = np.clip(relief / top, 0.0, 1.0).astype(np.float32)
+    relative[nodata] = 0.0
+    origin = (0.5 * py - 0.5 * pitch[0] - pad * py, 0.5 * px - 0.5 * pitch[1])
+    return WorkingImage(normalized=relative, binary=binary,
+                        valid=frac, nodata=nodata, pixel=(py, px), origin=origin,
+                        rows_per_revolution=img.shape[0] if full else None, pad_rows=pad,
+                        relief=relief, sigma=sigma, epoxy=mask, disc_mean=disc_mean,
+                        sigma_disc=sigma_disc)
+
+
+def low_clamps(work, found: np.ndarray, d_px: float, cfg: ReliefConfig) -> tuple[np.ndarray, int]:
+    """Second pass for clamps a few um proud next to tall ones -> (circles (M, 4) [px], rejected).
+
+    The clamps already ``found`` (N, >=3) (x, y, r) [px] are masked out (radius + 0.15 d_f),
+    the disc average is taken over the remaining pixels only (normalized convolution),
+    so a low clamp's own maximum is no longer drowned by its neighbour's; its maxima
+    that stand ``peak_k`` disc sigmas up, mostly unmasked, are tested for the same height
+    evidence (``min_disc_sigma`` over the ring of unmasked pixels) and edge support
+    (among the rays that are not masked or off the data).
+    """
+    from scipy.spatial import cKDTree
+
+    relief = work.relief
+    cover = work.nodata.astype(np.uint8).copy()
+    for x, y, r in found[:, :3]:
+        cv2.circle(cover, (int(round(x)), int(round(y))), int(round(r + 0.15 * d_px)), 1, -1)
+    wgt = (cover == 0).astype(np.float32)
+    k = _disc(cfg.disc_radius_rel * d_px).astype(np.float32)
+    k /= k.sum()
+    num = cv2.filter2D(relief * wgt, cv2.CV_32F, k, borderType=cv2.BORDER_CONSTANT)
+    den = cv2.filter2D(wgt, cv2.CV_32F, k, borderType=cv2.BORDER_CONSTANT)
+    dm = np.where(den > 0.7, num / np.maximum(den, 1e-6), 0.0).astype(np.float32)
+    size = max(int(round(0.7 * d_px)) | 1, 3)
+    sig = float(work.sigma_disc)
+    peak = (dm == ndimage.maximum_filter(dm, size=size)) & (dm > cfg.peak_k * sig) & (den > 0.7)
+    y, x = np.nonzero(peak)
+    if x.size == 0:
+        return np.zeros((0, 4)), 0
+    cand = np.column_stack([x, y, np.full(x.size, 0.5 * d_px), np.zeros(x.size)]).astype(np.float64)
+    if len(found):
+        dist, _ = cKDTree(found[:, :2]).query(cand[:, :2])
+        cand = cand[dist >= cfg.suppression_rel * d_px]
+    ev = candidate_evidence(relief, cand, work.sigma, nodata=cover.astype(bool), disc_mean=dm,
+                            sigma_disc=sig)
+    seen = np.maximum(ev.visible, 1e-6)
+    good = ((ev.z_disc >= cfg.min_disc_sigma) & (ev.contrast >= cfg.low_min_contrast)
+            & (ev.visible >= 0.5) & (ev.support / seen >= cfg.min_edge_support))
+    out = cand[good]
+    out[:, 3] = (ev.support / seen)[good] * np.minimum(ev.z_disc[good] / 4, 50.0)
+    if len(out) > 1:  # one per clamp: the strongest of maxima closer than the suppression
+        order = np.argsort(-out[:, 3])
+        out = out[order]
+        keep = np.ones(len(out), bool)
+        tree = cKDTree(out[:, :2])
+        for i in range(len(out)):
+            if keep[i]:
+                for j in tree.query_ball_point(out[i, :2], cfg.suppression_rel * d_px):
+                    if j > i:
+                        keep[j] = False
+        out = out[keep]
+    return out, int(len(cand) - len(out))
