@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from brush_sim import mechanics
+from brush_sim.dem import flags
 from brush_sim.dem.quat import (quat_conjugate, quat_from_axis_angle, quat_from_z, quat_multiply, quat_rotate,
                                 quat_rotation_vector)
 from brush_sim.materials import Material, get_material
@@ -159,9 +160,9 @@ class FilamentBuilder:
         counts = out["filament_element_count"]
         out["filament_start"] = np.concatenate([[0], np.cumsum(counts)[:-1]])
         n_of = counts[out["element_filament"]]
-        out["element_flags"] = (out["element_kinematic"].astype(np.int32)
-                                | np.where(out["element_index"] == 0, 2, 0)
-                                | np.where(out["element_index"] == n_of - 1, 4, 0)).astype(np.int32)
+        out["element_flags"] = (np.where(out["element_kinematic"] != 0, flags.KINEMATIC, 0)
+                                | np.where(out["element_index"] == 0, flags.ROOT, 0)
+                                | np.where(out["element_index"] == n_of - 1, flags.TIP, 0)).astype(np.int32)
         out["element_inv_mass"] = 1.0 / out["element_mass"]
         out["element_inv_inertia"] = 1.0 / out["element_inertia"]
         return out

@@ -36,18 +36,14 @@ CHECK_STEPS = 5000
 
 def _contact_settings(scene, analysis):
     from brush_sim import mechanics
-    from brush_sim.derived import contact_loading_stiffness
+    from brush_sim.derived import contact_stiffnesses
     from brush_sim.dem.contacts import ContactGeometry, ContactLaw, ContactSettings
     from brush_sim.materials import get_material
 
     m, tool = scene.model, scene.tool
-    k_w = contact_loading_stiffness(scene)
-    if m.contact_stiffness is not None:
-        k_f = m.contact_stiffness
-    else:
-        f = get_material(tool.material)
-        k_f = mechanics.contact_stiffness(E_eq=mechanics.equivalent_modulus(f.E, f.nu, f.E, f.nu),
-                                          diameter=tool.filament_diameter, factor=m.contact_stiffness_factor)
+    ks = contact_stiffnesses(scene)
+    k_w, k_f = ks.workpiece, ks.filament
+    f_mat = get_material(tool.material)
     return ContactSettings(
         law=ContactLaw(m.contact_law), geometry=ContactGeometry(m.contact_geometry), k_workpiece=k_w,
         k_filament=k_f, restitution=m.restitution, tangential_ratio=m.tangential_stiffness_ratio,
@@ -56,7 +52,10 @@ def _contact_settings(scene, analysis):
         inter_filament=analysis.effects["inter_filament_contact"].on or analysis.effects["self_contact"].on,
         pair_mask=(1 if analysis.effects["inter_filament_contact"].on else 0)
         | (2 if analysis.effects["self_contact"].on else 0),
-        slots=min(m.contact_slots, 31), skin=max(m.verlet_skin, 1e-6))
+        slots=min(m.contact_slots, 31), skin=max(m.verlet_skin, 1e-6),
+        # collisions (f_cp): apart for a quarter period of the first bending mode (docs/contacts.md)
+        separation_time=0.25 / mechanics.cantilever_first_frequency(
+            E=f_mat.E, density=f_mat.rho, length=tool.filament_length, diameter=tool.filament_diameter))
 
 
 class Simulation:
@@ -122,8 +121,10 @@ class Simulation:
         if self.contact.inter_filament:
             self.evaluators.append(self._filament_contacts(FilamentContacts))
         self.evaluators.append(self.sensors)
-        for ev in self.evaluators:
+        self.solver.add_driver(self.driver)
+        for ev in self.evaluators[1:-1]:
             self.solver.add_force_evaluator(ev)
+        self.solver.add_sensor(self.sensors)
         # on CUDA the neighbour rebuild runs between graph replays (FilamentContacts.after_graph),
         # so no conditional graph nodes are needed
         self.graph_note = "graphs as the solver decides"
@@ -186,10 +187,7 @@ class Simulation:
 
     def launched(self) -> dict[str, int]:
         """Kernel launches by name over all evaluators and the solver."""
-        out = dict(self.solver.kernels_launched)
-        for ev in self.evaluators:
-            for k, v in getattr(ev, "launched", {}).items():
-                out[k] = out.get(k, 0) + v
+        out = dict(self.solver.kernels_launched)  # the evaluators share the solver's record
         if self.guard.launched:
             out["health"] = self.guard.launched
         return out
@@ -302,7 +300,8 @@ def window_sample_rate(requested: float, window: float, dt: float) -> tuple[floa
 
 
 #: summary keys of the sensors (outputs.*): absent from the summary when their sensor is off
-_SENSOR_KEYS = ("contact_area", "pressure_max", "pressure_mean", "contact_frequency", "slipped_length",
+_SENSOR_KEYS = ("contact_area", "pressure_max", "pressure_mean", "contact_frequency", "contact_frequency_rules",
+                "slipped_length",
                 "total_contact_area", "total_contact_area_sample_rate", "tip_force_max")
 
 
@@ -320,6 +319,7 @@ class RunSummary:
     pressure_max: float | None  #: [Pa]
     pressure_mean: float | None  #: [Pa]
     contact_frequency: float | None  #: element-element onsets [Hz] (None: sensor off)
+    contact_frequency_rules: dict | None  #: onsets per second under the three onset rules (docs/contacts.md)
     slipped_length: float | None  #: [m]
     total_contact_area: float | None  #: [m^2] sum over wrench samples
     total_contact_area_sample_rate: float | None  #: [Hz]
@@ -498,6 +498,7 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         contact_area=metrics.get("contact_area"), pressure_max=metrics.get("pressure_max"),
         pressure_mean=metrics.get("pressure_mean"),
         contact_frequency=sim.sensors.contact_frequency() if cf_on else None,
+        contact_frequency_rules=sim.sensors.contact_frequency_rules() if cf_on else None,
         slipped_length=sim.sensors.slipped_length(), total_contact_area=sim.sensors.total_contact_area(),
         total_contact_area_sample_rate=sim.sensors.spec.wrench_sample_rate if sim.sensors.spec.total_contact_area else None,
         time_step=sim.dt, dt_crit=sim.solver.dt_crit, dt_binding_mode=sim.solver.limit.mode, steps=sim.steps,

@@ -50,12 +50,12 @@ def test_self_contact_has_its_own_switch(self_contact, expect):
     if expect:
         fc = fcs[0]
         fc._rebuild(sim.model, state)
-        nbr, count = fc.nbr.numpy(), fc.nbr_count.numpy()
-        pairs = {(i, int(nbr[i, k])) for i in range(len(count)) for k in range(count[i])}
+        pi, pj = fc.pairs()
+        pairs = {(int(i), int(j)) for i, j in zip(pi, pj)}
         assert pairs and all(abs(i - j) > 1 for i, j in pairs)  # joint neighbours never
         assert any(i <= 2 and j >= 4 for i, j in pairs)  # the two legs of the hairpin
     sim.advance(4)
-    assert ("element_contact" in sim.launched()) is expect
+    assert ("pair_contact" in sim.launched()) is expect
 
 
 def test_inter_filament_on_self_contact_off_keeps_no_same_filament_pair():
@@ -64,7 +64,7 @@ def test_inter_filament_on_self_contact_off_keeps_no_same_filament_pair():
     sim, state = _hairpin("effects.inter_filament_contact=on", "effects.self_contact=off")
     (fc,) = [ev for ev in sim.solver.force_evaluators if isinstance(ev, FilamentContacts)]
     fc._rebuild(sim.model, state)
-    assert int(fc.nbr_count.numpy().sum()) == 0  # the other filament is far away: nothing left to pair
+    assert len(fc.pairs()[0]) == 0  # the other filament is far away: nothing left to pair
 
 
 def test_gravity_is_a_world_vector_towards_the_workpiece_by_default():
