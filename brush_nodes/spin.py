@@ -38,7 +38,7 @@ def spin_until_signal(nodes: Iterable[Any], *, threads: int = 2, context: Any = 
     """Spin ``nodes`` on a MultiThreadedExecutor until a signal, ``duration`` [s wall], ``until()``
     or ``stop``; returns why it stopped ('signal', 'duration', 'until', 'shutdown').
 
-    The executor spins in a helper thread (``executor.spin()``); this thread watches the stop
+    The executor spins in a background thread (``executor.spin()``); this thread watches the stop
     conditions (signals are delivered here) and shuts the executor down, which waits for the
     running callbacks.
     """

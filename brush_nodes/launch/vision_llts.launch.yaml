@@ -1,10 +1,10 @@
 # Clamp detection from emulated LLTS profiles (a synthetic patch of the seed-1 body).
 #   brush-cell launch brush_nodes/launch/vision_llts.launch.yaml
 #   ros2 launch brush_cell vision_llts.launch.yaml          (in a ROS 2 install of the package)
-# The emulator writes the truth to the file given by truth (default in the temp folder); the
+# The emulator writes the truth to the file given by truth (default out/brush_truth.csv, relative to the working folder); the
 # vision node reports P/R against it on /diagnostics. Sensors run in wall time.
 launch:
-- arg: {name: truth, default: /tmp/brush_truth.csv, description: "clamp CSV the emulator writes and the vision node scores against"}
+- arg: {name: truth, default: out/brush_truth.csv, description: "clamp CSV the emulator writes and the vision node scores against"}
 - set_parameter: {name: use_sim_time, value: false}
 - node:
     pkg: brush_cell

@@ -10,7 +10,7 @@ breakdown. A device-to-device copy measures the memory bandwidth for the floor: 
 must move (every array a kernel touches read once, written once: see `step_bytes`) over it.
 
 Prints markdown tables and appends a dated section to docs/benchmarks.md. On a GPU machine:
-``PYTHONPATH=/tmp/site:$PWD python -m brush_sim.bench.contacts --device cuda``.
+``PYTHONPATH=<warp site>:$PWD python -m brush_sim.bench.contacts --device cuda`` (docs/gpu.md).
 """
 
 from __future__ import annotations
