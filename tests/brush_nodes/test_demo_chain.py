@@ -54,7 +54,9 @@ def test_demo_chain_with_stand_in_twin(tmp_path):
     # those, are refused
     assert w["rejected_inputs"] == 0 or "behind the twin's wall clock" in w["rejected_last"]["robot/workpiece_pose"]
     assert w["F_n_mu_dwell_N"] == pytest.approx(K * cfg.infeed, rel=1e-3)  # the second half of the dwell
-    assert w["latency_ms"]["commands"] >= 0.8 * 1000 * w["program_s"]  # 1 kHz over the program (the last ones
+    # commands flow at the emulator's 1 kHz over the program; how many a loaded 2-core machine delivers in
+    # time is a figure of `brush-cell bench live`, not of this test (a fresh-clone CI run delivered 65 %)
+    assert w["latency_ms"]["commands"] >= 0.3 * 1000 * w["program_s"]  # (the last ones
     assert 0 < w["latency_ms"]["p50"] <= w["latency_ms"]["max"]      # may have no wrench yet at the summary)
     assert w["wrench_samples_in_dwell"] >= 0.5 * 1000 * cfg.wall_dwell  # best effort on a loaded machine
 
