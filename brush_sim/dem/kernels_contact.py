@@ -30,6 +30,7 @@ __all__ = [
     "normal_force",
     "tangential_force",
     "tangential_stiffness",
+    "element_pair_force",
     "closest_segment_segment",
     "closest_point_segment",
     "element_axis",
@@ -78,6 +79,8 @@ def tangential_stiffness(law: int, delta: float, f_n: float, k_load: float, k_un
         if f_n < k_load * delta:
             return t_ratio * k_unload
     return t_ratio * k_load
+
+
 
 
 @wp.func
@@ -185,6 +188,32 @@ RELEASE_GAP = wp.constant(0.1)  # element-element slot kept while the gap is bel
 @wp.func
 def damping_coefficient(zeta: float, m_eff: float, k: float) -> float:
     return 2.0 * zeta * wp.sqrt(m_eff * k)
+
+
+@wp.func
+def element_pair_force(par: ContactParams, delta: float, n: wp.vec3, c: wp.vec3, x_i: wp.vec3, x_j: wp.vec3,
+                       v_i: wp.vec3, w_i: wp.vec3, v_j: wp.vec3, w_j: wp.vec3, m_i: float, m_j: float,
+                       delta0: float, xi: wp.vec3, dt: float):
+    """Force on element i of a touching element-element pair (j gets the opposite) at contact point
+    ``c`` with normal ``n`` (from j to i) and overlap ``delta`` [m], and the pair's new history
+    (``delta0``, ``xi``): the contact laws of docs/physics.md section 3, for every element-element
+    path (slot table and pair list) alike."""
+    m_eff = m_i * m_j / (m_i + m_j)
+    v_rel = v_i + wp.cross(w_i, c - x_i) - v_j - wp.cross(w_j, c - x_j)
+    rate = -wp.dot(v_rel, n)
+    c_n = damping_coefficient(par.zeta, m_eff, par.k_load)
+    fn, d0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
+    force = fn * n
+    xi_new = xi
+    if par.friction != 0:
+        k_t = tangential_stiffness(par.law, delta, fn, par.k_load, par.k_unload, par.t_ratio)
+        c_t = float(0.0)
+        if par.law == LAW_SPRING_DASHPOT:
+            c_t = damping_coefficient(par.zeta, m_eff, k_t)
+        ft, xi_t, slip = tangential_force(xi, n, v_rel, dt, k_t, c_t, par.mu, fn)
+        force = force + ft
+        xi_new = xi_t
+    return force, d0, xi_new
 
 
 # --------------------------------------------------------------------------------------------
@@ -473,23 +502,11 @@ def element_contact_kernel(
             delta0 = s_delta0[i, slot]
             if par.friction != 0:
                 xi = s_xi[i, slot]
-        m_j = mass[j]
-        m_eff = m_i * m_j / (m_i + m_j)
-        v_rel = v[i] + wp.cross(w[i], c - x[i]) - v[j] - wp.cross(w[j], c - x[j])
-        rate = -wp.dot(v_rel, n)
-        c_n = damping_coefficient(par.zeta, m_eff, par.k_load)
-        fn, delta0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
-        force = fn * n
-        if par.friction != 0:
-            k_t = tangential_stiffness(par.law, delta, fn, par.k_load, par.k_unload, par.t_ratio)
-            c_t = float(0.0)
-            if par.law == LAW_SPRING_DASHPOT:
-                c_t = damping_coefficient(par.zeta, m_eff, k_t)
-            ft, xi, slip = tangential_force(xi, n, v_rel, dt, k_t, c_t, par.mu, fn)
-            force = force + ft
-            if slot >= 0:
-                s_xi[i, slot] = xi
+        force, delta0, xi = element_pair_force(par, delta, n, c, x[i], x[j], v[i], w[i], v[j], w[j], m_i, mass[j],
+                                               delta0, xi, dt)
         if slot >= 0:
+            if par.friction != 0:
+                s_xi[i, slot] = xi
             s_delta0[i, slot] = delta0
         wp.atomic_add(sens.counters, C_EE_CONTACTS, 1)
         wp.atomic_add(f, i, force)
@@ -885,21 +902,9 @@ def pair_force_kernel(
         delta0 = h_delta0[p]
         if par.friction != 0:
             xi = h_xi[p]
-    m_i = mass[i]
-    m_j = mass[j]
-    m_eff = m_i * m_j / (m_i + m_j)
-    v_rel = v[i] + wp.cross(w[i], c - x[i]) - v[j] - wp.cross(w[j], c - x[j])
-    rate = -wp.dot(v_rel, nrm)
-    c_n = damping_coefficient(par.zeta, m_eff, par.k_load)
-    fn, delta0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
-    force = fn * nrm
+    force, delta0, xi = element_pair_force(par, delta, nrm, c, x[i], x[j], v[i], w[i], v[j], w[j], mass[i],
+                                           mass[j], delta0, xi, dt)
     if par.friction != 0:
-        k_t = tangential_stiffness(par.law, delta, fn, par.k_load, par.k_unload, par.t_ratio)
-        c_t = float(0.0)
-        if par.law == LAW_SPRING_DASHPOT:
-            c_t = damping_coefficient(par.zeta, m_eff, k_t)
-        ft, xi, slip = tangential_force(xi, nrm, v_rel, dt, k_t, c_t, par.mu, fn)
-        force = force + ft
         h_xi[p] = xi
     h_delta0[p] = delta0
     wp.atomic_add(sens.counters, C_EE_CONTACTS, 1)
