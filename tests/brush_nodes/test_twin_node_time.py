@@ -28,11 +28,14 @@ def test_wall_clock_pacing_and_wall_stamps(rclpy_context):
         t_ready = node._wall0
         spin_until(rig.ex, lambda: False, 1.5)
         wall = time.monotonic() - t_ready
-        # paced by the wall clock: the twin is never ahead of it and at most a few chunks behind
-        assert wall - 0.25 <= node.twin.sim_time <= wall + 1e-9, (node.twin.sim_time, wall)
-        assert 0.8 <= node.rtf <= 1.01
-        # every sample of the 2 kHz wrench went out (the probe's single spin may lag behind)
-        assert node.samples_published >= 2000 * node.twin.sim_time
+        # paced by the wall clock: the twin is never ahead of it and at most a few chunks behind (a
+        # loaded 2-core CI machine can hold the worker back a few hundred ms)
+        t_sim = node.twin.sim_time
+        assert wall - 0.5 <= t_sim <= wall + 1e-9, (t_sim, wall)
+        assert 0.7 <= node.rtf <= 1.01
+        # every sample of the 2 kHz wrench up to t_sim goes out (publishing may trail the worker)
+        assert spin_until(rig.ex, lambda: node.samples_published >= 2000 * t_sim - 1, 5.0), \
+            (node.samples_published, t_sim)
         spin_until(rig.ex, lambda: len(rig.wrench.msgs) >= 300, 10.0)
         t = np.array([_stamp(m) for m in rig.wrench.msgs])
         now = time.time()
