@@ -24,7 +24,9 @@ def _stamp(msg):
 class Rig:
     """Twin node with a FakeBackend + a probe node publishing commands and collecting outputs."""
 
-    def __init__(self, ctx, **params):
+    def __init__(self, ctx, *, collect=(), **params):
+        """``collect``: topic keys whose collectors exist before the twin starts (``self.extra``), for
+        outputs of a short run that could end before a later subscription is matched."""
         import rclpy
         from rclpy.executors import MultiThreadedExecutor
         from rclpy.parameter import Parameter
@@ -33,9 +35,10 @@ class Rig:
         from brush_nodes.twin_node import TwinNode
 
         params.setdefault("use_sim_time", True)
+        self.probe = rclpy.create_node("probe", context=ctx, namespace="/brush_cell")
+        self.extra = {k: Collector(self.probe, k, depth=1000) for k in collect}
         self.node = TwinNode(context=ctx, backend_factory=FakeBackend, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
-        self.probe = rclpy.create_node("probe", context=ctx, namespace="/brush_cell")
         self.pubs = {k: self.probe.create_publisher(message_class(k), TOPICS[k].name, qos_profile(k))
                      for k in ("workpiece_pose", "workpiece_twist", "spindle_speed_cmd", "clamps")}
         self.wrench = Collector(self.probe, "wrench", depth=10000)
@@ -116,10 +119,11 @@ def test_contact_map_matches_its_metadata(rclpy_context):
     from brush_msgs_py.geometry import map_metadata_to_grid
     from brush_msgs_py.image import image_to_array
 
-    rig = Rig(rclpy_context, chunk=0.001, map_period=0.001, duration=0.05)
-    maps = Collector(rig.probe, "contact_map", depth=100)
-    infos = Collector(rig.probe, "contact_map_info")
-    preview = Collector(rig.probe, "contact_map_preview", depth=100)
+    # collectors made before the twin starts and a 0.5 s run: the maps of a short run can all be out
+    # before a subscription made afterwards is matched (seen in a fresh-clone CI run)
+    rig = Rig(rclpy_context, chunk=0.001, map_period=0.001, duration=0.5,
+              collect=("contact_map", "contact_map_info", "contact_map_preview"))
+    maps, infos, preview = (rig.extra[k] for k in ("contact_map", "contact_map_info", "contact_map_preview"))
     try:
         assert spin_until(rig.ex, lambda: maps.msgs and infos.msgs and preview.msgs, 20.0)
         grid = map_metadata_to_grid(infos.msgs[-1])
@@ -130,7 +134,7 @@ def test_contact_map_matches_its_metadata(rclpy_context):
         assert grid.origin[:2] == pytest.approx((-1e-3, -7e-4))
         assert preview.msgs[-1].encoding == "rgb8"
         assert (preview.msgs[-1].height, preview.msgs[-1].width) == (6, 9)
-        assert _stamp(maps.msgs[-1]) <= 0.05 + 1e-12
+        assert _stamp(maps.msgs[-1]) <= 0.5 + 1e-12
     finally:
         rig.close()
 
