@@ -400,7 +400,11 @@ def _replay(cfg: LiveConfig, data: dict) -> dict[str, Any]:
     limits = MotionLimits(max_velocity=100.0, max_acceleration=1.0e7, max_jump=0.01, max_spindle_speed=1e5,
                           max_spindle_acceleration=1e9)  # brush-sim replay-twin's defaults
     start = pos[sel][0]  # both replays start at the pose in force when the window opens
+    # the DEM starts with the plate already at that pose, in the tips' way: its start transient can
+    # cross the health guard's energy bound, so the guard records (reported as dem_health) rather than
+    # stops, and the means leave out the first replay_settle of the window
     dem = Twin(scene, fidelity=cfg.replay_fidelity, device=cfg.replay_device, limits=limits, position=start,
+               keep_going=True,
                log=lambda line: print(f"bench live: replay: {line}", file=sys.stderr, flush=True))
     wall0 = time.perf_counter()
     t_sim, f_sim, refused = replay(dem, rec, duration=cfg.replay_duration)
@@ -416,7 +420,8 @@ def _replay(cfg: LiveConfig, data: dict) -> dict[str, Any]:
     out: dict[str, Any] = {"fidelity": cfg.replay_fidelity, "device": cfg.replay_device,
                            "window_s": [settle, cfg.replay_duration], "dem_wall_s": wall,
                            "dem_real_time_factor": cfg.replay_duration / wall, "refused": len(refused),
-                           "filaments": dem.metrics().get("filament_count")}
+                           "filaments": dem.metrics().get("filament_count"),
+                           "dem_health": (dem.health or {}).get("status")}
     for name, comp, sign in (("F_n", 1, -1.0), ("F_t", 0, 1.0)):
         ref = sign * f_sim[t_sim >= settle, comp]
         for who, t_w, f_w in (("live", t_live, f_live), ("offline", t_off, f_off)):

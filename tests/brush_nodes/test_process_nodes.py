@@ -38,8 +38,9 @@ def _run(ctx, scene, overrides, chunk, end, rate):
         assert ok, f"twin at {twin.twin.sim_time if twin.twin else None} s, rejects {twin.rejects.counts}"
         n_expected = int(round(end * twin.scene.outputs.wrench_sample_rate)) + 1
         spin_until(ex, lambda: len(wrench.msgs) >= n_expected, 5.0)
-        t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in wrench.msgs])
-        fy = np.array([m.wrench.force.y for m in wrench.msgs])
+        snap = list(wrench.msgs)  # one snapshot: executor threads may still append
+        t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in snap])
+        fy = np.array([m.wrench.force.y for m in snap])
         return twin, t, fy, n_expected
     finally:
         twin.close()

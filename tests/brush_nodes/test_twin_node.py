@@ -89,8 +89,9 @@ def test_command_to_wrench_within_one_chunk_and_sim_time_stamps(rclpy_context):
         assert clocks.max() == pytest.approx(0.006, abs=1e-12)
         # every chunk end (the start /clock may precede the probe's subscription)
         np.testing.assert_allclose(clocks[clocks > 0], np.arange(1, 7) * 0.001, atol=1e-9)
-        t = np.array([_stamp(m) for m in rig.wrench.msgs])
-        fy = np.array([m.wrench.force.y for m in rig.wrench.msgs])
+        snap = list(rig.wrench.msgs)  # one snapshot: executor threads may still append
+        t = np.array([_stamp(m) for m in snap])
+        fy = np.array([m.wrench.force.y for m in snap])
         assert np.all(np.diff(t) > 0)  # in order
         np.testing.assert_allclose(t * 1e4, np.round(t * 1e4), atol=1e-5)  # on the 10 kHz grid
         assert all(m.header.frame_id == "dynamometer" for m in rig.wrench.msgs)
@@ -248,8 +249,9 @@ def test_program_input_goes_through_the_same_follower(rclpy_context):
         prog = program_from_scene(rig.node.scene)
         assert spin_until(rig.ex, lambda: rig.node.twin.sim_time >= prog.duration - 1e-9, 20.0)
         spin_until(rig.ex, lambda: len(rig.wrench.msgs) >= 0.8 * prog.duration * 1e4, 5.0)
-        t = np.array([_stamp(m) for m in rig.wrench.msgs])
-        fy = np.array([m.wrench.force.y for m in rig.wrench.msgs])
+        snap = list(rig.wrench.msgs)  # one snapshot: executor threads may still append
+        t = np.array([_stamp(m) for m in snap])
+        fy = np.array([m.wrench.force.y for m in snap])
         # the program's corners fall on chunk ends (every 0.5 ms), so the followed pose is the
         # program's within the follower's integration error (0.5 m/s * 10 us / 2 at a corner)
         np.testing.assert_allclose(-fy, K * np.maximum(prog.penetration(t), 0.0), atol=K * 3e-6)

@@ -70,8 +70,9 @@ def test_twin_node_on_the_dem(rclpy_context):
         assert spin_until(ex, lambda: node.twin.sim_time >= t_end - dt or node.error, 120.0)
         assert node.error is None, node.error
         spin_until(ex, lambda: len(wrench.msgs) >= 22 and maps.msgs and infos.msgs, 5.0)
-        t = np.array([_stamp(m) for m in wrench.msgs])
-        fn = -np.array([m.wrench.force.y for m in wrench.msgs])
+        got = list(wrench.msgs)  # one snapshot: executor threads may still append
+        t = np.array([_stamp(m) for m in got])
+        fn = -np.array([m.wrench.force.y for m in got])
         clocks = np.unique([c.clock.sec + 1e-9 * c.clock.nanosec for c in clock.msgs])
         assert np.all(np.diff(t) > 0) and t.max() <= clocks.max() + 1e-9 and clocks.max() < 1.0
         # the same follower offline says when the plate reaches the tip circle and full infeed

@@ -54,11 +54,12 @@ def test_default_level_realtime_on_the_wall_clock(rclpy_context):
         t_cmd = time.time()
 
         def stamps_forces():
-            t = np.array([w.header.stamp.sec + 1e-9 * w.header.stamp.nanosec for w in wrench.msgs])
-            return t, -np.array([w.wrench.force.y for w in wrench.msgs])
+            snap = list(wrench.msgs)  # one snapshot: executor threads may still append
+            t = np.array([w.header.stamp.sec + 1e-9 * w.header.stamp.nanosec for w in snap])
+            return t, -np.array([w.wrench.force.y for w in snap])
 
         # the first contact costs the model a moment (its tables); the twin catches up after it
-        assert spin_until(ex, lambda: (stamps_forces()[1][stamps_forces()[0] > t_cmd + 0.05] > 0).any(), 30.0)
+        assert spin_until(ex, lambda: (lambda t, f: (f[t > t_cmd + 0.05] > 0).any())(*stamps_forces()), 30.0)
         t, fn = stamps_forces()
         assert t.min() > 1.7e9 and np.all(np.diff(t) > 0)  # wall-clock stamps, in order
         assert np.all(fn[t < t_cmd - 0.01] == 0.0)  # the plate starts 0.5 mm off the tips
