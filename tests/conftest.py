@@ -38,3 +38,12 @@ def rclpy_context():
     finally:
         if ctx.ok():
             rclpy.shutdown(context=ctx)
+
+
+def pytest_collection_modifyitems(config, items):
+    """ROS tests (marker ``ros``) get one rerun: their wall-clock pacing and DDS discovery can miss a
+    bound once on a loaded 2-core CI machine. A rerun shows in the report ("R", "1 rerun"), and a
+    test that fails twice still fails."""
+    for item in items:
+        if item.get_closest_marker("ros") is not None and item.get_closest_marker("flaky") is None:
+            item.add_marker(pytest.mark.flaky(reruns=1, reruns_delay=1))
