@@ -16,7 +16,7 @@ from brush_sim.materials import friction_coefficient, get_material
 from brush_sim.mechanics import section
 
 __all__ = ["Decision", "Analysis", "analyze", "initial_overlaps", "element_segments", "nearest_neighbor_distances",
-           "close_pairs", "segment_distances"]
+           "close_pairs"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -168,21 +168,3 @@ def initial_overlaps(layout, tool, *, surface_y: float | None = None, state=None
         rep["workpiece_max_depth"] = float(depth.max()) if len(depth) else 0.0
     return rep
 
-
-def segment_distances(p1, q1, p2, q2) -> np.ndarray:
-    """Distances between segments p1-q1 and p2-q2, rows (K, 3) -> (K,), clamped closest points."""
-    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a = np.einsum("ij,ij->i", d1, d1)
-    e = np.einsum("ij,ij->i", d2, d2)
-    f = np.einsum("ij,ij->i", d2, r)
-    c = np.einsum("ij,ij->i", d1, r)
-    b = np.einsum("ij,ij->i", d1, d2)
-    den = a * e - b * b
-    s = np.where(den > 1e-12 * a * e, np.clip((b * f - c * e) / np.where(den > 0, den, 1), 0, 1), 0.0)
-    t = (b * s + f) / e
-    s = np.where(t < 0, np.clip(-c / a, 0, 1), np.where(t > 1, np.clip((b - c) / a, 0, 1), s))
-    t = np.clip(t, 0, 1)
-    # one more pass for the clamped parameter
-    s = np.clip((np.einsum("ij,ij->i", p2 + d2 * t[:, None] - p1, d1)) / a, 0, 1)
-    t = np.clip((np.einsum("ij,ij->i", p1 + d1 * s[:, None] - p2, d2)) / e, 0, 1)
-    return np.linalg.norm(p1 + d1 * s[:, None] - p2 - d2 * t[:, None], axis=1)
