@@ -71,9 +71,13 @@ class ReliefConfig:
     opening_radius_rel: float = 0.75
     fit_sigma_rel: float = 0.5
     fit_sigma_wide_rel: float = 1.2
-    epoxy_k: float = 3.0
+    initial_fraction: float = 0.3
+    epoxy_k: float = 2.5
     fit_iterations: int = 3
-    low_clamp_k: float = 4.0
+    low_clamp_k: float = 5.0
+    annulus_rel: tuple[float, float] = (0.55, 0.8)
+    contrast_noise_factor: float = 1.5
+    exclude_radius_rel: float = 0.62
     smooth_px: float = 1.5
     top_radius_rel: float = 0.3
     top_fraction: float = 0.5
@@ -192,12 +196,107 @@ def _masked_fit(img: np.ndarray, mask: np.ndarray, sigma_px: float, k: int) -> t
     return _upsample(fit, k, img.shape), _upsample(den, k, img.shape)
 
 
+def _negative_sigma(values: np.ndarray, mask: np.ndarray) -> float | None:
+    """Robust sigma from the values below 0 of the masked pixels (half-normal: median |r| =
+    0.6745 sigma); clamps only push values up, so the lower side is the epoxy's own scatter."""
+    neg = values[mask & (values < 0)]
+    return float(np.median(-neg)) / 0.6745 if neg.size > 100 else None
+
+
+def _annulus(r_in: float, r_out: float) -> np.ndarray:
+    """uint8 annulus kernel of radii r_in..r_out [px], on the grid of :func:`_disc` (r_out)."""
+    big = _disc(r_out)
+    small = _disc(r_in)
+    o = (big.shape[0] - small.shape[0]) // 2
+    out = big.copy()
+    out[o:o + small.shape[0], o:o + small.shape[1]] -= small
+    return out
+
+
+def disc_contrast(resid: np.ndarray, weight: np.ndarray, d_px: float,
+                  cfg: ReliefConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Matched disc-vs-annulus contrast of a residual image [m] over the weighted pixels.
+
+    Mean over a disc of ``disc_radius_rel`` d_f minus the mean over the annulus
+    ``annulus_rel`` (both normalized convolutions: pixels of weight 0, e.g. tall clamps
+    or no data, take no part), so a clamp a few um proud shows whatever smooth bias the
+    surface below it has. Returns (contrast [m], valid: enough weight in both).
+    """
+    kd = _disc(cfg.disc_radius_rel * d_px).astype(np.float32)
+    ka = _annulus(cfg.annulus_rel[0] * d_px, cfg.annulus_rel[1] * d_px).astype(np.float32)
+
+    def conv(a, k):
+        return cv2.filter2D(a, cv2.CV_32F, k, borderType=cv2.BORDER_REFLECT)
+
+    rw = resid * weight
+    dn, dd = conv(rw, kd), conv(weight, kd)
+    an, ad = conv(rw, ka), conv(weight, ka)
+    valid = (dd > 0.3 * kd.sum()) & (ad > 0.2 * ka.sum())
+    c = np.where(valid, dn / np.maximum(dd, 1e-9) - an / np.maximum(ad, 1e-9), 0.0)
+    return c.astype(np.float32), valid
+
+
+def contrast_sigma(sigma_px: float, d_px: float, cfg: ReliefConfig) -> float:
+    """Noise sigma of :func:`disc_contrast` [m] from the pixel sigma: white noise over the
+    disc and annulus pixel counts, x ``contrast_noise_factor`` for the roughness's
+    correlation over neighbouring pixels (measured on clamp-free renders, docs/vision.md)."""
+    nd = float(_disc(cfg.disc_radius_rel * d_px).sum())
+    na = float(_annulus(cfg.annulus_rel[0] * d_px, cfg.annulus_rel[1] * d_px).sum())
+    return cfg.contrast_noise_factor * sigma_px * math.sqrt(1.0 / nd + 1.0 / max(na, 1.0))
+
+
+def contrast_peaks(contrast: np.ndarray, threshold: float, d_px: float,
+                   valid: np.ndarray | None = None) -> np.ndarray:
+    """Local maxima (window 0.5 d_f) of a contrast image above ``threshold`` -> (N, 2) (x, y) [px]."""
+    size = max(int(round(0.5 * d_px)) | 1, 3)
+    peak = (contrast == ndimage.maximum_filter(contrast, size=size)) & (contrast > threshold)
+    if valid is not None:
+        peak &= valid
+    y, x = np.nonzero(peak)
+    return np.column_stack([x, y]).astype(np.float64)
+
+
+def cover_discs(shape: tuple[int, int], centers: np.ndarray, radius_px: float | np.ndarray) -> np.ndarray:
+    """bool image, True inside discs of ``radius_px`` around ``centers`` (N, >=2) (x, y) [px]."""
+    cover = np.zeros(shape, np.uint8)
+    radii = np.broadcast_to(np.asarray(radius_px, float), (len(centers),))
+    for (x, y), r in zip(centers[:, :2], radii):
+        cv2.circle(cover, (int(round(x)), int(round(y))), max(int(round(r)), 1), 1, -1)
+    return cover > 0
+
+
+def _epoxy_fit(img: np.ndarray, mask: np.ndarray, d_px: float, cfg: ReliefConfig) -> np.ndarray:
+    """Quadratic fit of the masked pixels, near (fit_sigma_rel) where they are dense enough,
+    blended into the wide one (fit_sigma_wide_rel) where a cluster leaves little epoxy."""
+    k_near = max(1, int(round(cfg.fit_sigma_rel * d_px / 3)))   # ~3 coarse px per sigma
+    k_wide = max(1, int(round(cfg.fit_sigma_wide_rel * d_px / 3)))
+    near, den = _masked_fit(img, mask, cfg.fit_sigma_rel * d_px, k_near)
+    wide, _ = _masked_fit(img, mask, cfg.fit_sigma_wide_rel * d_px, k_wide)
+    blend = np.clip(den / 0.15, 0.0, 1.0)
+    return (blend * near + (1 - blend) * wide).astype(np.float32)
+
+
 def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
-                  nodata: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
-    """Epoxy surface under a working image [m] -> (surface, epoxy mask, sigma of the epoxy [m]).
+                  nodata: np.ndarray | None = None,
+                  exclude: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """Epoxy surface under a working image [m] -> (surface, epoxy mask, pixel sigma [m]).
 
     image: float32 heights, NaN-free (see :func:`fill_nearest`); nodata pixels are
-    not epoxy evidence.
+    not epoxy evidence; ``exclude`` (bool) marks pixels known to be clamp (the discs of
+    detected clamps) that never count as epoxy.
+
+    1. A grey opening with a disc wider than a clamp gives a lower envelope; its
+       residual's histogram mode is the epoxy level, and the first epoxy pixels are
+       those below ``initial_fraction`` of the way to the 90th percentile (clamp tops).
+    2. Local quadratic fit of the epoxy pixels; the pixel sigma from the residuals below
+       the fit (epoxy scatters both ways, clamps only upwards); the threshold halves each
+       time down to ``epoxy_k`` sigma, and tall pixels (above it, dilated by 0.1 d_f:
+       their edges) leave the epoxy.
+    3. A low clamp hides in the pixel noise but not in its disc-vs-annulus contrast over
+       the non-tall pixels (:func:`disc_contrast`): maxima standing ``low_clamp_k``
+       contrast sigmas up take a disc of ``exclude_radius_rel`` d_f out of the epoxy, so
+       the fit does not rise into clamps a few um proud.
+    Steps 2-3 run ``fit_iterations`` times; the last fit is returned.
     """
     img = cv2.medianBlur(image.astype(np.float32), 3)  # spikes must not make the envelope
     # lower envelope on a 2x min-pooled image (16x cheaper; the disc is ~0.4 d_f there)
@@ -206,38 +305,32 @@ def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
                      borderType=cv2.BORDER_REFLECT)
     surface = _upsample(env, 2, img.shape)
     ok = np.ones(img.shape, bool) if nodata is None else ~nodata
-    # the flat disc cuts the crests of a short trend; the quadratic fit of the epoxy pixels
-    # (on a coarse grid: the surface is smooth) follows them, and the next mask takes the
-    # crest pixels back. Pixels are classified on the smoothed residual: roughness
-    # averages out, discs do not.
-    sm = cfg.smooth_px
-    resid = cv2.GaussianBlur(img - surface, (0, 0), sm)
-    mode, sigma = lower_side_sigma(resid[ok][:: max(1, int(ok.sum()) // 400_000)])
-    mask = ok & (resid < mode + cfg.epoxy_k * sigma)
-    k_near = max(1, int(round(cfg.fit_sigma_rel * d_px / 3)))   # ~3 coarse px per sigma
-    k_wide = max(1, int(round(cfg.fit_sigma_wide_rel * d_px / 3)))
-    for it in range(cfg.fit_iterations):
-        if it:  # against the fit: epoxy scatters both ways, clamps only upwards
-            raw = img - surface
-            resid = cv2.GaussianBlur(raw, (0, 0), sm)
-            neg = resid[mask & (resid < 0)]
-            # half-normal: the median of |r| below the fit is 0.6745 sigma (robust to the
-            # few places the last fit missed)
-            sigma = float(np.median(-neg)) / 0.6745 if neg.size > 100 else sigma
-            mask = ok & (resid < cfg.epoxy_k * sigma)
-            if cfg.low_clamp_k > 0:
-                # a low clamp hides in the pixel noise but not in its disc average: where the
-                # disc average stands out, pixels need only half the margin to be clamp
-                dm = disc_average(raw, cfg.disc_radius_rel * d_px)
-                negd = dm[mask & (dm < 0)]
-                sig_d = float(np.median(-negd)) / 0.6745 if negd.size > 100 else sigma
-                mask &= ~((dm > cfg.low_clamp_k * sig_d) & (resid > 0.5 * cfg.epoxy_k * sigma))
-        near, den = _masked_fit(img, mask, cfg.fit_sigma_rel * d_px, k_near)
-        wide, _ = _masked_fit(img, mask, cfg.fit_sigma_wide_rel * d_px, k_wide)
-        blend = np.clip(den / 0.15, 0.0, 1.0)
-        surface = (blend * near + (1 - blend) * wide).astype(np.float32)
-    resid = img - surface
-    _, sigma = lower_side_sigma(resid[mask][:: max(1, int(mask.sum()) // 400_000)])
+    if exclude is not None:
+        ok_fit = ok & ~exclude
+    else:
+        ok_fit = ok
+    step = max(1, int(ok.sum()) // 400_000)
+    raw = img - surface
+    sample = raw[ok][::step]
+    mode, sigma = lower_side_sigma(sample)
+    top = float(np.percentile(sample, 90)) if sample.size else mode
+    thr = mode + cfg.initial_fraction * max(top - mode, 0.0)
+    mask = ok_fit & (raw < thr)
+    dil = _disc(0.1 * d_px)
+    for _ in range(cfg.fit_iterations):
+        surface = _epoxy_fit(img, mask, d_px, cfg)
+        raw = img - surface
+        sigma = _negative_sigma(raw, mask) or sigma
+        thr = max(cfg.epoxy_k * sigma, 0.5 * thr)
+        tall = cv2.dilate((raw > thr).astype(np.uint8), dil) > 0
+        mask = ok_fit & ~tall
+        if cfg.low_clamp_k > 0:
+            c, valid = disc_contrast(raw, mask.astype(np.float32), d_px, cfg)
+            peaks = contrast_peaks(c, cfg.low_clamp_k * contrast_sigma(sigma, d_px, cfg), d_px, valid)
+            if len(peaks):
+                mask &= ~cover_discs(img.shape, peaks, cfg.exclude_radius_rel * d_px)
+    surface = _epoxy_fit(img, mask, d_px, cfg)
+    sigma = _negative_sigma(img - surface, mask) or sigma
     return surface, mask, sigma
 
 
