@@ -149,6 +149,10 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> tuple[np.ndar
         keep = suppress_close(px_set, sup_px, circumference=None)
         rejected["suppressed"] = len(c) - len(keep)
         return np.column_stack([keep.v, keep.u, keep.radius, keep.metric]), rejected
+    if cfg.method == "relief":
+        from brush_sim.vision.relief import detect_relief
+        c, rejected, _ = detect_relief(work, d_f / pix, (r_min, r_max), cfg, sens)
+        return c, rejected
     extra = np.zeros((0, 4))
     if cfg.method in ("phase", "relief"):
         c = find_circles_phase(work.normalized if cfg.method == "relief" and cfg.relief.gray_hough
@@ -247,7 +251,14 @@ def _detect_one(scan: Scan, cfg: DetectConfig) -> tuple[HalfResult, list[str]]:
     except UserError as exc:
         raise UserError(f"{scan.source}: {exc}") from None
     t1 = time.perf_counter()
-    c, rejected = _circles(work, d_f, cfg)
+    if cfg.method == "relief":
+        from brush_sim.vision.relief import detect_relief
+        pix = 0.5 * (work.pixel[0] + work.pixel[1])
+        sens = cfg.sensitivity if cfg.sensitivity is not None else DEFAULT_SENSITIVITY[cfg.method]
+        c, rejected, work = detect_relief(work, d_f / pix, tuple(f * d_f / pix for f in cfg.radius_range_rel),
+                                          cfg, sens)
+    else:
+        c, rejected = _circles(work, d_f, cfg)
     t2 = time.perf_counter()
     py, px = work.pixel
     u = work.origin[0] + c[:, 1] * py

@@ -68,7 +68,9 @@ class WorkingImage:
     pad_rows: rows wrapped around at top and bottom (full revolutions only).
     relief / sigma / epoxy: relief detector only (brush_sim.vision.relief): height above
         the epoxy surface [m] (smoothed), the epoxy's noise sigma in it [m], epoxy pixels (bool);
-        disc_mean / sigma_disc: relief averaged over a disc of 0.35 d_f [m] and its noise sigma [m].
+        disc_mean / sigma_disc: relief averaged over a disc of 0.35 d_f [m] and its noise sigma [m];
+        height: the heights it was made from (NaN filled) [m]; sigma_px: the epoxy's pixel sigma
+        of the unsmoothed relief [m].
     """
 
     normalized: np.ndarray
@@ -84,6 +86,8 @@ class WorkingImage:
     epoxy: np.ndarray | None = None
     disc_mean: np.ndarray | None = None
     sigma_disc: float | None = None
+    height: np.ndarray | None = None
+    sigma_px: float | None = None
 
 
 def _warn(message: str, notes: list[str] | None) -> None:

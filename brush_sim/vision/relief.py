@@ -26,7 +26,7 @@ Pixel units at the working resolution unless a name says otherwise; images are
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -93,6 +93,17 @@ class ReliefConfig:
     second_pass: bool = False
     low_min_contrast: float = 3e-6
     gray_hough: bool = True
+    rim_refine: bool = True
+    refit: bool = True
+    refit_min_rays: int = 12
+    rim_snr_min: float = 4.0
+    low_pass: bool = True
+    epoxy_ring: bool = True
+    low_disc_rel: float = 0.42
+    low_annulus_rel: tuple[float, float] = (0.58, 0.8)
+    low_k: float = 6.0
+    low_sectors: int = 4
+    fill_test: bool = False
 
 
 def fill_nearest(image: np.ndarray) -> np.ndarray:
@@ -214,7 +225,8 @@ def _annulus(r_in: float, r_out: float) -> np.ndarray:
 
 
 def disc_contrast(resid: np.ndarray, weight: np.ndarray, d_px: float,
-                  cfg: ReliefConfig) -> tuple[np.ndarray, np.ndarray]:
+                  cfg: ReliefConfig, *,
+                  annulus_weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Matched disc-vs-annulus contrast of a residual image [m] over the weighted pixels.
 
     Mean over a disc of ``disc_radius_rel`` d_f minus the mean over the annulus
@@ -231,8 +243,13 @@ def disc_contrast(resid: np.ndarray, weight: np.ndarray, d_px: float,
     rw = resid * weight
     dn, dd = conv(rw, kd), conv(weight, kd)
     an, ad = conv(rw, ka), conv(weight, ka)
+    ann = an / np.maximum(ad, 1e-9)
     valid = (dd > 0.3 * kd.sum()) & (ad > 0.2 * ka.sum())
-    c = np.where(valid, dn / np.maximum(dd, 1e-9) - an / np.maximum(ad, 1e-9), 0.0)
+    if annulus_weight is not None:  # the annulus over these pixels only
+        an, ad = conv(resid * annulus_weight, ka), conv(annulus_weight, ka)
+        ann = an / np.maximum(ad, 1e-9)
+        valid = (dd > 0.3 * kd.sum()) & (ad > 0.05 * ka.sum())
+    c = np.where(valid, dn / np.maximum(dd, 1e-9) - ann, 0.0)
     return c.astype(np.float32), valid
 
 
@@ -407,7 +424,8 @@ def _sample(image: np.ndarray, ok: np.ndarray, x: np.ndarray, y: np.ndarray):
 def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
                        nodata: np.ndarray | None = None, directions: int = 48,
                        disc_mean: np.ndarray | None = None,
-                       sigma_disc: float | None = None) -> Evidence:
+                       sigma_disc: float | None = None,
+                       epoxy: np.ndarray | None = None) -> Evidence:
     """Height contrast and edge support of circles (N, >=3) (x, y, r) [px] on a relief image [m].
 
     Inner level: median over the disc to 0.6 r. Ring level: 30th percentile over
@@ -430,10 +448,13 @@ def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
         vals.append(v)
         good.append(g)
     inner = np.where(np.concatenate(good, 1), np.concatenate(vals, 1), np.nan)
-    ring = []
+    ring, ring_e = [], []
     for f in (1.3, 1.5, 1.7):
         v, g = _sample(relief, ok, x0 + f * r * ct, y0 + f * r * st)
         ring.append(np.where(g, v, np.nan))
+        if epoxy is not None:
+            _, ge = _sample(relief, epoxy & ok, x0 + f * r * ct, y0 + f * r * st)
+            ring_e.append(np.where(ge, v, np.nan))
     ring = np.concatenate(ring, 1)
     import warnings
 
@@ -441,9 +462,18 @@ def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
         warnings.simplefilter("ignore", RuntimeWarning)
         inner_lvl = np.nanmedian(inner, axis=1)
         ring_lvl = np.nanpercentile(ring, 30, axis=1)
+        edge_ref = np.nan_to_num(inner_lvl - ring_lvl, nan=0.0)
+        if epoxy is not None:
+            # the epoxy between the neighbours where it is lower, not the neighbours themselves
+            # (in a dense pattern they cover most of the ring, and a low clamp's are taller)
+            ring_e = np.concatenate(ring_e, 1)
+            n_e = np.isfinite(ring_e).sum(1)
+            ring_lvl = np.where(n_e >= 8, np.minimum(np.nanmedian(ring_e, axis=1), ring_lvl), ring_lvl)
     contrast = np.nan_to_num(inner_lvl - ring_lvl, nan=0.0)
     # edge: inward slope across the rim, at radii 0.8 ... 1.2 r, step +-1.25 px around each
-    need = np.maximum(contrast, 0.0)[:, None] / 4.0
+    # the rim must fall by a quarter of the step to the ring's level (seams of pressed
+    # clamps and their groove count; the epoxy deeper down in a gap need not be reached)
+    need = np.maximum(np.minimum(contrast, edge_ref), 0.0)[:, None] / 4.0
     best = np.full((n, directions), -np.inf)
     vis = np.zeros((n, directions), bool)
     for f in (0.8, 0.9, 1.0, 1.1, 1.2):
@@ -493,33 +523,47 @@ def prepare_relief(height: np.ndarray, pitch: tuple[float, float], filament_diam
         nodata_bg = np.pad(nodata, ((pad_bg, pad_bg), (0, 0)), mode="wrap")
     else:
         nodata_bg = nodata
-    surface, mask, _ = epoxy_surface(filled, d_px, cfg, nodata=nodata_bg)
-    relief = cv2.GaussianBlur(filled - surface, (0, 0), cfg.smooth_px)
-    _, sigma = lower_side_sigma(relief[mask][:: max(1, int(mask.sum()) // 400_000)])
+    surface, mask, sigma_px = epoxy_surface(filled, d_px, cfg, nodata=nodata_bg)
     if pad:
-        cut = slice(pad_bg - pad, relief.shape[0] - (pad_bg - pad))
-        relief, mask = relief[cut], mask[cut]
+        cut = slice(pad_bg - pad, filled.shape[0] - (pad_bg - pad))
+        filled, surface, mask = filled[cut], surface[cut], mask[cut]
         nodata = np.pad(nodata, ((pad, pad), (0, 0)), mode="wrap")
         frac = np.pad(frac, ((pad, pad), (0, 0)), mode="wrap")
     ok = ~nodata
-    span = np.percentile(relief[ok], 99) - np.percentile(relief[ok], 1) if ok.any() else 0.0
+    raw = filled - surface
+    span = np.percentile(raw[ok], 99) - np.percentile(raw[ok], 1) if ok.any() else 0.0
     if not span > 2e-6:
         raise UserError(f"scan is flat after trend removal (1-99 % height range {span*1e6:.3g} um); "
                         "clamps must stand proud of the body by at least a few um")
+    origin = (0.5 * py - 0.5 * pitch[0] - pad * py, 0.5 * px - 0.5 * pitch[1])
+    work = WorkingImage(normalized=np.zeros(filled.shape, np.float32),
+                        binary=np.zeros(filled.shape, np.uint8), valid=frac, nodata=nodata,
+                        pixel=(py, px), origin=origin,
+                        rows_per_revolution=img.shape[0] if full else None, pad_rows=pad,
+                        height=filled)
+    return relief_images(work, surface, mask, sigma_px, d_px, cfg)
+
+
+def relief_images(work, surface: np.ndarray, mask: np.ndarray, sigma_px: float, d_px: float,
+                  cfg: ReliefConfig):
+    """The working image's relief, its noise sigmas, gate and relative image for an epoxy
+    ``surface`` (same shape as ``work.height``) -> a new :class:`WorkingImage`."""
+    from dataclasses import replace
+
+    nodata = work.nodata
+    relief = cv2.GaussianBlur(work.height - surface, (0, 0), cfg.smooth_px)
     relief = np.where(nodata, 0.0, relief).astype(np.float32)
+    step = max(1, int(mask.sum()) // 400_000)
+    _, sigma = lower_side_sigma(relief[mask][::step])
     binary = relative_binarize(relief, d_px, sigma, cfg, nodata=nodata)
     disc_mean = disc_average(relief, cfg.disc_radius_rel * d_px)
-    _, sigma_disc = lower_side_sigma(disc_mean[mask][:: max(1, int(mask.sum()) // 400_000)])
+    _, sigma_disc = lower_side_sigma(disc_mean[mask][::step])
     # the relief relative to its local top: every clamp ~1 whatever its height, seams visible
     top = np.maximum(cv2.dilate(relief, _disc(cfg.top_radius_rel * d_px)), 2 * cfg.floor_k * sigma)
     relative = np.clip(relief / top, 0.0, 1.0).astype(np.float32)
     relative[nodata] = 0.0
-    origin = (0.5 * py - 0.5 * pitch[0] - pad * py, 0.5 * px - 0.5 * pitch[1])
-    return WorkingImage(normalized=relative, binary=binary,
-                        valid=frac, nodata=nodata, pixel=(py, px), origin=origin,
-                        rows_per_revolution=img.shape[0] if full else None, pad_rows=pad,
-                        relief=relief, sigma=sigma, epoxy=mask, disc_mean=disc_mean,
-                        sigma_disc=sigma_disc)
+    return replace(work, normalized=relative, binary=binary, relief=relief, sigma=sigma, epoxy=mask,
+                   disc_mean=disc_mean, sigma_disc=sigma_disc, sigma_px=sigma_px)
 
 
 def low_clamps(work, found: np.ndarray, d_px: float, cfg: ReliefConfig) -> tuple[np.ndarray, int]:
@@ -573,3 +617,335 @@ def low_clamps(work, found: np.ndarray, d_px: float, cfg: ReliefConfig) -> tuple
                         keep[j] = False
         out = out[keep]
     return out, int(len(cand) - len(out))
+
+
+def _stage(trace: dict | None, name: str, circles: np.ndarray, **extra) -> None:
+    """Record a copy of the candidates at a named stage (development and tests only)."""
+    if trace is not None:
+        trace[name] = {"circles": np.array(circles, copy=True), **{k: np.array(v, copy=True)
+                                                                  for k, v in extra.items()}}
+
+
+def _keep(xy: np.ndarray, metric: np.ndarray, dist: float) -> np.ndarray:
+    """Indices (sorted) kept by a greedy suppression: of points closer than ``dist`` the
+    higher metric stays (ties: the lower index), as :func:`~brush_sim.vision.stitch.suppress_close`."""
+    from scipy.spatial import cKDTree
+
+    n = len(xy)
+    if n < 2:
+        return np.arange(n)
+    pairs = cKDTree(xy).query_pairs(dist, output_type="ndarray")
+    if len(pairs) == 0:
+        return np.arange(n)
+    nbrs: list[list[int]] = [[] for _ in range(n)]
+    for a, b in pairs.tolist():
+        nbrs[a].append(b)
+        nbrs[b].append(a)
+    alive = np.ones(n, bool)
+    keep = []
+    for i in np.lexsort((np.arange(n), -metric)).tolist():
+        if alive[i]:
+            keep.append(i)
+            for j in nbrs[i]:
+                alive[j] = False
+    return np.sort(np.array(keep, dtype=np.int64))
+
+
+def _ray_profile(relief: np.ndarray, weight: np.ndarray, cx: np.ndarray, cy: np.ndarray,
+                 r: np.ndarray, fractions: np.ndarray, rays: int = 24):
+    """Weighted samples of ``relief`` on circles of ``fractions`` x r around each center ->
+    (values (N, len(fractions), rays), weights (same))."""
+    t = np.linspace(0, 2 * math.pi, rays, endpoint=False)
+    rr = r[:, None, None] * fractions[None, :, None]
+    x = cx[:, None, None] + rr * np.cos(t)[None, None, :]
+    y = cy[:, None, None] + rr * np.sin(t)[None, None, :]
+    h, w = relief.shape
+    inside = (x >= 0) & (x <= w - 1) & (y >= 0) & (y <= h - 1)
+    return _remap(relief, x, y), _remap(weight, x, y) * inside
+
+
+def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
+                   trace: dict | None = None) -> tuple[np.ndarray, int]:
+    """Clamps too low for their rim to place them (a few um proud): maxima of the matched
+    disc-vs-annulus contrast over the pixels outside the clamps already ``found`` (N, >=3)
+    (x, y, r) [px] -> (circles (M, 4) (x, y, r, metric) [px], candidates rejected).
+
+    The contrast (:func:`disc_contrast`, disc ``low_disc_rel``, annulus ``low_annulus_rel``)
+    of a disc is largest at its center, whatever smooth bias the epoxy surface leaves; its
+    noise sigma comes from its values below 0 on the epoxy. A maximum standing
+    ``low_k`` sigmas up is a clamp if its radial profile is a disc's: the band 0.55-0.85 r
+    stands at least half as high above the outside (1.15-1.5 r) as the center does, and
+    at least ``low_sectors`` of 6 sectors show a rim step.
+    """
+    shape = work.relief.shape
+    weight = ~work.nodata
+    near = np.zeros(shape, bool)
+    if len(found):
+        # a found clamp's disc and the skirt of its edge take no part
+        weight &= ~cover_discs(shape, found, found[:, 2] + 0.15 * d_px)
+        near = cover_discs(shape, found, np.full(len(found), rc.suppression_rel * d_px))
+    wf = weight.astype(np.float32)
+    low = replace(rc, disc_radius_rel=rc.low_disc_rel, annulus_rel=rc.low_annulus_rel)
+    c, valid = disc_contrast(work.relief, wf, d_px, low,
+                             annulus_weight=(work.epoxy & weight).astype(np.float32))
+    sig = _negative_sigma(c, valid & work.epoxy & weight)
+    if sig is None:
+        return np.zeros((0, 4)), 0
+    # maxima away from the found clamps (ridges along their skirts must not hide a low one)
+    peaks = contrast_peaks(np.where(near, -1.0, c).astype(np.float32), rc.low_k * sig, d_px,
+                           valid & weight & ~near)
+    _stage(trace, "low_peaks", peaks, sigma=np.array([sig]))
+    if len(peaks) == 0:
+        return np.zeros((0, 4)), 0
+    if len(found):
+        from scipy.spatial import cKDTree
+
+        dist, _ = cKDTree(found[:, :2]).query(peaks)
+        peaks = peaks[dist >= rc.suppression_rel * d_px]
+    ix, iy = peaks[:, 0].astype(np.int64), peaks[:, 1].astype(np.int64)
+    h, w = shape
+    ixc, iyc = np.clip(ix, 1, w - 2), np.clip(iy, 1, h - 2)
+    sx = _parabola(c[iyc, ixc - 1], c[iyc, ixc], c[iyc, ixc + 1])
+    sy = _parabola(c[iyc - 1, ixc], c[iyc, ixc], c[iyc + 1, ixc])
+    cx, cy = ixc + sx, iyc + sy
+    z = c[iyc, ixc] / sig
+    r = np.full(len(cx), 0.5 * d_px)
+    fr = np.array([0.0, 0.25, 0.45, 0.6, 0.7, 0.8, 1.2, 1.3, 1.45])
+    val, wt = _ray_profile(work.relief, wf, cx, cy, r, fr)
+
+    def band(sel):
+        ww = wt[:, sel, :]
+        return (val[:, sel, :] * ww).sum((1, 2)) / np.maximum(ww.sum((1, 2)), 1e-6)
+
+    centre, ring, outside = band(slice(0, 3)), band(slice(3, 6)), band(slice(6, 9))
+    shaped = (centre - outside > 0) & (ring - outside >= 0.5 * (centre - outside))
+    # rim step per sector: 0.6-0.8 r inside against 1.2-1.45 r outside
+    n_rays = val.shape[2]
+    sec = np.arange(n_rays) * 6 // n_rays
+    steps = np.zeros((len(cx), 6))
+    for k in range(6):
+        m = sec == k
+        inn = (val[:, 3:6][:, :, m] * wt[:, 3:6][:, :, m]).sum((1, 2)) / np.maximum(wt[:, 3:6][:, :, m].sum((1, 2)), 1e-6)
+        out = (val[:, 6:9][:, :, m] * wt[:, 6:9][:, :, m]).sum((1, 2)) / np.maximum(wt[:, 6:9][:, :, m].sum((1, 2)), 1e-6)
+        seen = (wt[:, 3:9][:, :, m] > 0.5).mean((1, 2)) > 0.5
+        steps[:, k] = np.where(seen, inn - out, 0.0)
+    sectors = (steps > 0.25 * np.maximum(centre - outside, 0)[:, None]).sum(1)
+    good = (z >= rc.low_k) & shaped & (sectors >= rc.low_sectors) & (centre - outside >= rc.min_contrast)
+    _stage(trace, "low", np.column_stack([cx, cy, r, z]), good=good, shaped=shaped, sectors=sectors)
+    out = np.column_stack([cx, cy, r, np.minimum(z, 50.0) / 4])[good]
+    keep = _keep(out[:, :2], out[:, 3], rc.suppression_rel * d_px)
+    return out[keep], int(len(peaks) - len(keep))
+
+
+def _parabola(f_m: np.ndarray, f_0: np.ndarray, f_p: np.ndarray) -> np.ndarray:
+    den = f_m - 2 * f_0 + f_p
+    with np.errstate(invalid="ignore", divide="ignore"):
+        off = np.where(den < 0, 0.5 * (f_m - f_p) / den, 0.0)
+    return np.clip(off, -0.5, 0.5)
+
+
+def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensitivity: float,
+                  trace: dict | None = None):
+    """Steps 4-7 of the relief detector on a prepared working image -> (circles (N, 4)
+    (x, y, r, metric) [px], candidates rejected by reason, the working image with the
+    relief of the refitted epoxy surface).
+
+    cfg: the :class:`~brush_sim.vision.pipeline.DetectConfig` (its ``relief`` options, disc
+    tests and refinement). trace: if a dict, the candidates of every stage are put in it.
+    """
+    from brush_sim.vision.chaccum import find_circles_phase
+    from brush_sim.vision.pipeline import _disc_fraction
+
+    rc = cfg.relief
+    r_min, r_max = radius_px
+    rejected: dict[str, int] = {}
+    hough = find_circles_phase(work.normalized if rc.gray_hough else work.binary, r_min, r_max,
+                               sensitivity=sensitivity)
+    extra = np.vstack([disc_peaks(work.disc_mean, work.sigma_disc, d_px, rc, nodata=work.nodata),
+                       distance_peaks(work.binary, d_px)])
+    _stage(trace, "hough", hough)
+    _stage(trace, "extra", extra)
+    on_data = work.valid >= 0.5
+    c = np.vstack([hough, extra])
+    n0 = len(c)
+    c = c[_disc_fraction(on_data, c) >= cfg.min_data_coverage]
+    rejected["off data or border"] = n0 - len(c)
+    n0 = len(c)
+    c = c[_keep(c[:, :2], c[:, 3], rc.merge_rel * d_px)]
+    suppressed = n0 - len(c)
+    fit = rim_fit(work.relief, ~work.nodata, c, d_px, min_step=3 * math.sqrt(2) * work.sigma)
+    if cfg.refine:
+        c = c.copy()
+        c[fit.ok, 0], c[fit.ok, 1], c[fit.ok, 2] = fit.x[fit.ok], fit.y[fit.ok], fit.r[fit.ok]
+    if rc.refit and work.height is not None:
+        # the clamps' own discs leave the epoxy: a clamp a few um proud among tall ones is
+        # no longer the local majority of the fit's pixels
+        clamp = fit.ok & (fit.inliers >= rc.refit_min_rays)
+        exclude = cover_discs(work.height.shape, c[clamp], c[clamp, 2] + 1.5)
+        surface, mask, sigma_px = epoxy_surface(work.height, d_px, rc, nodata=work.nodata,
+                                                exclude=exclude)
+        work = relief_images(work, surface, mask, sigma_px, d_px, rc)
+    keep = _keep(c[:, :2], c[:, 3], rc.merge_rel * d_px)  # candidates of one clamp meet at its center
+    suppressed += len(c) - len(keep)
+    c = c[keep]
+    fit = RimFit(**{k: getattr(fit, k)[keep] for k in ("x", "y", "r", "inliers", "one_sided", "step", "ok")})
+    _stage(trace, "candidates", c)
+    ev = candidate_evidence(work.relief, c, work.sigma, nodata=work.nodata,
+                            disc_mean=work.disc_mean, sigma_disc=work.sigma_disc,
+                            epoxy=work.epoxy if rc.epoxy_ring else None)
+    weak = (((ev.z < rc.min_contrast_sigma) & (ev.z_disc < rc.min_disc_sigma))
+            | (ev.contrast < rc.min_contrast))
+    no_edge = ~weak & (ev.support < rc.min_edge_support)
+    rim_snr = fit.step / (math.sqrt(2) * work.sigma)
+    placed = fit.ok & (rim_snr >= rc.rim_snr_min) if rc.low_pass else np.ones(len(c), bool)
+    _stage(trace, "evidence", c, z=ev.z, z_disc=ev.z_disc, contrast=ev.contrast,
+           support=ev.support, weak=weak, no_edge=no_edge, rim_snr=rim_snr, placed=placed)
+    rejected["weak relief"] = int(weak.sum())
+    rejected["no edge"] = int(no_edge.sum())
+    good = ~weak & ~no_edge & placed
+    rejected["weak relief"] += int((~weak & ~no_edge & ~placed).sum())
+    c = c[good]
+    c[:, 3] = ev.support[good] * np.minimum(np.maximum(ev.z[good], ev.z_disc[good] / 4), 50.0)
+    n1 = len(c)
+    c = c[_keep(c[:, :2], c[:, 3], cfg.suppression * d_px)]
+    suppressed += n1 - len(c)
+    if rc.low_pass:
+        low, n_low = low_clamp_pass(work, c, d_px, rc, trace)
+        rejected["weak relief"] += n_low
+        n0 = len(low)
+        low = low[_disc_fraction(on_data, low) >= cfg.min_data_coverage] if len(low) else low
+        rejected["off data or border"] += n0 - len(low)
+        c = np.vstack([c, low])
+    rejected["suppressed"] = suppressed
+    _stage(trace, "final", c)
+    return c, rejected, work
+
+
+@dataclass(frozen=True, kw_only=True)
+class RimFit:
+    """Per candidate (N,): refined center x, y and radius r [px], rim rays used (inliers), the
+    rays' mean resultant length of their directions (0 = all round, 1 = one side), the
+    median rim step [m] and whether the fit was accepted."""
+
+    x: np.ndarray
+    y: np.ndarray
+    r: np.ndarray
+    inliers: np.ndarray
+    one_sided: np.ndarray
+    step: np.ndarray
+    ok: np.ndarray
+
+
+def _remap(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Bilinear samples of ``image`` at float arrays x, y [px] (same shape; outside: edge value)."""
+    shape = x.shape
+    mx = x.reshape(-1, shape[-1]).astype(np.float32)
+    my = y.reshape(-1, shape[-1]).astype(np.float32)
+    out = np.empty(mx.shape, np.float32)
+    # cv2.remap is limited to 32767 rows per call
+    for a in range(0, mx.shape[0], 32000):
+        out[a:a + 32000] = cv2.remap(image, mx[a:a + 32000], my[a:a + 32000], cv2.INTER_LINEAR,
+                                     borderMode=cv2.BORDER_REPLICATE)
+    return out.reshape(shape)
+
+
+def rim_fit(relief: np.ndarray, ok: np.ndarray, circles: np.ndarray, d_px: float, *,
+            rays: int = 48, rounds: int = 3, min_step: np.ndarray | float = 0.0,
+            tukey_rel: float = 0.25, prior_weight: float = 0.05, rel_step: float = 0.3) -> RimFit:
+    """Refine circle centers (N, >=2) (x, y, ...) [px] on their own rim, robustly.
+
+    Along each of ``rays`` rays from the center the rim is the radius of the largest inward
+    step (relief falling outwards across 2.5 px) between 0.55 and 1.45 x the nominal
+    radius d_f / 2; rays whose step is below ``min_step`` [m] (per circle or one value), that
+    leave the image or cross no data give none. A circle (center and radius, the radius
+    pulled towards d_f / 2 by ``prior_weight``) is fitted to the rim points by
+    Gauss-Newton with Tukey weights (scale ``tukey_rel`` x d_f / 2), so the points that are
+    not on the circle - the seam towards a pressed neighbour, the chord of a chip, the
+    buried side of a clamp sunk into a sloping body - drop out; ``rounds`` times, sampling
+    the rays again around the last center.
+    """
+    n = len(circles)
+    r_nom = 0.5 * d_px
+    empty = np.zeros(n)
+    if n == 0:
+        return RimFit(x=empty, y=empty, r=empty, inliers=empty, one_sided=empty, step=empty,
+                      ok=np.zeros(0, bool))
+    t = np.linspace(0, 2 * math.pi, rays, endpoint=False)
+    ct, st = np.cos(t)[None, :, None], np.sin(t)[None, :, None]
+    rho = np.arange(0.4 * r_nom, 1.6 * r_nom + 0.25, 0.5)[None, None, :]
+    h = 1.25
+    cx = circles[:, 0].astype(np.float64).copy()
+    cy = circles[:, 1].astype(np.float64).copy()
+    r = np.full(n, r_nom)
+    okf = ok.astype(np.float32)
+    min_step = np.broadcast_to(np.asarray(min_step, float), (n,))
+    H, W = relief.shape
+    w = np.zeros((n, rays))
+    px = py = None
+    step = np.zeros((n, rays))
+    for _ in range(rounds):
+        x0, y0 = cx[:, None, None], cy[:, None, None]
+        xin, yin = x0 + (rho - h) * ct, y0 + (rho - h) * st
+        xout, yout = x0 + (rho + h) * ct, y0 + (rho + h) * st
+        g = _remap(relief, xin, yin) - _remap(relief, xout, yout)
+        # a ray is usable while it stays on the image and on data up to its outer end
+        xe, ye = x0 + (rho[..., -1:] + h) * ct, y0 + (rho[..., -1:] + h) * st
+        inside = ((xe >= 0) & (xe <= W - 1) & (ye >= 0) & (ye <= H - 1))[..., 0]
+        seen = np.minimum(_remap(okf, xin, yin), _remap(okf, xout, yout)).min(axis=2) > 0.5
+        k = np.argmax(g, axis=2)
+        gk = np.take_along_axis(g, k[..., None], 2)[..., 0]
+        km, kp = np.clip(k - 1, 0, rho.shape[-1] - 1), np.clip(k + 1, 0, rho.shape[-1] - 1)
+        gm = np.take_along_axis(g, km[..., None], 2)[..., 0]
+        gp = np.take_along_axis(g, kp[..., None], 2)[..., 0]
+        den = gm - 2 * gk + gp
+        with np.errstate(invalid="ignore", divide="ignore"):
+            off = np.where(den < 0, 0.5 * (gm - gp) / den, 0.0)
+        rr = rho[0, 0, k] + 0.5 * np.clip(off, -1, 1)
+        interior = (k > 0) & (k < rho.shape[-1] - 1)
+        usable = inside & seen & interior & (gk > min_step[:, None]) & (gk > 0)
+        # a rim step is a sizeable share of the clamp's typical one (its 80th percentile)
+        ranked = np.sort(np.where(usable, gk, -np.inf), axis=1)
+        n_use = usable.sum(1)
+        at = np.clip(rays - 1 - (0.2 * np.maximum(n_use - 1, 0)).astype(np.int64), 0, rays - 1)
+        typ = np.where(n_use > 0, ranked[np.arange(n), at], np.inf)
+        usable &= gk >= rel_step * typ[:, None]
+        step = np.where(usable, gk, 0.0)
+        px = cx[:, None] + rr * np.cos(t)[None, :]
+        py = cy[:, None] + rr * np.sin(t)[None, :]
+        w0 = usable.astype(np.float64)
+        fx, fy, fr = cx.copy(), cy.copy(), r.copy()
+        for it in range(8):
+            c_tukey = max(tukey_rel, 0.7 * 0.75 ** it) * r_nom  # graduated: far rims first
+            dx, dy = px - fx[:, None], py - fy[:, None]
+            dist = np.maximum(np.hypot(dx, dy), 1e-6)
+            e = dist - fr[:, None]
+            u = np.clip(e / c_tukey, -1, 1)
+            w = w0 * (1 - u * u) ** 2 * (np.abs(e) < c_tukey)
+            jx, jy = -dx / dist, -dy / dist
+            # normal equations of (cx, cy, r) with J = [jx, jy, -1] and the radius prior
+            A = np.empty((n, 3, 3))
+            A[:, 0, 0] = (w * jx * jx).sum(1)
+            A[:, 0, 1] = A[:, 1, 0] = (w * jx * jy).sum(1)
+            A[:, 0, 2] = A[:, 2, 0] = -(w * jx).sum(1)
+            A[:, 1, 1] = (w * jy * jy).sum(1)
+            A[:, 1, 2] = A[:, 2, 1] = -(w * jy).sum(1)
+            sw = w.sum(1)
+            lam = prior_weight * np.maximum(sw, 1.0)
+            A[:, 2, 2] = sw + lam
+            b = np.stack([(w * jx * e).sum(1), (w * jy * e).sum(1),
+                          -(w * e).sum(1) + lam * (fr - r_nom)], axis=1)
+            A += 1e-6 * np.eye(3)[None]
+            delta = np.linalg.solve(A, -b[..., None])[..., 0]
+            fx, fy, fr = fx + delta[:, 0], fy + delta[:, 1], fr + delta[:, 2]
+        good = (w > 0.3).sum(1) >= 6
+        move = np.hypot(fx - circles[:, 0], fy - circles[:, 1])
+        good &= (move < 0.6 * r_nom) & (fr > 0.7 * r_nom) & (fr < 1.35 * r_nom)
+        cx = np.where(good, fx, cx)
+        cy = np.where(good, fy, cy)
+        r = np.where(good, fr, r)
+    inl = w > 0.3
+    n_in = inl.sum(1)
+    res = np.hypot((inl * np.cos(t)[None, :]).sum(1), (inl * np.sin(t)[None, :]).sum(1)) / np.maximum(n_in, 1)
+    med = np.array([np.median(s[m]) if m.any() else 0.0 for s, m in zip(step, inl)])
+    good = (n_in >= 6) & (np.hypot(cx - circles[:, 0], cy - circles[:, 1]) < 0.6 * r_nom)
+    return RimFit(x=cx, y=cy, r=r, inliers=n_in.astype(float), one_sided=res, step=med, ok=good)
