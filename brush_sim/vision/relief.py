@@ -78,6 +78,8 @@ class ReliefConfig:
     annulus_rel: tuple[float, float] = (0.55, 0.8)
     contrast_noise_factor: float = 1.5
     exclude_radius_rel: float = 0.62
+    local_low_rel: float = 0.5
+    local_low_k: float = 3.5
     smooth_px: float = 1.5
     top_radius_rel: float = 0.3
     top_fraction: float = 0.5
@@ -103,6 +105,10 @@ class ReliefConfig:
     low_annulus_rel: tuple[float, float] = (0.58, 0.8)
     low_k: float = 6.0
     low_sectors: int = 4
+    low_locate: bool = True
+    low_locate_rel: float = 0.5
+    low_search_rel: float = 0.25
+    low_from_deferred: bool = True
     fill_test: bool = False
 
 
@@ -334,13 +340,25 @@ def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
     thr = mode + cfg.initial_fraction * max(top - mode, 0.0)
     mask = ok_fit & (raw < thr)
     dil = _disc(0.1 * d_px)
+    low_kern = _disc(cfg.local_low_rel * d_px) if cfg.local_low_k > 0 else None
     for _ in range(cfg.fit_iterations):
         surface = _epoxy_fit(img, mask, d_px, cfg)
         raw = img - surface
         sigma = _negative_sigma(raw, mask) or sigma
         thr = max(cfg.epoxy_k * sigma, 0.5 * thr)
-        tall = cv2.dilate((raw > thr).astype(np.uint8), dil) > 0
+        above = raw > thr
+        lowest = None
+        if low_kern is not None:
+            # where the fit went astray (a stretch without epoxy pixels, a sharp trend) the
+            # epoxy is still the lowest thing around: pixels near the local minimum of the
+            # residual stay epoxy however far they are from the fit, also inside the discs
+            # of candidates (some lie on the gaps between clamps)
+            lowest = raw - cv2.erode(raw, low_kern) <= cfg.local_low_k * sigma
+            above &= ~lowest
+        tall = cv2.dilate(above.astype(np.uint8), dil) > 0
         mask = ok_fit & ~tall
+        if exclude is not None and lowest is not None:
+            mask |= ok & ~tall & lowest
         if cfg.low_clamp_k > 0:
             c, valid = disc_contrast(raw, mask.astype(np.float32), d_px, cfg)
             peaks = contrast_peaks(c, cfg.low_clamp_k * contrast_sigma(sigma, d_px, cfg), d_px, valid)
@@ -665,7 +683,8 @@ def _ray_profile(relief: np.ndarray, weight: np.ndarray, cx: np.ndarray, cy: np.
 
 
 def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
-                   trace: dict | None = None) -> tuple[np.ndarray, int]:
+                   trace: dict | None = None,
+                   starts: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Clamps too low for their rim to place them (a few um proud): maxima of the matched
     disc-vs-annulus contrast over the pixels outside the clamps already ``found`` (N, >=3)
     (x, y, r) [px] -> (circles (M, 4) (x, y, r, metric) [px], candidates rejected).
@@ -694,6 +713,8 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     # maxima away from the found clamps (ridges along their skirts must not hide a low one)
     peaks = contrast_peaks(np.where(near, -1.0, c).astype(np.float32), rc.low_k * sig, d_px,
                            valid & weight & ~near)
+    if starts is not None and len(starts):
+        peaks = np.vstack([peaks, starts[:, :2]])
     _stage(trace, "low_peaks", peaks, sigma=np.array([sig]))
     if len(peaks) == 0:
         return np.zeros((0, 4)), 0
@@ -702,13 +723,43 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
 
         dist, _ = cKDTree(found[:, :2]).query(peaks)
         peaks = peaks[dist >= rc.suppression_rel * d_px]
-    ix, iy = peaks[:, 0].astype(np.int64), peaks[:, 1].astype(np.int64)
     h, w = shape
-    ixc, iyc = np.clip(ix, 1, w - 2), np.clip(iy, 1, h - 2)
-    sx = _parabola(c[iyc, ixc - 1], c[iyc, ixc], c[iyc, ixc + 1])
-    sy = _parabola(c[iyc - 1, ixc], c[iyc, ixc], c[iyc + 1, ixc])
+    if rc.low_locate:
+        # placed by the matched disc average (no annulus: the sparse epoxy between the
+        # neighbours moves the contrast's maximum), its largest value within 0.25 d_f
+        k = _disc(rc.low_locate_rel * d_px).astype(np.float32)
+        num = cv2.filter2D(work.relief * wf, cv2.CV_32F, k, borderType=cv2.BORDER_REFLECT)
+        den = cv2.filter2D(wf, cv2.CV_32F, k, borderType=cv2.BORDER_REFLECT)
+        # least squares of a disc of free height on the weighted pixels: num / sqrt(den)
+        m = np.where(den > 0.5 * k.sum(), num / np.sqrt(np.maximum(den, 1e-9)), -1.0).astype(np.float32)
+        rad = max(int(round(rc.low_search_rel * d_px)), 1)
+        best_x = np.clip(peaks[:, 0].astype(np.int64), 0, w - 1)
+        best_y = np.clip(peaks[:, 1].astype(np.int64), 0, h - 1)
+        for _ in range(2):  # hill-climb twice: a start off by more than the radius gets there
+            ix, iy = best_x.copy(), best_y.copy()
+            for dy in range(-rad, rad + 1):
+                for dx in range(-rad, rad + 1):
+                    if dx * dx + dy * dy > rad * rad:
+                        continue
+                    qx, qy = np.clip(ix + dx, 0, w - 1), np.clip(iy + dy, 0, h - 1)
+                    better = m[qy, qx] > m[best_y, best_x]
+                    best_x, best_y = np.where(better, qx, best_x), np.where(better, qy, best_y)
+        ixc, iyc = np.clip(best_x, 1, w - 2), np.clip(best_y, 1, h - 2)
+        img = m
+    else:
+        ixc = np.clip(peaks[:, 0].astype(np.int64), 1, w - 2)
+        iyc = np.clip(peaks[:, 1].astype(np.int64), 1, h - 2)
+        img = c
+    sx = _parabola(img[iyc, ixc - 1], img[iyc, ixc], img[iyc, ixc + 1])
+    sy = _parabola(img[iyc - 1, ixc], img[iyc, ixc], img[iyc + 1, ixc])
     cx, cy = ixc + sx, iyc + sy
-    z = c[iyc, ixc] / sig
+    # its contrast: the largest within 2 px of the place (the contrast's own maximum wanders)
+    z = ndimage.maximum_filter(np.where(valid, c, 0.0), size=5)[iyc, ixc] / sig
+    if len(found):
+        from scipy.spatial import cKDTree
+
+        far = cKDTree(found[:, :2]).query(np.column_stack([cx, cy]))[0] >= rc.suppression_rel * d_px
+        cx, cy, z, peaks = cx[far], cy[far], z[far], peaks[far]
     r = np.full(len(cx), 0.5 * d_px)
     fr = np.array([0.0, 0.25, 0.45, 0.6, 0.7, 0.8, 1.2, 1.3, 1.45])
     val, wt = _ray_profile(work.relief, wf, cx, cy, r, fr)
@@ -799,18 +850,25 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     rim_snr = fit.step / (math.sqrt(2) * work.sigma)
     placed = fit.ok & (rim_snr >= rc.rim_snr_min) if rc.low_pass else np.ones(len(c), bool)
     _stage(trace, "evidence", c, z=ev.z, z_disc=ev.z_disc, contrast=ev.contrast,
-           support=ev.support, weak=weak, no_edge=no_edge, rim_snr=rim_snr, placed=placed)
+           support=ev.support, weak=weak, no_edge=no_edge, rim_snr=rim_snr, placed=placed,
+           inliers=fit.inliers, one_sided=fit.one_sided)
     rejected["weak relief"] = int(weak.sum())
     rejected["no edge"] = int(no_edge.sum())
     good = ~weak & ~no_edge & placed
     rejected["weak relief"] += int((~weak & ~no_edge & ~placed).sum())
+    deferred = c[~placed & (ev.z >= 3)]
     c = c[good]
-    c[:, 3] = ev.support[good] * np.minimum(np.maximum(ev.z[good], ev.z_disc[good] / 4), 50.0)
+    # of two candidates on one clamp keep the one its rim agrees with: the rim rays on the
+    # fitted circle count fully, the height only by its logarithm (a circle shifted onto the
+    # high side of a clamp sunk into a sloping body has more contrast, not more rim)
+    c[:, 3] = ev.support[good] * np.log1p(np.minimum(np.maximum(ev.z[good], ev.z_disc[good] / 4), 50.0)) \
+        * fit.inliers[good] / 48
     n1 = len(c)
     c = c[_keep(c[:, :2], c[:, 3], cfg.suppression * d_px)]
     suppressed += n1 - len(c)
     if rc.low_pass:
-        low, n_low = low_clamp_pass(work, c, d_px, rc, trace)
+        low, n_low = low_clamp_pass(work, c, d_px, rc, trace,
+                                    starts=deferred if rc.low_from_deferred else None)
         rejected["weak relief"] += n_low
         n0 = len(low)
         low = low[_disc_fraction(on_data, low) >= cfg.min_data_coverage] if len(low) else low
@@ -851,7 +909,7 @@ def _remap(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def rim_fit(relief: np.ndarray, ok: np.ndarray, circles: np.ndarray, d_px: float, *,
             rays: int = 48, rounds: int = 3, min_step: np.ndarray | float = 0.0,
-            tukey_rel: float = 0.25, prior_weight: float = 0.05, rel_step: float = 0.3) -> RimFit:
+            tukey_rel: float = 0.25, prior_weight: float = 0.5, rel_step: float = 0.3) -> RimFit:
     """Refine circle centers (N, >=2) (x, y, ...) [px] on their own rim, robustly.
 
     Along each of ``rays`` rays from the center the rim is the radius of the largest inward
