@@ -99,6 +99,8 @@ class ReliefConfig:
     refit: bool = True
     refit_min_rays: int = 12
     rim_snr_min: float = 4.0
+    rim_accept_snr: float = 6.0
+    rim_accept_rays: int = 16
     low_pass: bool = True
     epoxy_ring: bool = True
     low_disc_rel: float = 0.42
@@ -844,10 +846,15 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     ev = candidate_evidence(work.relief, c, work.sigma, nodata=work.nodata,
                             disc_mean=work.disc_mean, sigma_disc=work.sigma_disc,
                             epoxy=work.epoxy if rc.epoxy_ring else None)
+    rim_snr = fit.step / (math.sqrt(2) * work.sigma)
     weak = (((ev.z < rc.min_contrast_sigma) & (ev.z_disc < rc.min_disc_sigma))
             | (ev.contrast < rc.min_contrast))
+    # height evidence from the rim itself: a clamp sunk into a sloping body has little
+    # height over its own disc, but a full-height step along most of its visible rim
+    rim_height = (fit.ok & (rim_snr >= rc.rim_accept_snr) & (fit.inliers >= rc.rim_accept_rays)
+                  & (fit.step >= rc.min_contrast))
+    weak &= ~rim_height
     no_edge = ~weak & (ev.support < rc.min_edge_support)
-    rim_snr = fit.step / (math.sqrt(2) * work.sigma)
     placed = fit.ok & (rim_snr >= rc.rim_snr_min) if rc.low_pass else np.ones(len(c), bool)
     _stage(trace, "evidence", c, z=ev.z, z_disc=ev.z_disc, contrast=ev.contrast,
            support=ev.support, weak=weak, no_edge=no_edge, rim_snr=rim_snr, placed=placed,
