@@ -70,7 +70,8 @@ class WorkingImage:
         the epoxy surface [m] (smoothed), the epoxy's noise sigma in it [m], epoxy pixels (bool);
         disc_mean / sigma_disc: relief averaged over a disc of 0.35 d_f [m] and its noise sigma [m];
         height: the heights it was made from (NaN filled) [m]; sigma_px: the epoxy's pixel sigma
-        of the unsmoothed relief [m].
+        of the unsmoothed relief [m]; surface: the epoxy surface [m]; edges: the relief with
+        the seams between pressed clamps deepened [m] (gate, vote, rim fit).
     """
 
     normalized: np.ndarray
@@ -88,6 +89,8 @@ class WorkingImage:
     sigma_disc: float | None = None
     height: np.ndarray | None = None
     sigma_px: float | None = None
+    surface: np.ndarray | None = None
+    edges: np.ndarray | None = None
 
 
 def _warn(message: str, notes: list[str] | None) -> None:

@@ -80,6 +80,9 @@ class ReliefConfig:
     exclude_radius_rel: float = 0.62
     local_low_rel: float = 0.5
     local_low_k: float = 3.5
+    seam_gain: float = 2.0
+    seam_radius_rel: float = 0.1
+    seam_floor_k: float = 3.0
     smooth_px: float = 1.5
     top_radius_rel: float = 0.3
     top_fraction: float = 0.5
@@ -111,6 +114,7 @@ class ReliefConfig:
     low_locate_rel: float = 0.5
     low_search_rel: float = 0.25
     low_from_deferred: bool = True
+    low_data_coverage: float = 0.97
     fill_test: bool = False
 
 
@@ -445,7 +449,8 @@ def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
                        nodata: np.ndarray | None = None, directions: int = 48,
                        disc_mean: np.ndarray | None = None,
                        sigma_disc: float | None = None,
-                       epoxy: np.ndarray | None = None) -> Evidence:
+                       epoxy: np.ndarray | None = None,
+                       edges: np.ndarray | None = None) -> Evidence:
     """Height contrast and edge support of circles (N, >=3) (x, y, r) [px] on a relief image [m].
 
     Inner level: median over the disc to 0.6 r. Ring level: 30th percentile over
@@ -496,10 +501,11 @@ def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
     need = np.maximum(np.minimum(contrast, edge_ref), 0.0)[:, None] / 4.0
     best = np.full((n, directions), -np.inf)
     vis = np.zeros((n, directions), bool)
+    rim_img = relief if edges is None else edges
     for f in (0.8, 0.9, 1.0, 1.1, 1.2):
         rr = f * r
-        a, ga = _sample(relief, ok, x0 + (rr - 1.25) * ct, y0 + (rr - 1.25) * st)
-        b, gb = _sample(relief, ok, x0 + (rr + 1.25) * ct, y0 + (rr + 1.25) * st)
+        a, ga = _sample(rim_img, ok, x0 + (rr - 1.25) * ct, y0 + (rr - 1.25) * st)
+        b, gb = _sample(rim_img, ok, x0 + (rr + 1.25) * ct, y0 + (rr + 1.25) * st)
         g = ga & gb
         best = np.where(g, np.maximum(best, a - b), best)
         vis |= g
@@ -571,19 +577,32 @@ def relief_images(work, surface: np.ndarray, mask: np.ndarray, sigma_px: float, 
     from dataclasses import replace
 
     nodata = work.nodata
-    relief = cv2.GaussianBlur(work.height - surface, (0, 0), cfg.smooth_px)
+    raw = (work.height - surface).astype(np.float32)
+    relief = cv2.GaussianBlur(raw, (0, 0), cfg.smooth_px)
     relief = np.where(nodata, 0.0, relief).astype(np.float32)
     step = max(1, int(mask.sum()) // 400_000)
     _, sigma = lower_side_sigma(relief[mask][::step])
-    binary = relative_binarize(relief, d_px, sigma, cfg, nodata=nodata)
+    edges = relief
+    if cfg.seam_gain > 0:
+        # the seam between pressed clamps is a groove a few pixels wide (each face drops to
+        # half height); the black-hat of the unsmoothed relief shows it, and deepened by
+        # seam_gain it separates the clamps of a cluster for the gate, the vote and the rim
+        seams = cv2.morphologyEx(raw, cv2.MORPH_BLACKHAT, _disc(cfg.seam_radius_rel * d_px))
+        seams = np.maximum(seams - cfg.seam_floor_k * sigma_px, 0.0)
+        # the filled no-data beyond a brush face is no groove
+        seams[cv2.dilate(nodata.astype(np.uint8), _disc(0.25 * d_px)) > 0] = 0.0
+        edges = (relief - cfg.seam_gain * cv2.GaussianBlur(seams, (0, 0), cfg.smooth_px)).astype(np.float32)
+        edges[nodata] = 0.0
+    binary = relative_binarize(edges, d_px, sigma, cfg, nodata=nodata)
     disc_mean = disc_average(relief, cfg.disc_radius_rel * d_px)
     _, sigma_disc = lower_side_sigma(disc_mean[mask][::step])
     # the relief relative to its local top: every clamp ~1 whatever its height, seams visible
     top = np.maximum(cv2.dilate(relief, _disc(cfg.top_radius_rel * d_px)), 2 * cfg.floor_k * sigma)
-    relative = np.clip(relief / top, 0.0, 1.0).astype(np.float32)
+    relative = np.clip(edges / top, 0.0, 1.0).astype(np.float32)
     relative[nodata] = 0.0
     return replace(work, normalized=relative, binary=binary, relief=relief, sigma=sigma, epoxy=mask,
-                   disc_mean=disc_mean, sigma_disc=sigma_disc, sigma_px=sigma_px)
+                   disc_mean=disc_mean, sigma_disc=sigma_disc, sigma_px=sigma_px, surface=surface,
+                   edges=edges)
 
 
 def low_clamps(work, found: np.ndarray, d_px: float, cfg: ReliefConfig) -> tuple[np.ndarray, int]:
@@ -826,7 +845,7 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     n0 = len(c)
     c = c[_keep(c[:, :2], c[:, 3], rc.merge_rel * d_px)]
     suppressed = n0 - len(c)
-    fit = rim_fit(work.relief, ~work.nodata, c, d_px, min_step=3 * math.sqrt(2) * work.sigma)
+    fit = rim_fit(work.edges, ~work.nodata, c, d_px, min_step=3 * math.sqrt(2) * work.sigma)
     if cfg.refine:
         c = c.copy()
         c[fit.ok, 0], c[fit.ok, 1], c[fit.ok, 2] = fit.x[fit.ok], fit.y[fit.ok], fit.r[fit.ok]
@@ -845,14 +864,16 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     _stage(trace, "candidates", c)
     ev = candidate_evidence(work.relief, c, work.sigma, nodata=work.nodata,
                             disc_mean=work.disc_mean, sigma_disc=work.sigma_disc,
-                            epoxy=work.epoxy if rc.epoxy_ring else None)
+                            epoxy=work.epoxy if rc.epoxy_ring else None, edges=work.edges)
     rim_snr = fit.step / (math.sqrt(2) * work.sigma)
     weak = (((ev.z < rc.min_contrast_sigma) & (ev.z_disc < rc.min_disc_sigma))
             | (ev.contrast < rc.min_contrast))
     # height evidence from the rim itself: a clamp sunk into a sloping body has little
     # height over its own disc, but a full-height step along most of its visible rim
-    rim_height = (fit.ok & (rim_snr >= rc.rim_accept_snr) & (fit.inliers >= rc.rim_accept_rays)
-                  & (fit.step >= rc.min_contrast))
+    # (a pressed clamp inside a cluster has only seams and short free arcs, but tall ones)
+    rim_height = (fit.ok & (fit.step >= rc.min_contrast)
+                  & (((rim_snr >= rc.rim_accept_snr) & (fit.inliers >= rc.rim_accept_rays))
+                     | ((rim_snr >= 3 * rc.rim_accept_snr) & (fit.inliers >= rc.rim_accept_rays // 2))))
     weak &= ~rim_height
     no_edge = ~weak & (ev.support < rc.min_edge_support)
     placed = fit.ok & (rim_snr >= rc.rim_snr_min) if rc.low_pass else np.ones(len(c), bool)
@@ -878,7 +899,8 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
                                     starts=deferred if rc.low_from_deferred else None)
         rejected["weak relief"] += n_low
         n0 = len(low)
-        low = low[_disc_fraction(on_data, low) >= cfg.min_data_coverage] if len(low) else low
+        # no rim backs a low clamp: its whole disc must lie on data
+        low = low[_disc_fraction(on_data, low) >= rc.low_data_coverage] if len(low) else low
         rejected["off data or border"] += n0 - len(low)
         c = np.vstack([c, low])
     rejected["suppressed"] = suppressed
