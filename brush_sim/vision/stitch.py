@@ -73,23 +73,13 @@ def _density(uv: np.ndarray, bins_u: int, bins_v: int, u0: float, v0: float, q: 
     return ndimage.gaussian_filter(img, sigma, mode=("wrap", "constant"))
 
 
-def find_offset(left: Clamps, right: Clamps, *, filament_diameter: float,
-                circumference: float | None = None,
-                expected_v: float | None = None, search_v: float | None = None,
-                min_overlap: float | None = None) -> tuple[float, float, int]:
-    """Translation (du, dv) [m] mapping the right frame onto the left: left ~ right + (du, dv).
-
-    Cross-correlates blurred point densities (FFT; periodic in u for full
-    revolutions), then refines with the mean offset of nearest-neighbour pairs.
-    expected_v / search_v: prior on dv (e.g. from the files' axial offsets) and
-    the half-width of the window searched around it; None searches all dv that
-    leave at least ``min_overlap`` (default 2 d_f) of overlap.
-    Returns (du, dv, number of pairs in the overlap agreeing within 0.15 d_f).
-    """
-    if len(left) < 3 or len(right) < 3:
-        raise UserError(f"stitching needs clamps in both halves (left {len(left)}, right {len(right)})")
-    d_f = filament_diameter
-    q = d_f / 6
+def _correlation_peaks(left: Clamps, right: Clamps, *, q: float, d_f: float,
+                       circumference: float | None, min_ov: float, window: tuple[float, float] | None,
+                       count: int) -> list[tuple[float, float]]:
+    """The ``count`` highest peaks (du, dv) [m] of the cross-correlation of the halves'
+    blurred point densities at bin ``q`` [m] (zero-mean inside each footprint; periodic in u
+    for full revolutions), over the axial shifts that leave ``min_ov`` of overlap (and lie
+    in ``window`` = (low, high) [m] if given)."""
     lv, rv = left.v, right.v
     width_l, width_r = float(lv.max() - lv.min()), float(rv.max() - rv.min())
     v0l, v0r = float(lv.min()), float(rv.min())
@@ -106,44 +96,170 @@ def find_offset(left: Clamps, right: Clamps, *, filament_diameter: float,
     # zero-mean inside each scan's footprint: a random shift then scores ~0 whatever its overlap
     for img, uv, v0 in ((a, left.uv, v0l), (b, right.uv, v0r)):
         foot = _density(uv, bins_u, bins_v, u0, v0, q, 0.0) > 0
-        foot = ndimage.binary_closing(foot, np.ones((15, 15)), border_value=0) | foot
+        close = max(3, int(round(2.5 * d_f / q)))
+        foot = ndimage.binary_closing(foot, np.ones((close, close)), border_value=0) | foot
         foot = ndimage.binary_fill_holes(foot) if not circumference else foot
         img -= foot * (img.sum() / max(foot.sum(), 1))
     corr = np.fft.irfft2(np.fft.rfft2(a) * np.conj(np.fft.rfft2(b)), s=a.shape)
     # corr[k, m] pairs left bin (i + k, j + m) with right bin (i, j)
     m_idx = np.arange(bins_v)
     shift_v = np.where(m_idx < bins_v // 2, m_idx, m_idx - bins_v) * q + (v0l - v0r)
-    min_ov = 2 * d_f if min_overlap is None else min_overlap
     overlap = (np.minimum(v0l + width_l, v0r + shift_v + width_r) - np.maximum(v0l, v0r + shift_v))
     ok_v = overlap >= min_ov
-    if expected_v is not None:
-        ok_v &= np.abs(shift_v - expected_v) <= (search_v if search_v is not None else 2e-3)
+    if window is not None:
+        ok_v &= (shift_v >= window[0]) & (shift_v <= window[1])
     if not ok_v.any():
-        raise UserError("stitching: no axial offset leaves enough overlap between the halves "
-                        f"(widths {width_l*1e3:.1f} / {width_r*1e3:.1f} mm)")
+        return []
     masked = np.where(ok_v[None, :], corr, -np.inf)
-    peaks = (masked == ndimage.maximum_filter(masked, size=5, mode="wrap")) & np.isfinite(masked)
+    peaks = (masked == ndimage.maximum_filter(masked, size=3, mode="wrap")) & np.isfinite(masked)
     cand = np.flatnonzero(peaks.ravel())
-    cand = cand[np.argsort(masked.ravel()[cand])[::-1][:8]]
-    best = None
-    for flat in cand:  # the correlation proposes, counting matched pairs decides
+    cand = cand[np.argsort(masked.ravel()[cand])[::-1][:count]]
+    out = []
+    for flat in cand:
         k, m = np.unravel_index(int(flat), corr.shape)
         k_s = k if k < bins_u // 2 else k - bins_u
-        trial = _refine_offset(left, right, k_s * q_u, float(shift_v[m]), 0.3 * d_f, circumference)
-        if best is None or trial[2] > best[2]:
-            best = trial
-    du, dv, _ = best
-    # count with a tight tolerance: true pairs agree to a few 10 um, chance pairs rarely do
-    matched = _refine_offset(left, right, du, dv, 0.15 * d_f, circumference, iterations=0)[2]
+        out.append((k_s * q_u, float(shift_v[m])))
+    return out
+
+
+def _pair_votes(left: Clamps, right: Clamps, *, d_f: float, circumference: float | None,
+                min_ov: float, window: tuple[float, float] | None, count: int,
+                max_points: int = 700) -> list[tuple[float, float]]:
+    """The ``count`` most voted offsets (du, dv) [m]: every (left, right) pair proposes the
+    offset that would make it one clamp, in bins of 0.15 d_f (votes summed over 2 x 2 bins).
+    The true offset collects one vote per clamp of the overlap, a wrong one the chance
+    coincidences of all pairs - so a small overlap still stands out, where the correlation
+    of blurred densities spreads every pair over many bins."""
+    rng = np.random.default_rng(1)
+    lp, rp = left.uv, right.uv
+    if len(lp) > max_points:
+        lp = lp[rng.choice(len(lp), max_points, replace=False)]
+    if len(rp) > max_points:
+        rp = rp[rng.choice(len(rp), max_points, replace=False)]
+    du = (lp[:, None, 0] - rp[None, :, 0]).ravel()
+    dv = (lp[:, None, 1] - rp[None, :, 1]).ravel()
+    lv0, lv1 = float(left.v.min()), float(left.v.max())
+    rv0, rv1 = float(right.v.min()), float(right.v.max())
+    overlap = np.minimum(lv1, rv1 + dv) - np.maximum(lv0, rv0 + dv)
+    ok = overlap >= min_ov
+    if window is not None:
+        ok &= (dv >= window[0]) & (dv <= window[1])
+    du, dv = du[ok], dv[ok]
+    if du.size == 0:
+        return []
+    b = 0.15 * d_f
+    if circumference:
+        du = np.mod(du, circumference)
+        nu = max(int(math.ceil(circumference / b)), 1)
+        iu = np.minimum((du / circumference * nu).astype(np.int64), nu - 1)
+        bu, u_lo = circumference / nu, 0.0
+    else:
+        u_lo = float(du.min())
+        nu = int((du.max() - u_lo) / b) + 2
+        iu = ((du - u_lo) / b).astype(np.int64)
+        bu = b
+    v_lo = float(dv.min())
+    nv = int((dv.max() - v_lo) / b) + 2
+    iv = ((dv - v_lo) / b).astype(np.int64)
+    hist = np.bincount(iu * nv + iv, minlength=nu * nv).reshape(nu, nv).astype(np.float64)
+    mode = ("wrap", "constant") if circumference else "constant"
+    votes = ndimage.uniform_filter(hist, size=2, mode=mode) * 4  # 2 x 2 sums: a pair on a bin edge
+    peaks = (votes == ndimage.maximum_filter(votes, size=3, mode=mode)) & (votes >= 2)
+    flat = np.flatnonzero(peaks.ravel())
+    flat = flat[np.argsort(votes.ravel()[flat])[::-1][:count]]
+    k, m = np.unravel_index(flat, votes.shape)
+    # the 2 x 2 sum at (k, m) covers bins k-1..k and m-1..m (uniform_filter's origin): its center
+    return [(u_lo + (kk) * bu, v_lo + (mm) * b) for kk, mm in zip(k.tolist(), m.tolist())]
+
+
+def find_offset(left: Clamps, right: Clamps, *, filament_diameter: float,
+                circumference: float | None = None,
+                expected_v: float | None = None, search_v: float | None = None,
+                min_overlap: float | None = None, candidates: int = 40) -> tuple[float, float, int]:
+    """Translation (du, dv) [m] mapping the right frame onto the left: left ~ right + (du, dv).
+
+    Coarse to fine: the cross-correlations of blurred point densities (FFT; periodic in u
+    for full revolutions) at two bin sizes, d_f / 2 (tolerant of the halves' own
+    distortion, e.g. speed wobble) and d_f / 6, each propose their ``candidates`` best
+    peaks over every axial shift that leaves ``min_overlap`` (default 0.8 d_f) between the
+    bands of clamp centers (2 d_f of scan overlap, less the clamps a line's end cuts);
+    each proposal is refined by the median offset of nearest-neighbour pairs and scored by
+    the pairs that then agree within 0.15 d_f beyond those expected by chance for its
+    overlap, in their sigmas (a large wrong overlap collects chance pairs). The best score
+    wins; a prior on dv (``expected_v``, e.g. from the files' axial offsets) only decides
+    between proposals within 10 % of the best score, and ``search_v`` (None: no window)
+    restricts dv to +- that much around it.
+    Returns (du, dv, number of pairs in the overlap agreeing within 0.15 d_f).
+    """
+    if len(left) < 3 or len(right) < 3:
+        raise UserError(f"stitching needs clamps in both halves (left {len(left)}, right {len(right)})")
+    d_f = filament_diameter
+    # the overlap of the clamp centers' bands: 2 d_f of scan overlap less the clamps a line's
+    # end cuts (no disc on data there) on both sides
+    min_ov = 0.8 * d_f if min_overlap is None else min_overlap
+    window = None
+    if expected_v is not None and search_v is not None:
+        window = (expected_v - search_v, expected_v + search_v)
+    proposals: list[tuple[float, float]] = []
+    for q in (d_f / 2, d_f / 6):
+        proposals += _correlation_peaks(left, right, q=q, d_f=d_f, circumference=circumference,
+                                        min_ov=min_ov, window=window, count=candidates)
+    proposals += _pair_votes(left, right, d_f=d_f, circumference=circumference, min_ov=min_ov,
+                             window=window, count=candidates)
+    if not proposals:
+        lv, rv = left.v, right.v
+        raise UserError("stitching: no axial offset leaves enough overlap between the halves "
+                        f"(widths {np.ptp(lv)*1e3:.1f} / {np.ptp(rv)*1e3:.1f} mm)")
+    tree = _tree(left.uv, circumference)
+
+    # chance pairs: a right clamp in the overlap has a left one within 0.15 d_f with the
+    # probability of the left density over that disc (x 3: the refinement seeks them)
+    lu0, lu1 = float(left.u.min()), float(left.u.max())
+    lv0, lv1 = float(left.v.min()), float(left.v.max())
+    area = (circumference or max(lu1 - lu0, d_f)) * max(lv1 - lv0, d_f)
+    p_chance = min(3 * len(left) / area * math.pi * (0.15 * d_f) ** 2, 0.5)
+
+    def score(sub: Clamps, du0: float, dv0: float) -> tuple[float, int, float, float]:
+        # a coarse proposal is off by up to a quarter d_f: a wide first step, then 0.3 d_f
+        du, dv, _ = _refine_offset(left, sub, du0, dv0, 0.45 * d_f, circumference, iterations=1,
+                                   tree=tree)
+        du, dv, _ = _refine_offset(left, sub, du, dv, 0.3 * d_f, circumference, tree=tree)
+        # count with a tight tolerance: true pairs agree to a few 10 um, chance pairs rarely do
+        n = _refine_offset(left, sub, du, dv, 0.15 * d_f, circumference, iterations=0, tree=tree)[2]
+        mv, mu = sub.v + dv, sub.u + du
+        inside = (mv >= lv0) & (mv <= lv1)
+        if not circumference:
+            inside &= (mu >= lu0) & (mu <= lu1)
+        mean = p_chance * int(inside.sum())
+        # pairs beyond chance, in its sigmas: a large overlap does not win by chance pairs
+        return (n - mean) / math.sqrt(mean + 1.0), n, du, dv
+
+    # the correlation proposes, counting matched pairs decides: on a random share of a
+    # large half first (a full mantle has thousands of clamps), then all of it for the best
+    sub = right
+    if len(right) > 600:
+        sub = right.take(np.sort(np.random.default_rng(0).choice(len(right), 600, replace=False)))
+    first = sorted((score(sub, du0, dv0) + (du0, dv0) for du0, dv0 in proposals), reverse=True)
+    if sub is not right:
+        top = first[0][0]
+        first = sorted((score(right, du0, dv0) + (du0, dv0) for z, _, _, _, du0, dv0 in first
+                        if z >= 0.5 * top), reverse=True)[:5]
+    best = first[0][0]
+    close = [t for t in first if t[0] >= 0.9 * best]
+    if expected_v is not None:
+        _, n, du, dv = min(close, key=lambda t: (abs(t[3] - expected_v), -t[0]))[:4]
+    else:
+        _, n, du, dv = close[0][:4]
     if circumference:
         du %= circumference
-    return du, dv, matched
+    return du, dv, n
 
 
 def _refine_offset(left: Clamps, right: Clamps, du: float, dv: float, tol: float,
-                   circumference: float | None, iterations: int = 3) -> tuple[float, float, int]:
+                   circumference: float | None, iterations: int = 3,
+                   tree: cKDTree | None = None) -> tuple[float, float, int]:
     """Median offset of nearest-neighbour pairs within ``tol``, iterated; returns (du, dv, pairs)."""
-    tree = _tree(left.uv, circumference)
+    tree = tree if tree is not None else _tree(left.uv, circumference)
     v_shift = left.v.min() if circumference else 0.0
     matched = 0
     for it in range(iterations + 1):

@@ -81,3 +81,47 @@ def test_clamps_on_the_body_cylinder():
     np.testing.assert_allclose(pts2[:, 2] - pts[:, 2], -5e-4)
     with pytest.raises(UserError):
         clamps_to_body(c, body_radius=0.0, width=w)
+
+
+def _detected_halves(seed: int, *, line: float = 0.008, width: float = 0.012, du_true: float = 0.0007,
+                     arc: float = 0.010, miss: float = 0.05, false: float = 0.03):
+    """Two half scans' detections of one random body: lines of ``line`` over ``width`` (overlap
+    2 line - width), clamps whose disc a line end cuts lost (the border rule), a share missed,
+    some false ones, 10 um of center noise."""
+    rng = np.random.default_rng(seed)
+    c = arc + 0.004
+    body = random_pattern(count=int(round(0.65e6 * c * width)), circumference=c, width=width,
+                          min_distance=D_F, seed=seed, margin=0.55 * D_F)
+    offsets = (-0.0005, width - line + 0.0005)
+
+    def half(off, start):
+        u = body[:, 0] - start
+        sel = ((body[:, 1] >= off + 0.55 * D_F) & (body[:, 1] < off + line - 0.55 * D_F)
+               & (u >= 0) & (u < arc) & (rng.uniform(size=len(body)) > miss))
+        uv = np.column_stack([u[sel], body[sel, 1] - off]) + rng.normal(0, 10e-6, (int(sel.sum()), 2))
+        n_false = int(false * len(uv))
+        fake = np.column_stack([rng.uniform(0, arc, n_false), rng.uniform(0, line, n_false)])
+        return _clamps(np.vstack([uv, fake]))
+
+    return half(offsets[0], 0.0), half(offsets[1], du_true), offsets[1] - offsets[0], du_true
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_stitch_finds_the_offset_of_a_small_overlap(seed):
+    """3 mm overlap of 8 mm lines (~20 clamps in it, those cut by the line ends lost)."""
+    left, right, dv_true, du_true = _detected_halves(seed)
+    du, dv, n = find_offset(left, right, filament_diameter=D_F, expected_v=dv_true)
+    assert abs(du - du_true) < 10e-6 and abs(dv - dv_true) < 10e-6, (du, dv, n)
+    assert n >= 7
+
+
+@pytest.mark.parametrize("prior_error", [-3e-3, 2.5e-3, 4e-3])
+def test_stitch_finds_an_offset_far_from_the_files_prior(prior_error):
+    """The halves' axial offsets in the files are wrong by more than 2 mm: the search covers
+    every axial shift that leaves an overlap, the prior only breaks ties."""
+    left, right, dv_true, du_true = _detected_halves(11, line=0.016, width=0.020, arc=0.03)
+    du, dv, n = find_offset(left, right, filament_diameter=D_F, expected_v=dv_true + prior_error)
+    assert abs(du - du_true) < 10e-6 and abs(dv - dv_true) < 10e-6, (du, dv, n)
+    st = stitch_halves(left, right, filament_diameter=D_F, left_width=0.016,
+                       expected_v=dv_true + prior_error)
+    assert st.overlap_fraction > 0.8
