@@ -25,7 +25,7 @@ from brush_msgs_py.stamps import to_stamp
 from brush_nodes.node_common import make_publisher, node_kwargs, run_node
 from brush_nodes.params import ParamSpec, declare
 
-__all__ = ["LltsEmulator", "SPECS", "synthetic_scan", "main"]
+__all__ = ["LltsEmulator", "SPECS", "synthetic_scan", "CLAMP_MARGIN_REL", "main"]
 
 LLTS_FRAME = "llts"
 """Frame of the profiles: x along the laser line, z towards the sensor."""
@@ -58,9 +58,19 @@ SPECS = (
 )
 
 
+CLAMP_MARGIN_REL = 0.55
+"""Clamp centers of the synthetic patch keep this many d_f from the brush faces (v = 0 and
+v = width): every clamp lies whole on the mantle's clamp area, as on a real body (a clamp's
+radius is d_f / 2 within the presets' few % of spread)."""
+
+
 def synthetic_scan(*, preset: str = "easy", seed: int = 0, arc_length: float = 0.006,
                    line_length: float = 0.008, dx: float = 1e-5) -> tuple[Any, Any]:
-    """A synthetic patch of the seed-1 body: (Scan, truth Clamps in the scan's frame)."""
+    """A synthetic patch of the seed-1 body: (Scan, truth Clamps in the scan's frame).
+
+    The seed-1 count of clamps (N_f per mantle) lies on the clamp area: centers at least
+    :data:`CLAMP_MARGIN_REL` d_f from both brush faces.
+    """
     from brush_sim.vision.synth import random_pattern, reference_count, render_scans
     from brush_sim.vision.synth_presets import REFERENCE_HUB_RADIUS, ScanGeometry, get_preset
 
@@ -72,7 +82,7 @@ def synthetic_scan(*, preset: str = "easy", seed: int = 0, arc_length: float = 0
                         left_offset=0.5 * (0.020 - line_length))
     count = reference_count(filament_diameter=d_f, circumference=circ, width=geom.width)
     pattern = random_pattern(count=count, circumference=circ, width=geom.width,
-                             min_distance=1.02 * d_f, seed=seed)
+                             min_distance=1.02 * d_f, seed=seed, margin=CLAMP_MARGIN_REL * d_f)
     scans, truth = render_scans(pattern, pre, geom, halves=("left",), seed=seed)
     return scans[0], truth
 

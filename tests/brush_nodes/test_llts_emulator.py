@@ -54,3 +54,19 @@ def test_profiles_match_the_scan_rows(rclpy_context, tmp_path):
         ex.shutdown()
         llts.destroy_node()
         probe.destroy_node()
+
+
+def test_synthetic_scan_puts_clamps_only_on_the_clamp_area():
+    """The demo's patch (21 mm line over the 20 mm body): every true clamp's disc lies on the
+    mantle between the brush faces, and beyond the faces the scan reads nothing."""
+    from brush_nodes.llts_emulator import CLAMP_MARGIN_REL, synthetic_scan
+
+    scan, truth = synthetic_scan(preset="easy", seed=0, arc_length=0.012, line_length=0.021, dx=1e-5)
+    d_f = 1.1e-3
+    v_body = truth.v + scan.axial_offset
+    assert len(truth) > 100
+    assert v_body.min() >= CLAMP_MARGIN_REL * d_f - 1e-9
+    assert v_body.max() <= 0.020 - CLAMP_MARGIN_REL * d_f + 1e-9
+    cols_body = scan.axial_offset + scan.pitch[1] * np.arange(scan.shape[1])
+    assert np.isnan(scan.height[:, cols_body < -1e-5]).all()
+    assert np.isnan(scan.height[:, cols_body > 0.020 + 1e-5]).all()
