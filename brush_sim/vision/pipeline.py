@@ -235,8 +235,6 @@ def _detect_one(scan: Scan, cfg: DetectConfig) -> tuple[HalfResult, list[str]]:
     """Steps 1-7 on one scan, warnings returned as messages (safe in a worker thread)."""
     d_f = _filament_diameter(scan, cfg)
     circ = cfg.circumference or scan.circumference
-    if not np.isfinite(scan.height).any():
-        raise UserError(f"{scan.source}: no valid height samples (all NaN); nothing to detect")
     notes: list[str] = []
     t0 = time.perf_counter()
     try:

@@ -74,6 +74,7 @@ class ReliefConfig:
     initial_fraction: float = 0.3
     epoxy_k: float = 2.5
     fit_iterations: int = 3
+    refit_iterations: int = 2
     low_clamp_k: float = 5.0
     annulus_rel: tuple[float, float] = (0.55, 0.8)
     contrast_noise_factor: float = 1.5
@@ -181,14 +182,13 @@ def _quadratic_fit(values: np.ndarray, weight: np.ndarray, sigma: float) -> tupl
             key = (ai + aj, bi + bj)
             if key not in moments:
                 moments[key] = filt(w, *key)
-    rows, cols = values.shape
-    A = np.empty((rows, cols, 6, 6), np.float64)
-    for i, (ai, bi) in enumerate(basis):
-        for j, (aj, bj) in enumerate(basis):
-            A[..., i, j] = moments[(ai + aj, bi + bj)]
+    keys = list(moments)
+    table = np.array([[keys.index((ai + aj, bi + bj)) for aj, bj in basis] for ai, bi in basis])
+    stack = np.stack([moments[k] for k in keys], axis=-1).astype(np.float64)
+    A = stack[..., table]  # (rows, cols, 6, 6) in one gather
     rhs = np.stack([filt(wf, a, b) for a, b in basis], axis=-1).astype(np.float64)
-    den = moments[(0, 0)].astype(np.float64)
-    A += (1e-3 * np.maximum(den, 1e-6))[..., None, None] * np.eye(6)
+    den = stack[..., keys.index((0, 0))]
+    A[..., np.arange(6), np.arange(6)] += (1e-3 * np.maximum(den, 1e-6))[..., None]
     coef = np.linalg.solve(A, rhs[..., None])[..., 0, 0]
     return (coef * scale + offset).astype(np.float32), (den / float(g.sum() ** 2)).astype(np.float32)
 
@@ -307,7 +307,9 @@ def _epoxy_fit(img: np.ndarray, mask: np.ndarray, d_px: float, cfg: ReliefConfig
 
 def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
                   nodata: np.ndarray | None = None,
-                  exclude: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+                  exclude: np.ndarray | None = None,
+                  initial: tuple[np.ndarray, np.ndarray, float] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, float]:
     """Epoxy surface under a working image [m] -> (surface, epoxy mask, pixel sigma [m]).
 
     image: float32 heights, NaN-free (see :func:`fill_nearest`); nodata pixels are
@@ -325,30 +327,40 @@ def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
        the non-tall pixels (:func:`disc_contrast`): maxima standing ``low_clamp_k``
        contrast sigmas up take a disc of ``exclude_radius_rel`` d_f out of the epoxy, so
        the fit does not rise into clamps a few um proud.
-    Steps 2-3 run ``fit_iterations`` times; the last fit is returned.
+    Steps 2-3 run ``fit_iterations`` times; the last fit is returned. ``initial`` (surface,
+    mask, sigma of an earlier call) replaces step 1 and the first fit, and steps 3-2 then
+    run ``refit_iterations`` times (a refit with clamp discs excluded).
     """
     img = cv2.medianBlur(image.astype(np.float32), 3)  # spikes must not make the envelope
-    # lower envelope on a 2x min-pooled image (16x cheaper; the disc is ~0.4 d_f there)
-    kern = _disc(cfg.opening_radius_rel * d_px / 2)
-    env = cv2.dilate(cv2.erode(_pool(img, 2, "min"), kern, borderType=cv2.BORDER_REFLECT), kern,
-                     borderType=cv2.BORDER_REFLECT)
-    surface = _upsample(env, 2, img.shape)
     ok = np.ones(img.shape, bool) if nodata is None else ~nodata
     if exclude is not None:
         ok_fit = ok & ~exclude
     else:
         ok_fit = ok
-    step = max(1, int(ok.sum()) // 400_000)
-    raw = img - surface
-    sample = raw[ok][::step]
-    mode, sigma = lower_side_sigma(sample)
-    top = float(np.percentile(sample, 90)) if sample.size else mode
-    thr = mode + cfg.initial_fraction * max(top - mode, 0.0)
-    mask = ok_fit & (raw < thr)
+    if initial is None:
+        # lower envelope on a 2x min-pooled image (16x cheaper; the disc is ~0.4 d_f there)
+        kern = _disc(cfg.opening_radius_rel * d_px / 2)
+        env = cv2.dilate(cv2.erode(_pool(img, 2, "min"), kern, borderType=cv2.BORDER_REFLECT),
+                         kern, borderType=cv2.BORDER_REFLECT)
+        surface = _upsample(env, 2, img.shape)
+        step = max(1, int(ok.sum()) // 400_000)
+        raw = img - surface
+        sample = raw[ok][::step]
+        mode, sigma = lower_side_sigma(sample)
+        top = float(np.percentile(sample, 90)) if sample.size else mode
+        thr = mode + cfg.initial_fraction * max(top - mode, 0.0)
+        mask = ok_fit & (raw < thr)
+        rounds = cfg.fit_iterations
+    else:
+        surface, mask, sigma = initial
+        thr = cfg.epoxy_k * sigma
+        mask = mask & ok_fit
+        rounds = cfg.refit_iterations
     dil = _disc(0.1 * d_px)
     low_kern = _disc(cfg.local_low_rel * d_px) if cfg.local_low_k > 0 else None
-    for _ in range(cfg.fit_iterations):
-        surface = _epoxy_fit(img, mask, d_px, cfg)
+    for it in range(rounds):
+        if initial is None or it:
+            surface = _epoxy_fit(img, mask, d_px, cfg)
         raw = img - surface
         sigma = _negative_sigma(raw, mask) or sigma
         thr = max(cfg.epoxy_k * sigma, 0.5 * thr)
@@ -366,10 +378,13 @@ def epoxy_surface(image: np.ndarray, d_px: float, cfg: ReliefConfig, *,
         if exclude is not None and lowest is not None:
             mask |= ok & ~tall & lowest
         if cfg.low_clamp_k > 0:
-            c, valid = disc_contrast(raw, mask.astype(np.float32), d_px, cfg)
-            peaks = contrast_peaks(c, cfg.low_clamp_k * contrast_sigma(sigma, d_px, cfg), d_px, valid)
+            # on a 2x mean-pooled image (4x cheaper; a clamp is 10 px across there): the
+            # pooled sigma halves and the pixel counts quarter, so the contrast sigma holds
+            c, valid = disc_contrast(_pool(raw, 2), _pool(mask.astype(np.float32), 2), d_px / 2, cfg)
+            peaks = contrast_peaks(c, cfg.low_clamp_k * contrast_sigma(sigma / 2, d_px / 2, cfg),
+                                   d_px / 2, valid)
             if len(peaks):
-                mask &= ~cover_discs(img.shape, peaks, cfg.exclude_radius_rel * d_px)
+                mask &= ~cover_discs(img.shape, 2 * peaks + 0.5, cfg.exclude_radius_rel * d_px)
     surface = _epoxy_fit(img, mask, d_px, cfg)
     sigma = _negative_sigma(img - surface, mask) or sigma
     return surface, mask, sigma
@@ -445,6 +460,21 @@ def _sample(image: np.ndarray, ok: np.ndarray, x: np.ndarray, y: np.ndarray):
     return val, good
 
 
+def _row_percentile(values: np.ndarray, q: float) -> np.ndarray:
+    """Per row, the ``q`` percentile of the finite values (linear interpolation, as
+    numpy's), NaN for a row without any; one sort instead of numpy's per-row nanpercentile."""
+    v = np.where(np.isfinite(values), values, np.inf)
+    v.sort(axis=1)
+    n = np.isfinite(values).sum(1)
+    pos = (np.maximum(n, 1) - 1) * q / 100.0
+    lo = np.floor(pos).astype(np.int64)
+    hi = np.minimum(lo + 1, np.maximum(n - 1, 0))
+    rows = np.arange(len(v))
+    frac = pos - lo
+    out = v[rows, lo] * (1 - frac) + np.where(frac > 0, v[rows, hi], 0.0) * frac
+    return np.where(n > 0, out, np.nan)
+
+
 def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
                        nodata: np.ndarray | None = None, directions: int = 48,
                        disc_mean: np.ndarray | None = None,
@@ -486,7 +516,7 @@ def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
     with warnings.catch_warnings():  # all-NaN rows (no data around a candidate) give NaN, then 0
         warnings.simplefilter("ignore", RuntimeWarning)
         inner_lvl = np.nanmedian(inner, axis=1)
-        ring_lvl = np.nanpercentile(ring, 30, axis=1)
+        ring_lvl = _row_percentile(ring, 30)
         edge_ref = np.nan_to_num(inner_lvl - ring_lvl, nan=0.0)
         if epoxy is not None:
             # the epoxy between the neighbours where it is lower, not the neighbours themselves
@@ -855,7 +885,8 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
         clamp = fit.ok & (fit.inliers >= rc.refit_min_rays)
         exclude = cover_discs(work.height.shape, c[clamp], c[clamp, 2] + 1.5)
         surface, mask, sigma_px = epoxy_surface(work.height, d_px, rc, nodata=work.nodata,
-                                                exclude=exclude)
+                                                exclude=exclude,
+                                                initial=(work.surface, work.epoxy, work.sigma_px))
         work = relief_images(work, surface, mask, sigma_px, d_px, rc)
     keep = _keep(c[:, :2], c[:, 3], rc.merge_rel * d_px)  # candidates of one clamp meet at its center
     suppressed += len(c) - len(keep)
@@ -936,8 +967,11 @@ def _remap(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return out.reshape(shape)
 
 
+RHO_STEP = 1.0  # px between the radii sampled along a ray (the step's peak is refined by a parabola)
+
+
 def rim_fit(relief: np.ndarray, ok: np.ndarray, circles: np.ndarray, d_px: float, *,
-            rays: int = 48, rounds: int = 3, min_step: np.ndarray | float = 0.0,
+            rays: int = 48, rounds: int = 2, min_step: np.ndarray | float = 0.0,
             tukey_rel: float = 0.25, prior_weight: float = 0.5, rel_step: float = 0.3) -> RimFit:
     """Refine circle centers (N, >=2) (x, y, ...) [px] on their own rim, robustly.
 
@@ -959,7 +993,7 @@ def rim_fit(relief: np.ndarray, ok: np.ndarray, circles: np.ndarray, d_px: float
                       ok=np.zeros(0, bool))
     t = np.linspace(0, 2 * math.pi, rays, endpoint=False)
     ct, st = np.cos(t)[None, :, None], np.sin(t)[None, :, None]
-    rho = np.arange(0.4 * r_nom, 1.6 * r_nom + 0.25, 0.5)[None, None, :]
+    rho = np.arange(0.4 * r_nom, 1.6 * r_nom + 0.25, RHO_STEP)[None, None, :]
     h = 1.25
     cx = circles[:, 0].astype(np.float64).copy()
     cy = circles[:, 1].astype(np.float64).copy()
@@ -987,7 +1021,7 @@ def rim_fit(relief: np.ndarray, ok: np.ndarray, circles: np.ndarray, d_px: float
         den = gm - 2 * gk + gp
         with np.errstate(invalid="ignore", divide="ignore"):
             off = np.where(den < 0, 0.5 * (gm - gp) / den, 0.0)
-        rr = rho[0, 0, k] + 0.5 * np.clip(off, -1, 1)
+        rr = rho[0, 0, k] + RHO_STEP * np.clip(off, -1, 1)
         interior = (k > 0) & (k < rho.shape[-1] - 1)
         usable = inside & seen & interior & (gk > min_step[:, None]) & (gk > 0)
         # a rim step is a sizeable share of the clamp's typical one (its 80th percentile)
