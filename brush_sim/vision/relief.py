@@ -75,7 +75,7 @@ class ReliefConfig:
     epoxy_k: float = 2.5
     fit_iterations: int = 3
     refit_iterations: int = 2
-    low_clamp_k: float = 5.0
+    low_clamp_k: float = 8.0
     annulus_rel: tuple[float, float] = (0.55, 0.8)
     contrast_noise_factor: float = 1.5
     exclude_radius_rel: float = 0.62
@@ -920,8 +920,8 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     # of two candidates on one clamp keep the one its rim agrees with: the rim rays on the
     # fitted circle count fully, the height only by its logarithm (a circle shifted onto the
     # high side of a clamp sunk into a sloping body has more contrast, not more rim)
-    c[:, 3] = ev.support[good] * np.log1p(np.minimum(np.maximum(ev.z[good], ev.z_disc[good] / 4), 50.0)) \
-        * fit.inliers[good] / 48
+    height = np.clip(np.maximum(ev.z[good], ev.z_disc[good] / 4), 0.0, 50.0)
+    c[:, 3] = ev.support[good] * np.log1p(height) * fit.inliers[good] / 48
     n1 = len(c)
     c = c[_keep(c[:, :2], c[:, 3], cfg.suppression * d_px)]
     suppressed += n1 - len(c)
