@@ -83,6 +83,15 @@ class DetectConfig:
             return self.suppression_rel
         return self.relief.suppression_rel if self.method == "relief" else 0.8
 
+    @property
+    def duplicate_distance(self) -> float:
+        """Distance in d_f below which two clamps of the halves or of the wrapped seam are one:
+        the suppression distance, but for 'relief' (whose own suppression keeps pressed clamps
+        closer than it, each with its own rim) its duplicate distance."""
+        if self.method == "relief" and self.suppression_rel is None:
+            return self.relief.duplicate_rel
+        return self.suppression
+
     def __post_init__(self) -> None:
         if self.filament_diameter is not None:
             check_filament_diameter(self.filament_diameter, "filament diameter")
@@ -266,7 +275,7 @@ def _detect_one(scan: Scan, cfg: DetectConfig) -> tuple[HalfResult, list[str]]:
     if full:
         keep &= (u >= 0) & (u < circ)
     clamps = Clamps(u=u[keep], v=v[keep], radius=c[keep, 2] * 0.5 * (py + px), metric=c[keep, 3])
-    clamps = suppress_close(clamps, cfg.suppression * d_f, circumference=circ if full else None)
+    clamps = suppress_close(clamps, cfg.duplicate_distance * d_f, circumference=circ if full else None)
     t3 = time.perf_counter()
     if len(clamps) == 0:
         notes.append(f"no clamps found (d_f {d_f*1e3:.3g} mm, method {cfg.method}); "
@@ -318,7 +327,7 @@ def detect_clamps(scans: list[Scan], cfg: DetectConfig, *, threads: bool = True)
     st = stitch_halves(halves[0].clamps, halves[1].clamps, filament_diameter=d_f,
                        left_width=left.shape[1] * left.pitch[1],
                        circumference=circ if full else None, expected_v=expected_v,
-                       suppression_rel=cfg.suppression)
+                       suppression_rel=cfg.duplicate_distance)
     return DetectionReport(clamps=st.clamps, halves=halves, stitch=st,
                            circumference=circ if full else None, filament_diameter=d_f,
                            axial_offset=left.axial_offset)

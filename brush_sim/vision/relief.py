@@ -95,6 +95,9 @@ class ReliefConfig:
     peak_k: float = 6.0
     min_disc_sigma: float = 8.0
     suppression_rel: float = 0.7
+    pressed_rel: float = 0.6
+    pressed_rays: int = 20
+    duplicate_rel: float = 0.5
     merge_rel: float = 0.15
     second_pass: bool = False
     low_min_contrast: float = 3e-6
@@ -695,15 +698,21 @@ def _stage(trace: dict | None, name: str, circles: np.ndarray, **extra) -> None:
                                                                   for k, v in extra.items()}}
 
 
-def _keep(xy: np.ndarray, metric: np.ndarray, dist: float) -> np.ndarray:
+def _keep(xy: np.ndarray, metric: np.ndarray, dist: float, *, both: np.ndarray | None = None,
+          both_beyond: float = 0.0) -> np.ndarray:
     """Indices (sorted) kept by a greedy suppression: of points closer than ``dist`` the
-    higher metric stays (ties: the lower index), as :func:`~brush_sim.vision.stitch.suppress_close`."""
+    higher metric stays (ties: the lower index), as :func:`~brush_sim.vision.stitch.suppress_close`.
+    both: points that do not suppress each other if both are set and they are at least
+    ``both_beyond`` apart."""
     from scipy.spatial import cKDTree
 
     n = len(xy)
     if n < 2:
         return np.arange(n)
     pairs = cKDTree(xy).query_pairs(dist, output_type="ndarray")
+    if len(pairs) and both is not None:
+        d = np.hypot(*(xy[pairs[:, 0]] - xy[pairs[:, 1]]).T)
+        pairs = pairs[~(both[pairs[:, 0]] & both[pairs[:, 1]] & (d >= both_beyond))]
     if len(pairs) == 0:
         return np.arange(n)
     nbrs: list[list[int]] = [[] for _ in range(n)]
@@ -923,7 +932,12 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     height = np.clip(np.maximum(ev.z[good], ev.z_disc[good] / 4), 0.0, 50.0)
     c[:, 3] = ev.support[good] * np.log1p(height) * fit.inliers[good] / 48
     n1 = len(c)
-    c = c[_keep(c[:, :2], c[:, 3], cfg.suppression * d_px)]
+    # pressed clamps are 0.8 d_f apart: between pressed_rel and the suppression distance two
+    # circles both stay if each has a rim of its own (a duplicate shifted off a clamp has not)
+    own_rim = (fit.inliers[good] >= rc.pressed_rays) & (rim_snr[good] >= rc.rim_accept_snr)
+    c = c[_keep(c[:, :2], c[:, 3], cfg.suppression * d_px,
+                both=own_rim if rc.pressed_rel < cfg.suppression else None,
+                both_beyond=rc.pressed_rel * d_px)]
     suppressed += n1 - len(c)
     if rc.low_pass:
         low, n_low = low_clamp_pass(work, c, d_px, rc, trace,
