@@ -114,6 +114,7 @@ class ReliefConfig:
     low_annulus_rel: tuple[float, float] = (0.58, 0.8)
     low_k: float = 6.0
     low_sectors: int = 4
+    low_k_short: float = 10.0
     low_locate: bool = True
     low_locate_rel: float = 0.5
     low_search_rel: float = 0.25
@@ -841,7 +842,10 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
         seen = (wt[:, 3:9][:, :, m] > 0.5).mean((1, 2)) > 0.5
         steps[:, k] = np.where(seen, inn - out, 0.0)
     sectors = (steps > 0.25 * np.maximum(centre - outside, 0)[:, None]).sum(1)
-    good = (z >= rc.low_k) & shaped & (sectors >= rc.low_sectors) & (centre - outside >= rc.min_contrast)
+    # one sector short of low_sectors (a neighbour's skirt or a dropout on one side) needs
+    # the contrast low_k_short sigmas up
+    good = ((z >= rc.low_k) & shaped & (centre - outside >= rc.min_contrast)
+            & ((sectors >= rc.low_sectors) | ((sectors == rc.low_sectors - 1) & (z >= rc.low_k_short))))
     _stage(trace, "low", np.column_stack([cx, cy, r, z]), good=good, shaped=shaped, sectors=sectors)
     out = np.column_stack([cx, cy, r, np.minimum(z, 50.0) / 4])[good]
     keep = _keep(out[:, :2], out[:, 3], rc.suppression_rel * d_px)
