@@ -35,7 +35,7 @@ from brush_nodes.params import ParamSpec, declare
 
 __all__ = ["VisionNode", "ProfileAccumulator", "SPECS", "main"]
 
-_METHODS = ("phase", "relief", "seed", "opencv", "opencv-gradient")
+_METHODS = ("relief", "phase", "seed", "opencv", "opencv-gradient")
 
 SPECS = (
     ParamSpec(name="filament_diameter", default=0.0011, low=5e-5, high=0.01, unit="m",
@@ -64,9 +64,10 @@ SPECS = (
               low=1e-7, high=1e-3, unit="m", description="[dy, dx] of llts/heightmap images"),
     ParamSpec(name="max_pixels", default=100_000_000, low=4, high=2_000_000_000,
               description="largest heightmap accepted (rows x cols)"),
-    ParamSpec(name="method", default="phase", choices=_METHODS, description="circle detector"),
+    ParamSpec(name="method", default="relief", choices=_METHODS,
+              description="circle detector (brush_sim.vision.pipeline.METHODS)"),
     ParamSpec(name="sensitivity", default=0.0, low=0.0, high=0.999999,
-              description="detector sensitivity; 0 = the method's default (phase 0.995)"),
+              description="detector sensitivity; 0 = the method's default (0.995 for relief and phase)"),
     ParamSpec(name="truth_csv", default="",
               description="clamp CSV of the true pattern (synthetic scans): P/R in the diagnostics"),
     ParamSpec(name="debug_max_size", default=512, low=16, high=8192,

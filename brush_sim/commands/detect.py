@@ -15,8 +15,8 @@ def register(sub) -> None:
     p.add_argument("--truth", metavar="TRUTH.csv", help="true clamps (same frame): print P, R, center RMS")
     p.add_argument("--debug-png", metavar="OVERLAY.png", help="binarized scan with detections drawn")
     p.add_argument("--method", default=None,
-                   help="phase (default) | relief (low or varying relief, docs/vision.md) | seed "
-                   "(the seed's pipeline) | opencv | opencv-gradient")
+                   help="relief (default) | phase (faster, for bodies whose clamps all stand well "
+                   "proud, docs/vision.md) | seed (the seed's pipeline) | opencv | opencv-gradient")
     p.add_argument("--quality-json", metavar="QUALITY.json",
                    help="write the scan quality report (relief, coverage, dropouts, wobble, rejections)")
     p.add_argument("--sensitivity", type=float, default=None, help="detector sensitivity in (0, 1)")

@@ -40,10 +40,11 @@ class DetectConfig:
     """Clamp detection options.
 
     filament_diameter: d_f [m]; None takes the scan file's value.
-    method: 'phase' (default: phase-coded accumulator on the binary image gated by the
-        whole image's relief), 'relief' (epoxy surface fit, gate relative to the local
-        relief, height + edge evidence per candidate: brush_sim.vision.relief; for bodies
-        with low or varying relief, docs/vision.md),
+    method: 'relief' (default: epoxy surface fit, gate relative to the local relief,
+        rim fit, height + edge evidence per candidate, a pass for low clamps:
+        brush_sim.vision.relief, docs/vision.md), 'phase' (phase-coded accumulator on the
+        binary image gated by the whole image's relief; ~3x faster, for bodies whose clamps
+        all stand > 30 um proud),
         'seed' (seed 1's pipeline as published: garble, blur, subtract, normalize, resize,
         plain adaptive threshold, phase-coded Hough at 0.995, 0.8 d_f suppression; no
         relief gate, no disc tests, no edge fit; the baseline of the bench),
@@ -64,7 +65,7 @@ class DetectConfig:
     """
 
     filament_diameter: float | None = None
-    method: str = "phase"
+    method: str = "relief"
     sensitivity: float | None = None
     radius_range_rel: tuple[float, float] = (0.4, 0.6)
     suppression_rel: float | None = None
