@@ -53,6 +53,15 @@ def _hwm_mb() -> float:
     return float("nan")
 
 
+def _load_average() -> float | str:
+    """The 1-minute load average of the machine (Linux), or '-'."""
+    try:
+        with open("/proc/loadavg") as fh:
+            return round(float(fh.read().split()[0]), 2)
+    except (OSError, ValueError, IndexError):
+        return "-"
+
+
 def _child(spec: dict) -> dict:
     """Runs in a fresh process: load the scans, detect, save clamps; report times and peak RSS."""
     import warnings
@@ -230,6 +239,7 @@ def run(args) -> int:
                   f"{len(truth)} true clamps, rendered in {t_render:.1f} s", flush=True)
             for method in (full_methods if arc is None else methods):
                 out = str(work / f"det_{preset}_{d_mm}_{method}_{'full' if arc is None else 'patch'}.csv")
+                load_avg = _load_average()
                 res = _run_child({"scans": paths, "d_f": d_f, "method": method, "out": out,
                                   "full": arc is None})
                 m, by_relief = _evaluate(out, truth, geom, d_f, arc, relief)
@@ -243,7 +253,7 @@ def run(args) -> int:
                              round(m.center_rms * 1e6, 1),
                              round(float(np.median(m.center_errors)) * 1e6, 1) if len(m.center_errors) else "-",
                              round(res["load_s"], 2), round(res["detect_s"], 2), round(res["cpu_s"], 2),
-                             round(res["peak_rss_mb"]), ok])
+                             round(res["peak_rss_mb"]), load_avg, ok])
                 print(f"  {method}: {m.summary()}; load {res['load_s']:.2f} s, detect "
                       f"{res['detect_s']:.2f} s, peak RSS {res['peak_rss_mb']:.0f} MB", flush=True)
                 for w in res["warnings"]:
@@ -258,7 +268,7 @@ def run(args) -> int:
         print(f"wrote {args.plot}")
     header = ["scan", "d_f [mm]", "method", "true clamps", "P", "R", "R < 10 um", "R 10-30 um",
               "R > 30 um", "center RMS [um]", "median [um]",
-              "load [s]", "detect [s]", "detect CPU [s]", "peak RSS [MB]", "goal met"]
+              "load [s]", "detect [s]", "detect CPU [s]", "peak RSS [MB]", "load avg (1 min)", "goal met"]
     table = markdown_table(header, rows)
     print(table)
     body = (table + "\n\nPatches: two 16 mm half scans of the seed-1 body (R 50 mm, 20 mm wide) at "
@@ -270,7 +280,9 @@ def run(args) -> int:
             "the process's CPU time over both threads, which other processes' load does not inflate). "
             f"Tolerance 0.25 d_f, one-to-one matching; seed {args.seed}. R < 10 um, 10-30 um, > 30 um: "
             "recall of the clamps whose relief (top above the epoxy at the center) is in that range. "
-            "Other processes were using the same 2 cores (vm, 2-core, shared, loaded).")
+            "Machine: vm, 2 cores, shared with other work; load avg: the 1-minute load average "
+            "(/proc/loadavg) just before each detection, which inflates the wall times (detect [s]) "
+            "above about 2.")
     if notes:
         body += "\n\nWarnings:\n" + "\n".join(f"- {n}" for n in sorted(set(notes))[:12])
     if not args.no_write:
