@@ -21,8 +21,7 @@ from brush_sim.vision.hough_cv import find_circles_opencv
 from brush_sim.vision.io import Clamps, Scan
 from brush_sim.vision.preprocess import PreprocessConfig, WorkingImage, prepare
 from brush_sim.vision.refine import refine_centers
-from brush_sim.vision.relief import (ReliefConfig, candidate_evidence, disc_peaks,
-                                    distance_peaks, low_clamps, prepare_relief)
+from brush_sim.vision.relief import ReliefConfig, detect_relief, prepare_relief
 from brush_sim.vision.stitch import StitchResult, stitch_halves, suppress_close
 
 __all__ = ["DetectConfig", "HalfResult", "DetectionReport", "detect_scan", "detect_clamps",
@@ -160,17 +159,10 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> tuple[np.ndar
         rejected["suppressed"] = len(c) - len(keep)
         return np.column_stack([keep.v, keep.u, keep.radius, keep.metric]), rejected
     if cfg.method == "relief":
-        from brush_sim.vision.relief import detect_relief
         c, rejected, _ = detect_relief(work, d_f / pix, (r_min, r_max), cfg, sens)
         return c, rejected
-    extra = np.zeros((0, 4))
-    if cfg.method in ("phase", "relief"):
-        c = find_circles_phase(work.normalized if cfg.method == "relief" and cfg.relief.gray_hough
-                               else work.binary, r_min, r_max, sensitivity=sens)
-        if cfg.method == "relief":
-            extra = np.vstack([disc_peaks(work.disc_mean, work.sigma_disc, d_f / pix, cfg.relief,
-                                          nodata=work.nodata),
-                               distance_peaks(work.binary, d_f / pix)])
+    if cfg.method == "phase":
+        c = find_circles_phase(work.binary, r_min, r_max, sensitivity=sens)
     else:
         variant = "alt" if cfg.method == "opencv" else "gradient"
         c = find_circles_opencv(work.binary, r_min, r_max, min_dist=sup_px,
@@ -182,45 +174,14 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> tuple[np.ndar
     n0 = len(c)
     c = c[_disc_fraction(work.binary > 0, c, inner=0.7) >= cfg.min_fill]
     rejected["not a filled disc"] = n0 - len(c)
-    if len(extra):  # low clamps: no binary disc to test; the evidence below decides
-        n0 = len(extra)
-        extra = extra[_disc_fraction(work.valid >= 0.5, extra) >= cfg.min_data_coverage]
-        rejected["off data or border"] += n0 - len(extra)
-        c = np.vstack([c, extra])
     n0 = len(c)
     # suppress in pixels first so only survivors pay for the edge fit (again in m afterwards)
-    first = cfg.relief.merge_rel * d_f / pix if cfg.method == "relief" else sup_px
     px_set = Clamps(u=c[:, 1], v=c[:, 0], radius=c[:, 2], metric=c[:, 3])
-    keep = suppress_close(px_set, first, circumference=None)
+    keep = suppress_close(px_set, sup_px, circumference=None)
     c = np.column_stack([keep.v, keep.u, keep.radius, keep.metric])
-    suppressed = n0 - len(c)
+    rejected["suppressed"] = n0 - len(c)
     if cfg.refine:
         c = refine_centers(work.binary, c)
-    if cfg.method == "relief":
-        rc = cfg.relief
-        ev = candidate_evidence(work.relief, c, work.sigma, nodata=work.nodata,
-                                disc_mean=work.disc_mean, sigma_disc=work.sigma_disc)
-        weak = (((ev.z < rc.min_contrast_sigma) & (ev.z_disc < rc.min_disc_sigma))
-                | (ev.contrast < rc.min_contrast))
-        no_edge = ~weak & (ev.support < rc.min_edge_support)
-        rejected["weak relief"] = int(weak.sum())
-        rejected["no edge"] = int(no_edge.sum())
-        good = ~weak & ~no_edge
-        c = c[good]
-        c[:, 3] = ev.support[good] * np.minimum(np.maximum(ev.z[good], ev.z_disc[good] / 4), 50.0)
-        n1 = len(c)
-        keep = suppress_close(Clamps(u=c[:, 1], v=c[:, 0], radius=c[:, 2], metric=c[:, 3]), sup_px,
-                              circumference=None)
-        c = np.column_stack([keep.v, keep.u, keep.radius, keep.metric])
-        suppressed += n1 - len(c)
-        if rc.second_pass:
-            low, n_low = low_clamps(work, c, d_f / pix, rc)
-            rejected["weak relief"] += n_low
-            n0 = len(low)
-            low = low[_disc_fraction(work.valid >= 0.5, low) >= cfg.min_data_coverage]
-            rejected["off data or border"] += n0 - len(low)
-            c = np.vstack([c, low])
-    rejected["suppressed"] = suppressed
     return c, rejected
 
 
@@ -260,7 +221,6 @@ def _detect_one(scan: Scan, cfg: DetectConfig) -> tuple[HalfResult, list[str]]:
         raise UserError(f"{scan.source}: {exc}") from None
     t1 = time.perf_counter()
     if cfg.method == "relief":
-        from brush_sim.vision.relief import detect_relief
         pix = 0.5 * (work.pixel[0] + work.pixel[1])
         sens = cfg.sensitivity if cfg.sensitivity is not None else DEFAULT_SENSITIVITY[cfg.method]
         c, rejected, work = detect_relief(work, d_f / pix, tuple(f * d_f / pix for f in cfg.radius_range_rel),

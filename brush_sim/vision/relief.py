@@ -1,26 +1,30 @@
-"""The `relief` detector's image steps (docs/vision.md, "The relief detector"): epoxy surface,
-relief image, a gate relative to the local relief, and height + edge evidence per candidate.
+"""The `relief` detector (docs/vision.md, "The relief detector"): epoxy surface, relief and
+seam images, candidates, rim fit, height + edge evidence, a pass for low clamps.
 
 Pixel units at the working resolution unless a name says otherwise; images are
 (rows, cols) = (u, v). Heights in m.
 
-- :func:`epoxy_surface`: the body surface *between* the clamps. A grey opening
-  with a disc wider than a clamp gives the lower envelope; a robust fit then
-  follows the epoxy pixels only (those within 3 sigma of the epoxy level, sigma
-  from the lower side of the residual histogram, which clamps cannot reach),
-  with a local quadratic (normalized convolution of order 2), three times, each
-  time re-selecting the epoxy against the last fit. Clamp tops that do not
-  follow the body's trend leave this surface alone.
+- :func:`epoxy_surface`: the body surface *between* the clamps, a graduated robust fit
+  (local quadratic of the epoxy pixels, the threshold halving down to 2.5 pixel sigmas;
+  pixels near the local minimum stay epoxy; low clamps leave it by their disc-vs-annulus
+  contrast, :func:`disc_contrast`). Clamp tops that do not follow the body's trend leave
+  this surface alone.
+- :func:`relief_images`: relief (height above the surface), the seams between pressed
+  clamps (black-hat) deepened into the ``edges`` image, the gate relative to the local
+  relief (:func:`relative_binarize`) and the relative image the Hough votes on.
 - :func:`disc_peaks`, :func:`distance_peaks`: extra candidates, for clamps a few
   sigma proud and for touching clamps merged in the binary image.
-- :func:`relative_binarize`: a pixel is clamp where its relief is above half the
-  local top (grey dilation over 0.3 d_f) and above a noise floor, so a 5 um clamp
-  among 100 um ones stays whole.
+- :func:`rim_fit`: every candidate's center and radius from its own rim (the largest
+  inward step along 48 rays, a robust circle fit), so seams, chips and the buried side of
+  a sunk clamp drop out.
 - :func:`candidate_evidence`: per circle, the height contrast (inner disc against
   the epoxy ring around it, in noise sigmas) and the edge support (fraction of
   all 48 directions with an inward slope of at least a quarter of the contrast
   per edge width). Directions outside the image or without data give no
   support, so a disc cut by the border needs the same evidence as a whole one.
+- :func:`low_clamp_pass`: clamps too low for their rim, from the matched contrast outside
+  the clamps found.
+- :func:`detect_relief`: the steps in order.
 """
 
 from __future__ import annotations
@@ -33,39 +37,65 @@ import numpy as np
 from scipy import ndimage
 
 __all__ = ["ReliefConfig", "fill_nearest", "lower_side_sigma", "epoxy_surface", "relative_binarize",
-           "Evidence", "candidate_evidence"]
+           "Evidence", "candidate_evidence", "disc_contrast", "rim_fit", "RimFit", "prepare_relief",
+           "relief_images", "low_clamp_pass", "detect_relief"]
 
 
 @dataclass(frozen=True, kw_only=True)
 class ReliefConfig:
-    """Options of the relief detector (lengths in d_f unless stated).
+    """Options of the relief detector (lengths in d_f unless stated; docs/vision.md).
 
-    opening_radius_rel: radius of the disc of the grey opening (lower envelope).
+    Epoxy surface (:func:`epoxy_surface`):
+    opening_radius_rel: radius of the disc of the grey opening (lower envelope, first guess).
     fit_sigma_rel / fit_sigma_wide_rel: Gaussian of the epoxy fit, and the wider one used
         where a cluster of clamps leaves little epoxy nearby.
-    epoxy_k: epoxy pixels are within this many sigma above the epoxy level.
-    fit_iterations: epoxy fits (each re-selects the epoxy pixels against the last fit).
-    low_clamp_k: pixels where the disc average of the residual stands this many of its sigmas
-        up need only half of epoxy_k to leave the epoxy (0 disables).
+    initial_fraction: first epoxy pixels: below this share of the way from the envelope's
+        mode to the 90th percentile of the residual.
+    epoxy_k: the threshold halves each fit down to this many pixel sigmas.
+    fit_iterations / refit_iterations: fits of the first surface / of the refit with the
+        candidates' discs excluded (which starts from the first surface).
+    low_clamp_k: contrast maxima (:func:`disc_contrast`) this many contrast sigmas up take a
+        disc of exclude_radius_rel out of the epoxy (0 disables); the disc is disc_radius_rel,
+        the annulus annulus_rel; contrast_noise_factor: the contrast sigma over white noise.
+    local_low_rel / local_low_k: pixels within local_low_k pixel sigmas of the residual's
+        minimum over a disc of local_low_rel stay epoxy.
+    Images (:func:`relief_images`):
     smooth_px: Gaussian smoothing of the relief image [px] before gating and evidence.
+    seam_gain / seam_radius_rel / seam_floor_k: the black-hat (disc of seam_radius_rel) of the
+        relief above seam_floor_k pixel sigmas, times seam_gain, is taken off the relief for the
+        gate, the vote, the rim fit and the rim support (0 disables).
     top_radius_rel: radius of the grey dilation that gives the local top level.
     top_fraction: a clamp pixel stands above this fraction of the local top.
     floor_k: and above this many noise sigmas.
-    min_contrast_sigma: a candidate's inner disc must stand this many sigmas above its ring.
-    min_contrast: and at least this much [m] (sub-micrometre steps are not clamps).
-    min_edge_support: fraction of 48 directions with an inward edge (border ones count as none).
-    disc_radius_rel / peak_k: the disc average (matched filter) and the height, in its own noise
-        sigmas, of its maxima that become extra candidates (low clamps the binary image loses).
-    min_disc_sigma: a candidate's disc average must stand this many disc-noise sigmas above
-        its ring (either this or min_contrast_sigma suffices as height evidence).
-    suppression_rel: of accepted centers closer than this x d_f keep the stronger.
-    merge_rel: candidates closer than this x d_f are merged (the strongest vote) before the
-        edge fit and the evidence; the suppression proper comes after the evidence.
-    second_pass: look again for low clamps with the accepted ones masked out (:func:`low_clamps`).
-    low_min_contrast: the second pass's clamps stand at least this much [m] above their ring
-        (epoxy undulations of 1-2 um pass the disc-noise test on smooth bodies).
+    Candidates and evidence (:func:`detect_relief`):
     gray_hough: the Hough votes on the relative relief (relief / local top, 0-1), where the
         seams between pressed clamps show, instead of the binary image.
+    disc_radius_rel / peak_k: the disc average (matched filter) and the height, in its own noise
+        sigmas, of its maxima that become extra candidates (low clamps the binary image loses).
+    merge_rel: candidates closer than this x d_f are merged (the strongest vote), before and
+        after the rim fit.
+    refit / refit_min_rays: refit the epoxy surface with the discs of candidates whose rim fit
+        has this many rays out.
+    min_contrast_sigma: a candidate's inner disc must stand this many sigmas above its ring.
+    min_contrast: and at least this much [m] (sub-micrometre steps are not clamps).
+    min_disc_sigma: a candidate's disc average must stand this many disc-noise sigmas above
+        its ring (either this or min_contrast_sigma suffices as height evidence).
+    epoxy_ring: the ring's level is the epoxy between the neighbours where that is lower.
+    rim_accept_snr / rim_accept_rays: or the median rim step stands this many noise sigmas
+        up on this many rays (3x the sigmas on half the rays).
+    min_edge_support: fraction of 48 directions with an inward edge (border ones count as none).
+    rim_snr_min: a candidate whose rim steps stand fewer noise sigmas up goes to the low pass.
+    suppression_rel: of accepted centers closer than this x d_f keep the one with more rim
+        (rim rays x log contrast); pressed_rel / pressed_rays: from pressed_rel on, two that
+        each have a rim of pressed_rays rays both stay.
+    duplicate_rel: the halves and the wrapped seam merge clamps closer than this.
+    Low clamps (:func:`low_clamp_pass`):
+    low_pass: run it; low_disc_rel / low_annulus_rel: its contrast's disc and annulus;
+    low_k: contrast sigmas of a maximum; low_sectors: sectors (of 6) with a rim step;
+    low_k_short: the contrast sigmas for one sector fewer; low_locate / low_locate_rel /
+    low_search_rel: place it by the least-squares disc of that radius within that distance;
+    low_from_deferred: the candidates whose rim was too weak start there too;
+    low_data_coverage: share of the disc that must lie on data.
     """
 
     opening_radius_rel: float = 0.75
@@ -99,10 +129,7 @@ class ReliefConfig:
     pressed_rays: int = 20
     duplicate_rel: float = 0.5
     merge_rel: float = 0.15
-    second_pass: bool = False
-    low_min_contrast: float = 3e-6
     gray_hough: bool = True
-    rim_refine: bool = True
     refit: bool = True
     refit_min_rays: int = 12
     rim_snr_min: float = 4.0
@@ -120,7 +147,6 @@ class ReliefConfig:
     low_search_rel: float = 0.25
     low_from_deferred: bool = True
     low_data_coverage: float = 0.97
-    fill_test: bool = False
 
 
 def fill_nearest(image: np.ndarray) -> np.ndarray:
@@ -637,59 +663,6 @@ def relief_images(work, surface: np.ndarray, mask: np.ndarray, sigma_px: float, 
     return replace(work, normalized=relative, binary=binary, relief=relief, sigma=sigma, epoxy=mask,
                    disc_mean=disc_mean, sigma_disc=sigma_disc, sigma_px=sigma_px, surface=surface,
                    edges=edges)
-
-
-def low_clamps(work, found: np.ndarray, d_px: float, cfg: ReliefConfig) -> tuple[np.ndarray, int]:
-    """Second pass for clamps a few um proud next to tall ones -> (circles (M, 4) [px], rejected).
-
-    The clamps already ``found`` (N, >=3) (x, y, r) [px] are masked out (radius + 0.15 d_f),
-    the disc average is taken over the remaining pixels only (normalized convolution),
-    so a low clamp's own maximum is no longer drowned by its neighbour's; its maxima
-    that stand ``peak_k`` disc sigmas up, mostly unmasked, are tested for the same height
-    evidence (``min_disc_sigma`` over the ring of unmasked pixels) and edge support
-    (among the rays that are not masked or off the data).
-    """
-    from scipy.spatial import cKDTree
-
-    relief = work.relief
-    cover = work.nodata.astype(np.uint8).copy()
-    for x, y, r in found[:, :3]:
-        cv2.circle(cover, (int(round(x)), int(round(y))), int(round(r + 0.15 * d_px)), 1, -1)
-    wgt = (cover == 0).astype(np.float32)
-    k = _disc(cfg.disc_radius_rel * d_px).astype(np.float32)
-    k /= k.sum()
-    num = cv2.filter2D(relief * wgt, cv2.CV_32F, k, borderType=cv2.BORDER_CONSTANT)
-    den = cv2.filter2D(wgt, cv2.CV_32F, k, borderType=cv2.BORDER_CONSTANT)
-    dm = np.where(den > 0.7, num / np.maximum(den, 1e-6), 0.0).astype(np.float32)
-    size = max(int(round(0.7 * d_px)) | 1, 3)
-    sig = float(work.sigma_disc)
-    peak = (dm == ndimage.maximum_filter(dm, size=size)) & (dm > cfg.peak_k * sig) & (den > 0.7)
-    y, x = np.nonzero(peak)
-    if x.size == 0:
-        return np.zeros((0, 4)), 0
-    cand = np.column_stack([x, y, np.full(x.size, 0.5 * d_px), np.zeros(x.size)]).astype(np.float64)
-    if len(found):
-        dist, _ = cKDTree(found[:, :2]).query(cand[:, :2])
-        cand = cand[dist >= cfg.suppression_rel * d_px]
-    ev = candidate_evidence(relief, cand, work.sigma, nodata=cover.astype(bool), disc_mean=dm,
-                            sigma_disc=sig)
-    seen = np.maximum(ev.visible, 1e-6)
-    good = ((ev.z_disc >= cfg.min_disc_sigma) & (ev.contrast >= cfg.low_min_contrast)
-            & (ev.visible >= 0.5) & (ev.support / seen >= cfg.min_edge_support))
-    out = cand[good]
-    out[:, 3] = (ev.support / seen)[good] * np.minimum(ev.z_disc[good] / 4, 50.0)
-    if len(out) > 1:  # one per clamp: the strongest of maxima closer than the suppression
-        order = np.argsort(-out[:, 3])
-        out = out[order]
-        keep = np.ones(len(out), bool)
-        tree = cKDTree(out[:, :2])
-        for i in range(len(out)):
-            if keep[i]:
-                for j in tree.query_ball_point(out[i, :2], cfg.suppression_rel * d_px):
-                    if j > i:
-                        keep[j] = False
-        out = out[keep]
-    return out, int(len(cand) - len(out))
 
 
 def _stage(trace: dict | None, name: str, circles: np.ndarray, **extra) -> None:
