@@ -1,13 +1,20 @@
-"""`brush-sim bench contacts`: the contact step of the seed-1 tool, per kernel, before and after.
+"""`brush-sim bench contacts`: the DEM substep, per kernel, before and after.
 
-For each variant (``csr``: the CSR pair list, :class:`brush_sim.dem.contacts.FilamentContacts`;
-``slots``: the per-element slot table it replaced, ``SlotFilamentContacts``; ``off``:
-inter-filament contact off) the scene is built (construction time), the motion program runs
-through the approach and ``--warm-dwell`` s of dwell (the contact phase is then populated), and
-then ``--steps`` substeps are timed with graphs (median of none: one long run, synchronized) and
-``--profile-steps`` without graphs under ``wp.timing_begin`` (CUDA only) for the per-kernel
-breakdown. A device-to-device copy measures the memory bandwidth for the floor: the bytes a step
-must move (every array a kernel touches read once, written once: see `step_bytes`) over it.
+Variants: ``csr`` (the seed-1 tool with the CSR pair list, :class:`brush_sim.dem.contacts.FilamentContacts`),
+``slots`` (the per-element slot table it replaced, ``SlotFilamentContacts``), ``off`` (the seed-1 tool
+with inter-filament contact off: plate only) and ``cup`` (the seed-2 cup brush, launch-latency
+bound). Each runs in every ``--sequences`` entry: ``folded`` (the substep now: per-element terms in
+the rod kernels, one one-thread step-end kernel, docs/gpu.md) and ``separate`` (one kernel per term,
+the sequence before), so one GPU session times before and after side by side.
+
+Per row: the scene is built (construction time), the motion program runs through the approach
+(``--skip-approach``: not, for dry runs) and ``--warm-dwell`` s of dwell (the contact phase is then
+populated), then ``--steps`` substeps are timed with graphs (one long run, synchronized; the
+health guard's check per chunk is part of it) and ``--profile-steps`` without graphs under
+``wp.timing_begin`` (CUDA only) for the per-kernel breakdown. Also: the kernel launches per substep
+in the captured graph (`launches_per_step`, counted from the outside), the health check's own cost
+per chunk, and the floor: the bytes a step must move (every array a kernel touches read once,
+written once: `step_bytes`) over the device-to-device copy bandwidth.
 
 Prints markdown tables and appends a dated section to docs/benchmarks.md. On a GPU machine:
 ``PYTHONPATH=<warp site>:$PWD python -m brush_sim.bench.contacts --device cuda`` (docs/gpu.md).
@@ -22,14 +29,18 @@ from collections import defaultdict
 import numpy as np
 
 NAME = "contacts"
-HELP = "contact step of the seed-1 tool: us/step and per-kernel time, pair list vs slot table"
+HELP = "DEM substep of the seed-1 tool and the cup brush: us/step, launches, per-kernel time, folded vs separate"
 
-VARIANTS = ("csr", "slots", "off")
+VARIANTS = ("csr", "slots", "off", "cup")
+SEQUENCES = ("folded", "separate")
 
 
 def add_arguments(p) -> None:
     p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
-    p.add_argument("--variants", default="csr,slots,off", help="comma list of csr, slots, off")
+    p.add_argument("--variants", default="csr,slots,off", help="comma list of csr, slots, off, cup")
+    p.add_argument("--sequences", default="folded,separate",
+                   help="comma list of folded (the substep now), separate (one kernel per term, before)")
+    p.add_argument("--skip-approach", action="store_true", help="time from t = 0 (a dry run; no contact phase)")
     p.add_argument("--velocity", type=float, default=30.0, help="v_b [m/s] (default 30)")
     p.add_argument("--infeed", type=float, default=0.001, help="a_e [m] (default 0.001)")
     p.add_argument("--steps", type=int, default=20000, help="timed substeps with graphs (default 20000)")
@@ -42,24 +53,28 @@ def add_arguments(p) -> None:
 def _scene(args, variant):
     from brush_sim.scene import load_scene
 
+    if variant == "cup":  # seed 2's own process (brush_sim/scenes/seed2_cup_brush.yaml)
+        return load_scene("seed2_cup_brush", overrides=list(args.set))
     ov = [f"process.brushing_velocity={args.velocity:g}", f"process.infeed={args.infeed:g}", *args.set]
     if variant == "off":
         ov.append("effects.inter_filament_contact=off")
     return load_scene("seed1_round_brush", overrides=ov)
 
 
-def _simulation(scene, variant, device):
+def _simulation(scene, variant, device, sequence="folded"):
     from brush_sim.dem.contacts import SlotFilamentContacts
     from brush_sim.dem.run import Simulation
 
+    # the cup's rods pass the brass yield at first contact (docs/stability.md): recorded, not stopped
+    kw = dict(device=device, fold=sequence == "folded", keep_going=variant == "cup")
     if variant != "slots":
-        return Simulation(scene, device=device)
+        return Simulation(scene, **kw)
 
     class SlotSimulation(Simulation):
         def _filament_contacts(self, cls):
             return super()._filament_contacts(SlotFilamentContacts)
 
-    return SlotSimulation(scene, device=device)
+    return SlotSimulation(scene, **kw)
 
 
 def _filament_contacts(sim):
@@ -73,19 +88,70 @@ def _filament_contacts(sim):
 
 def step_bytes(sim, listed_pairs: int, touching_pairs: float) -> dict[str, float]:
     """Bytes one substep must move through device memory if every array a kernel touches is read
-    once and written once (float32/int32, vec3 12 B, quat 16 B): the count behind the floor."""
+    once and written once (float32/int32, vec3 12 B, quat 16 B): the count behind the floor.
+
+    Separate sequence: the rod kernel, the plate kernel (which reads the element state again and
+    adds into f/t), the rebuild check (the state again) and the pair kernels. Folded: the plate
+    term and the check read what the rod kernel loads anyway; they add the radius, mass (read by
+    the few touching elements only, counted for all), the workpiece history and the check's
+    reference ends; nothing is added into f/t for them."""
     n = sim.model.element_count
     state = 12 + 12 + 16 + 12 + 12  # x, x_residual, q, v, w
     rod = 4 + 4 + 12 + 12 + 4 + 12 + 16 + 16 + 16  # flags, inv mass, inertia, inv inertia, h, rest x/q, k, c
-    out = {"step_filaments": n * (state + 24 + rod + state + 24)}  # + f, t read and cleared
     shape = 12 + 16 + 12 + 12 + 4 + 4 + 4 + 4  # x, q, v, w, r, h, m, tip flag
-    out["workpiece_contact"] = n * (shape + 4 + 4 + 4 + 12 + 24)  # + filament id, active, delta0, xi, f/t
+    history = 4 + 4 + 12  # workpiece contact: active, delta0, xi
     fc = _filament_contacts(sim)
+    folded = getattr(sim, "fold", False)
+    out = {"step_filaments": n * (state + 24 + rod + state + 24)}  # + f, t read and cleared
+    if folded:
+        out["step_filaments"] += n * (4 + 4 + history)  # radius, mass, workpiece history
+        if fc is not None and getattr(fc, "folded", False):
+            out["step_filaments"] += n * 24  # reference ends of the rebuild check
+    else:
+        out["workpiece_contact"] = n * (shape + 4 + history + 24)  # + filament id, f/t
     if fc is not None:
-        out["pair_check"] = n * (12 + 16 + 4 + 24)  # x, q, h, refs
+        if not getattr(fc, "folded", False):
+            out["pair_check"] = n * (12 + 16 + 4 + 24)  # x, q, h, refs
         per_touch = 4 + 12 + 4  # delta0, xi, touch stamp (read + write)
         out["pair_contact"] = (n * (shape + 24) + listed_pairs * 8 + touching_pairs * 2 * per_touch)
     return out
+
+
+def launches_per_step(sim) -> dict[str, float]:
+    """Kernel launches per substep in the graph the solver replays (kernel name -> count), counted
+    from the outside (brush_sim.dem.solver.count_launches) while one graph is captured again.
+    ``capture_if`` and ``memset`` entries are CPU graph nodes only (on CUDA the rebuild check is
+    read between graph replays and nothing is cleared per substep)."""
+    from brush_sim.dem.solver import count_launches
+
+    solver = sim.solver
+    if not solver.use_graphs:
+        return {}
+    with count_launches() as counts:
+        solver._graphs.clear()
+        if solver._graph(sim.state, sim.control) is None:
+            return {}
+    return {k: v / solver.graph_steps for k, v in sorted(counts.items())}
+
+
+def kernel_count(launches: dict[str, float]) -> float:
+    """Kernels per substep of a `launches_per_step` record (conditional and memset nodes aside)."""
+    return sum(v for k, v in launches.items() if k not in ("capture_if", "memset"))
+
+
+def health_check_ms(sim, repeats: int = 5) -> float:
+    """Wall time [ms] of one health check (one device reduction and a few host reads), as the run
+    does it after every chunk of brush_sim.dem.run.CHECK_STEPS substeps."""
+    import warp as wp
+
+    empty_t, empty_f = np.zeros(0), np.zeros((0, 3))
+    sim.guard.check(empty_t, empty_f)  # warm
+    wp.synchronize_device(sim.device)
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        sim.guard.check(empty_t, empty_f)
+    wp.synchronize_device(sim.device)
+    return (time.perf_counter() - t0) / repeats * 1e3
 
 
 def bandwidth(device) -> float:
@@ -129,21 +195,24 @@ def _profile(sim, steps: int) -> dict[str, float]:
     return {k: v * 1e3 / steps for k, v in sorted(acc.items(), key=lambda kv: -kv[1])}
 
 
-def measure(args, variant: str) -> dict:
+def measure(args, variant: str, sequence: str = "folded") -> dict:
     import warp as wp
+
+    from brush_sim.dem.run import CHECK_STEPS
 
     dev = args.device
     scene = _scene(args, variant)
     t0 = time.perf_counter()
-    sim = _simulation(scene, variant, dev)
+    sim = _simulation(scene, variant, dev, sequence)
     build = time.perf_counter() - t0
     prog = sim.program
     sim.driver.set_keyframes(prog.times, prog.positions)
     w0, _ = prog.dwell_window
     t0 = time.perf_counter()
-    sim.advance_steps(sim.steps_for(w0))
+    if not getattr(args, "skip_approach", False):
+        sim.advance_steps(sim.steps_for(w0))
     sim.sensors.set_window(True)
-    sim.advance_steps(sim.steps_for(args.warm_dwell))
+    sim.advance_steps(max(sim.steps_for(args.warm_dwell), 2))
     wp.synchronize_device(dev)
     warm = time.perf_counter() - t0
     c0 = sim.sensors.counters()
@@ -171,9 +240,13 @@ def measure(args, variant: str) -> dict:
         else:
             listed = int(fc.nbr_count.numpy().sum())
     touching = (c1["element_contact_steps"] - c0["element_contact_steps"]) / max(args.steps, 1)
+    launches = launches_per_step(sim)
+    health_ms = health_check_ms(sim)
     prof = _profile(sim, args.profile_steps)
     bytes_ = step_bytes(sim, listed, touching)
-    return {"variant": variant, "elements": sim.model.element_count, "dt": sim.dt, "build_s": build,
+    return {"variant": variant, "sequence": sequence, "elements": sim.model.element_count, "dt": sim.dt,
+            "build_s": build, "launches": launches, "kernels_per_step": kernel_count(launches),
+            "health_check_ms": health_ms, "health_us_per_step": health_ms * 1e3 / CHECK_STEPS,
             "warm_s": warm, "steps": args.steps, "us_per_step": wall / args.steps * 1e6,
             "element_steps_per_s": sim.model.element_count * args.steps / wall,
             "rebuilds": c1["neighbor_rebuilds"] - c0["neighbor_rebuilds"], "rebuild_ms": rebuild_ms,
@@ -187,43 +260,55 @@ def measure(args, variant: str) -> dict:
 def run(args) -> int:
     from brush_sim.bench._results import append_section, markdown_table
     from brush_sim.errors import UserError
+    from brush_sim.dem.run import CHECK_STEPS
 
     variants = [v.strip() for v in args.variants.split(",") if v.strip()]
     bad = [v for v in variants if v not in VARIANTS]
     if bad:
         raise UserError(f"--variants {args.variants}: {', '.join(bad)} unknown; allowed: {', '.join(VARIANTS)}")
+    sequences = [v.strip() for v in getattr(args, "sequences", "folded").split(",") if v.strip()]
+    bad = [v for v in sequences if v not in SEQUENCES]
+    if bad or not sequences:
+        raise UserError(f"--sequences {args.sequences}: {', '.join(bad) or 'none given'}; allowed: "
+                        f"{', '.join(SEQUENCES)}")
     rows = []
     for v in variants:
-        r = measure(args, v)
-        rows.append(r)
-        print(f"{v}: {r['us_per_step']:.2f} us/step, build {r['build_s']:.1f} s, rebuilds {r['rebuilds']}", flush=True)
+        for seq in sequences:
+            r = measure(args, v, seq)
+            rows.append(r)
+            print(f"{v} ({seq}): {r['us_per_step']:.2f} us/step, {r['kernels_per_step']:g} kernels/step, build "
+                  f"{r['build_s']:.1f} s, rebuilds {r['rebuilds']}", flush=True)
     bw = bandwidth(args.device)
-    head = ["variant", "elements", "build [s]", "steps", "us/step", "element-steps/s", "rebuilds",
-            "rebuild [ms]", "listed pairs", "pinned", "touching pairs/step", "overflow", "F_n (timed) [N]",
-            "bytes/step [MB]", "floor [us]"]
+    head = ["variant", "sequence", "elements", "build [s]", "steps", "us/step", "kernels/step", "element-steps/s",
+            "rebuilds", "rebuild [ms]", "listed pairs", "pinned", "touching pairs/step", "overflow",
+            "F_n (timed) [N]", "health check [ms]", "health [us/step]", "bytes/step [MB]", "floor [us]"]
     table = []
     for r in rows:
         mb = sum(r["bytes_per_step"].values()) / 1e6
-        table.append([r["variant"], r["elements"], r["build_s"], r["steps"], r["us_per_step"],
-                      r["element_steps_per_s"], r["rebuilds"], r["rebuild_ms"], r["listed_pairs"],
-                      r["pinned_pairs"], r["touching_pairs_per_step"], r["overflow"], r["normal_force"], mb,
+        table.append([r["variant"], r["sequence"], r["elements"], r["build_s"], r["steps"], r["us_per_step"],
+                      r["kernels_per_step"], r["element_steps_per_s"], r["rebuilds"], r["rebuild_ms"],
+                      r["listed_pairs"], r["pinned_pairs"], r["touching_pairs_per_step"], r["overflow"],
+                      r["normal_force"], r["health_check_ms"], r["health_us_per_step"], mb,
                       mb * 1e6 / bw * 1e6 if bw == bw else "n/a"])
-    body = (f"Seed-1 tool, v_b {args.velocity:g} m/s, a_e {args.infeed * 1e3:g} mm, after the approach and "
-            f"{args.warm_dwell * 1e3:g} ms of dwell; {args.steps} substeps timed with graphs; dt "
-            f"{rows[0]['dt'] * 1e9:.2f} ns. Copy bandwidth {bw / 1e12:.3g} TB/s (floor = bytes/step over it).\n\n"
+    where = ("after the approach and" if not getattr(args, "skip_approach", False) else "from t = 0 (no approach),")
+    body = (f"Seed-1 tool (csr, slots, off), v_b {args.velocity:g} m/s, a_e {args.infeed * 1e3:g} mm; cup: seed 2's "
+            f"process; {where} {args.warm_dwell * 1e3:g} ms of dwell; {args.steps} substeps timed with graphs "
+            f"(health check every {CHECK_STEPS} substeps included; its own cost in the health columns); dt "
+            f"{rows[0]['dt'] * 1e9:.2f} ns (first row). Kernels/step: launches in the replayed graph per substep. "
+            f"Copy bandwidth {bw / 1e12:.3g} TB/s (floor = bytes/step over it).\n\n"
             + markdown_table(head, table))
     names = sorted({k for r in rows for k in r["kernels_us"]})
     if names:
         kt = [[k] + [r["kernels_us"].get(k, 0.0) for r in rows] for k in names]
         kt.append(["sum"] + [sum(r["kernels_us"].values()) for r in rows])
         body += (f"\n\nPer kernel [us/step], {args.profile_steps} substeps without graphs (wp.timing):\n\n"
-                 + markdown_table(["kernel"] + [r["variant"] for r in rows], kt))
+                 + markdown_table(["kernel"] + [f"{r['variant']} ({r['sequence']})" for r in rows], kt))
     print(body)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"rows": rows, "bandwidth": bw}, fh, indent=1, default=float)
-    cmd = (f"brush-sim bench contacts --device {args.device} --variants {args.variants} --velocity {args.velocity:g} "
-           f"--infeed {args.infeed:g} --steps {args.steps}")
+    cmd = (f"brush-sim bench contacts --device {args.device} --variants {args.variants} --sequences "
+           f"{args.sequences} --velocity {args.velocity:g} --infeed {args.infeed:g} --steps {args.steps}")
     path = append_section("Contact step per kernel (DEM seed-1 tool)", body, command=cmd, device=args.device,
                           path=args.results, area="GPU" if args.device.startswith("cuda") else None)
     print(f"appended to {path}")

@@ -11,6 +11,9 @@ Two evaluators plug into the solver (``solver.add_force_evaluator``):
 
 Both only launch kernels in ``eval`` (graph capturable, no host reads) and record what they launch
 in ``launched`` (kernel name -> count) so tests can check that a switched-off effect ran nothing.
+Both can fold per-element work into the rod kernels (``fold_into``, brush_sim.dem.kernels_terms):
+the workpiece contact entirely, the pair list its rebuild check (and contact clock); a folded
+term is still recorded under its name in ``launched``, as evaluated inside the rod kernel.
 """
 
 from __future__ import annotations
@@ -146,8 +149,27 @@ class WorkpieceContacts:
         self.xi = wp.zeros(n if settings.friction else 1, dtype=wp.vec3, device=self.device)
         self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=self.device)
         self.launched: dict[str, int] = {}
+        self.folded = False  #: the rod kernels evaluate the contact (fold_into); eval launches nothing
+
+    def fold_into(self, terms, model) -> bool:
+        """Hand the contact to the rod kernels (brush_sim.dem.kernels_terms): same law
+        (kernels_workpiece.workpiece_term), history and sensors, no launch of its own."""
+        wpc = self.workpiece
+        terms.workpiece_on = 1
+        terms.geometry = wpc.geometry
+        terms.params = self.params
+        terms.pose = wpc.pose
+        terms.pose_velocity = wpc.velocity
+        terms.active, terms.delta0, terms.xi = self.active, self.delta0, self.xi
+        terms.sensors = self.sensors.arrays
+        terms.mass, terms.radius = model.element_mass, model.element_radius
+        self.folded = True
+        return False  # eval still records the term
 
     def eval(self, model, state, control, dt):
+        if self.folded:
+            self.launched["workpiece_contact"] = self.launched.get("workpiece_contact", 0) + 1
+            return
         wpc = self.workpiece
         wp.launch(kw.workpiece_contact_kernel, dim=model.element_count,
                   inputs=[state.x, state.q, state.v, state.w, model.element_radius, model.element_half_length,
@@ -317,6 +339,10 @@ class FilamentContacts:
         self.pinned = 0
         self.capacity = 0
         self.launched: dict[str, int] = {}
+        #: the rod kernels run the rebuild check (on the state they write) and advance the clock
+        #: (fold_into); the clock then holds the number of the coming step, one ahead
+        self.folded = False
+        self._clock_lead = 0
         self._allocate(0, max(64, 8 * n) if settings.pair_capacity is None else int(settings.pair_capacity),
                        pin_offset=np.zeros(1, np.float32), pin_row_end=np.zeros(n, np.int32))
 
@@ -371,7 +397,8 @@ class FilamentContacts:
             self.live[name].assign(host)
         touch = self.live["touch"].numpy()
         far = self.live["far"].numpy()
-        touch[:P] = int(self.clock.numpy()[0])  # pinned pairs are in contact now: no onset on their next push
+        # pinned pairs are in contact now: no onset on their next push
+        touch[:P] = int(self.clock.numpy()[0]) - self._clock_lead
         far[:P] = 0
         self.live["touch"].assign(touch)
         self.live["far"].assign(far)
@@ -452,6 +479,7 @@ class FilamentContacts:
                           self.new_row_end],
                   outputs=[lv["i"], lv["j"], lv["delta0"], lv["xi"], lv["touch"], lv["far"], self.row_end],
                   device=self.device)
+        self.flag.zero_()  # the list is fresh (the folded check sets the flag only between rebuilds)
 
     def after_graph(self, model, state) -> None:
         """Between CUDA graph replays: rebuild the list if any substep flagged it (one host read per
@@ -462,6 +490,33 @@ class FilamentContacts:
             self._rebuild(model, state)
             self.flag.zero_()
 
+    def fold_into(self, terms, model) -> bool:
+        """Hand the rebuild check and the contact clock to the rod kernels (kernels_terms): the
+        check then runs on the state each step writes (the one the next step starts from, which
+        `pair_clock_check_kernel` would check), one launch fewer per substep. Call after
+        `pin_initial_overlaps`."""
+        terms.check_on = 1
+        terms.trigger = float(self.trigger)
+        terms.ref_a, terms.ref_b, terms.flag = self.ref_a, self.ref_b, self.flag
+        terms.clock, terms.touch_count = self.clock, self.touch_count
+        if not self.folded:
+            # the clock now advances at the end of the step before: hold the first step's number
+            self.clock.assign(self.clock.numpy() + 1)
+            self.touch_count.zero_()
+            self.folded, self._clock_lead = True, 1
+        return False  # eval still launches the narrow phase and the forces
+
+    def begin(self, model, state) -> None:
+        """Folded: before a run of substeps, check the state as it is (the host may have changed it
+        since the last step) and rebuild now if needed; the rod kernels check every step after."""
+        if not self.folded:
+            return
+        wp.launch(kc.pair_check_kernel, dim=self.n,
+                  inputs=[state.x, state.q, model.element_half_length, state.hub_angle, self.ref_a, self.ref_b,
+                          float(self.trigger)],
+                  outputs=[self.flag], device=self.device)
+        wp.capture_if(self.flag, on_true=self._rebuild, model=model, state=state)
+
     def steps_apart(self, dt: float) -> int:
         """``separation_time`` in steps of ``dt`` [s] (at least 1)."""
         return max(1, int(math.ceil(self.settings.separation_time / float(dt))))
@@ -470,15 +525,18 @@ class FilamentContacts:
         # HashGrid.build and the scan use temporary device memory, which CUDA graph conditional
         # bodies do not allow: while a CUDA graph is captured the flag accumulates over its substeps
         # and `after_graph` rebuilds between replays (the trigger at skin / 4 covers that lag).
+        # Folded (fold_into): the rod kernels of the step before checked this state and set the flag
+        # (and advanced the clock); a rebuild clears it.
         dev = wp.get_device(self.device)
         deferred = dev.is_cuda and dev.is_capturing
-        if not deferred:
-            self.flag.zero_()
-        wp.launch(kc.pair_clock_check_kernel, dim=self.n,
-                  inputs=[state.x, state.q, model.element_half_length, state.hub_angle, self.ref_a, self.ref_b,
-                          float(self.trigger)],
-                  outputs=[self.flag, self.clock, self.touch_count], device=self.device)
-        self._count("pair_clock_check")
+        if not self.folded:
+            if not deferred:
+                self.flag.zero_()
+            wp.launch(kc.pair_clock_check_kernel, dim=self.n,
+                      inputs=[state.x, state.q, model.element_half_length, state.hub_angle, self.ref_a, self.ref_b,
+                              float(self.trigger)],
+                      outputs=[self.flag, self.clock, self.touch_count], device=self.device)
+        self._count("pair_clock_check")  # folded: run inside the rod kernels
         if not deferred:
             wp.capture_if(self.flag, on_true=self._rebuild, model=model, state=state)
         self._count("pair_rebuild_branch")

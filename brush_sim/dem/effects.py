@@ -19,7 +19,8 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})
 
-__all__ = ["Gravity", "AirDrag", "gravity_kernel", "air_drag_kernel", "gravity_towards", "STANDARD_GRAVITY"]
+__all__ = ["Gravity", "AirDrag", "gravity_kernel", "air_drag_kernel", "air_drag_force", "gravity_towards",
+           "STANDARD_GRAVITY"]
 
 STANDARD_GRAVITY = 9.80665  #: [m/s^2]
 
@@ -30,20 +31,25 @@ def gravity_kernel(element_mass: wp.array(dtype=float), g: wp.vec3, f: wp.array(
     wp.atomic_add(f, i, g * element_mass[i])
 
 
+@wp.func
+def air_drag_force(r: float, half_length: float, q: wp.quat, v: wp.vec3, half_rho_cd: float, half_rho_cf: float):
+    """Drag [N] on an element of radius ``r`` [m] and half length [m], orientation ``q``, velocity
+    ``v`` [m/s] (module doc; ``half_rho_*`` = rho_air C / 2 [kg/m^3])."""
+    e = wp.quat_rotate(q, wp.vec3(0.0, 0.0, 1.0))
+    va = e * wp.dot(v, e)
+    vn = v - va
+    length = 2.0 * half_length
+    drag = vn * (-half_rho_cd * 2.0 * r * length * wp.length(vn))
+    return drag - va * (half_rho_cf * 2.0 * 3.14159265 * r * length * wp.length(va))
+
+
 @wp.kernel
 def air_drag_kernel(element_radius: wp.array(dtype=float), element_half_length: wp.array(dtype=float),
                     q: wp.array(dtype=wp.quat), v: wp.array(dtype=wp.vec3), half_rho_cd: float,
                     half_rho_cf: float, f: wp.array(dtype=wp.vec3)):
     i = wp.tid()
-    e = wp.quat_rotate(q[i], wp.vec3(0.0, 0.0, 1.0))
-    vi = v[i]
-    va = e * wp.dot(vi, e)
-    vn = vi - va
-    r = element_radius[i]
-    length = 2.0 * element_half_length[i]
-    drag = vn * (-half_rho_cd * 2.0 * r * length * wp.length(vn))
-    drag = drag - va * (half_rho_cf * 2.0 * 3.14159265 * r * length * wp.length(va))
-    wp.atomic_add(f, i, drag)
+    wp.atomic_add(f, i, air_drag_force(element_radius[i], element_half_length[i], q[i], v[i], half_rho_cd,
+                                       half_rho_cf))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,6 +64,14 @@ class Gravity:
         wp.launch(gravity_kernel, dim=model.element_count,
                   inputs=[model.element_mass, wp.vec3(*self.acceleration)], outputs=[state.f],
                   device=model.device)
+
+    def fold_into(self, terms, model) -> bool:
+        """Let the rod kernels add ``m g`` themselves (brush_sim.dem.kernels_terms); True: `eval`
+        has nothing left to launch."""
+        terms.gravity_on = 1
+        terms.gravity = wp.vec3(*self.acceleration)
+        terms.mass = model.element_mass
+        return True
 
 
 def gravity_towards(surface_normal, *, g: float = STANDARD_GRAVITY) -> tuple[float, float, float]:
@@ -83,3 +97,12 @@ class AirDrag:
                           0.5 * self.air_density * self.drag_coefficient,
                           0.5 * self.air_density * self.skin_friction_coefficient],
                   outputs=[state.f], device=model.device)
+
+    def fold_into(self, terms, model) -> bool:
+        """Let the rod kernels add the drag themselves (brush_sim.dem.kernels_terms); True: `eval`
+        has nothing left to launch."""
+        terms.drag_on = 1
+        terms.half_rho_cd = 0.5 * self.air_density * self.drag_coefficient
+        terms.half_rho_cf = 0.5 * self.air_density * self.skin_friction_coefficient
+        terms.radius = model.element_radius
+        return True

@@ -30,7 +30,9 @@ __all__ = [
     "normal_force",
     "tangential_force",
     "tangential_stiffness",
+    "contact_law",
     "element_pair_force",
+    "workpiece_force",
     "closest_segment_segment",
     "closest_point_segment",
     "element_axis",
@@ -191,29 +193,61 @@ def damping_coefficient(zeta: float, m_eff: float, k: float) -> float:
 
 
 @wp.func
-def element_pair_force(par: ContactParams, delta: float, n: wp.vec3, c: wp.vec3, x_i: wp.vec3, x_j: wp.vec3,
-                       v_i: wp.vec3, w_i: wp.vec3, v_j: wp.vec3, w_j: wp.vec3, m_i: float, m_j: float,
-                       delta0: float, xi: wp.vec3, dt: float):
-    """Force on element i of a touching element-element pair (j gets the opposite) at contact point
-    ``c`` with normal ``n`` (from j to i) and overlap ``delta`` [m], and the pair's new history
-    (``delta0``, ``xi``): the contact laws of docs/physics.md section 3, for every element-element
-    path (slot table and pair list) alike."""
-    m_eff = m_i * m_j / (m_i + m_j)
-    v_rel = v_i + wp.cross(w_i, c - x_i) - v_j - wp.cross(w_j, c - x_j)
+def contact_law(par: ContactParams, delta: float, n: wp.vec3, v_rel: wp.vec3, m_eff: float, delta0: float,
+                xi: wp.vec3, dt: float):
+    """The contact laws of docs/physics.md section 3 for one touching contact: overlap ``delta``
+    [m], normal ``n`` (towards the element), relative velocity ``v_rel`` [m/s] at the contact
+    point, effective mass ``m_eff`` [kg] and history (``delta0``, ``xi``). Returns the normal
+    force magnitude [N], the tangential force [N] (zero without friction), the slipped length of
+    this step [m] and the new history; the one sequence behind `element_pair_force` and
+    `workpiece_force`."""
     rate = -wp.dot(v_rel, n)
     c_n = damping_coefficient(par.zeta, m_eff, par.k_load)
     fn, d0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
-    force = fn * n
+    ft = wp.vec3(0.0)
+    slip = float(0.0)
     xi_new = xi
     if par.friction != 0:
         k_t = tangential_stiffness(par.law, delta, fn, par.k_load, par.k_unload, par.t_ratio)
         c_t = float(0.0)
         if par.law == LAW_SPRING_DASHPOT:
             c_t = damping_coefficient(par.zeta, m_eff, k_t)
-        ft, xi_t, slip = tangential_force(xi, n, v_rel, dt, k_t, c_t, par.mu, fn)
+        ft, xi_new, slip = tangential_force(xi, n, v_rel, dt, k_t, c_t, par.mu, fn)
+    return fn, ft, slip, d0, xi_new
+
+
+@wp.func
+def element_pair_force(par: ContactParams, delta: float, n: wp.vec3, c: wp.vec3, x_i: wp.vec3, x_j: wp.vec3,
+                       v_i: wp.vec3, w_i: wp.vec3, v_j: wp.vec3, w_j: wp.vec3, m_i: float, m_j: float,
+                       delta0: float, xi: wp.vec3, dt: float):
+    """Force on element i of a touching element-element pair (j gets the opposite) at contact point
+    ``c`` with normal ``n`` (from j to i) and overlap ``delta`` [m], and the pair's new history
+    (``delta0``, ``xi``): `contact_law` with the pair's effective mass, for every element-element
+    path (slot table and pair list) alike."""
+    m_eff = m_i * m_j / (m_i + m_j)
+    v_rel = v_i + wp.cross(w_i, c - x_i) - v_j - wp.cross(w_j, c - x_j)
+    fn, ft, slip, d0, xi_new = contact_law(par, delta, n, v_rel, m_eff, delta0, xi, dt)
+    force = fn * n
+    if par.friction != 0:
         force = force + ft
-        xi_new = xi_t
     return force, d0, xi_new
+
+
+@wp.func
+def workpiece_force(par: ContactParams, delta: float, n: wp.vec3, c: wp.vec3, x: wp.vec3, v: wp.vec3,
+                    w: wp.vec3, v_wp: wp.vec3, m: float, delta0: float, xi: wp.vec3, dt: float):
+    """The workpiece twin of `element_pair_force`: force on an element touching the workpiece
+    (moving at ``v_wp`` [m/s], infinitely heavy: the effective mass is the element's ``m`` [kg]).
+    Returns the force [N], its normal magnitude [N], the tangential magnitude [N], the slipped
+    length [m] and the new history (``delta0``, ``xi``)."""
+    v_rel = v + wp.cross(w, c - x) - v_wp
+    fn, ft, slip, d0, xi_new = contact_law(par, delta, n, v_rel, m, delta0, xi, dt)
+    force = fn * n
+    ft_mag = float(0.0)
+    if par.friction != 0:
+        force = force + ft
+        ft_mag = wp.length(ft)
+    return force, fn, ft_mag, slip, d0, xi_new
 
 
 # --------------------------------------------------------------------------------------------
@@ -534,6 +568,19 @@ def element_contact_kernel(
 NEVER = wp.constant(-(1 << 30))  #: step stamp of a pair that never touched
 
 
+@wp.func
+def ends_moved(x: wp.vec3, q: wp.quat, half_length: float, rq: wp.quat, ref_a: wp.array(dtype=wp.vec3),
+               ref_b: wp.array(dtype=wp.vec3), i: int, trigger: float) -> bool:
+    """An end of element ``i`` (center ``x``, orientation ``q``) moved more than ``trigger`` [m] in
+    the hub frame (``rq``: tool -> hub) since the last rebuild (``ref_a``/``ref_b``): the pair
+    list's rebuild rule, in `pair_clock_check_kernel`, `pair_check_kernel` and the rod kernels'
+    folded terms (brush_sim.dem.kernels_terms) alike."""
+    ax = element_axis(q) * half_length
+    xa = wp.quat_rotate(rq, x - ax)
+    xb = wp.quat_rotate(rq, x + ax)
+    return wp.length(xa - ref_a[i]) > trigger or wp.length(xb - ref_b[i]) > trigger
+
+
 @wp.kernel
 def pair_clock_check_kernel(
     x: wp.array(dtype=wp.vec3),
@@ -548,16 +595,31 @@ def pair_clock_check_kernel(
     touch_count: wp.array(dtype=wp.int32),
 ):
     """Flag a rebuild if an element end moved more than ``trigger`` [m] in the hub frame since the
-    last rebuild; thread 0 advances the contact clock (steps) and empties the touch list."""
+    last rebuild; thread 0 advances the contact clock (steps) and empties the touch list (the
+    separate sequence: in the folded one the rod kernels do both at the end of the step before)."""
     i = wp.tid()
     if i == 0:
         clock[0] = clock[0] + 1
         touch_count[0] = 0
-    rq = hub_rotation(hub_angle[0])
-    ax = element_axis(q[i]) * half_length[i]
-    xa = wp.quat_rotate(rq, x[i] - ax)
-    xb = wp.quat_rotate(rq, x[i] + ax)
-    if wp.length(xa - ref_a[i]) > trigger or wp.length(xb - ref_b[i]) > trigger:
+    if ends_moved(x[i], q[i], half_length[i], hub_rotation(hub_angle[0]), ref_a, ref_b, i, trigger):
+        flag[0] = 1
+
+
+@wp.kernel
+def pair_check_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    half_length: wp.array(dtype=float),
+    hub_angle: wp.array(dtype=wp.float64),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    trigger: float,
+    flag: wp.array(dtype=wp.int32),
+):
+    """The rebuild rule of `pair_clock_check_kernel` alone, on a state the host may have changed
+    (the folded sequence runs it once before a run of substeps, not per substep)."""
+    i = wp.tid()
+    if ends_moved(x[i], q[i], half_length[i], hub_rotation(hub_angle[0]), ref_a, ref_b, i, trigger):
         flag[0] = 1
 
 

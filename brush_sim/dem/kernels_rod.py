@@ -23,8 +23,10 @@ Three launch plans, same functions, same results up to rounding:
   evaluated once and handed from element to element in registers: one launch, no duplicated
   work, no joint arrays (on CPU, where Warp runs a launch's threads one after another, this is
   the cheapest; on a GPU it would leave most of the card idle).
-Integration: the forces accumulated in ``f``/``t`` by the evaluators are read and zeroed, the
-external tip loads (``tip_loads != 0``) added at each filament's tip end point; semi-implicit
+Integration: the folded per-element terms (kernels_terms: gravity, air drag, the workpiece
+contact, the pair list's rebuild rule; each off unless an evaluator folded itself into
+``ElementTerms``) are evaluated, the forces accumulated in ``f``/``t`` by the evaluators are read
+and zeroed, the external tip loads (``tip_loads != 0``) added at each filament's tip end point; semi-implicit
 Euler (= leapfrog), rotation in the body frame with the gyroscopic term and a first-order
 quaternion update, renormalized. The world angular velocity is written with the old orientation,
 which is exact: the increment rotates about the body angular velocity itself.
@@ -33,6 +35,7 @@ which is exact: the increment rotates about the body angular velocity itself.
 import warp as wp
 
 from brush_sim.dem import flags
+from brush_sim.dem.kernels_terms import ElementTerms, advance_clock, after_update, element_terms
 
 # no fast-math: the compensated position update below must not be re-associated away
 wp.set_module_options({"enable_backward": False, "optimization_level": 3, "fast_math": False})
@@ -244,23 +247,32 @@ def parent_joint(rod: RodArrays, s: BodyArrays, i: int, theta: wp.float64, w_hub
 
 
 @wp.func
-def advance_hub(s: BodyArrays, c: ControlArrays, i: int, dt: float, out: BodyArrays):
-    """New hub angle [rad] (thread 0 also stores it)."""
+def advance_hub(s: BodyArrays, c: ControlArrays, terms: ElementTerms, i: int, dt: float, out: BodyArrays):
+    """New hub angle [rad] (thread 0 also stores it, and advances the folded terms' clock)."""
     theta_new = wrap_angle(s.hub_angle[0] + wp.float64(c.hub_speed[0]) * wp.float64(dt))
     if i == 0:
         out.hub_angle[0] = theta_new
+        if terms.on != 0:
+            advance_clock(terms)
     return theta_new
 
 
 @wp.func
-def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, flags: int,
+def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, i: int, flags: int,
                       fi: wp.vec3, ti: wp.vec3, xi: wp.vec3, ri: wp.vec3, qi: wp.quat, rm: wp.mat33,
-                      vi: wp.vec3, wi: wp.vec3, dt: float, w_hub: wp.vec3, out: BodyArrays):
+                      vi: wp.vec3, wi: wp.vec3, dt: float, w_hub: wp.vec3, theta_new: wp.float64, out: BodyArrays):
     """Semi-implicit Euler update of element ``i`` (its loaded x, x_residual, q, rotation matrix,
-    v, w) under joint force ``fi`` [N] and torque ``ti`` [N m] (world), plus the evaluators'
-    accumulators and the tip load; zeroes the accumulators."""
-    fi = fi + s.f[i]
-    ti = ti + s.t[i]
+    v, w) under joint force ``fi`` [N] and torque ``ti`` [N m] (world), plus the folded terms
+    (kernels_terms), the evaluators' accumulators and the tip load; zeroes the accumulators."""
+    fe = s.f[i]
+    te = s.t[i]
+    if terms.on != 0:
+        ef, et = element_terms(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i],
+                               rod.element_half_length[i], xi, qi, vi, wi, dt)
+        fe = ef + fe
+        te = et + te
+    fi = fi + fe
+    ti = ti + te
     s.f[i] = wp.vec3()
     s.t[i] = wp.vec3()
     if c.tip_loads != 0:
@@ -292,44 +304,55 @@ def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, f
     out.v[i] = vn
     half = wb * (0.5 * dt)
     qn = qi * wp.quat(half[0], half[1], half[2], 1.0)
-    out.q[i] = qn * (1.0 / wp.sqrt(wp.dot(qn, qn)))
+    qn = qn * (1.0 / wp.sqrt(wp.dot(qn, qn)))
+    out.q[i] = qn
     out.w[i] = rm * wb
+    if terms.on != 0:
+        after_update(terms, i, rod.element_half_length[i], theta_new, xn, qn)
 
 
 @wp.func
-def integrate_loaded(rod: RodArrays, s: BodyArrays, c: ControlArrays, i: int, flags: int,
-                     fi: wp.vec3, ti: wp.vec3, dt: float, w_hub: wp.vec3, out: BodyArrays):
+def integrate_loaded(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, i: int, flags: int,
+                     fi: wp.vec3, ti: wp.vec3, dt: float, w_hub: wp.vec3, theta_new: wp.float64, out: BodyArrays):
     """`integrate_element` loading element ``i`` itself."""
     qi = s.q[i]
-    integrate_element(rod, s, c, i, flags, fi, ti, s.x[i], s.x_residual[i], qi,
-                      rot_matrix(qi), s.v[i], s.w[i], dt, w_hub, out)
+    integrate_element(rod, s, c, terms, i, flags, fi, ti, s.x[i], s.x_residual[i], qi,
+                      rot_matrix(qi), s.v[i], s.w[i], dt, w_hub, theta_new, out)
 
 
 @wp.func
-def kinematic_element(rod: RodArrays, s: BodyArrays, i: int, theta_new: wp.float64, w_hub: wp.vec3,
-                      out: BodyArrays):
-    """Fixed root element: rigid with the hub at the new angle."""
+def kinematic_element(rod: RodArrays, s: BodyArrays, terms: ElementTerms, i: int, flags: int, theta_new: wp.float64,
+                      w_hub: wp.vec3, dt: float, out: BodyArrays):
+    """Fixed root element: rigid with the hub at the new angle (the folded terms run for their
+    history and sensors; their force is dropped like the accumulators')."""
+    if terms.on != 0:
+        element_terms(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i], rod.element_half_length[i],
+                      s.x[i], s.q[i], s.v[i], s.w[i], dt)
     s.f[i] = wp.vec3()
     s.t[i] = wp.vec3()
     xk64 = hub_point(theta_new, rod.element_rest_x[i])
     xk = to_vec3(xk64)
+    qk = hub_quat(theta_new) * rod.element_rest_q[i]
     out.x[i] = xk
     out.x_residual[i] = to_vec3(to_vec3d(xk) - xk64)
-    out.q[i] = hub_quat(theta_new) * rod.element_rest_q[i]
+    out.q[i] = qk
     out.v[i] = wp.cross(w_hub, xk)
     out.w[i] = w_hub
+    if terms.on != 0:
+        after_update(terms, i, rod.element_half_length[i], theta_new, xk, qk)
 
 
 @wp.kernel
-def step_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, out: BodyArrays):
+def step_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, dt: float,
+                   out: BodyArrays):
     """Fused plan: both joints of element ``i`` + integration, one thread per element."""
     i = wp.tid()
     theta = s.hub_angle[0]
-    theta_new = advance_hub(s, c, i, dt, out)
+    theta_new = advance_hub(s, c, terms, i, dt, out)
     w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
     flags = rod.element_flags[i]
     if (flags & FLAG_KINEMATIC) != 0:
-        kinematic_element(rod, s, i, theta_new, w_hub, out)
+        kinematic_element(rod, s, terms, i, flags, theta_new, w_hub, dt, out)
         return
     fb, mb, ta_root = parent_joint(rod, s, i, theta, w_hub)
     hi = rod.element_half_length[i]
@@ -340,7 +363,7 @@ def step_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, o
         fc, mc, ta = parent_joint(rod, s, i + 1, theta, w_hub)
         fi = fi - fc
         ti = ti - mc + ta - wp.cross(ei * hi, fc)
-    integrate_loaded(rod, s, c, i, flags, fi, ti, dt, w_hub, out)
+    integrate_loaded(rod, s, c, terms, i, flags, fi, ti, dt, w_hub, theta_new, out)
 
 
 @wp.kernel
@@ -355,15 +378,15 @@ def joint_wrenches(rod: RodArrays, s: BodyArrays, c: ControlArrays, joints: Join
 
 
 @wp.kernel
-def integrate_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, joints: JointArrays,
+def integrate_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, joints: JointArrays,
                         dt: float, out: BodyArrays):
     """Split plan, pass 2: gather joints ``i`` and ``i + 1`` and integrate element ``i``."""
     i = wp.tid()
-    theta_new = advance_hub(s, c, i, dt, out)
+    theta_new = advance_hub(s, c, terms, i, dt, out)
     w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
     flags = rod.element_flags[i]
     if (flags & FLAG_KINEMATIC) != 0:
-        kinematic_element(rod, s, i, theta_new, w_hub, out)
+        kinematic_element(rod, s, terms, i, flags, theta_new, w_hub, dt, out)
         return
     hi = rod.element_half_length[i]
     ei = body_z(s.q[i])
@@ -374,16 +397,17 @@ def integrate_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, joints:
         fc = joints.force[i + 1]
         fi = fi - fc
         ti = ti - joints.moment[i + 1] + joints.parent_moment[i + 1] - wp.cross(ei * hi, fc)
-    integrate_loaded(rod, s, c, i, flags, fi, ti, dt, w_hub, out)
+    integrate_loaded(rod, s, c, terms, i, flags, fi, ti, dt, w_hub, theta_new, out)
 
 
 @wp.kernel
-def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, out: BodyArrays):
+def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, dt: float,
+                   out: BodyArrays):
     """Walk plan: one thread per filament, root to tip; each element is loaded once, each joint
     evaluated once, both handed on in registers."""
     fil = wp.tid()
     theta = s.hub_angle[0]
-    theta_new = advance_hub(s, c, fil, dt, out)
+    theta_new = advance_hub(s, c, terms, fil, dt, out)
     w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
     start = rod.filament_start[fil]
     n = rod.filament_element_count[fil]
@@ -424,11 +448,11 @@ def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, dt: float, o
                                     rod.joint_stiffness[j], rod.joint_damping[j])
         flags = rod.element_flags[i]
         if (flags & FLAG_KINEMATIC) != 0:
-            kinematic_element(rod, s, i, theta_new, w_hub, out)
+            kinematic_element(rod, s, terms, i, flags, theta_new, w_hub, dt, out)
         else:
             fi = fb - fc
             ti = mb + wp.cross(e * (-h), fb) - mc + tc - wp.cross(e * h, fc)
-            integrate_element(rod, s, c, i, flags, fi, ti, x, r, q, rm, v, w, dt, w_hub, out)
+            integrate_element(rod, s, c, terms, i, flags, fi, ti, x, r, q, rm, v, w, dt, w_hub, theta_new, out)
         fb = fc
         mb = mc
         x = x2

@@ -11,7 +11,7 @@ at local ``(x, z) = origin + (c, r) * pitch``.
 
 import warp as wp
 
-__all__ = ["SensorArrays", "deposit_bilinear", "deposit_nearest", "sensor_tick_kernel", "WRENCH_SLOTS",
+__all__ = ["SensorArrays", "deposit_bilinear", "deposit_nearest", "sensor_tick", "sensor_tick_kernel", "WRENCH_SLOTS",
            "COUNTER_COUNT"]
 
 #: indices into SensorArrays.wrench: instantaneous force [N] and torque [N m] on the workpiece in
@@ -103,10 +103,11 @@ def deposit_nearest(grid: wp.array(dtype=float, ndim=2), origin: wp.vec2, pitch:
         wp.atomic_add(grid, r, c, value)
 
 
-@wp.kernel
-def sensor_tick_kernel(sens: SensorArrays, pose: wp.array(dtype=wp.transform), pose_vel: wp.array(dtype=wp.vec3),
-                       dt: float):
-    """End of a step (one thread): sum the wrench, write a sample when due, advance time."""
+@wp.func
+def sensor_tick(sens: SensorArrays, pose: wp.array(dtype=wp.transform), pose_vel: wp.array(dtype=wp.vec3),
+                dt: float):
+    """End of a step: sum the wrench, write a sample when due, advance time; returns the new sim
+    time [s]."""
     f = sens.wrench[WRENCH_F]
     tq = sens.wrench[WRENCH_T]
     sens.wrench[WRENCH_SUM_F] = sens.wrench[WRENCH_SUM_F] + f
@@ -136,3 +137,12 @@ def sensor_tick_kernel(sens: SensorArrays, pose: wp.array(dtype=wp.transform), p
         sens.sample_flag[0] = 1
     else:
         sens.sample_flag[0] = 0
+    return now
+
+
+@wp.kernel
+def sensor_tick_kernel(sens: SensorArrays, pose: wp.array(dtype=wp.transform), pose_vel: wp.array(dtype=wp.vec3),
+                       dt: float):
+    """End of a step (one thread): `sensor_tick` (the separate sequence; the folded one launches
+    brush_sim.dem.kernels_workpiece.step_end_kernel, which also moves the workpiece)."""
+    sensor_tick(sens, pose, pose_vel, dt)

@@ -1,18 +1,23 @@
 """Warp kernels of element-workpiece contacts: plane fast path and triangle meshes (docs/physics.md section 3).
 
 Geometry in the workpiece frame (brush_sim.process: x brushing direction, y = surface normal into
-the tool, z across; surface at y = 0). Laws and conventions: :mod:`brush_sim.dem.kernels_contact`.
+the tool, z across; surface at y = 0). Laws and conventions: :mod:`brush_sim.dem.kernels_contact`
+(`workpiece_force` is the law, shared with the element-element pairs through `contact_law`).
+Also the workpiece motion (`drive_pose`) and the one-thread kernel that closes a step in the folded
+sequence (`step_end_kernel`: sensor tick + the pose for the next step).
 """
 
 import warp as wp
 
 from brush_sim.dem.kernels_contact import (
-    GEOM_CAPSULE, GEOM_SPHERE, LAW_SPRING_DASHPOT, ContactParams, closest_point_segment, damping_coefficient,
-    element_axis, normal_force, tangential_force, tangential_stiffness,
+    GEOM_CAPSULE, GEOM_SPHERE, ContactParams, closest_point_segment, element_axis, workpiece_force,
 )
-from brush_sim.dem.kernels_sensor import C_WP_CONTACTS, WRENCH_F, WRENCH_T, SensorArrays, deposit_bilinear
+from brush_sim.dem.kernels_sensor import (
+    C_WP_CONTACTS, WRENCH_F, WRENCH_T, SensorArrays, deposit_bilinear, sensor_tick,
+)
 
-__all__ = ["WorkpieceGeometry", "WP_PLANE", "WP_MESH", "plane_contact", "mesh_contact", "workpiece_contact_kernel"]
+__all__ = ["WorkpieceGeometry", "WP_PLANE", "WP_MESH", "plane_contact", "mesh_contact", "workpiece_term",
+           "workpiece_contact_kernel", "drive_pose", "drive_kernel", "step_end_kernel"]
 
 @wp.struct
 class WorkpieceGeometry:
@@ -147,6 +152,69 @@ def mesh_contact(a: wp.vec3, b: wp.vec3, r: float, geometry: int, g: WorkpieceGe
 # element - workpiece
 
 
+@wp.func
+def workpiece_term(i: int, x: wp.vec3, q: wp.quat, v: wp.vec3, w: wp.vec3, r: float, h: float,
+                   mass: wp.array(dtype=float), fil: int, is_tip: bool, pose: wp.array(dtype=wp.transform),
+                   pose_vel: wp.array(dtype=wp.vec3), geom: WorkpieceGeometry, par: ContactParams, dt: float,
+                   h_active: wp.array(dtype=wp.int32), h_delta0: wp.array(dtype=float),
+                   h_xi: wp.array(dtype=wp.vec3), sens: SensorArrays):
+    """Element ``i`` (center ``x``, orientation ``q``, velocities ``v``/``w``, radius ``r``, half
+    length ``h``, filament ``fil``) against the workpiece: history and sensors updated, returns
+    ``(hit, force [N], torque [N m])`` on the element (the workpiece gets the opposite, summed
+    into the sensors' wrench). The per-element law of `workpiece_contact_kernel` and of the rod
+    kernels' folded terms (brush_sim.dem.kernels_terms) alike."""
+    X = pose[0]
+    Xi = wp.transform_inverse(X)
+    ax = element_axis(q)
+    h_tip = h
+    if is_tip:
+        h_tip = h - wp.min(r, h)  # the tip cap ends at the filament end, not r beyond it
+    a = wp.transform_point(Xi, x - ax * h)
+    b = wp.transform_point(Xi, x + ax * h_tip)
+    hit = False
+    delta = float(0.0)
+    n_l = wp.vec3(0.0, 1.0, 0.0)
+    c_l = wp.vec3(0.0)
+    if geom.kind == WP_PLANE:
+        hit, delta, n_l, c_l = plane_contact(a, b, r, par.geometry, geom)
+    else:
+        hit, delta, n_l, c_l = mesh_contact(a, b, r, par.geometry, geom)
+    if not hit:
+        h_active[i] = 0
+        if sens.tip_on != 0 and is_tip:
+            sens.tip_force[fil] = wp.vec2(0.0)
+        return False, wp.vec3(0.0), wp.vec3(0.0)
+    n = wp.transform_vector(X, n_l)
+    c = wp.transform_point(X, c_l)
+    delta0 = float(0.0)
+    xi = wp.vec3(0.0)
+    if h_active[i] != 0:
+        delta0 = h_delta0[i]
+        if par.friction != 0:
+            xi = h_xi[i]
+    force, fn, ft_mag, slip, delta0, xi = workpiece_force(par, delta, n, c, x, v, w, pose_vel[0], mass[i], delta0,
+                                                          xi, dt)
+    if par.friction != 0:
+        h_xi[i] = xi
+        if sens.slip_on != 0:
+            wp.atomic_add(sens.slip_acc, 0, slip)
+    h_active[i] = 1
+    h_delta0[i] = delta0
+    o = wp.transform_point(X, sens.dyn_origin_local)
+    wp.atomic_add(sens.wrench, WRENCH_F, -force)
+    wp.atomic_add(sens.wrench, WRENCH_T, wp.cross(c - o, -force))
+    wp.atomic_add(sens.counters, C_WP_CONTACTS, 1)
+    if sens.map_on != 0:
+        if sens.window_on[0] != 0:
+            deposit_bilinear(sens.force_map, sens.map_origin, sens.map_pitch, c_l[0], c_l[2], fn)
+    if sens.area_on != 0:
+        if sens.sample_flag[0] != 0:
+            wp.atomic_add(sens.area_acc, 0, wp.pi * (2.0 * r * delta - delta * delta))
+    if sens.tip_on != 0 and is_tip:
+        sens.tip_force[fil] = wp.vec2(fn, ft_mag)
+    return True, force, wp.cross(c - x, force)
+
+
 @wp.kernel
 def workpiece_contact_kernel(
     x: wp.array(dtype=wp.vec3),
@@ -170,71 +238,58 @@ def workpiece_contact_kernel(
     f: wp.array(dtype=wp.vec3),
     t: wp.array(dtype=wp.vec3),
 ):
-    """One thread per element: contact with the workpiece, force on both, history and sensors."""
+    """One thread per element: `workpiece_term`, its force and torque added into ``f``/``t`` (the
+    separate sequence; the folded one evaluates the term inside the rod kernels)."""
     i = wp.tid()
-    X = pose[0]
-    Xi = wp.transform_inverse(X)
-    ax = element_axis(q[i])
-    h = half_length[i]
-    r = radius[i]
-    is_tip = element_is_tip[i] != 0
-    h_tip = h
-    if is_tip:
-        h_tip = h - wp.min(r, h)  # the tip cap ends at the filament end, not r beyond it
-    a = wp.transform_point(Xi, x[i] - ax * h)
-    b = wp.transform_point(Xi, x[i] + ax * h_tip)
-    hit = False
-    delta = float(0.0)
-    n_l = wp.vec3(0.0, 1.0, 0.0)
-    c_l = wp.vec3(0.0)
-    if geom.kind == WP_PLANE:
-        hit, delta, n_l, c_l = plane_contact(a, b, r, par.geometry, geom)
-    else:
-        hit, delta, n_l, c_l = mesh_contact(a, b, r, par.geometry, geom)
-    if not hit:
-        h_active[i] = 0
-        if sens.tip_on != 0 and is_tip:
-            sens.tip_force[element_filament[i]] = wp.vec2(0.0)
-        return
-    n = wp.transform_vector(X, n_l)
-    c = wp.transform_point(X, c_l)
-    v_rel = v[i] + wp.cross(w[i], c - x[i]) - pose_vel[0]
-    rate = -wp.dot(v_rel, n)
-    m = mass[i]
-    delta0 = float(0.0)
-    xi = wp.vec3(0.0)
-    if h_active[i] != 0:
-        delta0 = h_delta0[i]
-        if par.friction != 0:
-            xi = h_xi[i]
-    c_n = damping_coefficient(par.zeta, m, par.k_load)
-    fn, delta0 = normal_force(par.law, delta, rate, delta0, par.k_load, par.k_unload, c_n)
-    force = fn * n
-    ft_mag = float(0.0)
-    if par.friction != 0:
-        k_t = tangential_stiffness(par.law, delta, fn, par.k_load, par.k_unload, par.t_ratio)
-        c_t = float(0.0)
-        if par.law == LAW_SPRING_DASHPOT:
-            c_t = damping_coefficient(par.zeta, m, k_t)
-        ft, xi, slip = tangential_force(xi, n, v_rel, dt, k_t, c_t, par.mu, fn)
-        h_xi[i] = xi
-        force = force + ft
-        ft_mag = wp.length(ft)
-        if sens.slip_on != 0:
-            wp.atomic_add(sens.slip_acc, 0, slip)
-    h_active[i] = 1
-    h_delta0[i] = delta0
-    wp.atomic_add(f, i, force)
-    wp.atomic_add(t, i, wp.cross(c - x[i], force))
-    o = wp.transform_point(X, sens.dyn_origin_local)
-    wp.atomic_add(sens.wrench, WRENCH_F, -force)
-    wp.atomic_add(sens.wrench, WRENCH_T, wp.cross(c - o, -force))
-    wp.atomic_add(sens.counters, C_WP_CONTACTS, 1)
-    if sens.map_on != 0:
-        if sens.window_on[0] != 0:
-            deposit_bilinear(sens.force_map, sens.map_origin, sens.map_pitch, c_l[0], c_l[2], fn)
-    if sens.area_on != 0:
-        if sens.sample_flag[0] != 0:
-            wp.atomic_add(sens.area_acc, 0, wp.pi * (2.0 * r * delta - delta * delta))
-    if sens.tip_on != 0 and is_tip:
-        sens.tip_force[element_filament[i]] = wp.vec2(fn, ft_mag)
+    hit, force, torque = workpiece_term(i, x[i], q[i], v[i], w[i], radius[i], half_length[i], mass,
+                                        element_filament[i], element_is_tip[i] != 0, pose, pose_vel, geom, par, dt,
+                                        h_active, h_delta0, h_xi, sens)
+    if hit:
+        wp.atomic_add(f, i, force)
+        wp.atomic_add(t, i, torque)
+
+
+# --------------------------------------------------------------------------------------------
+# workpiece motion and the end of a step
+
+
+@wp.func
+def drive_pose(t: wp.float64, key_t: wp.array(dtype=wp.float64), key_p: wp.array(dtype=wp.vec3),
+               key_count: wp.array(dtype=wp.int32)):
+    """Workpiece position [m] and velocity [m/s] at sim time ``t`` [s] on piecewise-linear keyframes
+    (before the first: the first position, at rest; after the last: the last, at rest)."""
+    n = key_count[0]
+    p = key_p[0]
+    v = wp.vec3(0.0)
+    if n > 1 and t >= key_t[0]:
+        p = key_p[n - 1]
+        for k in range(n - 1):
+            t0 = key_t[k]
+            t1 = key_t[k + 1]
+            if t >= t0 and t < t1:
+                v = (key_p[k + 1] - key_p[k]) / float(t1 - t0)
+                p = key_p[k] + v * float(t - t0)
+    return p, v
+
+
+@wp.kernel
+def drive_kernel(time: wp.array(dtype=wp.float64), key_t: wp.array(dtype=wp.float64), key_p: wp.array(dtype=wp.vec3),
+                 key_count: wp.array(dtype=wp.int32), rot: wp.quat,
+                 pose: wp.array(dtype=wp.transform), vel: wp.array(dtype=wp.vec3)):
+    """One thread: the workpiece pose and velocity at the sim time ``time[0]`` (brush_sim.dem.workpieces)."""
+    p, v = drive_pose(time[0], key_t, key_p, key_count)
+    pose[0] = wp.transform(p, rot)
+    vel[0] = v
+
+
+@wp.kernel
+def step_end_kernel(sens: SensorArrays, pose: wp.array(dtype=wp.transform), pose_vel: wp.array(dtype=wp.vec3),
+                    dt: float, key_t: wp.array(dtype=wp.float64), key_p: wp.array(dtype=wp.vec3),
+                    key_count: wp.array(dtype=wp.int32), rot: wp.quat):
+    """One thread at the end of a step (the folded sequence): the sensor tick (wrench sums and
+    samples, sim time), then the workpiece pose and velocity at the new sim time, i.e. for the
+    next step (what `drive_kernel` would compute at its start)."""
+    now = sensor_tick(sens, pose, pose_vel, dt)
+    p, v = drive_pose(now, key_t, key_p, key_count)
+    pose[0] = wp.transform(p, rot)
+    pose_vel[0] = v

@@ -60,10 +60,16 @@ def _contact_settings(scene, analysis):
 
 class Simulation:
     """The assembled DEM of a scene (module doc). ``clamps`` = (positions, directions) overrides the
-    scene's pattern; ``sector`` cuts a round brush; ``hub_angle`` [rad] at t = 0."""
+    scene's pattern; ``sector`` cuts a round brush; ``hub_angle`` [rad] at t = 0.
+
+    ``fold``: the folded substep (default; docs/gpu.md): gravity, air drag, the workpiece contact
+    and the pair list's rebuild check run inside the rod kernels, the workpiece moves in the
+    sensor tick; False keeps one kernel per term (the sequence before, for comparisons).
+    ``plan``: the rod kernels' launch plan (brush_sim.dem.solver.PLANS; None: the solver's default)."""
 
     def __init__(self, scene, *, device="cpu", clamps=None, sector=None, hub_angle: float = 0.0,
-                 program=None, base_dir=None, keep_going: bool = False, wrench_sample_rate: float | None = None):
+                 program=None, base_dir=None, keep_going: bool = False, wrench_sample_rate: float | None = None,
+                 fold: bool = True, plan: str | None = None):
         import warp as wp
 
         from brush_sim.dem.analyzer import analyze
@@ -93,7 +99,7 @@ class Simulation:
         self.solver = Solver(self.model, dt=scene.model.time_step, safety_factor=scene.model.safety_factor,
                              contact_unloading_stiffness=self.contact.k_unload_max,
                              gravity=gravity,
-                             air_drag=True if eff["air_drag"].on else None)
+                             air_drag=True if eff["air_drag"].on else None, plan=plan)
         self.dt = self.solver.dt
         self.omega = float(self.program.spindle_speed_rad_s)
         wpc = scene.workpiece
@@ -125,6 +131,10 @@ class Simulation:
         for ev in self.evaluators[1:-1]:
             self.solver.add_force_evaluator(ev)
         self.solver.add_sensor(self.sensors)
+        self.fold = bool(fold)
+        if self.fold:  # one one-thread kernel closes a step; per-element terms inside the rod kernels
+            self.sensors.drive(self.driver)
+            self.solver.fold_terms()
         # on CUDA the neighbour rebuild runs between graph replays (FilamentContacts.after_graph),
         # so no conditional graph nodes are needed
         self.graph_note = "graphs as the solver decides"

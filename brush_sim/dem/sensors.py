@@ -1,8 +1,9 @@
 """Sensors of a DEM run (docs/physics.md section 6), host side.
 
 :class:`Sensors` owns the device arrays of :class:`brush_sim.dem.kernels_sensor.SensorArrays`,
-is registered as the last force evaluator (its ``eval`` only launches the one-thread tick that
-closes a step: wrench sums and samples, sim time), and turns the raw accumulators into SI
+is registered as the solver's sensor (its ``eval`` only launches the one-thread tick that closes
+a step: wrench sums and samples, sim time; with ``drive(driver)`` the same thread also moves the
+workpiece for the next step), and turns the raw accumulators into SI
 results on the host between chunks: wrench series, node force map and pressures, contact area,
 contact frequency (total and map), slipped length, total contact area, tip forces.
 
@@ -109,13 +110,32 @@ class Sensors:
         self.pose_velocity = None  # the workpiece velocity array [m/s] (the health guard's work estimate)
         self.launched: dict[str, int] = {}
         self._area_samples = 0
+        self.driver = None  #: a WorkpieceDriver moved by the tick (drive)
 
     # ------------------------------------------------------------ device side
+    def drive(self, driver) -> None:
+        """Move the workpiece of ``driver`` (a brush_sim.dem.workpieces.WorkpieceDriver on this
+        sensors' pose) in the tick: one one-thread kernel at the end of a step instead of two
+        (kernels_workpiece.step_end_kernel: the tick, then the pose for the next step)."""
+        if driver.workpiece.pose is not self.pose or driver.time is not self.arrays.time:
+            raise ValueError("Sensors.drive: the driver must move the sensors' pose on their sim time")
+        self.pose_velocity = driver.workpiece.velocity
+        self.driver = driver
+        driver.at_step_end = True
+
     def eval(self, model, state, control, dt):
         if self.pose_velocity is None:
             self.pose_velocity = wp.zeros(1, dtype=wp.vec3, device=self.device)
-        wp.launch(ks.sensor_tick_kernel, dim=1, inputs=[self.arrays, self.pose, self.pose_velocity, float(dt)],
-                  device=self.device)
+        d = self.driver
+        if d is None:
+            wp.launch(ks.sensor_tick_kernel, dim=1, inputs=[self.arrays, self.pose, self.pose_velocity, float(dt)],
+                      device=self.device)
+        else:
+            from brush_sim.dem import kernels_workpiece as kw
+
+            wp.launch(kw.step_end_kernel, dim=1,
+                      inputs=[self.arrays, self.pose, self.pose_velocity, float(dt), d.key_t, d.key_p, d.key_count,
+                              d.rot], device=self.device)
         self.launched["sensor_tick"] = self.launched.get("sensor_tick", 0) + 1
 
     # ------------------------------------------------------------ host side

@@ -2,17 +2,28 @@
 
 ``step(state_in, state_out, control, dt)`` launches, in order:
 1. the registered `ForceEvaluator` s by role: *drivers* (``add_driver``: what moves the scene before
-   forces are taken, e.g. the workpiece driver), *force terms* (``add_force_evaluator``: gravity,
-   air drag, contacts..., each adding into ``state_in.f`` / ``state_in.t`` with ``wp.atomic_add``),
-   *sensors* (``add_sensor``: read what the force terms left, e.g. the sensor tick); each
-   ``ev.eval(model, state_in, control, dt)``;
+   forces are taken, e.g. the workpiece driver), then *force terms* (``add_force_evaluator``:
+   gravity, air drag, contacts..., each adding into ``state_in.f`` / ``state_in.t`` with
+   ``wp.atomic_add``); each ``ev.eval(model, state_in, control, dt)``;
 2. the rod kernels (kernels_rod: ``step_filaments`` fused, ``walk_filaments``, or
-   ``joint_wrenches`` + ``integrate_filaments``): both joints of every element + the forces accumulated above + the
-   control's tip loads (if it has them), integrated into ``state_out``; it zeroes ``state_in.f/t`` after reading them (so forces are
-   clear at the start of every substep without a clearing launch);
-3. ``ev.post_step(model, state_out)`` for evaluators that have one (contact history).
+   ``joint_wrenches`` + ``integrate_filaments``): both joints of every element + the folded terms
+   (below) + the forces accumulated above + the control's tip loads (if it has them), integrated
+   into ``state_out``; it zeroes ``state_in.f/t`` after reading them (so forces are clear at the
+   start of every substep without a clearing launch);
+3. *sensors* (``add_sensor``: read what the terms summed into their arrays, e.g. the sensor tick),
+   ``ev.eval`` likewise;
+4. ``ev.post_step(model, state_out)`` for evaluators that have one (contact history).
 This is the contract's order (clear, joints, evaluators, integrate) with the joint forces moved
 into the integration kernel: the sum of forces is the same, and it costs one launch per substep.
+
+Folded terms (``fold_terms``, what brush_sim.dem.run.Simulation does by default): evaluators with
+``fold_into(terms, model)`` hand their per-element work to the rod kernels (kernels_terms:
+gravity, air drag, the workpiece contact, the pair list's rebuild rule), which evaluate it from the
+element state they load anyway; ``fold_into`` returns True when the evaluator's ``eval`` has
+nothing left to launch (the solver then skips it and only records its name). Evaluators with
+``begin(model, state)`` get it once before every run of substeps (``simulate``, or each direct
+``step``): the folded sequence prepares there what a step would otherwise prepare at its start
+(the workpiece pose, a rebuild check after host changes).
 
 ``simulate(state, control, steps)`` runs many substeps swapping an internal double buffer and
 leaves the result in ``state``. It captures ``graph_steps`` substeps once in a graph
@@ -25,15 +36,16 @@ from __future__ import annotations
 
 import warnings
 from collections import Counter
+from contextlib import contextmanager
 from typing import Protocol, runtime_checkable
 
 import warp as wp
 
-from brush_sim.dem import kernels_rod
+from brush_sim.dem import kernels_rod, kernels_terms
 from brush_sim.dem.effects import AirDrag, Gravity
 from brush_sim.dem.timestep import check_time_step, resolve_time_step
 
-__all__ = ["Solver", "ForceEvaluator", "mechanical_energy", "PLANS"]
+__all__ = ["Solver", "ForceEvaluator", "mechanical_energy", "PLANS", "count_launches"]
 
 #: Launch plans of the rod kernels and the kernels each launches per substep (kernels_rod doc).
 PLANS = {"fused": ("step_filaments",), "split": ("joint_wrenches", "integrate_filaments"),
@@ -47,8 +59,9 @@ class ForceEvaluator(Protocol):
     ``eval`` only launches kernels (graph capturable, no host reads). Optional members: ``name``
     (the record's key for the evaluator itself, default the class name), ``launched`` (a dict of
     kernel name -> launches: on registration the solver replaces it by its own shared counter
-    ``Solver.kernels_launched``, which graph replays advance too), ``post_step(model, state_out)``
-    and ``after_graph(model, state)`` (host work deferred to between graph replays).
+    ``Solver.kernels_launched``, which graph replays advance too), ``post_step(model, state_out)``,
+    ``after_graph(model, state)`` (host work deferred to between graph replays),
+    ``fold_into(terms, model)`` and ``begin(model, state)`` (folded terms, module doc).
     """
 
     def eval(self, model, state, control, dt: float) -> None: ...
@@ -83,6 +96,10 @@ class Solver:
         self._scratch = None
         self._cmd_cache: dict = {}
         self._no_tip_load = wp.zeros(1, dtype=wp.vec3, device=model.device)
+        self.terms = kernels_terms.ElementTerms()  #: the folded per-element terms (all off until fold_terms)
+        self.terms.on = 0
+        self.folded: list[str] = []  #: names of the evaluators folded into the rod kernels
+        self._skip: set[int] = set()  #: ids of folded evaluators whose eval launches nothing
         if plan is None:
             plan = "fused" if wp.get_device(model.device).is_cuda else "walk"
         if plan not in PLANS:
@@ -125,6 +142,29 @@ class Solver:
         role.append(evaluator)
         self._graphs.clear()
 
+    def fold_terms(self) -> list[str]:
+        """Fold every registered evaluator that can (``fold_into``) into the rod kernels (module
+        doc); returns the names folded so far. Call after registering, before stepping."""
+        for ev in self.evaluators:
+            fold = getattr(ev, "fold_into", None)
+            name = getattr(ev, "name", type(ev).__name__)
+            if fold is None or name in self.folded:
+                continue
+            if fold(self.terms, self.model):
+                self._skip.add(id(ev))
+            self.folded.append(name)
+        self.terms.on = int(bool(self.folded))
+        self._cmd_cache.clear()
+        self._graphs.clear()
+        return list(self.folded)
+
+    def begin(self, state, control=None) -> None:
+        """Evaluators' ``begin(model, state)`` hooks (module doc): once before a run of substeps."""
+        for ev in self.evaluators:
+            hook = getattr(ev, "begin", None)
+            if hook is not None:
+                hook(self.model, state)
+
     def add_force_evaluator(self, evaluator) -> None:
         """Register a force term (`ForceEvaluator`)."""
         self._register(evaluator, self.force_evaluators)
@@ -138,22 +178,29 @@ class Solver:
         self._register(evaluator, self.sensors)
 
     # ------------------------------------------------------------ one substep
-    def step(self, state_in, state_out, control, dt: float | None = None) -> None:
-        """Advance ``state_in`` by ``dt`` [s] (default the solver's) into ``state_out``."""
+    def step(self, state_in, state_out, control, dt: float | None = None, *, begin: bool = True) -> None:
+        """Advance ``state_in`` by ``dt`` [s] (default the solver's) into ``state_out``; ``begin``
+        runs the evaluators' ``begin`` hooks first (`simulate` runs them once per call instead)."""
         if dt is None:
             dt = self.dt
         elif dt != self.dt:
             check_time_step(dt, self.limit, where="dt")
         cmds = self._command(state_in, state_out, control, dt)
         m = self.model
-        evaluators = self.evaluators
-        for ev in evaluators:
-            ev.eval(m, state_in, control, dt)
+        if begin:
+            self.begin(state_in, control)
+        for ev in (*self.drivers, *self.force_evaluators):
+            if id(ev) not in self._skip:
+                ev.eval(m, state_in, control, dt)
             self.kernels_launched[getattr(ev, "name", type(ev).__name__)] += 1
         for cmd in cmds:
             cmd.launch()
         self.kernels_launched.update(self._plan_names)
-        for ev in evaluators:
+        for ev in self.sensors:
+            if id(ev) not in self._skip:
+                ev.eval(m, state_in, control, dt)
+            self.kernels_launched[getattr(ev, "name", type(ev).__name__)] += 1
+        for ev in self.evaluators:
             post = getattr(ev, "post_step", None)
             if post is not None:
                 post(m, state_out)
@@ -170,20 +217,21 @@ class Solver:
             self._cmd_cache.clear()
         m = self.model
         s_in, s_out, ctl = _body(state_in), _body(state_out), self._control_struct(control)
+        terms = self.terms
         if self.plan == "fused":
             cmds = (wp.launch(kernels_rod.step_filaments, dim=m.element_count,
-                              inputs=[self._rod, s_in, ctl, float(dt)], outputs=[s_out],
+                              inputs=[self._rod, s_in, ctl, terms, float(dt)], outputs=[s_out],
                               device=m.device, record_cmd=True),)
         elif self.plan == "walk":
             cmds = (wp.launch(kernels_rod.walk_filaments, dim=m.filament_count,
-                              inputs=[self._rod, s_in, ctl, float(dt)], outputs=[s_out],
+                              inputs=[self._rod, s_in, ctl, terms, float(dt)], outputs=[s_out],
                               device=m.device, record_cmd=True),)
         else:
             cmds = (wp.launch(kernels_rod.joint_wrenches, dim=m.element_count,
                               inputs=[self._rod, s_in, ctl], outputs=[self._joints],
                               device=m.device, record_cmd=True),
                     wp.launch(kernels_rod.integrate_filaments, dim=m.element_count,
-                              inputs=[self._rod, s_in, ctl, self._joints, float(dt)], outputs=[s_out],
+                              inputs=[self._rod, s_in, ctl, terms, self._joints, float(dt)], outputs=[s_out],
                               device=m.device, record_cmd=True))
         # the cache entry keeps the objects alive, so their ids cannot be reused meanwhile
         self._cmd_cache[key] = (cmds, (state_in, state_out, control))
@@ -214,12 +262,13 @@ class Solver:
 
             bar = tqdm(total=steps, unit="step", leave=False)
         graph = None
+        self.begin(state, control)
         if self.use_graphs and steps >= self.graph_steps + 2:
             if (id(state), id(control)) not in self._graphs:
                 # two plain substeps first: they load (compile) every module the step launches,
                 # which must not happen while a CUDA stream is being captured
                 for _ in range(2):
-                    self.step(a, b, control)
+                    self.step(a, b, control, begin=False)
                     a, b = b, a
                 done = 2
             graph = self._graph(state, control)
@@ -235,7 +284,7 @@ class Solver:
                 if bar is not None:
                     bar.update(self.graph_steps)
         while done < steps:
-            self.step(a, b, control)
+            self.step(a, b, control, begin=False)
             a, b = b, a
             done += 1
             if bar is not None:
@@ -255,8 +304,8 @@ class Solver:
             try:
                 with wp.ScopedCapture(device=self.model.device, force_module_load=False) as capture:
                     for _ in range(self.graph_steps // 2):
-                        self.step(state, self._scratch, control)
-                        self.step(self._scratch, state, control)
+                        self.step(state, self._scratch, control, begin=False)
+                        self.step(self._scratch, state, control, begin=False)
             except Exception as exc:  # a non-capturable evaluator: fall back, say so once
                 if wp.get_device(self.model.device).is_cuda:
                     raise
@@ -342,3 +391,59 @@ def mechanical_energy(model, state) -> dict[str, float]:
         (h["element_inertia"] * wb * wb)[free])
     return {"kinetic": float(kinetic_free), "elastic": elastic, "total": float(kinetic_free) + elastic,
             "kinetic_all": float(kinetic)}
+
+
+@contextmanager
+def count_launches():
+    """Count what Python issues to the device meanwhile (a measuring aid for tests and benchmarks;
+    it patches ``wp.launch``, ``wp.Launch.launch``, ``wp.capture_if`` and ``wp.array.zero_/fill_``
+    for the duration, so use it around single steps or a graph capture, not in a running service).
+
+    Yields a Counter: kernel name -> launches, ``"memset"`` (array fills), ``"capture_if"``
+    (conditional branches; the kernels of a branch body are not counted: they run only when it is
+    taken, e.g. a pair-list rebuild). Launches of Warp's own native routines (hash grid, scan)
+    are not seen.
+    """
+    import warp as wp
+
+    counts: Counter = Counter()
+    quiet = [0]  # > 0 inside a branch body
+    launch, cmd_launch, capture_if = wp.launch, wp.Launch.launch, wp.capture_if
+    zero, fill = wp.array.zero_, wp.array.fill_
+
+    def _launch(kernel, *args, **kwargs):
+        if not kwargs.get("record_cmd") and not quiet[0]:
+            counts[getattr(kernel, "key", str(kernel))] += 1
+        return launch(kernel, *args, **kwargs)
+
+    def _cmd_launch(self, *args, **kwargs):
+        if not quiet[0]:
+            counts[getattr(self.kernel, "key", str(self.kernel))] += 1
+        return cmd_launch(self, *args, **kwargs)
+
+    def _capture_if(condition, *args, **kwargs):
+        if not quiet[0]:
+            counts["capture_if"] += 1
+        quiet[0] += 1
+        try:
+            return capture_if(condition, *args, **kwargs)
+        finally:
+            quiet[0] -= 1
+
+    def _zero(self):
+        if not quiet[0]:
+            counts["memset"] += 1
+        return zero(self)
+
+    def _fill(self, value):
+        if not quiet[0]:
+            counts["memset"] += 1
+        return fill(self, value)
+
+    wp.launch, wp.Launch.launch, wp.capture_if = _launch, _cmd_launch, _capture_if
+    wp.array.zero_, wp.array.fill_ = _zero, _fill
+    try:
+        yield counts
+    finally:
+        wp.launch, wp.Launch.launch, wp.capture_if = launch, cmd_launch, capture_if
+        wp.array.zero_, wp.array.fill_ = zero, fill

@@ -13,7 +13,9 @@ the workpiece frame in the ``brush_tool`` frame. Geometry is stored in the workp
 
 :class:`WorkpieceDriver` is a force-less evaluator that moves the pose every step from
 piecewise-linear keyframes in device arrays (a motion program, or the live follower's next
-segment), so it runs inside a CUDA graph; the host rewrites the keyframes between chunks.
+segment), so it runs inside a CUDA graph; the host rewrites the keyframes between chunks. In the
+folded sequence the sensors' step-end kernel computes the pose for the next step instead
+(``Sensors.drive``) and the driver only places the workpiece before a run of substeps.
 """
 
 from __future__ import annotations
@@ -211,26 +213,6 @@ def workpiece_from_scene(scene, *, device="cpu", orientation_xyzw=(0.0, 0.0, 0.0
 # ----------------------------------------------------------------------------- motion
 
 
-@wp.kernel
-def _drive_kernel(time: wp.array(dtype=wp.float64), key_t: wp.array(dtype=wp.float64), key_p: wp.array(dtype=wp.vec3),
-                  key_count: wp.array(dtype=wp.int32), rot: wp.quat,
-                  pose: wp.array(dtype=wp.transform), vel: wp.array(dtype=wp.vec3)):
-    t = time[0]
-    n = key_count[0]
-    p = key_p[0]
-    v = wp.vec3(0.0)
-    if n > 1 and t >= key_t[0]:
-        p = key_p[n - 1]
-        for k in range(n - 1):
-            t0 = key_t[k]
-            t1 = key_t[k + 1]
-            if t >= t0 and t < t1:
-                v = (key_p[k + 1] - key_p[k]) / float(t1 - t0)
-                p = key_p[k] + v * float(t - t0)
-    pose[0] = wp.transform(p, rot)
-    vel[0] = v
-
-
 class WorkpieceDriver:
     """Moves a :class:`Workpiece` along piecewise-linear keyframes in sim time (device side).
 
@@ -248,6 +230,9 @@ class WorkpieceDriver:
         self.rot = wp.quat(*workpiece.orientation_xyzw)
         self.clearance_check = clearance_check
         self.launched: dict[str, int] = {}
+        #: the sensors' step-end kernel moves the workpiece (Sensors.drive): eval launches nothing,
+        #: begin() places it once before a run of substeps
+        self.at_step_end = False
         self.set_keyframes([0.0], [workpiece.position])
 
     def set_keyframes(self, times, positions) -> None:
@@ -267,7 +252,17 @@ class WorkpieceDriver:
         self.key_p.assign(kp)
         self.key_count.assign(np.array([len(t)], np.int32))
 
-    def eval(self, model, state, control, dt):
-        wp.launch(_drive_kernel, dim=1, inputs=[self.time, self.key_t, self.key_p, self.key_count, self.rot],
+    def _drive(self) -> None:
+        wp.launch(kw.drive_kernel, dim=1, inputs=[self.time, self.key_t, self.key_p, self.key_count, self.rot],
                   outputs=[self.workpiece.pose, self.workpiece.velocity], device=self.workpiece.device)
+
+    def eval(self, model, state, control, dt):
+        if not self.at_step_end:
+            self._drive()
         self.launched["workpiece_drive"] = self.launched.get("workpiece_drive", 0) + 1
+
+    def begin(self, model, state) -> None:
+        """Moved at the end of every step (``at_step_end``): place the workpiece for the sim time
+        now, before a run of substeps (keyframes, time or pose may have changed on the host)."""
+        if self.at_step_end:
+            self._drive()

@@ -42,7 +42,9 @@ def test_action_equals_reaction_every_step():
     scene = _scene("process.infeed=0.0003", "tool.filament_count=2000")
     prog = hold(position=(0, -(0.075 - 0.0003), 0), spindle_speed=800.0, surface_normal=(0, 1, 0),
                 orientation_xyzw=(0, 0, 0, 1), tip_envelope=0.075)
-    sim = Simulation(scene, sector=Sector(start=-np.pi / 2 - 0.17, angle=0.35), program=prog)
+    # the separate sequence: the probe reads the plate forces from state.f, where the folded one
+    # never puts them (tests/brush_sim/dem/test_folded_step.py: both give the same bits)
+    sim = Simulation(scene, sector=Sector(start=-np.pi / 2 - 0.17, angle=0.35), program=prog, fold=False)
     sim.solver.use_graphs = False  # the probe reads arrays on the host: step one by one
     probe = _Probe(sim.sensors)
     sim.solver.force_evaluators.insert(len(sim.solver.force_evaluators) - 1, probe)  # before the tick
