@@ -94,7 +94,8 @@ def step_bytes(sim, listed_pairs: int, touching_pairs: float) -> dict[str, float
     adds into f/t), the rebuild check (the state again) and the pair kernels. Folded: the plate
     term and the check read what the rod kernel loads anyway; they add the radius, mass (read by
     the few touching elements only, counted for all), the workpiece history and the check's
-    reference ends; nothing is added into f/t for them."""
+    reference ends; nothing is added into f/t for them, and when nothing else adds into f/t either
+    (plate only) the rod kernel neither reads nor clears them (``Solver.terms.accumulate``)."""
     n = sim.model.element_count
     state = 12 + 12 + 16 + 12 + 12  # x, x_residual, q, v, w
     rod = 4 + 4 + 12 + 12 + 4 + 12 + 16 + 16 + 16  # flags, inv mass, inertia, inv inertia, h, rest x/q, k, c
@@ -102,7 +103,9 @@ def step_bytes(sim, listed_pairs: int, touching_pairs: float) -> dict[str, float
     history = 4 + 4 + 12  # workpiece contact: active, delta0, xi
     fc = _filament_contacts(sim)
     folded = getattr(sim, "fold", False)
-    out = {"step_filaments": n * (state + 24 + rod + state + 24)}  # + f, t read and cleared
+    out = {"step_filaments": n * (state + rod + state)}
+    if sim.solver.terms.accumulate:
+        out["step_filaments"] += n * (24 + 24)  # f, t read and cleared
     if folded:
         out["step_filaments"] += n * (4 + 4 + history)  # radius, mass, workpiece history
         if fc is not None and getattr(fc, "folded", False):

@@ -151,6 +151,11 @@ class WorkpieceContacts:
         self.launched: dict[str, int] = {}
         self.folded = False  #: the rod kernels evaluate the contact (fold_into); eval launches nothing
 
+    @property
+    def adds_forces(self) -> bool:
+        """Adds into state.f/t (the solver's accumulator flag): not once folded."""
+        return not self.folded
+
     def fold_into(self, terms, model) -> bool:
         """Hand the contact to the rod kernels (brush_sim.dem.kernels_terms): same law
         (kernels_workpiece.workpiece_term), history and sensors, no launch of its own."""

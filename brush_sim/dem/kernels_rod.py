@@ -26,7 +26,7 @@ Three launch plans, same functions, same results up to rounding:
 Integration: the folded per-element terms (kernels_terms: gravity, air drag, the workpiece
 contact, the pair list's rebuild rule; each off unless an evaluator folded itself into
 ``ElementTerms``) are evaluated, the forces accumulated in ``f``/``t`` by the evaluators are read
-and zeroed, the external tip loads (``tip_loads != 0``) added at each filament's tip end point; semi-implicit
+and zeroed (only if an evaluator adds into them: ``ElementTerms.accumulate``), the external tip loads (``tip_loads != 0``) added at each filament's tip end point; semi-implicit
 Euler (= leapfrog), rotation in the body frame with the gyroscopic term and a first-order
 quaternion update, renormalized. The world angular velocity is written with the old orientation,
 which is exact: the increment rotates about the body angular velocity itself.
@@ -264,17 +264,23 @@ def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: El
     """Semi-implicit Euler update of element ``i`` (its loaded x, x_residual, q, rotation matrix,
     v, w) under joint force ``fi`` [N] and torque ``ti`` [N m] (world), plus the folded terms
     (kernels_terms), the evaluators' accumulators and the tip load; zeroes the accumulators."""
-    fe = s.f[i]
-    te = s.t[i]
-    if terms.on != 0:
+    if terms.accumulate != 0:
+        fe = s.f[i]
+        te = s.t[i]
+        s.f[i] = wp.vec3()
+        s.t[i] = wp.vec3()
+        if terms.on != 0:
+            ef, et = element_terms(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i],
+                                   rod.element_half_length[i], xi, qi, vi, wi, dt)
+            fe = ef + fe
+            te = et + te
+        fi = fi + fe
+        ti = ti + te
+    elif terms.on != 0:
         ef, et = element_terms(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i],
                                rod.element_half_length[i], xi, qi, vi, wi, dt)
-        fe = ef + fe
-        te = et + te
-    fi = fi + fe
-    ti = ti + te
-    s.f[i] = wp.vec3()
-    s.t[i] = wp.vec3()
+        fi = fi + ef
+        ti = ti + et
     if c.tip_loads != 0:
         if (flags & FLAG_TIP) != 0:
             fil = rod.element_filament[i]
@@ -328,8 +334,9 @@ def kinematic_element(rod: RodArrays, s: BodyArrays, terms: ElementTerms, i: int
     if terms.on != 0:
         element_terms(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i], rod.element_half_length[i],
                       s.x[i], s.q[i], s.v[i], s.w[i], dt)
-    s.f[i] = wp.vec3()
-    s.t[i] = wp.vec3()
+    if terms.accumulate != 0:
+        s.f[i] = wp.vec3()
+        s.t[i] = wp.vec3()
     xk64 = hub_point(theta_new, rod.element_rest_x[i])
     xk = to_vec3(xk64)
     qk = hub_quat(theta_new) * rod.element_rest_q[i]

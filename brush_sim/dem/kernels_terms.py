@@ -15,6 +15,9 @@ of x, q, v, w and no atomic add into ``f``/``t``:
 `ElementTerms` carries one switch per term (0: skipped, its arrays may be None); the solver owns
 one instance (``Solver.terms``) that evaluators fill with their ``fold_into(terms, model)``.
 With every switch off (``on = 0``) the rod kernels compute exactly what they computed before.
+``accumulate`` says whether any evaluator still adds into the state's ``f``/``t``: when none does
+(everything folded, e.g. plate contact alone, or mechanics alone) the rod kernels neither read nor
+clear them (48 B per element and substep less).
 The forces of the terms enter the element's sum before the evaluators' accumulators:
 ``F = F_joints + ((m g + drag + F_workpiece) + f[i])``, where the separate sequence had
 ``F_joints + f[i]`` with ``f[i]`` summed in launch order (gravity, drag, workpiece, pairs):
@@ -36,6 +39,7 @@ class ElementTerms:
     """The folded terms and what they need (module doc); SI units."""
 
     on: int  # any term below (0: the rod kernels skip this struct entirely)
+    accumulate: int  # 1: evaluators add into state f/t, the rod kernels read and clear them (0: untouched)
     gravity_on: int
     gravity: wp.vec3  # [m/s^2]
     mass: wp.array(dtype=float)  # element mass [kg] (gravity, workpiece damping)

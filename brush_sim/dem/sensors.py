@@ -111,6 +111,7 @@ class Sensors:
         self.launched: dict[str, int] = {}
         self._area_samples = 0
         self.driver = None  #: a WorkpieceDriver moved by the tick (drive)
+        self.adds_forces = False  #: reads sums, adds no force (the solver's accumulator flag)
 
     # ------------------------------------------------------------ device side
     def drive(self, driver) -> None:

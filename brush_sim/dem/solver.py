@@ -98,6 +98,7 @@ class Solver:
         self._no_tip_load = wp.zeros(1, dtype=wp.vec3, device=model.device)
         self.terms = kernels_terms.ElementTerms()  #: the folded per-element terms (all off until fold_terms)
         self.terms.on = 0
+        self.terms.accumulate = 0  #: set by _accumulators: any evaluator adding into state f/t
         self.folded: list[str] = []  #: names of the evaluators folded into the rod kernels
         self._skip: set[int] = set()  #: ids of folded evaluators whose eval launches nothing
         if plan is None:
@@ -140,6 +141,16 @@ class Solver:
                 self.kernels_launched[k] += v
             evaluator.launched = self.kernels_launched  # one shared launch record
         role.append(evaluator)
+        self._accumulators()
+
+    def _accumulators(self) -> None:
+        """Whether the rod kernels must read and clear ``state.f/t``: some driver or force term
+        that is not folded away and does not say ``adds_forces = False`` (sensors run after the
+        rod kernels and add none). Launch records and graphs are rebuilt (the flag is a kernel
+        argument)."""
+        self.terms.accumulate = int(any(getattr(ev, "adds_forces", True) and id(ev) not in self._skip
+                                        for ev in (*self.drivers, *self.force_evaluators)))
+        self._cmd_cache.clear()
         self._graphs.clear()
 
     def fold_terms(self) -> list[str]:
@@ -154,8 +165,7 @@ class Solver:
                 self._skip.add(id(ev))
             self.folded.append(name)
         self.terms.on = int(bool(self.folded))
-        self._cmd_cache.clear()
-        self._graphs.clear()
+        self._accumulators()
         return list(self.folded)
 
     def begin(self, state, control=None) -> None:

@@ -229,6 +229,7 @@ class WorkpieceDriver:
         self.key_count = wp.zeros(1, dtype=wp.int32, device=dev)
         self.rot = wp.quat(*workpiece.orientation_xyzw)
         self.clearance_check = clearance_check
+        self.adds_forces = False  #: moves the workpiece, adds no force (the solver's accumulator flag)
         self.launched: dict[str, int] = {}
         #: the sensors' step-end kernel moves the workpiece (Sensors.drive): eval launches nothing,
         #: begin() places it once before a run of substeps

@@ -160,6 +160,31 @@ def test_folded_terms_that_are_off_are_not_evaluated_or_recorded():
     assert rec["pair_clock_check"] == 40 and rec["sensor_tick"] == 40
 
 
+def test_force_accumulators_are_left_alone_when_nothing_adds_into_them():
+    from brush_sim.dem import FilamentBuilder, Solver
+    from brush_sim.dem.effects import Gravity
+
+    # plate only, folded: no evaluator adds into state.f/t, the rod kernels neither read nor clear them
+    sim = _cup("effects.inter_filament_contact=off", "effects.self_contact=off", fold=True)[0]
+    assert sim.solver.terms.accumulate == 0
+    sim.state.f.fill_(1.0)  # would be applied (and cleared) if read
+    sim.advance(20)
+    assert np.abs(sim.state.f.numpy() - 1.0).max() == 0.0
+    assert sim.sensors.counters()["workpiece_contact_steps"] > 0
+    # the pair list adds its forces: read and cleared
+    assert _cup(fold=True)[0].solver.terms.accumulate == 1
+    assert _cup(fold=False)[0].solver.terms.accumulate == 1
+    b = FilamentBuilder(damping_ratio=0.05)
+    b.add_filament(root=(0.05, 0, 0), direction=(1, 0, 0), length=0.025, diameter=1.1e-3, element_count=4,
+                   material="pa612_sic")
+    solver = Solver(b.finalize("cpu"))
+    assert solver.terms.accumulate == 0  # mechanics alone
+    solver.add_force_evaluator(Gravity())
+    assert solver.terms.accumulate == 1
+    solver.fold_terms()
+    assert solver.terms.accumulate == 0 and solver.terms.gravity_on == 1
+
+
 def test_health_guard_reduces_once_per_chunk(monkeypatch):
     from brush_sim.dem import run
     from brush_sim.dem.solver import count_launches
