@@ -41,6 +41,7 @@ def add_arguments(p) -> None:
     p.add_argument("--sequences", default="folded,separate",
                    help="comma list of folded (the substep now), separate (one kernel per term, before)")
     p.add_argument("--skip-approach", action="store_true", help="time from t = 0 (a dry run; no contact phase)")
+    p.add_argument("--block-dim", type=int, default=256, help="threads per block of the rod kernels (default 256)")
     p.add_argument("--velocity", type=float, default=30.0, help="v_b [m/s] (default 30)")
     p.add_argument("--infeed", type=float, default=0.001, help="a_e [m] (default 0.001)")
     p.add_argument("--steps", type=int, default=20000, help="timed substeps with graphs (default 20000)")
@@ -207,6 +208,7 @@ def measure(args, variant: str, sequence: str = "folded") -> dict:
     scene = _scene(args, variant)
     t0 = time.perf_counter()
     sim = _simulation(scene, variant, dev, sequence)
+    sim.solver.block_dim = int(getattr(args, "block_dim", 256))
     build = time.perf_counter() - t0
     prog = sim.program
     sim.driver.set_keyframes(prog.times, prog.positions)
@@ -296,7 +298,8 @@ def run(args) -> int:
     where = ("after the approach and" if not getattr(args, "skip_approach", False) else "from t = 0 (no approach),")
     body = (f"Seed-1 tool (csr, slots, off), v_b {args.velocity:g} m/s, a_e {args.infeed * 1e3:g} mm; cup: seed 2's "
             f"process; {where} {args.warm_dwell * 1e3:g} ms of dwell; {args.steps} substeps timed with graphs "
-            f"(health check every {CHECK_STEPS} substeps included; its own cost in the health columns); dt "
+            f"(health check every {CHECK_STEPS} substeps included; its own cost in the health columns); rod kernels "
+            f"in blocks of {getattr(args, 'block_dim', 256)} threads; dt "
             f"{rows[0]['dt'] * 1e9:.2f} ns (first row). Kernels/step: launches in the replayed graph per substep. "
             f"Copy bandwidth {bw / 1e12:.3g} TB/s (floor = bytes/step over it).\n\n"
             + markdown_table(head, table))
@@ -311,7 +314,8 @@ def run(args) -> int:
         with open(args.json, "w") as fh:
             json.dump({"rows": rows, "bandwidth": bw}, fh, indent=1, default=float)
     cmd = (f"brush-sim bench contacts --device {args.device} --variants {args.variants} --sequences "
-           f"{args.sequences} --velocity {args.velocity:g} --infeed {args.infeed:g} --steps {args.steps}")
+           f"{args.sequences} --velocity {args.velocity:g} --infeed {args.infeed:g} --steps {args.steps} "
+           f"--block-dim {getattr(args, 'block_dim', 256)}")
     path = append_section("Contact step per kernel (DEM seed-1 tool)", body, command=cmd, device=args.device,
                           path=args.results, area="GPU" if args.device.startswith("cuda") else None)
     print(f"appended to {path}")

@@ -86,9 +86,14 @@ for stage in "$@"; do
       fi
       ;;
     contacts)
-      log "bench contacts: CSR pair list vs slot table vs off, full tool"
-      timeout 420 $PY -m brush_sim.bench.contacts --device cuda --variants ${VARIANTS:-csr,slots,off} \
-        --steps ${STEPS:-20000} --results "$OUT/benchmarks_gpu.md" --json "$OUT/contacts.json"
+      # the substep folded (now) and separate (one kernel per term, before), side by side on one card:
+      # seed-1 tool with the pair list (csr), plate only (off), the cup brush (cup); add slots for the
+      # slot table. Kernels/step, us/step, health check cost and the per-kernel profile per row.
+      log "bench contacts: folded vs separate substep, full tool (csr, off) and cup brush"
+      timeout 600 $PY -m brush_sim.bench.contacts --device cuda --variants ${VARIANTS:-csr,off,cup} \
+        --sequences ${SEQUENCES:-folded,separate} --steps ${STEPS:-20000} --block-dim ${BLOCK_DIM:-256} \
+        --results "$OUT/benchmarks_gpu.md" \
+        --json "$OUT/contacts.json"
       ;;
     grid)
       # the seed's two pressure cases first, then the rest of the 3 x 3 grid

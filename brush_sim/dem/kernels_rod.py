@@ -35,13 +35,16 @@ which is exact: the increment rotates about the body angular velocity itself.
 import warp as wp
 
 from brush_sim.dem import flags
-from brush_sim.dem.kernels_terms import ElementTerms, advance_clock, after_update, element_terms
+from brush_sim.dem.kernels_terms import ElementTerms, advance_clock, after_update, element_terms, element_terms_plane
 
+# Functions taking the arrays structs (RodArrays, BodyArrays, ControlArrays, ElementTerms: ~3.6 KB
+# together) are inlined by force: an out-of-line call passes them by value, a copy per element.
 # no fast-math: the compensated position update below must not be re-associated away
 wp.set_module_options({"enable_backward": False, "optimization_level": 3, "fast_math": False})
 
 __all__ = ["RodArrays", "BodyArrays", "ControlArrays", "JointArrays", "joint_wrench", "hub_quat",
-           "wrap_angle", "step_filaments", "joint_wrenches", "integrate_filaments", "walk_filaments"]
+           "wrap_angle", "step_filaments", "joint_wrenches", "integrate_filaments", "walk_filaments", "RodKernels",
+           "ROD_KERNELS"]
 
 FLAG_KINEMATIC = wp.constant(flags.KINEMATIC)  #: element moves rigidly with the hub (fixed root element)
 FLAG_ROOT = wp.constant(flags.ROOT)  #: element index 0: its parent is the hub anchor
@@ -204,7 +207,7 @@ def joint_wrench(d: wp.vec3, qa: wp.quat, va: wp.vec3, wa: wp.vec3, ha: float,
     return joint_core(d, body_z(qa), qa, va, wa, ha, body_z(qb), qb, vb, wb, hb, k, c)
 
 
-@wp.func
+@wp.func(inline=True)
 def anchor_joint(rod: RodArrays, fil: int, theta: wp.float64, w_hub: wp.vec3, xb: wp.vec3,
                  rb: wp.vec3, eb: wp.vec3, qb: wp.quat, vb: wp.vec3, wb: wp.vec3, hb: float,
                  j: int):
@@ -217,7 +220,7 @@ def anchor_joint(rod: RodArrays, fil: int, theta: wp.float64, w_hub: wp.vec3, xb
                       eb, qb, vb, wb, hb, rod.joint_stiffness[j], rod.joint_damping[j])
 
 
-@wp.func
+@wp.func(inline=True)
 def parent_joint(rod: RodArrays, s: BodyArrays, i: int, theta: wp.float64, w_hub: wp.vec3):
     """Wrench of joint ``i`` (element ``i`` and its parent: element i-1 or the hub anchor).
 
@@ -246,7 +249,7 @@ def parent_joint(rod: RodArrays, s: BodyArrays, i: int, theta: wp.float64, w_hub
                         rod.joint_stiffness[i], rod.joint_damping[i])
 
 
-@wp.func
+@wp.func(inline=True)
 def advance_hub(s: BodyArrays, c: ControlArrays, terms: ElementTerms, i: int, dt: float, out: BodyArrays):
     """New hub angle [rad] (thread 0 also stores it, and advances the folded terms' clock)."""
     theta_new = wrap_angle(s.hub_angle[0] + wp.float64(c.hub_speed[0]) * wp.float64(dt))
@@ -257,28 +260,26 @@ def advance_hub(s: BodyArrays, c: ControlArrays, terms: ElementTerms, i: int, dt
     return theta_new
 
 
-@wp.func
+@wp.func(inline=True)
 def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, i: int, flags: int,
-                      fi: wp.vec3, ti: wp.vec3, xi: wp.vec3, ri: wp.vec3, qi: wp.quat, rm: wp.mat33,
-                      vi: wp.vec3, wi: wp.vec3, dt: float, w_hub: wp.vec3, theta_new: wp.float64, out: BodyArrays):
+                      fi: wp.vec3, ti: wp.vec3, ef: wp.vec3, et: wp.vec3, xi: wp.vec3, ri: wp.vec3, qi: wp.quat,
+                      rm: wp.mat33, vi: wp.vec3, wi: wp.vec3, dt: float, w_hub: wp.vec3, theta_new: wp.float64,
+                      out: BodyArrays):
     """Semi-implicit Euler update of element ``i`` (its loaded x, x_residual, q, rotation matrix,
-    v, w) under joint force ``fi`` [N] and torque ``ti`` [N m] (world), plus the folded terms
-    (kernels_terms), the evaluators' accumulators and the tip load; zeroes the accumulators."""
+    v, w) under joint force ``fi`` [N] and torque ``ti`` [N m] (world), plus the folded terms'
+    ``ef``/``et`` (kernels_terms, if ``terms.on``), the evaluators' accumulators (read and zeroed
+    if ``terms.accumulate``) and the tip load."""
     if terms.accumulate != 0:
         fe = s.f[i]
         te = s.t[i]
         s.f[i] = wp.vec3()
         s.t[i] = wp.vec3()
         if terms.on != 0:
-            ef, et = element_terms(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i],
-                                   rod.element_half_length[i], xi, qi, vi, wi, dt)
             fe = ef + fe
             te = et + te
         fi = fi + fe
         ti = ti + te
     elif terms.on != 0:
-        ef, et = element_terms(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i],
-                               rod.element_half_length[i], xi, qi, vi, wi, dt)
         fi = fi + ef
         ti = ti + et
     if c.tip_loads != 0:
@@ -317,23 +318,21 @@ def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: El
         after_update(terms, i, rod.element_half_length[i], theta_new, xn, qn)
 
 
-@wp.func
+@wp.func(inline=True)
 def integrate_loaded(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, i: int, flags: int,
-                     fi: wp.vec3, ti: wp.vec3, dt: float, w_hub: wp.vec3, theta_new: wp.float64, out: BodyArrays):
+                     fi: wp.vec3, ti: wp.vec3, ef: wp.vec3, et: wp.vec3, dt: float, w_hub: wp.vec3,
+                     theta_new: wp.float64, out: BodyArrays):
     """`integrate_element` loading element ``i`` itself."""
     qi = s.q[i]
-    integrate_element(rod, s, c, terms, i, flags, fi, ti, s.x[i], s.x_residual[i], qi,
+    integrate_element(rod, s, c, terms, i, flags, fi, ti, ef, et, s.x[i], s.x_residual[i], qi,
                       rot_matrix(qi), s.v[i], s.w[i], dt, w_hub, theta_new, out)
 
 
-@wp.func
-def kinematic_element(rod: RodArrays, s: BodyArrays, terms: ElementTerms, i: int, flags: int, theta_new: wp.float64,
-                      w_hub: wp.vec3, dt: float, out: BodyArrays):
-    """Fixed root element: rigid with the hub at the new angle (the folded terms run for their
-    history and sensors; their force is dropped like the accumulators')."""
-    if terms.on != 0:
-        element_terms(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i], rod.element_half_length[i],
-                      s.x[i], s.q[i], s.v[i], s.w[i], dt)
+@wp.func(inline=True)
+def kinematic_element(rod: RodArrays, s: BodyArrays, terms: ElementTerms, i: int, theta_new: wp.float64,
+                      w_hub: wp.vec3, out: BodyArrays):
+    """Fixed root element: rigid with the hub at the new angle (the folded terms' force is dropped
+    like the accumulators')."""
     if terms.accumulate != 0:
         s.f[i] = wp.vec3()
         s.t[i] = wp.vec3()
@@ -350,30 +349,6 @@ def kinematic_element(rod: RodArrays, s: BodyArrays, terms: ElementTerms, i: int
 
 
 @wp.kernel
-def step_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, dt: float,
-                   out: BodyArrays):
-    """Fused plan: both joints of element ``i`` + integration, one thread per element."""
-    i = wp.tid()
-    theta = s.hub_angle[0]
-    theta_new = advance_hub(s, c, terms, i, dt, out)
-    w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
-    flags = rod.element_flags[i]
-    if (flags & FLAG_KINEMATIC) != 0:
-        kinematic_element(rod, s, terms, i, flags, theta_new, w_hub, dt, out)
-        return
-    fb, mb, ta_root = parent_joint(rod, s, i, theta, w_hub)
-    hi = rod.element_half_length[i]
-    ei = body_z(s.q[i])
-    fi = fb
-    ti = mb + wp.cross(ei * (-hi), fb)
-    if (flags & FLAG_TIP) == 0:
-        fc, mc, ta = parent_joint(rod, s, i + 1, theta, w_hub)
-        fi = fi - fc
-        ti = ti - mc + ta - wp.cross(ei * hi, fc)
-    integrate_loaded(rod, s, c, terms, i, flags, fi, ti, dt, w_hub, theta_new, out)
-
-
-@wp.kernel
 def joint_wrenches(rod: RodArrays, s: BodyArrays, c: ControlArrays, joints: JointArrays):
     """Split plan, pass 1: joint ``i`` (element ``i`` and its parent) into ``joints``."""
     i = wp.tid()
@@ -384,89 +359,149 @@ def joint_wrenches(rod: RodArrays, s: BodyArrays, c: ControlArrays, joints: Join
     joints.parent_moment[i] = ta
 
 
-@wp.kernel
-def integrate_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, joints: JointArrays,
-                        dt: float, out: BodyArrays):
-    """Split plan, pass 2: gather joints ``i`` and ``i + 1`` and integrate element ``i``."""
-    i = wp.tid()
-    theta_new = advance_hub(s, c, terms, i, dt, out)
-    w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
-    flags = rod.element_flags[i]
-    if (flags & FLAG_KINEMATIC) != 0:
-        kinematic_element(rod, s, terms, i, flags, theta_new, w_hub, dt, out)
-        return
-    hi = rod.element_half_length[i]
-    ei = body_z(s.q[i])
-    fb = joints.force[i]
-    fi = fb
-    ti = joints.moment[i] + wp.cross(ei * (-hi), fb)
-    if (flags & FLAG_TIP) == 0:
-        fc = joints.force[i + 1]
-        fi = fi - fc
-        ti = ti - joints.moment[i + 1] + joints.parent_moment[i + 1] - wp.cross(ei * hi, fc)
-    integrate_loaded(rod, s, c, terms, i, flags, fi, ti, dt, w_hub, theta_new, out)
+_KERNEL_OPTIONS = {"enable_backward": False, "optimization_level": 3, "fast_math": False}
 
 
-@wp.kernel
-def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, dt: float,
-                   out: BodyArrays):
-    """Walk plan: one thread per filament, root to tip; each element is loaded once, each joint
-    evaluated once, both handed on in registers."""
-    fil = wp.tid()
-    theta = s.hub_angle[0]
-    theta_new = advance_hub(s, c, terms, fil, dt, out)
-    w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
-    start = rod.filament_start[fil]
-    n = rod.filament_element_count[fil]
-    # current element
-    x = s.x[start]
-    r = s.x_residual[start]
-    q = s.q[start]
-    v = s.v[start]
-    w = s.w[start]
-    rm = rot_matrix(q)
-    e = wp.vec3(rm[0, 2], rm[1, 2], rm[2, 2])  # = body_z(q), same expressions
-    h = rod.element_half_length[start]
-    fb, mb, ta_root = anchor_joint(rod, fil, theta, w_hub, x, r, e, q, v, w, h, start)
-    for k in range(n):
-        i = start + k
-        fc = wp.vec3()
-        mc = wp.vec3()
-        tc = wp.vec3()
-        x2 = x
-        r2 = r
-        q2 = q
-        v2 = v
-        w2 = w
-        rm2 = rm
-        e2 = e
-        h2 = h
-        if k + 1 < n:
-            j = i + 1
-            x2 = s.x[j]
-            r2 = s.x_residual[j]
-            q2 = s.q[j]
-            v2 = s.v[j]
-            w2 = s.w[j]
-            rm2 = rot_matrix(q2)
-            e2 = wp.vec3(rm2[0, 2], rm2[1, 2], rm2[2, 2])
-            h2 = rod.element_half_length[j]
-            fc, mc, tc = joint_core((x2 - x) - (r2 - r), e, q, v, w, h, e2, q2, v2, w2, h2,
-                                    rod.joint_stiffness[j], rod.joint_damping[j])
-        flags = rod.element_flags[i]
-        if (flags & FLAG_KINEMATIC) != 0:
-            kinematic_element(rod, s, terms, i, flags, theta_new, w_hub, dt, out)
-        else:
-            fi = fb - fc
-            ti = mb + wp.cross(e * (-h), fb) - mc + tc - wp.cross(e * h, fc)
-            integrate_element(rod, s, c, terms, i, flags, fi, ti, x, r, q, rm, v, w, dt, w_hub, theta_new, out)
-        fb = fc
-        mb = mc
-        x = x2
-        r = r2
-        q = q2
-        v = v2
-        w = w2
-        rm = rm2
-        e = e2
-        h = h2
+class RodKernels:
+    """The three rod kernels taking ``ElementTerms``, built around one term function
+    (kernels_terms): ``step`` (fused plan), ``integrate`` (split plan, pass 2), ``walk``."""
+
+    def __init__(self, terms_func, suffix: str):
+        self.suffix = suffix
+
+        @wp.kernel(name="step_filaments" + suffix, module="unique", module_options=_KERNEL_OPTIONS)
+        def step_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, dt: float,
+                           out: BodyArrays):
+            """Fused plan: both joints of element ``i`` + integration, one thread per element."""
+            i = wp.tid()
+            theta = s.hub_angle[0]
+            theta_new = advance_hub(s, c, terms, i, dt, out)
+            w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
+            flags = rod.element_flags[i]
+            ef = wp.vec3(0.0)
+            et = wp.vec3(0.0)
+            if terms.on != 0:  # also for fixed elements: their workpiece contact feeds the sensors
+                ef, et = wp.static(terms_func)(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i],
+                                               rod.element_half_length[i], s.x[i], s.q[i], s.v[i], s.w[i], dt)
+            if (flags & FLAG_KINEMATIC) != 0:
+                kinematic_element(rod, s, terms, i, theta_new, w_hub, out)
+                return
+            fb, mb, ta_root = parent_joint(rod, s, i, theta, w_hub)
+            hi = rod.element_half_length[i]
+            ei = body_z(s.q[i])
+            fi = fb
+            ti = mb + wp.cross(ei * (-hi), fb)
+            if (flags & FLAG_TIP) == 0:
+                fc, mc, ta = parent_joint(rod, s, i + 1, theta, w_hub)
+                fi = fi - fc
+                ti = ti - mc + ta - wp.cross(ei * hi, fc)
+            integrate_loaded(rod, s, c, terms, i, flags, fi, ti, ef, et, dt, w_hub, theta_new, out)
+
+        @wp.kernel(name="integrate_filaments" + suffix, module="unique", module_options=_KERNEL_OPTIONS)
+        def integrate_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms,
+                                joints: JointArrays, dt: float, out: BodyArrays):
+            """Split plan, pass 2: gather joints ``i`` and ``i + 1`` and integrate element ``i``."""
+            i = wp.tid()
+            theta_new = advance_hub(s, c, terms, i, dt, out)
+            w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
+            flags = rod.element_flags[i]
+            ef = wp.vec3(0.0)
+            et = wp.vec3(0.0)
+            if terms.on != 0:
+                ef, et = wp.static(terms_func)(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i],
+                                               rod.element_half_length[i], s.x[i], s.q[i], s.v[i], s.w[i], dt)
+            if (flags & FLAG_KINEMATIC) != 0:
+                kinematic_element(rod, s, terms, i, theta_new, w_hub, out)
+                return
+            hi = rod.element_half_length[i]
+            ei = body_z(s.q[i])
+            fb = joints.force[i]
+            fi = fb
+            ti = joints.moment[i] + wp.cross(ei * (-hi), fb)
+            if (flags & FLAG_TIP) == 0:
+                fc = joints.force[i + 1]
+                fi = fi - fc
+                ti = ti - joints.moment[i + 1] + joints.parent_moment[i + 1] - wp.cross(ei * hi, fc)
+            integrate_loaded(rod, s, c, terms, i, flags, fi, ti, ef, et, dt, w_hub, theta_new, out)
+
+        @wp.kernel(name="walk_filaments" + suffix, module="unique", module_options=_KERNEL_OPTIONS)
+        def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, dt: float,
+                           out: BodyArrays):
+            """Walk plan: one thread per filament, root to tip; each element is loaded once, each joint
+            evaluated once, both handed on in registers."""
+            fil = wp.tid()
+            theta = s.hub_angle[0]
+            theta_new = advance_hub(s, c, terms, fil, dt, out)
+            w_hub = wp.vec3(0.0, 0.0, c.hub_speed[0])
+            start = rod.filament_start[fil]
+            n = rod.filament_element_count[fil]
+            # current element
+            x = s.x[start]
+            r = s.x_residual[start]
+            q = s.q[start]
+            v = s.v[start]
+            w = s.w[start]
+            rm = rot_matrix(q)
+            e = wp.vec3(rm[0, 2], rm[1, 2], rm[2, 2])  # = body_z(q), same expressions
+            h = rod.element_half_length[start]
+            fb, mb, ta_root = anchor_joint(rod, fil, theta, w_hub, x, r, e, q, v, w, h, start)
+            for k in range(n):
+                i = start + k
+                fc = wp.vec3()
+                mc = wp.vec3()
+                tc = wp.vec3()
+                x2 = x
+                r2 = r
+                q2 = q
+                v2 = v
+                w2 = w
+                rm2 = rm
+                e2 = e
+                h2 = h
+                if k + 1 < n:
+                    j = i + 1
+                    x2 = s.x[j]
+                    r2 = s.x_residual[j]
+                    q2 = s.q[j]
+                    v2 = s.v[j]
+                    w2 = s.w[j]
+                    rm2 = rot_matrix(q2)
+                    e2 = wp.vec3(rm2[0, 2], rm2[1, 2], rm2[2, 2])
+                    h2 = rod.element_half_length[j]
+                    fc, mc, tc = joint_core((x2 - x) - (r2 - r), e, q, v, w, h, e2, q2, v2, w2, h2,
+                                            rod.joint_stiffness[j], rod.joint_damping[j])
+                flags = rod.element_flags[i]
+                ef = wp.vec3(0.0)
+                et = wp.vec3(0.0)
+                if terms.on != 0:
+                    ef, et = wp.static(terms_func)(terms, i, (flags & FLAG_TIP) != 0, fil, h, x, q, v, w, dt)
+                if (flags & FLAG_KINEMATIC) != 0:
+                    kinematic_element(rod, s, terms, i, theta_new, w_hub, out)
+                else:
+                    fi = fb - fc
+                    ti = mb + wp.cross(e * (-h), fb) - mc + tc - wp.cross(e * h, fc)
+                    integrate_element(rod, s, c, terms, i, flags, fi, ti, ef, et, x, r, q, rm, v, w, dt, w_hub,
+                                      theta_new, out)
+                fb = fc
+                mb = mc
+                x = x2
+                r = r2
+                q = q2
+                v = v2
+                w = w2
+                rm = rm2
+                e = e2
+                h = h2
+
+        self.step = step_filaments
+        self.integrate = integrate_filaments
+        self.walk = walk_filaments
+
+
+#: the rod kernels by workpiece the folded terms may meet: "plane" (a plate or none; also every run
+#: without folded terms) and "mesh" (height field or STL: the mesh query's registers, in that
+#: variant only). Each compiles on its first launch (a module of its own).
+ROD_KERNELS = {"plane": RodKernels(element_terms_plane, ""), "mesh": RodKernels(element_terms, "_mesh")}
+step_filaments = ROD_KERNELS["plane"].step
+integrate_filaments = ROD_KERNELS["plane"].integrate
+walk_filaments = ROD_KERNELS["plane"].walk

@@ -12,6 +12,10 @@ of x, q, v, w and no atomic add into ``f``/``t``:
   advance and the emptied touch list for the next step: what `pair_clock_check_kernel` did at the
   start of every step.
 
+Two variants of the term function, chosen when the rod kernels are built (kernels_rod.ROD_KERNELS):
+`element_terms` for any workpiece, `element_terms_plane` without the mesh path (plate or no
+workpiece; the mesh query's registers would otherwise slow every rod kernel).
+
 `ElementTerms` carries one switch per term (0: skipped, its arrays may be None); the solver owns
 one instance (``Solver.terms``) that evaluators fill with their ``fold_into(terms, model)``.
 With every switch off (``on = 0``) the rod kernels compute exactly what they computed before.
@@ -29,9 +33,9 @@ import warp as wp
 from brush_sim.dem.effects import air_drag_force
 from brush_sim.dem.kernels_contact import ContactParams, ends_moved, hub_rotation
 from brush_sim.dem.kernels_sensor import SensorArrays
-from brush_sim.dem.kernels_workpiece import WorkpieceGeometry, workpiece_term
+from brush_sim.dem.kernels_workpiece import WorkpieceGeometry, workpiece_term, workpiece_term_plane
 
-__all__ = ["ElementTerms", "element_terms", "after_update", "advance_clock"]
+__all__ = ["ElementTerms", "element_terms", "element_terms_plane", "after_update", "advance_clock"]
 
 
 @wp.struct
@@ -65,17 +69,26 @@ class ElementTerms:
     touch_count: wp.array(dtype=wp.int32)  # (1,) touch list length
 
 
-@wp.func
-def element_terms(terms: ElementTerms, i: int, is_tip: bool, fil: int, h: float, x: wp.vec3, q: wp.quat,
-                  v: wp.vec3, w: wp.vec3, dt: float):
-    """Force [N] and torque [N m] of the switched-on terms on element ``i`` (filament ``fil``,
-    half length ``h``) at its state ``x``, ``q``, ``v``, ``w`` (start of the step)."""
+# Inlined by force: these take the ~1.7 KB ElementTerms by value, which an out-of-line call copies
+# per element (the CPU compiler kept element_terms out of line: ~10 % of a plate-contact step).
+@wp.func(inline=True)
+def body_forces(terms: ElementTerms, i: int, h: float, q: wp.quat, v: wp.vec3):
+    """Gravity and air drag [N] on element ``i`` (those switched on)."""
     f = wp.vec3(0.0)
-    t = wp.vec3(0.0)
     if terms.gravity_on != 0:
         f = f + terms.gravity * terms.mass[i]
     if terms.drag_on != 0:
         f = f + air_drag_force(terms.radius[i], h, q, v, terms.half_rho_cd, terms.half_rho_cf)
+    return f
+
+
+@wp.func(inline=True)
+def element_terms(terms: ElementTerms, i: int, is_tip: bool, fil: int, h: float, x: wp.vec3, q: wp.quat,
+                  v: wp.vec3, w: wp.vec3, dt: float):
+    """Force [N] and torque [N m] of the switched-on terms on element ``i`` (filament ``fil``,
+    half length ``h``) at its state ``x``, ``q``, ``v``, ``w`` (start of the step); any workpiece."""
+    f = body_forces(terms, i, h, q, v)
+    t = wp.vec3(0.0)
     if terms.workpiece_on != 0:
         hit, fw, tw = workpiece_term(i, x, q, v, w, terms.radius[i], h, terms.mass, fil, is_tip, terms.pose,
                                      terms.pose_velocity, terms.geometry, terms.params, dt, terms.active,
@@ -86,7 +99,23 @@ def element_terms(terms: ElementTerms, i: int, is_tip: bool, fil: int, h: float,
     return f, t
 
 
-@wp.func
+@wp.func(inline=True)
+def element_terms_plane(terms: ElementTerms, i: int, is_tip: bool, fil: int, h: float, x: wp.vec3, q: wp.quat,
+                        v: wp.vec3, w: wp.vec3, dt: float):
+    """`element_terms` with a plate workpiece (or none): no mesh code, a lean rod kernel."""
+    f = body_forces(terms, i, h, q, v)
+    t = wp.vec3(0.0)
+    if terms.workpiece_on != 0:
+        hit, fw, tw = workpiece_term_plane(i, x, q, v, w, terms.radius[i], h, terms.mass, fil, is_tip, terms.pose,
+                                           terms.pose_velocity, terms.geometry, terms.params, dt, terms.active,
+                                           terms.delta0, terms.xi, terms.sensors)
+        if hit:
+            f = f + fw
+            t = t + tw
+    return f, t
+
+
+@wp.func(inline=True)
 def after_update(terms: ElementTerms, i: int, h: float, theta_new: wp.float64, x_new: wp.vec3, q_new: wp.quat):
     """After element ``i`` got its new state (``x_new``, ``q_new`` at hub angle ``theta_new``):
     flag a pair-list rebuild for the next step if an end moved beyond the trigger."""
@@ -95,7 +124,7 @@ def after_update(terms: ElementTerms, i: int, h: float, theta_new: wp.float64, x
             terms.flag[0] = 1
 
 
-@wp.func
+@wp.func(inline=True)
 def advance_clock(terms: ElementTerms):
     """Thread 0, once per step: the contact clock and the empty touch list of the next step."""
     if terms.check_on != 0:

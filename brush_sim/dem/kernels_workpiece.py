@@ -17,6 +17,7 @@ from brush_sim.dem.kernels_sensor import (
 )
 
 __all__ = ["WorkpieceGeometry", "WP_PLANE", "WP_MESH", "plane_contact", "mesh_contact", "workpiece_term",
+           "workpiece_term_plane",
            "workpiece_contact_kernel", "drive_pose", "drive_kernel", "step_end_kernel"]
 
 @wp.struct
@@ -152,33 +153,27 @@ def mesh_contact(a: wp.vec3, b: wp.vec3, r: float, geometry: int, g: WorkpieceGe
 # element - workpiece
 
 
-@wp.func
-def workpiece_term(i: int, x: wp.vec3, q: wp.quat, v: wp.vec3, w: wp.vec3, r: float, h: float,
-                   mass: wp.array(dtype=float), fil: int, is_tip: bool, pose: wp.array(dtype=wp.transform),
-                   pose_vel: wp.array(dtype=wp.vec3), geom: WorkpieceGeometry, par: ContactParams, dt: float,
-                   h_active: wp.array(dtype=wp.int32), h_delta0: wp.array(dtype=float),
-                   h_xi: wp.array(dtype=wp.vec3), sens: SensorArrays):
-    """Element ``i`` (center ``x``, orientation ``q``, velocities ``v``/``w``, radius ``r``, half
-    length ``h``, filament ``fil``) against the workpiece: history and sensors updated, returns
-    ``(hit, force [N], torque [N m])`` on the element (the workpiece gets the opposite, summed
-    into the sensors' wrench). The per-element law of `workpiece_contact_kernel` and of the rod
-    kernels' folded terms (brush_sim.dem.kernels_terms) alike."""
-    X = pose[0]
-    Xi = wp.transform_inverse(X)
+# The workpiece term is split so that the rod kernels can take a plate-only variant (no mesh code:
+# the mesh query alone costs the separate kernel 255 registers on sm_90) without a second copy of
+# the law. Inlined by force: they take the sensor arrays by value (no copy per element).
+@wp.func(inline=True)
+def workpiece_segment(x: wp.vec3, q: wp.quat, r: float, h: float, is_tip: bool, Xi: wp.transform):
+    """Ends of the element's contact segment in the workpiece frame (``Xi``: tool -> workpiece)."""
     ax = element_axis(q)
     h_tip = h
     if is_tip:
         h_tip = h - wp.min(r, h)  # the tip cap ends at the filament end, not r beyond it
-    a = wp.transform_point(Xi, x - ax * h)
-    b = wp.transform_point(Xi, x + ax * h_tip)
-    hit = False
-    delta = float(0.0)
-    n_l = wp.vec3(0.0, 1.0, 0.0)
-    c_l = wp.vec3(0.0)
-    if geom.kind == WP_PLANE:
-        hit, delta, n_l, c_l = plane_contact(a, b, r, par.geometry, geom)
-    else:
-        hit, delta, n_l, c_l = mesh_contact(a, b, r, par.geometry, geom)
+    return wp.transform_point(Xi, x - ax * h), wp.transform_point(Xi, x + ax * h_tip)
+
+
+@wp.func(inline=True)
+def workpiece_response(i: int, hit: bool, delta: float, n_l: wp.vec3, c_l: wp.vec3, x: wp.vec3, v: wp.vec3,
+                       w: wp.vec3, r: float, mass: wp.array(dtype=float), fil: int, is_tip: bool, X: wp.transform,
+                       pose_vel: wp.array(dtype=wp.vec3), par: ContactParams, dt: float,
+                       h_active: wp.array(dtype=wp.int32), h_delta0: wp.array(dtype=float),
+                       h_xi: wp.array(dtype=wp.vec3), sens: SensorArrays):
+    """Given the contact found (``hit``, overlap ``delta``, local normal and point): the law
+    (`workpiece_force`), history and sensors; returns ``(hit, force [N], torque [N m])``."""
     if not hit:
         h_active[i] = 0
         if sens.tip_on != 0 and is_tip:
@@ -213,6 +208,46 @@ def workpiece_term(i: int, x: wp.vec3, q: wp.quat, v: wp.vec3, w: wp.vec3, r: fl
     if sens.tip_on != 0 and is_tip:
         sens.tip_force[fil] = wp.vec2(fn, ft_mag)
     return True, force, wp.cross(c - x, force)
+
+
+@wp.func(inline=True)
+def workpiece_term(i: int, x: wp.vec3, q: wp.quat, v: wp.vec3, w: wp.vec3, r: float, h: float,
+                   mass: wp.array(dtype=float), fil: int, is_tip: bool, pose: wp.array(dtype=wp.transform),
+                   pose_vel: wp.array(dtype=wp.vec3), geom: WorkpieceGeometry, par: ContactParams, dt: float,
+                   h_active: wp.array(dtype=wp.int32), h_delta0: wp.array(dtype=float),
+                   h_xi: wp.array(dtype=wp.vec3), sens: SensorArrays):
+    """Element ``i`` (center ``x``, orientation ``q``, velocities ``v``/``w``, radius ``r``, half
+    length ``h``, filament ``fil``) against the workpiece (plane or mesh): history and sensors
+    updated, returns ``(hit, force [N], torque [N m])`` on the element (the workpiece gets the
+    opposite, summed into the sensors' wrench). The per-element law of `workpiece_contact_kernel`
+    and of the rod kernels' folded terms (brush_sim.dem.kernels_terms) alike."""
+    X = pose[0]
+    a, b = workpiece_segment(x, q, r, h, is_tip, wp.transform_inverse(X))
+    hit = False
+    delta = float(0.0)
+    n_l = wp.vec3(0.0, 1.0, 0.0)
+    c_l = wp.vec3(0.0)
+    if geom.kind == WP_PLANE:
+        hit, delta, n_l, c_l = plane_contact(a, b, r, par.geometry, geom)
+    else:
+        hit, delta, n_l, c_l = mesh_contact(a, b, r, par.geometry, geom)
+    return workpiece_response(i, hit, delta, n_l, c_l, x, v, w, r, mass, fil, is_tip, X, pose_vel, par, dt,
+                              h_active, h_delta0, h_xi, sens)
+
+
+@wp.func(inline=True)
+def workpiece_term_plane(i: int, x: wp.vec3, q: wp.quat, v: wp.vec3, w: wp.vec3, r: float, h: float,
+                         mass: wp.array(dtype=float), fil: int, is_tip: bool, pose: wp.array(dtype=wp.transform),
+                         pose_vel: wp.array(dtype=wp.vec3), geom: WorkpieceGeometry, par: ContactParams,
+                         dt: float, h_active: wp.array(dtype=wp.int32), h_delta0: wp.array(dtype=float),
+                         h_xi: wp.array(dtype=wp.vec3), sens: SensorArrays):
+    """`workpiece_term` for a plate (``geom.kind == WP_PLANE``) only: the same code without the
+    mesh path."""
+    X = pose[0]
+    a, b = workpiece_segment(x, q, r, h, is_tip, wp.transform_inverse(X))
+    hit, delta, n_l, c_l = plane_contact(a, b, r, par.geometry, geom)
+    return workpiece_response(i, hit, delta, n_l, c_l, x, v, w, r, mass, fil, is_tip, X, pose_vel, par, dt,
+                              h_active, h_delta0, h_xi, sens)
 
 
 @wp.kernel

@@ -92,6 +92,10 @@ class Solver:
             raise ValueError(f"graph_steps {graph_steps} must be an even number >= 2")
         self.graph_steps = int(graph_steps)
         self.use_graphs = bool(use_graphs)
+        #: threads per block of the rod kernels on CUDA (settable before stepping): the folded
+        #: step_filaments holds 90 registers on sm_90 (77 without the terms), 16 resident warps
+        #: per SM in blocks of 256, 20 in blocks of 128 (docs/gpu.md)
+        self.block_dim = 256
         self._graphs: dict = {}
         self._scratch = None
         self._cmd_cache: dict = {}
@@ -219,7 +223,7 @@ class Solver:
         """Pre-packed launches (``wp.launch(record_cmd=True)``) of the rod kernels for this buffer
         pair: the Python cost of a launch drops from ~120 us to ~20 us, which decides small models
         on CPU."""
-        key = (id(state_in), id(state_out), id(control), float(dt))
+        key = (id(state_in), id(state_out), id(control), float(dt), int(self.block_dim))
         hit = self._cmd_cache.get(key)
         if hit is not None:
             return hit[0]
@@ -228,24 +232,32 @@ class Solver:
         m = self.model
         s_in, s_out, ctl = _body(state_in), _body(state_out), self._control_struct(control)
         terms = self.terms
+        rk = self.rod_kernels
         if self.plan == "fused":
-            cmds = (wp.launch(kernels_rod.step_filaments, dim=m.element_count,
+            cmds = (wp.launch(rk.step, dim=m.element_count,
                               inputs=[self._rod, s_in, ctl, terms, float(dt)], outputs=[s_out],
-                              device=m.device, record_cmd=True),)
+                              device=m.device, record_cmd=True, block_dim=self.block_dim),)
         elif self.plan == "walk":
-            cmds = (wp.launch(kernels_rod.walk_filaments, dim=m.filament_count,
+            cmds = (wp.launch(rk.walk, dim=m.filament_count,
                               inputs=[self._rod, s_in, ctl, terms, float(dt)], outputs=[s_out],
-                              device=m.device, record_cmd=True),)
+                              device=m.device, record_cmd=True, block_dim=self.block_dim),)
         else:
             cmds = (wp.launch(kernels_rod.joint_wrenches, dim=m.element_count,
                               inputs=[self._rod, s_in, ctl], outputs=[self._joints],
-                              device=m.device, record_cmd=True),
-                    wp.launch(kernels_rod.integrate_filaments, dim=m.element_count,
+                              device=m.device, record_cmd=True, block_dim=self.block_dim),
+                    wp.launch(rk.integrate, dim=m.element_count,
                               inputs=[self._rod, s_in, ctl, terms, self._joints, float(dt)], outputs=[s_out],
-                              device=m.device, record_cmd=True))
+                              device=m.device, record_cmd=True, block_dim=self.block_dim))
         # the cache entry keeps the objects alive, so their ids cannot be reused meanwhile
         self._cmd_cache[key] = (cmds, (state_in, state_out, control))
         return cmds
+
+    @property
+    def rod_kernels(self) -> kernels_rod.RodKernels:
+        """The rod kernels for the folded terms: the mesh variant only when a folded workpiece
+        contact meets a mesh (its query's registers would slow every other step)."""
+        mesh = self.terms.on and self.terms.workpiece_on and self.terms.geometry.kind != 0
+        return kernels_rod.ROD_KERNELS["mesh" if mesh else "plane"]
 
     def _control_struct(self, control):
         c = kernels_rod.ControlArrays()

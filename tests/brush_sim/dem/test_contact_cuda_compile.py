@@ -25,9 +25,10 @@ def test_contact_kernels_compile_for_cuda(tmp_path_factory):
     if runtime.toolkit_version is None or 90 not in runtime.nvrtc_supported_archs:  # pragma: no cover
         pytest.skip("this Warp build has no NVRTC for sm_90")
     out_dir = os.path.join(wp.config.kernel_cache_dir or str(tmp_path_factory.mktemp("aot")), "aot_sm90")
-    # kernels_rod holds the rod kernels with the folded terms (kernels_terms: gravity, air drag,
-    # workpiece contact, rebuild check) inlined
-    for module in (kernels_contact, kernels_workpiece, kernels_sensor, kernels_rod, effects):
+    # the rod kernels with the folded terms (kernels_terms: gravity, air drag, workpiece contact,
+    # rebuild check) inlined live in modules of their own, one per variant (kernels_rod.ROD_KERNELS)
+    rod = [k.module for v in kernels_rod.ROD_KERNELS.values() for k in (v.step, v.integrate, v.walk)]
+    for module in (kernels_contact, kernels_workpiece, kernels_sensor, kernels_rod, effects, *rod):
         paths = wp.compile_aot_module(module, device=None, arch=90, module_dir=out_dir, use_ptx=True)
         assert paths and all(os.path.getsize(p) > 0 for p in paths)
 

@@ -51,6 +51,8 @@ def _outputs(sim, series):
 @pytest.mark.parametrize("plan, workpiece", [("walk", "plate"), ("fused", "plate"), ("split", "plate"),
                                              ("walk", "heightfield")])
 def test_folded_step_is_bit_for_bit_the_separate_one_without_pairs(plan, workpiece):
+    from brush_sim.dem.kernels_rod import ROD_KERNELS
+
     extra = ["effects.inter_filament_contact=off", "effects.self_contact=off"]
     if workpiece == "heightfield":
         extra += ["workpiece.kind=heightfield", "workpiece.heightfield.pitch=0.0005",
@@ -59,6 +61,9 @@ def test_folded_step_is_bit_for_bit_the_separate_one_without_pairs(plan, workpie
     for fold in (False, True):
         sim, start, n = _cup(*extra, fold=fold, plan=plan)
         assert sim.solver.plan == plan
+        # the mesh query is compiled only into the variant a folded mesh workpiece needs
+        variant = "mesh" if fold and workpiece == "heightfield" else "plane"
+        assert sim.solver.rod_kernels is ROD_KERNELS[variant]
         series = [sim.advance(150)[1]]
         # a new segment between chunks (as the twin sets them): the next step must use it
         sim.driver.set_keyframes([0.0, 1.0], [start + 1e-5 * n, start + 0.06 * n])
