@@ -50,7 +50,12 @@ API (stable; the contacts code plugs into it):
   kernels that atomic_add into state_in.f/t; no host reads: must be graph-capturable) and
   optional ``ev.post_step(model, state_out)``; ``dt``, ``dt_crit``, ``limit`` (`TimeStepLimit`:
   binding mode, damping, ``dt_max``), ``effects``, ``kernels_launched`` (Counter of launches by
-  name: a switched-off effect has no entry), ``use_graphs`` (settable).
+  name: a switched-off effect has no entry; a term folded into the rod kernels is recorded under
+  its name), ``use_graphs`` and ``block_dim`` (settable); ``fold_terms()`` hands every evaluator
+  with ``fold_into(terms, model)`` to the rod kernels (kernels_terms: gravity, air drag, workpiece
+  contact, the pair list's rebuild check; what brush_sim.dem.run.Simulation does by default),
+  ``begin(state)`` runs the evaluators' once-per-run hooks (``simulate`` does).
+  ``solver.count_launches()``: a context manager counting kernel launches from the outside.
   ``solver.mechanical_energy(model, state)``: kinetic + joint elastic energy [J] (host).
 - timestep.py: ``critical_time_step(model, contact_unloading_stiffness=None) -> TimeStepLimit``,
   ``resolve_time_step(model, time_step=None, safety_factor=0.2, ...) -> (dt, limit)``; a step
