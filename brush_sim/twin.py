@@ -154,11 +154,13 @@ class DemBackend:
 
     def metrics(self) -> dict:
         sim = self.sim
-        return {"device": sim.device, "filament_count": sim.model.filament_count,
-                "element_count": sim.model.element_count,
-                "contact_frequency": sim.sensors.contact_frequency(),
-                "contact_slot_overflow": sim.sensors.counters()["slot_overflow"],
-                "effects": {k: v.on for k, v in sim.analysis.effects.items()}}
+        out = {"device": sim.device, "filament_count": sim.model.filament_count,
+               "element_count": sim.model.element_count,
+               "contact_slot_overflow": sim.sensors.counters()["slot_overflow"],
+               "effects": {k: v.on for k, v in sim.analysis.effects.items()}}
+        if sim.sensors.spec.contact_frequency:  # a sensor that is off is not reported (docs/stability.md, effects)
+            out["contact_frequency"] = sim.sensors.contact_frequency()
+        return out
 
 
 def _realtime_backend(scene, *, clamps=None, hub_angle: float = 0.0, base_dir=None, **_ignored):

@@ -87,10 +87,13 @@ def test_realtime_level_missing_says_so(monkeypatch):
         Twin(load_scene("seed1_round_brush"), fidelity="ultra")
 
 
-def test_dem_adapter_is_a_backend_and_its_build_says_what_it_does():
+@pytest.mark.parametrize("frequency", [True, False])
+def test_dem_adapter_is_a_backend_and_its_build_says_what_it_does(frequency):
     scene = load_scene("seed1_round_brush", overrides=[
-        "tool.filament_count=24", "model.elements_per_filament=4", "effects.inter_filament_contact=off",
-        "model.node_pitch=0.001"])
+        "tool.filament_count=24", "model.elements_per_filament=4", "model.node_pitch=0.001",
+        # f_cp needs inter-filament contact: its sensor is on only with it
+        f"effects.inter_filament_contact={'on' if frequency else 'off'}",
+        f"outputs.contact_frequency={str(frequency).lower()}"])
     lines: list[str] = []
     twin = Twin(scene, fidelity="coarse", log=lines.append)
     assert isinstance(twin.backend, Backend)
@@ -101,6 +104,7 @@ def test_dem_adapter_is_a_backend_and_its_build_says_what_it_does():
     assert len(chunk.times) and twin.sim_time == pytest.approx(2e-4, abs=twin.time_step)
     m = twin.metrics()
     assert m["filament_count"] == 24 and m["health_status"] in ("ok", "warn") and m["fidelity"] == "coarse"
+    assert ("contact_frequency" in m) is frequency  # a sensor that is off is not reported
 
 
 def test_fidelity_scene_follows_the_scene_file():
