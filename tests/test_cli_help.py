@@ -52,3 +52,17 @@ def test_console_entry_points_answer_help_and_refuse_unknown_commands(tool):
                        timeout=120)
     assert r.returncode == 2 and "invalid choice: 'no-such-command'" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_gpu_bundle_refuses_bad_arguments_before_downloading(tmp_path):
+    """brush_sim/bench/gpu_bundle.sh (docs/gpu.md): an unknown flag and a folder that is not the
+    project root exit 2 with a message, before anything is downloaded."""
+    import pathlib
+    import subprocess
+
+    script = pathlib.Path(__file__).resolve().parents[1] / "brush_sim" / "bench" / "gpu_bundle.sh"
+    bad = subprocess.run(["bash", str(script), "--bogus"], capture_output=True, text=True, cwd=tmp_path)
+    assert bad.returncode == 2 and "unknown argument --bogus" in bad.stderr
+    root = subprocess.run(["bash", str(script)], capture_output=True, text=True, cwd=tmp_path)
+    assert root.returncode == 2 and "constraints.txt not found" in root.stderr
+    assert not (tmp_path / ".gpu").exists()
