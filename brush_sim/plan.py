@@ -48,7 +48,7 @@ def _device_kind(device: str) -> str:
     return "cuda" if str(device).startswith("cuda") else "cpu"
 
 
-def _duration(s: float) -> str:
+def format_duration(s: float) -> str:
     """A wall time [s] in the unit a person reads best."""
     if s < 120:
         return f"{s:.0f} s"
@@ -81,7 +81,7 @@ class RunPlan:
         what = f"a {self.sector_deg:g} deg sector" if self.sector_deg else "the whole tool"
         out = [f"plan: {self.scene} on {self.device}, {what}: {self.filaments} filaments, {self.elements} elements, "
                f"{self.steps:,} steps of {self.time_step * 1e9:.1f} ns = {self.sim_time * 1e3:.3g} ms sim time",
-               f"plan: estimated wall time {_duration(self.estimated_wall_time)} (about "
+               f"plan: estimated wall time {format_duration(self.estimated_wall_time)} (about "
                f"{self.seconds_per_step * 1e3:.3g} ms per step; inter-filament contact "
                f"{'on' if self.inter_filament else 'off'}; {COSTS[_device_kind(self.device)].source})"]
         if self.cheaper:
@@ -142,20 +142,20 @@ def _cheaper(scene, *, device, sector_deg, max_time, inter) -> list[str]:
         for deg in (60.0, 120.0):
             try:
                 out.append(f"--sector {deg:g}: one pass of a {deg:g} deg sector at full infeed, about "
-                           f"{_duration(_cost(scene, device, deg, max_time, inter))}")
+                           f"{format_duration(_cost(scene, device, deg, max_time, inter))}")
                 break
             except UserError:  # too small for this infeed: try the larger one
                 continue
     if _device_kind(device) == "cpu":
         out.append(f"--device cuda (a GPU, docs/gpu.md): about "
-                   f"{_duration(_cost(scene, 'cuda', sector_deg, max_time, inter))}")
+                   f"{format_duration(_cost(scene, 'cuda', sector_deg, max_time, inter))}")
     n = int(scene.model.elements_per_filament)
     if n > 5:
         coarse = max(5, n // 2)
         model = scene.model.model_copy(update={"elements_per_filament": coarse})
         lighter = scene.model_copy(update={"model": model})
         out.append(f"--set model.elements_per_filament={coarse} (coarser level, see the fidelity table in "
-                   f"docs/benchmarks.md): about {_duration(_cost(lighter, device, sector_deg, max_time, inter))}")
+                   f"docs/benchmarks.md): about {format_duration(_cost(lighter, device, sector_deg, max_time, inter))}")
     out.append("--max-time S: stop after S seconds of sim time")
     return out
 

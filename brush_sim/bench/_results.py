@@ -103,7 +103,8 @@ def _parse(text: str) -> tuple[str, list[tuple[str, list[str]]]]:
     for part in parts[1:]:
         head, _, rest = part.partition("\n")
         secs = re.split(r"(?m)^### ", rest)
-        areas.append((head.strip(), ["### " + s.rstrip() + "\n" for s in secs[1:]]))
+        intro = secs[0].strip()  # text under the area's title before its first section: kept as is
+        areas.append((head.strip(), ([intro + "\n"] if intro else []) + ["### " + s.rstrip() + "\n" for s in secs[1:]]))
     return preamble, areas
 
 
@@ -136,7 +137,7 @@ def append_section(title: str, body: str, *, command: str, device: str = "cpu",
         areas.insert(at, (area, []))
         names.insert(at, area)
     secs = areas[names.index(area)][1]
-    old = [s for s in secs if _bare_title(s.splitlines()[0][4:]) == title]
+    old = [s for s in secs if s.startswith("### ") and _bare_title(s.splitlines()[0][4:]) == title]
     kept = [s for s in secs if s not in old]
     areas[names.index(area)] = (area, kept + [section])
     if old:

@@ -129,7 +129,7 @@ def _jobs(args, design) -> list[dict]:
 
 def _print_plan(args, jobs: list[dict]) -> None:
     """The study's cost before it starts: the sum of the points' estimated run times (brush_sim.plan)."""
-    from brush_sim.plan import _duration, plan_run
+    from brush_sim.plan import format_duration, plan_run
     from brush_sim.scene import load_scene
 
     plans = [plan_run(load_scene(j["scene"]), device=args.device, sector_deg=args.sector, max_time=args.max_time)
@@ -142,7 +142,7 @@ def _print_plan(args, jobs: list[dict]) -> None:
 
     print(f"plan: {len(jobs)} point{'s' if len(jobs) != 1 else ''} on {args.device}, "
           f"{span([p.elements for p in plans])} elements, {span([p.steps for p in plans])} steps each; "
-          f"estimated run time {_duration(total)} summed over the points (workers run them in parallel; "
+          f"estimated run time {format_duration(total)} summed over the points (workers run them in parallel; "
           f"stored points are skipped)", flush=True)
 
 

@@ -20,3 +20,16 @@ def test_new_run_replaces_its_section_and_old_run_goes_to_history(tmp_path):
 def test_unknown_titles_land_in_other():
     assert area_for("Something else entirely") == "Other"
     assert area_for("Seed-1 grid v_b x a_e") == "Contacts and process (DEM)"
+
+
+def test_text_under_an_area_title_survives_a_rewrite(tmp_path):
+    """A page written by hand or in an older layout (body text under `## Area` before any `###`
+    section) keeps that text when a run is filed into it."""
+    page = tmp_path / "fidelity.md"
+    page.write_text("# Fidelity\n\nPreamble.\n\n## Filament mechanics\n\nHand-written reading of the ladder.\n\n"
+                    "### Filament mechanics (cpu) (2026-01-01 00:00)\n\nold run\n")
+    append_section("Filament mechanics (cpu)", "new run", command="brush-sim bench mechanics", path=page)
+    text = page.read_text()
+    assert "Preamble." in text and "Hand-written reading of the ladder." in text and "new run" in text
+    assert "old run" not in text
+    assert text.index("Hand-written reading") < text.index("### Filament mechanics (cpu)")
