@@ -2,7 +2,7 @@
 # One GPU session (see docs/gpu.md): checks the machine, then runs the GPU benchmarks and
 # full-size scenes, writing everything under $OUT (default ./out/gpu). Usage, on the GPU machine:
 #   export PYTHONPATH=$PWD/.gpu/site:$PWD && bash brush_sim/bench/gpu_session.sh STAGE...
-# Stages: check, mechanics, run-short, fidelity, sweep2, cup, contacts, grid, grid-patterns. Each is time-limited so
+# Stages: check, mechanics, run-short, fidelity, sweep2, cup, cup-time, contacts, grid, grid-patterns. Each is time-limited so
 # one hang cannot eat the lease. grid / grid-patterns: the seed-1 grid on the full tool, one revolution of dwell
 # after the approach (MEASURED=clamps.csv for the measured-like pattern).
 set -u
@@ -67,6 +67,13 @@ for stage in "$@"; do
       ls "$OUT"/cup_*_summary.json >/dev/null 2>&1 && timeout 60 $PY -m brush_sim.cli bench seed2 "$OUT"/cup_*_summary.json \
         --results "$OUT/benchmarks_gpu.md" --plot "$OUT/seed2_comparison.png"
       ;;
+    cup-time)
+      # the cup brush's step cost on this card: seed 2's scene at 600 rpm for 50 ms of sim time (~450k steps)
+      log "cup brush step cost, 600 rpm, 50 ms"
+      timeout 200 $PY -m brush_sim.cli run seed2_cup_brush --device cuda --keep-going --no-plots --max-time 0.05 \
+        --set process.spindle_speed=62.83 --out "$OUT/cup_time" > "$OUT/cup_time.log" 2>&1
+      echo "rc $? $(tail -c 400 "$OUT/cup_time.log" | tr '\r' '\n' | tail -3)"
+      ;;
     sweep2)
       # two seed-1 grid points (v_b 10, 20 m/s at a_e 2 mm) on the full tool, through the sweep path
       # (per-point task, results table with provenance). This machine has no ray and no package index,
@@ -92,7 +99,9 @@ for stage in "$@"; do
       ;;
     grid)
       # the seed's two pressure cases first, then the rest of the 3 x 3 grid
-      for va in "30 0.001" "10 0.003" "20 0.002" "10 0.001" "30 0.003" "20 0.001" "10 0.002" "30 0.002" "20 0.003"; do
+      # GRID="30 0.001,10 0.003" runs a subset (v_b a_e pairs, comma separated), e.g. to split the grid over two calls
+      IFS=, read -ra pts <<< "${GRID:-30 0.001,10 0.003,20 0.002,10 0.001,30 0.003,20 0.001,10 0.002,30 0.002,20 0.003}"
+      for va in "${pts[@]}"; do
         set -- $va
         grid_point "rsa_v$1_a$2" 150 --set process.brushing_velocity=$1 --set process.infeed=$2
       done
