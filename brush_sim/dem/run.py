@@ -387,11 +387,14 @@ class RunResult:
 
 
 def run_process(scene, *, device="cpu", sector_deg: float | None = None, progress: bool = True,
-                base_dir=None, max_time: float | None = None, clamps=None, keep_going: bool = False) -> RunResult:
+                base_dir=None, max_time: float | None = None, clamps=None, keep_going: bool = False,
+                on_simulation=None) -> RunResult:
     """Run the scene's program (or the reduced sector pass) and measure (module doc).
 
     The health guard checks every chunk (brush_sim.dem.health): a crossed bound raises
-    `HealthError` unless ``keep_going``, which records it in the summary's ``health`` instead."""
+    `HealthError` unless ``keep_going``, which records it in the summary's ``health`` instead.
+    ``on_simulation(sim)`` is called once the `Simulation` is built, before it steps (a
+    measurement can attach an observer there, e.g. brush_sim.bench.fcp)."""
     from brush_sim.dem.sensors import contact_metrics
     from brush_sim.process import MotionProgram, program_from_scene
 
@@ -435,6 +438,8 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         sim.check_clearance(pos)
     overlaps = sim.initial_overlaps()
     sim.driver.set_keyframes(prog.times, prog.positions)
+    if on_simulation is not None:
+        on_simulation(sim)
     # every analysis window's ends are chunk edges too: the cumulative sensors are read there
     marks = {float(t) for _, a, b in prog.analysis_windows for t in (a, b) if 0.0 < t < end}
     edges = sorted({0.0, min(w0, end), w1, end} | marks)
