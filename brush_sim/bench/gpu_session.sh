@@ -2,7 +2,7 @@
 # One GPU session (see docs/gpu.md): checks the machine, then runs the GPU benchmarks and
 # full-size scenes, writing everything under $OUT (default ./out/gpu). Usage, on the GPU machine:
 #   export PYTHONPATH=$PWD/.gpu/site:$PWD && bash brush_sim/bench/gpu_session.sh STAGE...
-# Stages: check, mechanics, run-short, fidelity, sweep2, cup, cup-time, contacts, grid, grid-patterns. Each is time-limited so
+# Stages: check, mechanics, run-short, fidelity, sweep2, cup, cup-time, contacts, grid, grid-patterns, peak. Each is time-limited so
 # one hang cannot eat the lease. grid / grid-patterns: the seed-1 grid on the full tool, one revolution of dwell
 # after the approach (MEASURED=clamps.csv for the measured-like pattern).
 set -u
@@ -11,13 +11,13 @@ OUT=${WORK:-out/gpu_work}; mkdir -p "$OUT" "$DEST"  # work folder; results go in
 export PYTHONUNBUFFERED=1
 PY=${PY:-python3}
 log() { echo "== $(date -u +%H:%M:%S) $*"; }
-# grid_point NAME LIMIT_S --set ...: one revolution of dwell (pi d_b / v_b) after the approach; stops at the
+# grid_point NAME LIMIT_S --set ...: one revolution of dwell (pi d_b / v_b; DWELL= to override) after the approach; stops at the
 # end of the dwell (the retract is not simulated); summary and maps under $OUT/grid/NAME
 grid_point() {
   local name=$1 limit=$2; shift 2
   mkdir -p "$OUT/grid"
   local v; v=$(echo "$@" | sed -n 's/.*brushing_velocity=\([0-9.]*\).*/\1/p')
-  local dwell; dwell=$($PY -c "import math; print(math.pi * 0.150 / $v)")
+  local dwell; dwell=${DWELL:-$($PY -c "import math; print(math.pi * 0.150 / $v)")}
   local end; end=$($PY -c "
 from brush_sim.scene import load_scene; from brush_sim.process import program_from_scene
 import sys; ov = [a for a in sys.argv[1:] if a != '--set'] + ['process.dwell=$dwell']
@@ -105,6 +105,11 @@ for stage in "$@"; do
         set -- $va
         grid_point "rsa_v$1_a$2" 150 --set process.brushing_velocity=$1 --set process.infeed=$2
       done
+      ;;
+    peak)
+      # is the striking case's p_n peak an averaging-time effect? v_b 30 m/s, a_e 1 mm over the seed's
+      # brushing time t_b = 0.114 s (7.3 revolutions) instead of one revolution (the grid point)
+      DWELL=0.114 grid_point "rsa_v30_a0.001_tb" 200 --set process.brushing_velocity=30 --set process.infeed=0.001
       ;;
     grid-patterns)
       [ -n "${MEASURED:-}" ] && for va in "10 0.003" "30 0.001"; do set -- $va
