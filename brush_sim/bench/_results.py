@@ -25,7 +25,7 @@ DEFAULT_RESULTS = Path("docs/benchmarks.md")
 AREAS: dict[str, tuple[str, ...]] = {
     "Filament mechanics": ("Filament mechanics",),
     "Fidelity": ("Fidelity",),
-    "Contacts and process (DEM)": ("Seed-1", "Sweep", "Influence", "Process"),
+    "Contacts and process (DEM)": ("Seed-1", "Sweep", "Influence", "Process", "f_cp", "Pressure"),
     "GPU": ("GPU",),
     "Filament patterns": ("Filament pattern",),
     "Vision": ("Vision",),
