@@ -5,7 +5,7 @@ The DEM's sensor counts collision onsets per *element* pair under the separation
 collisions. Several element pairs of two filaments touch together when the filaments meet, so
 the element count can be a multiple of the filament-filament collisions. This benchmark runs the
 reduced tool (sector pass, brush_sim.dem.run) one substep at a time and reads the pairs touching
-after every substep (`FilamentContacts.touch_pair`). It counts onsets in the analysis window
+after every substep (`FilamentContacts.touching`). It counts onsets in the analysis window
 under three rules:
 
 - ``element pairs``: an element pair touches and has not touched for ``separation_time``;
@@ -59,8 +59,7 @@ class OnsetCounter:
     def __call__(self, model, state_out) -> None:
         self.step += 1
         fc = self.fc
-        n = min(int(fc.touch_count.numpy()[0]), fc.touch_pair.shape[0])
-        p = fc.touch_pair.numpy()[:n]
+        p = fc.touching()
         i = fc.live["i"].numpy()[p].astype(np.int64)
         j = fc.live["j"].numpy()[p].astype(np.int64)
         win = bool(self.sim.sensors.arrays.window_on.numpy()[0])

@@ -336,6 +336,7 @@ class FilamentContacts:
         self.flag = wp.zeros(1, dtype=wp.int32, device=d)
         self.clock = wp.zeros(1, dtype=wp.int32, device=d)
         self.touch_count = wp.zeros(1, dtype=wp.int32, device=d)
+        self.touch_last = wp.zeros(1, dtype=wp.int32, device=d)  # folded: the last step's touch_count
         self.touch_pair = wp.zeros(max(n, 64), dtype=wp.int32, device=d)  # pairs touching this step
         self.counts = wp.zeros(27 * n, dtype=wp.int32, device=d)  # per (element, neighbour cell)
         self.cell_end = wp.zeros(27 * n, dtype=wp.int32, device=d)
@@ -429,6 +430,14 @@ class FilamentContacts:
         m = min(m, self.capacity)
         return self.live["i"].numpy()[:m].copy(), self.live["j"].numpy()[:m].copy()
 
+    def touching(self) -> np.ndarray:
+        """Indices into the list of the pairs that touched in the last step done (host read, e.g.
+        from a ``post_step`` hook; folded, the rod kernel has emptied the touch list by then and
+        kept its length in ``touch_last``)."""
+        count = self.touch_last if self.folded else self.touch_count
+        n = min(int(count.numpy()[0]), self.touch_pair.shape[0])
+        return self.touch_pair.numpy()[:n].copy()
+
     def pair_history(self, i: int, j: int) -> dict | None:
         """History of pair (i, j) (host read): delta0 [m], xi [m], last touch step, separated since, offset [m]."""
         pi, pj = self.pairs()
@@ -503,7 +512,7 @@ class FilamentContacts:
         terms.check_on = 1
         terms.trigger = float(self.trigger)
         terms.ref_a, terms.ref_b, terms.flag = self.ref_a, self.ref_b, self.flag
-        terms.clock, terms.touch_count = self.clock, self.touch_count
+        terms.clock, terms.touch_count, terms.touch_last = self.clock, self.touch_count, self.touch_last
         if not self.folded:
             # the clock now advances at the end of the step before: hold the first step's number
             self.clock.assign(self.clock.numpy() + 1)

@@ -67,6 +67,7 @@ class ElementTerms:
     flag: wp.array(dtype=wp.int32)  # (1,) rebuild wanted
     clock: wp.array(dtype=wp.int32)  # (1,) contact clock [steps]
     touch_count: wp.array(dtype=wp.int32)  # (1,) touch list length
+    touch_last: wp.array(dtype=wp.int32)  # (1,) the touch list length of the step just done (host readers)
 
 
 # Inlined by force: these take the ~1.7 KB ElementTerms by value, which an out-of-line call copies
@@ -126,7 +127,9 @@ def after_update(terms: ElementTerms, i: int, h: float, theta_new: wp.float64, x
 
 @wp.func(inline=True)
 def advance_clock(terms: ElementTerms):
-    """Thread 0, once per step: the contact clock and the empty touch list of the next step."""
+    """Thread 0, once per step: the contact clock and the empty touch list of the next step (the
+    length of this step's list kept in ``touch_last``)."""
     if terms.check_on != 0:
         terms.clock[0] = terms.clock[0] + 1
+        terms.touch_last[0] = terms.touch_count[0]
         terms.touch_count[0] = 0

@@ -26,6 +26,9 @@ class _Contacts:
     def steps_apart(self, dt):
         return 3
 
+    def touching(self):  # as brush_sim.dem.contacts.FilamentContacts.touching
+        return self.touch_pair.a[:self.touch_count.a[0]]
+
     def set(self, pairs):
         self.touch_count.a[0] = len(pairs)
         self.touch_pair.a[:len(pairs)] = pairs

@@ -123,6 +123,20 @@ def test_folded_step_equals_the_separate_one_with_pairs_to_float32_rounding():
     assert fol.sensors.counters()["neighbor_rebuilds"] == cb["neighbor_rebuilds"] + 1
 
 
+def test_post_step_readers_see_the_same_touching_pairs_in_both_sequences():
+    from brush_sim.dem.contacts import FilamentContacts
+
+    seen = {}
+    for fold in (False, True):
+        sim = _cup(fold=fold)[0]
+        fc = next(ev for ev in sim.evaluators if isinstance(ev, FilamentContacts))
+        rows = seen[fold] = []
+        fc.post_step = lambda model, state_out, fc=fc, rows=rows: rows.append(sorted(fc.touching().tolist()))
+        sim.solver.use_graphs = False  # every substep through Solver.step, as brush_sim.bench.fcp does
+        sim.advance(30)
+    assert len(seen[True]) == 30 and sum(map(len, seen[True])) > 100 and seen[True][:5] == seen[False][:5]
+
+
 def _per_step(sim):
     """Launches per substep in the captured graph (kernel name -> count), counted from the outside."""
     from brush_sim.dem.solver import count_launches
