@@ -268,7 +268,7 @@ def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: El
     """Semi-implicit Euler update of element ``i`` (its loaded x, x_residual, q, rotation matrix,
     v, w) under joint force ``fi`` [N] and torque ``ti`` [N m] (world), plus the folded terms'
     ``ef``/``et`` (kernels_terms, if ``terms.on``), the evaluators' accumulators (read and zeroed
-    if ``terms.accumulate``) and the tip load."""
+    if ``terms.accumulate``) and the tip load; returns the new x and q (as stored)."""
     if terms.accumulate != 0:
         fe = s.f[i]
         te = s.t[i]
@@ -314,8 +314,7 @@ def integrate_element(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: El
     qn = qn * (1.0 / wp.sqrt(wp.dot(qn, qn)))
     out.q[i] = qn
     out.w[i] = rm * wb
-    if terms.on != 0:
-        after_update(terms, i, rod.element_half_length[i], theta_new, xn, qn)
+    return xn, qn
 
 
 @wp.func(inline=True)
@@ -324,15 +323,15 @@ def integrate_loaded(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: Ele
                      theta_new: wp.float64, out: BodyArrays):
     """`integrate_element` loading element ``i`` itself."""
     qi = s.q[i]
-    integrate_element(rod, s, c, terms, i, flags, fi, ti, ef, et, s.x[i], s.x_residual[i], qi,
-                      rot_matrix(qi), s.v[i], s.w[i], dt, w_hub, theta_new, out)
+    return integrate_element(rod, s, c, terms, i, flags, fi, ti, ef, et, s.x[i], s.x_residual[i], qi,
+                             rot_matrix(qi), s.v[i], s.w[i], dt, w_hub, theta_new, out)
 
 
 @wp.func(inline=True)
 def kinematic_element(rod: RodArrays, s: BodyArrays, terms: ElementTerms, i: int, theta_new: wp.float64,
                       w_hub: wp.vec3, out: BodyArrays):
     """Fixed root element: rigid with the hub at the new angle (the folded terms' force is dropped
-    like the accumulators')."""
+    like the accumulators'); returns the new x and q."""
     if terms.accumulate != 0:
         s.f[i] = wp.vec3()
         s.t[i] = wp.vec3()
@@ -344,8 +343,7 @@ def kinematic_element(rod: RodArrays, s: BodyArrays, terms: ElementTerms, i: int
     out.q[i] = qk
     out.v[i] = wp.cross(w_hub, xk)
     out.w[i] = w_hub
-    if terms.on != 0:
-        after_update(terms, i, rod.element_half_length[i], theta_new, xk, qk)
+    return xk, qk
 
 
 @wp.kernel
@@ -362,11 +360,25 @@ def joint_wrenches(rod: RodArrays, s: BodyArrays, c: ControlArrays, joints: Join
 _KERNEL_OPTIONS = {"enable_backward": False, "optimization_level": 3, "fast_math": False}
 
 
-class RodKernels:
-    """The three rod kernels taking ``ElementTerms``, built around one term function
-    (kernels_terms): ``step`` (fused plan), ``integrate`` (split plan, pass 2), ``walk``."""
+@wp.func(inline=True)
+def no_terms(terms: ElementTerms, i: int, is_tip: bool, fil: int, h: float, x: wp.vec3, q: wp.quat, v: wp.vec3,
+             w: wp.vec3, dt: float):
+    """The term function of the variant without folded terms (compiled away)."""
+    return wp.vec3(0.0), wp.vec3(0.0)
 
-    def __init__(self, terms_func, suffix: str):
+
+@wp.func(inline=True)
+def no_check(terms: ElementTerms, i: int, h: float, theta_new: wp.float64, x_new: wp.vec3, q_new: wp.quat):
+    """The after-update hook of the variant without folded terms (compiled away)."""
+    return
+
+
+class RodKernels:
+    """The three rod kernels taking ``ElementTerms``, built around one term function and one
+    after-update hook (kernels_terms): ``step`` (fused plan), ``integrate`` (split plan, pass 2),
+    ``walk``."""
+
+    def __init__(self, terms_func, check_func, suffix: str):
         self.suffix = suffix
 
         @wp.kernel(name="step_filaments" + suffix, module="unique", module_options=_KERNEL_OPTIONS)
@@ -384,7 +396,9 @@ class RodKernels:
                 ef, et = wp.static(terms_func)(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i],
                                                rod.element_half_length[i], s.x[i], s.q[i], s.v[i], s.w[i], dt)
             if (flags & FLAG_KINEMATIC) != 0:
-                kinematic_element(rod, s, terms, i, theta_new, w_hub, out)
+                xk, qk = kinematic_element(rod, s, terms, i, theta_new, w_hub, out)
+                if terms.on != 0:
+                    wp.static(check_func)(terms, i, rod.element_half_length[i], theta_new, xk, qk)
                 return
             fb, mb, ta_root = parent_joint(rod, s, i, theta, w_hub)
             hi = rod.element_half_length[i]
@@ -395,7 +409,9 @@ class RodKernels:
                 fc, mc, ta = parent_joint(rod, s, i + 1, theta, w_hub)
                 fi = fi - fc
                 ti = ti - mc + ta - wp.cross(ei * hi, fc)
-            integrate_loaded(rod, s, c, terms, i, flags, fi, ti, ef, et, dt, w_hub, theta_new, out)
+            xn, qn = integrate_loaded(rod, s, c, terms, i, flags, fi, ti, ef, et, dt, w_hub, theta_new, out)
+            if terms.on != 0:
+                wp.static(check_func)(terms, i, rod.element_half_length[i], theta_new, xn, qn)
 
         @wp.kernel(name="integrate_filaments" + suffix, module="unique", module_options=_KERNEL_OPTIONS)
         def integrate_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms,
@@ -411,7 +427,9 @@ class RodKernels:
                 ef, et = wp.static(terms_func)(terms, i, (flags & FLAG_TIP) != 0, rod.element_filament[i],
                                                rod.element_half_length[i], s.x[i], s.q[i], s.v[i], s.w[i], dt)
             if (flags & FLAG_KINEMATIC) != 0:
-                kinematic_element(rod, s, terms, i, theta_new, w_hub, out)
+                xk, qk = kinematic_element(rod, s, terms, i, theta_new, w_hub, out)
+                if terms.on != 0:
+                    wp.static(check_func)(terms, i, rod.element_half_length[i], theta_new, xk, qk)
                 return
             hi = rod.element_half_length[i]
             ei = body_z(s.q[i])
@@ -422,7 +440,9 @@ class RodKernels:
                 fc = joints.force[i + 1]
                 fi = fi - fc
                 ti = ti - joints.moment[i + 1] + joints.parent_moment[i + 1] - wp.cross(ei * hi, fc)
-            integrate_loaded(rod, s, c, terms, i, flags, fi, ti, ef, et, dt, w_hub, theta_new, out)
+            xn, qn = integrate_loaded(rod, s, c, terms, i, flags, fi, ti, ef, et, dt, w_hub, theta_new, out)
+            if terms.on != 0:
+                wp.static(check_func)(terms, i, rod.element_half_length[i], theta_new, xn, qn)
 
         @wp.kernel(name="walk_filaments" + suffix, module="unique", module_options=_KERNEL_OPTIONS)
         def walk_filaments(rod: RodArrays, s: BodyArrays, c: ControlArrays, terms: ElementTerms, dt: float,
@@ -475,13 +495,17 @@ class RodKernels:
                 et = wp.vec3(0.0)
                 if terms.on != 0:
                     ef, et = wp.static(terms_func)(terms, i, (flags & FLAG_TIP) != 0, fil, h, x, q, v, w, dt)
+                xn = x
+                qn = q
                 if (flags & FLAG_KINEMATIC) != 0:
-                    kinematic_element(rod, s, terms, i, theta_new, w_hub, out)
+                    xn, qn = kinematic_element(rod, s, terms, i, theta_new, w_hub, out)
                 else:
                     fi = fb - fc
                     ti = mb + wp.cross(e * (-h), fb) - mc + tc - wp.cross(e * h, fc)
-                    integrate_element(rod, s, c, terms, i, flags, fi, ti, ef, et, x, r, q, rm, v, w, dt, w_hub,
-                                      theta_new, out)
+                    xn, qn = integrate_element(rod, s, c, terms, i, flags, fi, ti, ef, et, x, r, q, rm, v, w, dt,
+                                               w_hub, theta_new, out)
+                if terms.on != 0:
+                    wp.static(check_func)(terms, i, h, theta_new, xn, qn)
                 fb = fc
                 mb = mc
                 x = x2
@@ -498,10 +522,13 @@ class RodKernels:
         self.walk = walk_filaments
 
 
-#: the rod kernels by workpiece the folded terms may meet: "plane" (a plate or none; also every run
-#: without folded terms) and "mesh" (height field or STL: the mesh query's registers, in that
-#: variant only). Each compiles on its first launch (a module of its own).
-ROD_KERNELS = {"plane": RodKernels(element_terms_plane, ""), "mesh": RodKernels(element_terms, "_mesh")}
-step_filaments = ROD_KERNELS["plane"].step
-integrate_filaments = ROD_KERNELS["plane"].integrate
-walk_filaments = ROD_KERNELS["plane"].walk
+#: the rod kernels by what is folded into them: "none" (no folded term: mechanics alone, the separate
+#: sequence; the kernels as they were before the terms), "plane" (the terms with a plate or no
+#: workpiece) and "mesh" (height field or STL: the mesh query's registers, in that variant only).
+#: Each compiles on its first launch (a module of its own).
+ROD_KERNELS = {"none": RodKernels(no_terms, no_check, ""),
+               "plane": RodKernels(element_terms_plane, after_update, "_plane"),
+               "mesh": RodKernels(element_terms, after_update, "_mesh")}
+step_filaments = ROD_KERNELS["none"].step
+integrate_filaments = ROD_KERNELS["none"].integrate
+walk_filaments = ROD_KERNELS["none"].walk

@@ -93,7 +93,7 @@ class Solver:
         self.graph_steps = int(graph_steps)
         self.use_graphs = bool(use_graphs)
         #: threads per block of the rod kernels on CUDA (settable before stepping): the folded
-        #: step_filaments holds 90 registers on sm_90 (77 without the terms), 16 resident warps
+        #: step_filaments_plane holds 93 registers on sm_90 (77 without the terms), 16 resident warps
         #: per SM in blocks of 256, 20 in blocks of 128 (docs/gpu.md)
         self.block_dim = 256
         self._graphs: dict = {}
@@ -254,10 +254,13 @@ class Solver:
 
     @property
     def rod_kernels(self) -> kernels_rod.RodKernels:
-        """The rod kernels for the folded terms: the mesh variant only when a folded workpiece
-        contact meets a mesh (its query's registers would slow every other step)."""
-        mesh = self.terms.on and self.terms.workpiece_on and self.terms.geometry.kind != 0
-        return kernels_rod.ROD_KERNELS["mesh" if mesh else "plane"]
+        """The rod kernel variant (kernels_rod.ROD_KERNELS) for the folded terms: none without
+        any, the mesh variant only when a folded workpiece contact meets a mesh (its query's
+        registers would slow every other step), else the plane one."""
+        t = self.terms
+        if not t.on:
+            return kernels_rod.ROD_KERNELS["none"]
+        return kernels_rod.ROD_KERNELS["mesh" if t.workpiece_on and t.geometry.kind != 0 else "plane"]
 
     def _control_struct(self, control):
         c = kernels_rod.ControlArrays()

@@ -62,7 +62,7 @@ def test_folded_step_is_bit_for_bit_the_separate_one_without_pairs(plan, workpie
         sim, start, n = _cup(*extra, fold=fold, plan=plan)
         assert sim.solver.plan == plan
         # the mesh query is compiled only into the variant a folded mesh workpiece needs
-        variant = "mesh" if fold and workpiece == "heightfield" else "plane"
+        variant = ("mesh" if workpiece == "heightfield" else "plane") if fold else "none"
         assert sim.solver.rod_kernels is ROD_KERNELS[variant]
         series = [sim.advance(150)[1]]
         # a new segment between chunks (as the twin sets them): the next step must use it
@@ -158,12 +158,13 @@ def test_launches_per_substep_folded_and_separate():
                "sensor_tick_kernel"}
     # on CPU the rebuild branch is a conditional node and the separate step clears the flag (a memset)
     assert sep == {**{k: 1.0 for k in kernels}, "capture_if": 1.0, "memset": 1.0}
-    assert fol == {"pair_narrow_kernel": 1.0, "pair_force_kernel": 1.0, "walk_filaments": 1.0,
+    # (the rod kernel variant with the terms compiled in: kernels_rod.ROD_KERNELS["plane"])
+    assert fol == {"pair_narrow_kernel": 1.0, "pair_force_kernel": 1.0, "walk_filaments_plane": 1.0,
                    "step_end_kernel": 1.0, "capture_if": 1.0}
     # plate only (inter-filament contact, gravity and air drag off): the rod kernel and the tick
     off = ["effects.inter_filament_contact=off", "effects.self_contact=off", "effects.gravity=off",
            "effects.air_drag=off"]
-    assert _per_step(_cup(*off, fold=True)[0]) == {"walk_filaments": 1.0, "step_end_kernel": 1.0}
+    assert _per_step(_cup(*off, fold=True)[0]) == {"walk_filaments_plane": 1.0, "step_end_kernel": 1.0}
     assert _per_step(_cup(*off, fold=False)[0]) == {"drive_kernel": 1.0, "workpiece_contact_kernel": 1.0,
                                                     "walk_filaments": 1.0, "sensor_tick_kernel": 1.0}
 
