@@ -37,7 +37,7 @@ SEQUENCES = ("folded", "separate")
 
 def add_arguments(p) -> None:
     p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
-    p.add_argument("--variants", default="csr,slots,off", help="comma list of csr, slots, off, cup")
+    p.add_argument("--variants", default="csr,off,cup", help="comma list of csr, slots, off, cup (default csr,off,cup)")
     p.add_argument("--sequences", default="folded,separate",
                    help="comma list of folded (the substep now), separate (one kernel per term, before)")
     p.add_argument("--skip-approach", action="store_true", help="time from t = 0 (a dry run; no contact phase)")
@@ -217,7 +217,8 @@ def measure(args, variant: str, sequence: str = "folded") -> dict:
     if not getattr(args, "skip_approach", False):
         sim.advance_steps(sim.steps_for(w0))
     sim.sensors.set_window(True)
-    sim.advance_steps(max(sim.steps_for(args.warm_dwell), 2))
+    # at least one graph captured before the clock starts
+    sim.advance_steps(max(sim.steps_for(args.warm_dwell), sim.solver.graph_steps + 2))
     wp.synchronize_device(dev)
     warm = time.perf_counter() - t0
     c0 = sim.sensors.counters()
