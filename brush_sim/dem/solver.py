@@ -9,7 +9,8 @@
    ``joint_wrenches`` + ``integrate_filaments``): both joints of every element + the folded terms
    (below) + the forces accumulated above + the control's tip loads (if it has them), integrated
    into ``state_out``; it zeroes ``state_in.f/t`` after reading them (so forces are clear at the
-   start of every substep without a clearing launch);
+   start of every substep without a clearing launch), and leaves them alone when no registered
+   evaluator adds into them (``terms.accumulate``; drivers and sensors say ``adds_forces = False``);
 3. *sensors* (``add_sensor``: read what the terms summed into their arrays, e.g. the sensor tick),
    ``ev.eval`` likewise;
 4. ``ev.post_step(model, state_out)`` for evaluators that have one (contact history).
