@@ -37,7 +37,7 @@ import warp as wp
 from brush_sim.dem import flags
 from brush_sim.dem.kernels_terms import ElementTerms, advance_clock, after_update, element_terms, element_terms_plane
 
-# Functions taking the arrays structs (RodArrays, BodyArrays, ControlArrays, ElementTerms: ~3.6 KB
+# Functions taking the arrays structs (RodArrays, BodyArrays, ControlArrays, ElementTerms: ~3.7 KB
 # together) are inlined by force: an out-of-line call passes them by value, a copy per element.
 # no fast-math: the compensated position update below must not be re-associated away
 wp.set_module_options({"enable_backward": False, "optimization_level": 3, "fast_math": False})
