@@ -13,7 +13,9 @@ under three rules:
   two filaments for ``separation_time``;
 - ``filament pairs, first touch``: only the first touch of a filament pair in the run.
 
-The sensor's own f_cp (gap and time rule) is printed beside them. Touches within one filament
+The sensor's own rates are printed beside them: its f_cp counts filament pairs under the same rule
+in the pair force kernel (brush_sim.dem.kernels_fpairs), so the two agree exactly (test), and its
+element-pair rate uses the gap and time rule. Touches within one filament
 (self-contact) are left out of the filament counts. Prints a table and files it in
 docs/benchmarks.md.
 """
@@ -148,14 +150,15 @@ def run(args) -> int:
 
 
 def format_table(rows) -> str:
-    head = ("| v_b [m/s] | a_e [mm] | sensor f_cp (gap + time) [1/s] | element pairs, time rule [1/s] | "
+    head = ("| v_b [m/s] | a_e [mm] | sensor f_cp [1/s] | sensor element pairs (gap + time) [1/s] | element pairs, time rule [1/s] | "
             "filament pairs, time rule [1/s] | filament pairs, first touch [1/s] | filament pairs / seed | "
             "element / filament | collisions per filament per rev | touching filament pairs (mean) | "
-            "F_n,mu [N] | A_c [mm^2] | steps | wall [s] |\n" + "| --- " * 14 + "|\n")
+            "F_n,mu [N] | A_c [mm^2] | steps | wall [s] |\n" + "| --- " * 15 + "|\n")
     lines = []
     for r in rows:
         ratio = r["fcp_element_pairs"] / r["fcp_filament_pairs"] if r["fcp_filament_pairs"] else float("nan")
-        lines.append(f"| {r['v_b']:g} | {r['a_e'] * 1e3:g} | {r['sensor_fcp']:.3g} | {r['fcp_element_pairs']:.3g} | "
+        el = (r.get("rules") or {}).get("element_pairs", float("nan"))
+        lines.append(f"| {r['v_b']:g} | {r['a_e'] * 1e3:g} | {r['sensor_fcp']:.3g} | {el:.3g} | {r['fcp_element_pairs']:.3g} | "
                      f"{r['fcp_filament_pairs']:.3g} | {r['fcp_filament_first']:.3g} | "
                      f"{r['fcp_filament_pairs'] / SEED_FCP:.3g} | {ratio:.3g} | {r['per_filament_rev']:.3g} | "
                      f"{r['mean_touching_filament_pairs']:.0f} | {r['F_n_mu']:.4g} | {r['A_c_mm2']:.4g} | "

@@ -27,9 +27,10 @@ import warp as wp
 
 from brush_sim.dem import flags
 from brush_sim.dem import kernels_contact as kc
+from brush_sim.dem import kernels_fpairs as kfp
 from brush_sim.dem import kernels_sensor as ks
 from brush_sim.dem import kernels_workpiece as kw
-from brush_sim.errors import UserError
+from brush_sim.errors import ParameterError, UserError
 from brush_sim.mechanics import unloading_stiffness
 
 __all__ = [
@@ -341,6 +342,14 @@ class FilamentContacts:
         self.counts = wp.zeros(27 * n, dtype=wp.int32, device=d)  # per (element, neighbour cell)
         self.cell_end = wp.zeros(27 * n, dtype=wp.int32, device=d)
         self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=d)
+        # f_cp's filament-pair collision table (kernels_fpairs): keys lo * F + hi in int32
+        self.filament_count = F = int(model.filament_count)
+        if F > 46340:
+            raise ParameterError("tool.filament_count", f"{F} filaments: inter-filament contact counts f_cp in a "
+                                 "table keyed by filament pairs in 32 bits, at most 46340 filaments")
+        size = kfp.table_size(F)
+        self.fp_keys = wp.full(size, kfp.EMPTY_KEY, dtype=wp.int32, device=d)
+        self.fp_last = wp.full(size, kfp.NEVER_TOUCHED, dtype=wp.int32, device=d)
         self._no_counters = wp.zeros(ks.COUNTER_COUNT, dtype=wp.int32, device=d)  # host-built list: no rebuild counted
         self.pinned = 0
         self.capacity = 0
@@ -409,7 +418,10 @@ class FilamentContacts:
         self.live["touch"].assign(touch)
         self.live["far"].assign(far)
         self.row_end.assign(np.cumsum(np.bincount(fi[:keep], minlength=n)).astype(np.int32))
-        if P:
+        if P:  # their filament pairs touch now too (f_cp: no collision on their next push)
+            wp.launch(kfp.mark_touching_kernel, dim=P,
+                      inputs=[self.live["i"], self.live["j"], model.element_filament, self.fp_keys, self.fp_last,
+                              self.filament_count, int(self.clock.numpy()[0])], device=self.device)
             wp.launch(kc.pair_pin_offset_kernel, dim=P,
                       inputs=[state.x, state.q, model.element_radius, model.element_half_length, self.is_tip,
                               self.live["i"], self.live["j"], self.params], outputs=[self.pin_offset],
@@ -567,7 +579,8 @@ class FilamentContacts:
                           model.element_mass, self.is_tip, lv["i"], lv["j"], self.pinned, self.pin_offset,
                           self.params, float(dt), self.steps_apart(dt), self.clock, self.touch_count,
                           self.touch_pair, lv["delta0"], lv["xi"], lv["touch"], lv["far"],
-                          self.workpiece.pose, self.sensors.arrays],
+                          self.workpiece.pose, self.sensors.arrays, model.element_filament, self.fp_keys,
+                          self.fp_last, self.filament_count],
                   outputs=[state.f, state.t], device=self.device)
         self._count("pair_contact")  # narrow phase + forces: one contact step
 

@@ -17,8 +17,10 @@ kernels are in :mod:`brush_sim.dem.kernels_workpiece`, the sensor bookkeeping in
 
 import warp as wp
 
+from brush_sim.dem.kernels_fpairs import filament_pair_onset
 from brush_sim.dem.kernels_sensor import (
-    C_EE_CONTACTS, C_NBR_OVERFLOW, C_ONSETS, C_ONSETS_GAP, C_ONSETS_TOUCH, C_REBUILDS, C_SLOT_OVERFLOW, SensorArrays,
+    C_EE_CONTACTS, C_FPAIR_FULL, C_NBR_OVERFLOW, C_ONSETS, C_ONSETS_ELEMENT, C_ONSETS_GAP, C_ONSETS_TOUCH, C_REBUILDS,
+    C_SLOT_OVERFLOW, SensorArrays,
     deposit_nearest,
 )
 
@@ -523,6 +525,8 @@ def element_contact_kernel(
                     s_xi[i, slot] = wp.vec3(0.0)
             else:
                 wp.atomic_add(sens.counters, C_SLOT_OVERFLOW, 1)
+            # the slot table (kept as the "before" of brush_sim.bench.contacts) counts every new
+            # element-pair touch: it has no filament-pair table
             wp.atomic_add(sens.counters, C_ONSETS, 1)
             if sens.cf_on != 0:
                 if sens.window_on[0] != 0:
@@ -919,15 +923,22 @@ def pair_force_kernel(
     h_far: wp.array(dtype=wp.int32),
     pose: wp.array(dtype=wp.transform),
     sens: SensorArrays,
+    element_filament: wp.array(dtype=wp.int32),
+    fp_keys: wp.array(dtype=wp.int32),
+    fp_last: wp.array(dtype=wp.int32),
+    filament_count: int,
     f: wp.array(dtype=wp.vec3),
     t: wp.array(dtype=wp.vec3),
 ):
     """One thread per touching pair of this step: force, history, collision onsets.
 
     History (``delta0``, ``xi``) is used only if the pair also touched in the previous step, so a
-    pair that let go starts its next touch from fresh history without any reset write. A touch is
-    a new collision if the pair was beyond the separation gap since its last touch and that touch
-    is more than ``steps_apart`` steps ago (a never-touched pair counts as separated).
+    pair that let go starts its next touch from fresh history without any reset write. f_cp counts
+    filament-pair collisions (kernels_fpairs: two filaments touching after no touch of the two for
+    more than ``steps_apart`` steps); beside it, an element pair's touch is an onset if the pair was
+    beyond the separation gap since its last touch and that touch is more than ``steps_apart``
+    steps ago (a never-touched pair counts as separated). Touches within one filament are no
+    filament-pair collision.
     """
     s = wp.tid()
     if s >= wp.min(touch_count[0], touch_pair.shape[0]):
@@ -947,13 +958,22 @@ def pair_force_kernel(
     if far != 0:
         h_far[p] = 0
     c = c - nrm * (0.5 * offset)
+    fa = element_filament[i]
+    fb = element_filament[j]
+    fp = int(0)
+    if fa != fb:  # the table is kept also outside the window, so a touch before it is remembered
+        fp = filament_pair_onset(fp_keys, fp_last, fa, fb, filament_count, now, steps_apart)
     if sens.window_on[0] != 0:  # onsets are counted in the analysis window only
-        if far != 0 and now - last_touch > steps_apart:
+        if fp == 1:
             wp.atomic_add(sens.counters, C_ONSETS, 1)
             if sens.cf_on != 0:
                 ok, pl = project_radially(c, pose[0])
                 if ok:
                     deposit_nearest(sens.cf_map, sens.map_origin, sens.map_pitch, pl[0], pl[1], 1.0)
+        elif fp < 0:
+            wp.atomic_add(sens.counters, C_FPAIR_FULL, 1)
+        if far != 0 and now - last_touch > steps_apart:
+            wp.atomic_add(sens.counters, C_ONSETS_ELEMENT, 1)
         if far != 0:
             wp.atomic_add(sens.counters, C_ONSETS_GAP, 1)
         if now - last_touch > 1:

@@ -17,7 +17,7 @@ starts when the two filaments had no touching element pair for more than ``steps
 
 import warp as wp
 
-__all__ = ["EMPTY_KEY", "NEVER_TOUCHED", "MAX_PROBES", "filament_pair_onset", "table_size"]
+__all__ = ["EMPTY_KEY", "NEVER_TOUCHED", "MAX_PROBES", "filament_pair_onset", "mark_touching_kernel", "table_size"]
 
 EMPTY_KEY = wp.constant(-1)
 NEVER_TOUCHED = wp.constant(-1000000000)  #: last-touch step of a new pair (far before any step)
@@ -62,3 +62,16 @@ def filament_pair_onset(keys: wp.array(dtype=wp.int32), last: wp.array(dtype=wp.
     if prev < now and now - prev > steps_apart:
         return 1
     return 0
+
+
+@wp.kernel
+def mark_touching_kernel(pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
+                         element_filament: wp.array(dtype=wp.int32), keys: wp.array(dtype=wp.int32),
+                         last: wp.array(dtype=wp.int32), filament_count: int, now: int):
+    """Enter the filament pairs of element pairs ``(pair_i[p], pair_j[p])`` as touching at step
+    ``now`` (the pinned initial overlaps: in contact from t = 0, so no collision on their next push)."""
+    p = wp.tid()
+    fa = element_filament[pair_i[p]]
+    fb = element_filament[pair_j[p]]
+    if fa != fb:
+        filament_pair_onset(keys, last, fa, fb, filament_count, now, 0)

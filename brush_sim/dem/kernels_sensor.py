@@ -26,7 +26,7 @@ WRENCH_SLOTS = 4
 C_STEP = wp.constant(0)  #: steps done since the sensors were reset
 C_SAMPLE = wp.constant(1)  #: wrench samples written into the series since the last read
 C_WP_CONTACTS = wp.constant(2)  #: element-workpiece contact-steps since the reset
-C_ONSETS = wp.constant(3)  #: element-element collision onsets since the last reset (separation rule, docs/contacts.md)
+C_ONSETS = wp.constant(3)  #: filament-pair collisions since the last reset: f_cp (docs/contacts.md, kernels_fpairs)
 C_SLOT_OVERFLOW = wp.constant(4)  #: element-element contacts without room: no history slot (slot table) or no
 #: place in the touch list (pair list), per step, summed
 C_NBR_OVERFLOW = wp.constant(5)  #: neighbour-list entries dropped for lack of capacity (summed over rebuilds)
@@ -35,7 +35,9 @@ C_EE_CONTACTS = wp.constant(7)  #: element-element contact-steps since the reset
 C_WINDOW_STEPS = wp.constant(8)  #: steps accumulated into the maps (window length = this * dt)
 C_ONSETS_GAP = wp.constant(9)  #: onsets counting every touch after one step beyond the separation gap
 C_ONSETS_TOUCH = wp.constant(10)  #: onsets counting every touch after one step without overlap
-COUNTER_COUNT = 11
+C_ONSETS_ELEMENT = wp.constant(11)  #: element-pair onsets under the separation rule (gap and time apart)
+C_FPAIR_FULL = wp.constant(12)  #: filament-pair touches without room in the collision table (kernels_fpairs)
+COUNTER_COUNT = 13
 
 
 @wp.struct

@@ -329,7 +329,7 @@ class RunSummary:
     pressure_max: float | None  #: [Pa]
     pressure_mean: float | None  #: [Pa]
     contact_frequency: float | None  #: element-element onsets [Hz] (None: sensor off)
-    contact_frequency_rules: dict | None  #: onsets per second under the three onset rules (docs/contacts.md)
+    contact_frequency_rules: dict | None  #: collisions per second under the four onset rules (docs/contacts.md)
     slipped_length: float | None  #: [m]
     total_contact_area: float | None  #: [m^2] sum over wrench samples
     total_contact_area_sample_rate: float | None  #: [Hz]

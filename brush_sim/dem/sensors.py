@@ -155,7 +155,8 @@ class Sensors:
                 "slot_overflow": int(c[ks.C_SLOT_OVERFLOW]), "neighbor_overflow": int(c[ks.C_NBR_OVERFLOW]),
                 "neighbor_rebuilds": int(c[ks.C_REBUILDS]), "element_contact_steps": int(c[ks.C_EE_CONTACTS]),
                 "window_steps": int(c[ks.C_WINDOW_STEPS]),
-                "onsets_gap_only": int(c[ks.C_ONSETS_GAP]), "onsets_any_touch": int(c[ks.C_ONSETS_TOUCH])}
+                "onsets_gap_only": int(c[ks.C_ONSETS_GAP]), "onsets_any_touch": int(c[ks.C_ONSETS_TOUCH]),
+                "onsets_element_pairs": int(c[ks.C_ONSETS_ELEMENT]), "filament_pair_table_full": int(c[ks.C_FPAIR_FULL])}
 
     def read_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Samples since the last read: times (n,) [s], force (n, 3) [N], torque (n, 3) [N m]
@@ -183,6 +184,7 @@ class Sensors:
         c[ks.C_ONSETS] = 0
         c[ks.C_ONSETS_GAP] = 0
         c[ks.C_ONSETS_TOUCH] = 0
+        c[ks.C_ONSETS_ELEMENT] = 0
         c[ks.C_WINDOW_STEPS] = 0
         self.arrays.counters.assign(c)
 
@@ -197,28 +199,29 @@ class Sensors:
         return self.arrays.force_map.numpy().astype(np.float64) / n
 
     def contact_frequency_map(self) -> np.ndarray | None:
-        """Element-element contact onsets per second per node [Hz] over the window; None if off."""
+        """Filament-pair collisions per second per node [Hz] over the window (each projected
+        radially from the contact point that started it); None if off."""
         if not self.spec.contact_frequency:
             return None
         w = self.window_time()
         return self.arrays.cf_map.numpy().astype(np.float64) / w if w > 0 else None
 
     def contact_frequency(self) -> float:
-        """Element-element collision onsets per second over the whole tool [Hz] in the window
-        (a touch counts only after the pair really separated: docs/contacts.md)."""
+        """f_cp: filament-pair collisions per second over the whole tool [Hz] in the window (two
+        filaments touching after no touch of the two for the separation time; docs/contacts.md)."""
         w = self.window_time()
         return self.counters()["onsets"] / w if w > 0 else 0.0
 
     def contact_frequency_rules(self) -> dict[str, float]:
-        """f_cp [Hz] in the window under the three onset rules: ``separated`` (gap and time apart,
-        what `contact_frequency` reports), ``gap_only`` (beyond the gap for one step), ``any_touch``
-        (every touch after a step without overlap)."""
+        """Collision rates [Hz] in the window under four onset rules: ``filament_pairs`` (what
+        `contact_frequency` reports), and per element pair ``element_pairs`` (gap and time apart),
+        ``gap_only`` (beyond the gap once since the last touch) and ``any_touch`` (every touch
+        after a step without overlap)."""
         w = self.window_time()
         c = self.counters()
-        if w <= 0:
-            return {"separated": 0.0, "gap_only": 0.0, "any_touch": 0.0}
-        return {"separated": c["onsets"] / w, "gap_only": c["onsets_gap_only"] / w,
-                "any_touch": c["onsets_any_touch"] / w}
+        keys = {"filament_pairs": "onsets", "element_pairs": "onsets_element_pairs", "gap_only": "onsets_gap_only",
+                "any_touch": "onsets_any_touch"}
+        return {k: (c[v] / w if w > 0 else 0.0) for k, v in keys.items()}
 
     def slipped_length(self) -> float | None:
         return float(self.arrays.slip_acc.numpy()[0]) if self.spec.slipped_length else None

@@ -92,6 +92,7 @@ def test_a_collision_starts_only_after_a_real_separation():
         b.set(x=[(0.0, 0.0, 0.0), (2 * R + gap, 0.0, 0.0)])
         b.forces([fc], dt)
     c = sens.counters()
-    assert c["onsets"] == 3
+    assert c["onsets"] == 3  # f_cp: the two filaments (one element each) under the time rule
+    assert c["onsets_element_pairs"] == 3  # the element pair under the gap and time rule
     assert c["onsets_gap_only"] == 4  # every touch after the gap was exceeded since the last touch
     assert c["onsets_any_touch"] == 5  # every touch after a step without overlap

@@ -73,3 +73,20 @@ def test_nothing_counts_outside_the_window():
     sim.sensors.arrays.window_on.a[0] = 1
     c(None, None)  # still touching: not an onset (the touch before the window is remembered)
     assert c.counts["element_pairs"] == 0 and c.counts["filament_pairs"] == 0
+
+
+def test_sensor_f_cp_is_the_host_count_of_filament_pair_collisions():
+    """The engine's f_cp (kernels_fpairs, in the pair force kernel) against the host counter of
+    brush_sim.bench.fcp reading the touching pairs after every substep: the same rule, so the same
+    count; and fewer filament-pair collisions than element-pair onsets."""
+    from brush_sim.bench.fcp import measure
+    from brush_sim.scene import load_scene
+
+    scene = load_scene("seed1_round_brush", overrides=[
+        "tool.filament_count=1200", "model.elements_per_filament=4", "model.contact_stiffness_factor=0.1",
+        "process.brushing_velocity=30", "process.infeed=0.001"])
+    row = measure(scene, sector_deg=60)
+    assert row["fcp_filament_pairs"] > 0
+    assert row["sensor_fcp"] == row["fcp_filament_pairs"]
+    assert row["rules"]["filament_pairs"] == row["sensor_fcp"]
+    assert row["rules"]["element_pairs"] > row["sensor_fcp"]
