@@ -55,3 +55,33 @@ def test_bench_pressure_reads_run_folders_and_refuses_one_without_maps(tmp_path,
     (tmp_path / "empty").mkdir()
     with pytest.raises(UserError, match="no maps.npz"):
         bench.run(p.parse_args([str(tmp_path / "empty"), "--no-file"]))
+
+
+def test_bench_grid_reads_points_checks_trends_and_compares_patterns(tmp_path, capsys):
+    import argparse
+    import json
+
+    from brush_sim.bench import grid as bench
+
+    def put(name, v, a, fn, ac, pattern=None):
+        d = tmp_path / name
+        d.mkdir()
+        ov = [f"process.brushing_velocity={v}", f"process.infeed={a}"] + ([f"tool.pattern.model={pattern}"] if pattern else [])
+        (d / "summary.json").write_text(json.dumps({
+            "mean_normal_force": fn, "mean_tangential_force": 0.3 * fn, "contact_area": ac * 1e-6,
+            "pressure_max": 1.0e6, "pressure_mean": 2.5e5, "contact_frequency": 1.0e5,
+            "contact_frequency_rules": {"filament_pairs": 1.0e5}, "window": [0.0, 0.01], "steps": 100,
+            "wall_time": 0.01, "device": "cpu", "health": {"status": "ok"}, "provenance": {"overrides": ov}}))
+        return str(d)
+
+    runs = [put("a", 30, 0.001, 100.0, 460.0), put("b", 30, 0.002, 190.0, 860.0), put("c", 10, 0.001, 110.0, 500.0),
+            put("s", 30, 0.001, 117.0, 127.0, "square")]
+    p = argparse.ArgumentParser()
+    bench.add_arguments(p)
+    assert bench.run(p.parse_args(runs + ["--no-file", "--plot", str(tmp_path / "g.png")])) == 0
+    out = capsys.readouterr().out
+    assert "F_n,mu rises with a_e at v_b 30 m/s (1 mm: 100 N, 2 mm: 190 N): yes" in out
+    assert "A_c falls with v_b at a_e 1 mm (10 m/s: 500 mm^2, 30 m/s: 460 mm^2): yes" in out
+    assert "square vs random at 30 m/s, 1 mm: F_n,mu +17.0%, A_c -72.4%" in out
+    assert "| 30 | 1 | scene (random) | 100 |" in out and "1008 / 227" in out
+    assert (tmp_path / "g.png").stat().st_size > 1000
