@@ -52,7 +52,8 @@ def add_arguments(p) -> None:
 
 
 def _overrides(args, level: dict) -> list[str]:
-    return ([f"tool.filament_count={args.filaments}", f"process.brushing_velocity={args.brushing_velocity}",
+    return (["model.fidelity=dem", f"tool.filament_count={args.filaments}",
+             f"process.brushing_velocity={args.brushing_velocity}",
              f"process.infeed={args.infeed}", "model.contact_stiffness_factor=0.1", "outputs.contact_frequency=false"]
             + list(args.overrides) + [f"{k}={v}" for k, v in level.items()])
 

@@ -1,4 +1,9 @@
-"""`brush-sim run SCENE.yaml [--set k=v ...] [--device cpu|cuda] --out DIR`: one DEM process run.
+"""`brush-sim run SCENE.yaml [--set k=v ...] [--device cpu|cuda] --out DIR`: one process run.
+
+The scene's ``model.fidelity`` picks the level (brush_sim.dem.run.run_process): ``dem`` (default)
+runs the DEM, ``realtime`` the reduced-order realtime level (brush_sim.realtime) with the same
+outputs; the plan line and summary.json (``fidelity``) say which ran. Options the realtime level
+cannot do (``--device cuda``, ``--keep-going``) are refused in one line before anything runs.
 
 Writes ``summary.json`` (SI keys: mean_normal_force, mean_tangential_force, contact_area,
 pressure_max, pressure_mean, contact_frequency, slipped_length, time_step, steps, wall_time,
@@ -20,7 +25,8 @@ __all__ = ["register", "write_outputs", "plot_run", "summary_lines"]
 
 
 def register(sub) -> None:
-    p = sub.add_parser("run", help="run a scene's DEM process and write summary, series, maps and plots")
+    p = sub.add_parser("run", help="run a scene's process (DEM or realtime level, model.fidelity) and write summary, "
+                                   "series, maps and plots")
     p.add_argument("scene", help="scene YAML file or packaged scene name (e.g. seed1_round_brush)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene key (repeatable), e.g. --set process.infeed=0.002")
@@ -233,15 +239,21 @@ def _run(args) -> int:
         from brush_sim.dem.run import sector_plan
 
         sector_plan(scene, args.sector)  # a too-small sector fails now, not after building the tool
+    from brush_sim.dem.run import check_level_options
     from brush_sim.plan import plan_run, refused_with_sector
 
     refused_with_sector(args.overrides, args.sector)  # e.g. process.dwell, which a sector pass ignores
-    warp_device(args.device)  # an unknown or missing device fails now, before the output folder is made
+    realtime = scene.model.fidelity == "realtime"
+    if realtime:
+        check_level_options(scene, device=args.device, keep_going=args.keep_going)
+    else:
+        warp_device(args.device)  # an unknown or missing device fails now, before the output folder is made
     out = output_dir(args.out)  # an unusable --out fails now, not after the whole simulation
     plan = plan_run(scene, device=args.device, sector_deg=args.sector, max_time=args.max_time)
     print("\n".join(plan.lines()), flush=True)
-    print("building the tool and the model (Warp compiles its kernels on the first run on a machine) ...",
-          flush=True)
+    print("building the realtime level (pattern, elastica tables from the cache or the package, else tabulated: "
+          "about a minute) ..." if realtime else
+          "building the tool and the model (Warp compiles its kernels on the first run on a machine) ...", flush=True)
     from brush_sim.dem.health import HealthError
 
     try:
@@ -269,7 +281,10 @@ def _run(args) -> int:
     for name, value in summary_lines(s):
         print(f"{name:>24}: {value}" + (f"\n{'':>26}({s['undefined'][name]})" if name in s.get("undefined", {}) else ""))
     h = s["health"]
-    print(f"{'health':>24}: {h['status']}" + "".join(f"\n{'':>26}{w}" for w in h["warnings"] + h["violations"]))
+    print(f"{'health':>24}: {h['status']}"
+          + "".join(f"\n{'':>26}{w}" for w in h.get("warnings", []) + h.get("violations", [])))
+    print(f"{'fidelity':>24}: {s.get('fidelity', 'dem')}"
+          + (f" ({s.get('path')} path, real-time factor {s['real_time_factor']:.3g})" if realtime else ""))
     for n in s.get("notes", []):
         print(f"{'note':>24}: {n}")
     print(f"wrote {out}/" + ", ".join(p.name for p in written))

@@ -140,8 +140,11 @@ def _print_plan(args, jobs: list[dict]) -> None:
         lo, hi = min(values), max(values)
         return fmt.format(lo) if lo == hi else f"{fmt.format(lo)} to {fmt.format(hi)}"
 
+    levels = sorted({p.fidelity for p in plans})
+    what = (f"{span([p.elements for p in plans])} elements" if levels == ["dem"] else
+            f"level {' and '.join(levels)} (model.fidelity), {span([p.filaments for p in plans])} filaments")
     print(f"plan: {len(jobs)} point{'s' if len(jobs) != 1 else ''} on {args.device}, "
-          f"{span([p.elements for p in plans])} elements, {span([p.steps for p in plans])} steps each; "
+          f"{what}, {span([p.steps for p in plans])} steps each; "
           f"estimated run time {_duration(total)} summed over the points (workers run them in parallel; "
           f"stored points are skipped)", flush=True)
 

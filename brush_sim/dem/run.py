@@ -26,7 +26,7 @@ import numpy as np
 from brush_sim.errors import ParameterError, UserError
 
 __all__ = ["Simulation", "RunResult", "RunSummary", "run_process", "sector_plan", "check_max_time",
-           "window_sample_rate", "MIN_WINDOW_SAMPLES"]
+           "check_level_options", "window_sample_rate", "MIN_WINDOW_SAMPLES"]
 
 CHUNK_STEPS = 20000
 #: substeps between two health checks (brush_sim.dem.health): a run that goes wrong is stopped within
@@ -277,6 +277,22 @@ def check_max_time(max_time: float | None) -> None:
         raise ParameterError("max_time", f"{max_time:g}: expected a positive sim time in seconds")
 
 
+def check_level_options(scene, *, device="cpu", keep_going: bool = False) -> None:
+    """`UserError` naming each run option that the scene's fidelity level cannot do (nothing for the DEM):
+    the realtime level runs on the CPU (numpy) and has no DEM health guard to keep going past."""
+    if scene.model.fidelity != "realtime":
+        return
+    bad = []
+    if str(device) != "cpu":
+        bad.append(f"--device {device}: the realtime level runs on the CPU only (numpy, no Warp kernels)")
+    if keep_going:
+        bad.append("--keep-going: the realtime level has no DEM health guard to keep going past (it stops only "
+                   "on a non-finite result)")
+    if bad:
+        raise UserError("model.fidelity = realtime: " + "; ".join(bad) + "; drop the option, or run the DEM with "
+                        "--set model.fidelity=dem")
+
+
 MIN_WINDOW_SAMPLES = 20  #: wrench samples every averaging window must hold
 
 
@@ -356,6 +372,7 @@ class RunSummary:
     windows: dict = field(default_factory=dict)
     tip_force_max: dict | None = None  #: largest tip normal/tangential force [N] (tip_forces sensor on)
     spindle_speed: float | None = None  #: [rad/s] of the program
+    fidelity: str = "dem"  #: the level that ran (model.fidelity): the DEM here; run_realtime writes "realtime"
 
     def as_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -390,12 +407,23 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
                 base_dir=None, max_time: float | None = None, clamps=None, keep_going: bool = False) -> RunResult:
     """Run the scene's program (or the reduced sector pass) and measure (module doc).
 
+    The scene's ``model.fidelity`` picks the level: ``dem`` runs this DEM, ``realtime`` runs the same
+    program on the realtime level (:func:`brush_sim.realtime.run_realtime`, same summary keys and
+    outputs, ``summary['fidelity'] = 'realtime'``); options that level cannot do are refused
+    (:func:`check_level_options`).
+
     The health guard checks every chunk (brush_sim.dem.health): a crossed bound raises
     `HealthError` unless ``keep_going``, which records it in the summary's ``health`` instead."""
     from brush_sim.dem.sensors import contact_metrics
     from brush_sim.process import MotionProgram, program_from_scene
 
     check_max_time(max_time)
+    if scene.model.fidelity == "realtime":
+        check_level_options(scene, device=device, keep_going=keep_going)
+        from brush_sim.realtime.runner import run_realtime
+
+        return run_realtime(scene, sector_deg=sector_deg, clamps=clamps, base_dir=base_dir, progress=progress,
+                            max_time=max_time)
     plan = sector_plan(scene, sector_deg) if sector_deg else None
     sector = None
     if plan is not None:

@@ -45,10 +45,12 @@ def tip_speed(scene) -> float:
 
 
 def run_dem_point(scene_source, base, point, *, sector_deg=None, device="cpu", progress=False) -> dict:
-    """DEM summary figures of one point (brush_sim.dem.run.run_process)."""
+    """DEM summary figures of one point (brush_sim.dem.run.run_process; the DEM whatever the scene's
+    model.fidelity says)."""
     from brush_sim.dem.run import run_process
 
-    r = run_process(_scene(scene_source, base, point), device=device, sector_deg=sector_deg, progress=progress)
+    r = run_process(_scene(scene_source, list(base) + ["model.fidelity=dem"], point), device=device,
+                    sector_deg=sector_deg, progress=progress)
     s = r.summary
     return {k: s[k] for k in FIGURES} | {"wall_time": s["wall_time"], "steps": s["steps"],
                                          "filament_count": s["filament_count"], "element_count": s["element_count"]}

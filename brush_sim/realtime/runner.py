@@ -69,6 +69,15 @@ def run_realtime(scene, *, sector_deg: float | None = None, clamps=None, calibra
     brush.set_spindle_speed(prog.spindle_speed_rad_s)
     w0, w1 = prog.dwell_window
     end = prog.duration if max_time is None else min(prog.duration, max_time)
+    notes: list[str] = []
+    early = None
+    if end <= w0:  # as run_process says it
+        early = (f"--max-time {max_time:g} s ends before the averaging window [{w0:.6g}, {w1:.6g}] s of program "
+                 f"{prog.name} starts: no mean can be measured (use --max-time above {w0:.6g} s or leave it out)")
+        notes.append(early)
+    elif end < w1:
+        notes.append(f"--max-time {max_time:g} s cuts the averaging window to [{w0:.6g}, {end:.6g}] s of "
+                     f"[{w0:.6g}, {w1:.6g}] s")
     w1 = min(w1, end)
     times = np.asarray(prog.times, float)
     edges = sorted({0.0, min(w0, end), w1, end} | {float(t) for t in times if t < end})
@@ -102,6 +111,8 @@ def run_realtime(scene, *, sector_deg: float | None = None, clamps=None, calibra
                 bar.set_postfix_str(f"RTF {step / max(wall, 1e-9):.2f}")
     if bar is not None:
         bar.close()
+    if not ts:  # a run shorter than half a step
+        ts, fs, qs = [np.zeros(0)], [np.zeros((0, 3))], [np.zeros((0, 3))]
     times_s, force, torque = np.concatenate(ts), np.concatenate(fs), np.concatenate(qs)
     in_win = (times_s > w0) & (times_s <= w1 + 1e-12)
     sign = 1.0 if brush.omega >= 0 else -1.0
@@ -109,25 +120,40 @@ def run_realtime(scene, *, sector_deg: float | None = None, clamps=None, calibra
     fmap = brush.force_map() if brush.map_on else None
     metrics = contact_metrics(fmap, brush.grid.node_area) if fmap is not None else {}
     sim_time = brush.sim_time
+    n_win = int(in_win.sum())
+    undefined = {}
+    if not n_win:
+        why = early or f"no wrench sample fell in the averaging window [{w0:.6g}, {w1:.6g}] s"
+        undefined.update(mean_normal_force=why, mean_tangential_force=why)
+    health = brush.health
+    health.setdefault("violations", [])  # the DEM guard's key: none here (the model stops on a non-finite result)
     summary = {
         "scene": scene.name,
         "fidelity": "realtime",
-        "mean_normal_force": float(fn[in_win].mean()) if in_win.any() else float("nan"),
-        "mean_tangential_force": float(ft[in_win].mean()) if in_win.any() else float("nan"),
+        "device": "cpu",
+        "mean_normal_force": float(fn[in_win].mean()) if n_win else float("nan"),
+        "mean_tangential_force": float(ft[in_win].mean()) if n_win else float("nan"),
         "contact_area": metrics.get("contact_area"),
         "pressure_max": metrics.get("pressure_max"),
         "pressure_mean": metrics.get("pressure_mean"),
         "time_step": brush.dt,
+        "steps": int(brush._k),
         "sim_time": sim_time,
         "wall_time": wall_run,
         "build_time": build,
         "real_time_factor": sim_time / max(wall_run, 1e-12),
         "filament_evaluations": brush.eval_count,
         "window": [w0, w1],
+        "window_samples": n_win,
+        "wrench_sample_rate": 1.0 / brush.sample_interval,
         "program": prog.name,
+        "spindle_speed": float(prog.spindle_speed_rad_s),
+        "path": brush.path,
         "filament_count": brush.count,
         "calibration": brush.calibration.as_dict(),
-        "health": brush.health,
+        "health": health,
+        "notes": notes,
+        "undefined": undefined,
         "reduced": None if plan is None else {
             "sector_deg": float(sector_deg), "filaments": brush.count, "of_full_tool": full_count,
             "note": "sector of the full pattern (same density); plate at full infeed from t=0 (approach "

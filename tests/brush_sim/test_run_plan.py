@@ -18,6 +18,7 @@ def test_plan_counts_steps_and_elements_and_offers_cheaper_ways():
     assert plan.estimated_wall_time > 3600  # hours on a CPU: the cheaper ways are listed
     text = "\n".join(plan.lines())
     assert "--sector 60" in text and "--device cuda" in text and "elements_per_filament=10" in text
+    assert "--set model.fidelity=realtime" in text  # the realtime level is a cheaper way too
     sector = plan_run(scene, device="cpu", sector_deg=60)
     assert sector.filaments == round(4094 / 6) and sector.estimated_wall_time < plan.estimated_wall_time / 50
     assert plan_run(scene, device="cuda").estimated_wall_time < plan.estimated_wall_time / 20
@@ -32,10 +33,12 @@ def test_run_prints_the_plan_first_and_writes_provenance(tmp_path, capsys):
         args += ["--set", o]
     assert main(args) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].startswith("plan: seed1_round_brush on cpu, a 60 deg sector: 20 filaments, 80 elements")
+    assert lines[0].startswith("plan: seed1_round_brush on cpu, a 60 deg sector, DEM level: 20 filaments, 80 elements")
     assert "estimated wall time" in lines[1]
     assert any(ln.strip().startswith("mean_normal_force:") and ln.rstrip().endswith((" N", "n/a")) for ln in lines)
     assert any(ln.strip().startswith("time_step:") and ln.rstrip().endswith(" ns") for ln in lines)
+    assert any(ln.strip() == "fidelity: dem" for ln in lines)
+    assert json.loads((out / "summary.json").read_text())["fidelity"] == "dem"  # the level that ran
     prov = json.loads((out / "summary.json").read_text())["provenance"]
     assert prov["overrides"] == SMALL and prov["sector_deg"] == 60 and prov["device"] == "cpu"
     assert prov["scene"]["tool"]["filament_count"] == 120 and len(prov["scene_hash"]) == 16
