@@ -6,7 +6,9 @@ scene (packaged scenes: ``brush_sim/scenes/``; ``--out`` elsewhere) with the DEM
 and the command. ``--reference FILE`` takes the DEM figures of the points from a stored reference
 (JSON, brush_sim.realtime.fit.load_reference) instead of running them. ``--check`` refits and
 compares with the stored file instead of writing (exit 1 when a constant differs by more than
-``--tolerance``).
+``--tolerance``). Where the plan says so (seed 1), the striking constants (the tips' first-mode
+flight, brush_sim.realtime.strike) are fitted to the DEM's A_c of the same points after the force
+constants (brush_sim.realtime.fit.fit_strike; ``--no-striking`` leaves them off).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ PLANS = {
     "seed1_round_brush": {
         "base": ["model.elements_per_filament=10", "model.contact_stiffness_factor=0.1", "model.contact_slots=16"],
         "sector": 60.0,
+        "striking": True,  # fit the striking constants (the fast path's first-mode flight) to A_c
         # two speeds on the scene's tool and on a sparser one (1000 filaments): tip-speed exponent and
         # packing factor are then both determined
         "points": [{"process.brushing_velocity": 10.0, "process.infeed": 0.002},
@@ -50,6 +53,8 @@ def register(sub) -> None:
     p.add_argument("--check", action="store_true",
                    help="refit and compare with the stored calibration instead of writing it")
     p.add_argument("--tolerance", type=float, default=0.02, help="--check: relative tolerance (default 0.02)")
+    p.add_argument("--no-striking", action="store_true",
+                   help="leave the striking model off (tips kept on the surface) even where the plan fits it")
     p.add_argument("--tables-only", action="store_true",
                    help="only build the scene's elastica tables and ship them with the package (packaged scenes)")
     p.set_defaults(func=_calibrate)
@@ -104,6 +109,12 @@ def _calibrate(args) -> int:
             dem.append(run_dem_point(args.scene, base, pt, sector_deg=sector, device=args.device))
     start = load_calibration(out) if (args.check and out.exists()) else None
     cal, fitted = fit_constants(args.scene, base, points, dem, sector_deg=sector, start=None)
+    names = ["force_scale", "speed_exponent", "speed_exponent_packed", "stiffening"]
+    if plan.get("striking") and not args.no_striking:
+        from brush_sim.realtime.fit import fit_strike
+
+        cal, fitted = fit_strike(args.scene, base, points, dem, calibration=cal, sector_deg=sector)
+        names += ["strike_restitution", "strike_damping"]
     rows = []
     for pt, d, m in zip(points, dem, fitted):
         err = compare(m, d)
@@ -112,13 +123,12 @@ def _calibrate(args) -> int:
         print(f"  {pt}: F_n,mu DEM {d['mean_normal_force']:.4g} N, model {m['mean_normal_force']:.4g} N "
               f"({err['mean_normal_force'] * 100:+.1f} %); A_c DEM {d['contact_area'] * 1e6:.4g} mm^2, "
               f"model {m['contact_area'] * 1e6:.4g} mm^2 ({err['contact_area'] * 100:+.1f} %)")
-    print(f"force_scale = {cal.force_scale:.5g}, speed_exponent = {cal.speed_exponent:.5g}, "
-          f"speed_exponent_packed = {cal.speed_exponent_packed:.5g}, stiffening = {cal.stiffening:.5g}")
+    print(", ".join(f"{k} = {getattr(cal, k):.5g}" for k in names + (["tip_mass"] if cal.tip_mass else [])))
     if args.check:
         if start is None:
             raise UserError(f"--check: no stored calibration at {out}")
         bad = []
-        for k in ("force_scale", "speed_exponent", "speed_exponent_packed", "stiffening"):
+        for k in names + ["tip_mass", "strike_scatter", "strike_damping_onset"]:
             a, b = getattr(cal, k), getattr(start, k)
             if abs(a - b) > args.tolerance * max(abs(b), 0.0 if k == "force_scale" else 1.0):
                 bad.append(f"{k}: refit {a:.5g}, stored {b:.5g}")
@@ -131,7 +141,14 @@ def _calibrate(args) -> int:
         else "brush-sim calibrate " + args.scene
     source = {"command": cmd, "date": _dt.datetime.now().strftime("%Y-%m-%d %H:%M"), "base_overrides": base,
               "sector_deg": sector, "dem_from": args.reference or f"DEM runs on {args.device}",
-              "fitted": ["force_scale", "speed_exponent", "speed_exponent_packed", "stiffening"], "points": rows}
+              "fitted": names, "points": rows}
+    if "strike_damping" in names:
+        from brush_sim.realtime.fit import STRIKE_FIXED, STRIKE_GRID
+
+        source["striking"] = {"set": ["tip_mass (first mode of a clamped beam)"] + sorted(STRIKE_FIXED),
+                              "grid": {"strike_restitution": list(STRIKE_GRID[0]),
+                                       "strike_damping": list(STRIKE_GRID[1])},
+                              "fitted_to": "contact_area of the points (least squares on the log ratio)"}
     out.parent.mkdir(parents=True, exist_ok=True)
     save_calibration(cal.with_values(source=source), out)
     print(f"wrote {out}")

@@ -34,7 +34,16 @@ class Calibration:
     - ``splay``: axial spread of the contact points by the neighbours' push, contact point moved
       along the tool axis by ``splay x (bending deflection) x a_i`` (a_i: the net unit push of the
       neighbours, brush_sim.realtime.model);
-    - ``evaluation_step`` [s]: internal step of the model.
+    - ``evaluation_step`` [s]: internal step of the model;
+    - striking (brush_sim.realtime.strike, fast path): ``tip_mass`` the modal mass of the tip's
+      first-mode flight over the filament's free mass (0: quasi-static, the tips stay on the surface;
+      0.2427: a clamped beam's first mode), ``strike_restitution`` r_s of the tip's strikes on the
+      surface, ``strike_damping`` kappa: a filament of packing rho_i rebounds with
+      ``r_s exp(-kappa rho max(e_max / d_f - c_0, 0))`` (the neighbours damp the rebound once the
+      zone bends the filaments by more than ``strike_damping_onset`` c_0 filament diameters of infeed;
+      e_max the pass's largest infeed, rho the tool's mean packing), ``strike_scatter`` sigma: the
+      tips' strike speeds scatter evenly by +-sigma about the surface's approach speed (their
+      residual vibration as they come to the zone).
     """
 
     force_scale: float = 1.0
@@ -45,6 +54,11 @@ class Calibration:
     neighbour_radius: float = 1.5
     splay: float = 0.0
     evaluation_step: float = 25e-6
+    tip_mass: float = 0.0
+    strike_restitution: float = 0.5
+    strike_damping: float = 0.0
+    strike_scatter: float = 0.0
+    strike_damping_onset: float = 1.0
     source: dict = field(default_factory=dict, compare=False)  #: how it was made (command, DEM points, fit)
 
     def __post_init__(self):
@@ -57,6 +71,11 @@ class Calibration:
         if self.force_scale <= 0 or self.reference_speed <= 0 or self.evaluation_step <= 0:
             raise UserError("calibration: force_scale, reference_speed and evaluation_step must be > 0 "
                             f"(got {self.force_scale}, {self.reference_speed}, {self.evaluation_step})")
+        if (self.tip_mass < 0 or self.strike_damping < 0 or self.strike_damping_onset < 0
+                or not 0 <= self.strike_restitution <= 1 or not 0 <= self.strike_scatter <= 1):
+            raise UserError("calibration: tip_mass, strike_damping and its onset must be >= 0, strike_restitution and "
+                            f"strike_scatter in [0, 1] (got {self.tip_mass}, {self.strike_damping}, "
+                            f"{self.strike_restitution}, {self.strike_scatter})")
 
     def with_values(self, **kw) -> "Calibration":
         return replace(self, **kw)

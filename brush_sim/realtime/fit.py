@@ -23,8 +23,8 @@ import numpy as np
 
 from brush_sim.errors import UserError
 
-__all__ = ["point_overrides", "run_dem_point", "run_model_point", "fit_constants", "compare", "load_reference",
-           "FIGURES"]
+__all__ = ["point_overrides", "run_dem_point", "run_model_point", "fit_constants", "fit_strike", "compare",
+           "load_reference", "FIGURES", "STRIKE_GRID", "STRIKE_FIXED"]
 
 FIGURES = ("mean_normal_force", "mean_tangential_force", "contact_area")
 
@@ -109,6 +109,33 @@ def fit_constants(scene_source, base, points, dem: list[dict], *, sector_deg=Non
     cal = replace(start, force_scale=c, speed_exponent=p, speed_exponent_packed=pr, stiffening=k)
     fitted = [run_model_point(scene_source, base, pt, calibration=cal, sector_deg=sector_deg) for pt in points]
     return cal, fitted
+
+
+#: the striking constants' search grid of :func:`fit_strike`: strike_restitution x strike_damping
+STRIKE_GRID = ((0.6, 0.7, 0.8, 0.9, 1.0), (0.0, 0.25, 0.5, 1.0, 2.0))
+#: striking constants that calibrate sets, not fits (docs/fidelity.md, "Striking")
+STRIKE_FIXED = {"strike_scatter": 0.1, "strike_damping_onset": 1.0}
+
+
+def fit_strike(scene_source, base, points, dem: list[dict], *, calibration, sector_deg=None):
+    """(Calibration, per-point model figures): the striking constants (brush_sim.realtime.strike) for
+    ``calibration`` (its force constants kept): ``tip_mass`` the first mode's, :data:`STRIKE_FIXED`,
+    and (strike_restitution, strike_damping) the point of :data:`STRIKE_GRID` whose A_c is nearest the
+    DEM's over the points (least squares on the log ratio; the first of equals). Forces do not change
+    with them (the striking profiles keep each pass's impulse)."""
+    from brush_sim.realtime.strike import FIRST_MODE_MASS
+
+    base_cal = replace(calibration, tip_mass=FIRST_MODE_MASS, **STRIKE_FIXED)
+    A = np.array([d["contact_area"] for d in dem])
+    best = None
+    for r in STRIKE_GRID[0]:
+        for k in STRIKE_GRID[1]:
+            cal = replace(base_cal, strike_restitution=r, strike_damping=k)
+            runs = [run_model_point(scene_source, base, p, calibration=cal, sector_deg=sector_deg) for p in points]
+            cost = float(np.sum(np.log(np.array([m["contact_area"] for m in runs]) / A) ** 2))
+            if best is None or cost < best[0] - 1e-12:
+                best = (cost, cal, runs)
+    return best[1], best[2]
 
 
 def compare(model: dict, dem: dict) -> dict:

@@ -188,11 +188,37 @@ class RealtimeBrush:
         self._theta = np.arctan2(self._c0[:, 1], self._c0[:, 0])
         self._zc = self._c0[:, 2].copy()
         self.path = "planar" if self._planar else "general"
+        # striking (brush_sim.realtime.strike): the first-mode flight of the tips on the fast path, per
+        # packing class (filaments binned by packing into at most STRIKE_CLASSES classes)
+        self.striking = bool(self._planar and cal.tip_mass > 0)
+        self.tip_mass = cal.tip_mass * rod.mass_per_length * self.free_length  #: [kg] modal mass
+        if self.striking:
+            edges = np.unique(np.quantile(self.packing, np.linspace(0, 1, self.PACKING_CLASSES + 1)[1:-1]))
+            pc = np.searchsorted(edges, self.packing, side="right")
+            used = np.unique(pc)
+            pc = np.searchsorted(used, pc)  # packing classes 0 .. P-1, none empty
+            rho = np.array([self.packing[pc == k].mean() for k in range(len(used))])
+            # scatter classes: the tips come to the zone with a residual vibration (the ring-down of the
+            # last pass, knocks from the neighbours): strike speed (1 + strike_scatter xi), xi evenly
+            # spread over [-1, 1], dealt to the filaments by a fixed shuffle
+            S = self.SCATTER_CLASSES if cal.strike_scatter > 0 else 1
+            xi = (np.arange(S) + 0.5) / S * 2.0 - 1.0 if S > 1 else np.zeros(1)
+            sc = np.random.default_rng(12345).permutation(self.count) % S
+            self._cls = pc * S + sc
+            self._cls_rho = np.repeat(rho, S)
+            self._cls_entry = np.tile(1.0 + cal.strike_scatter * xi, len(rho))
+        else:
+            self._cls = np.zeros(self.count, np.int64)
+            self._cls_rho = np.array([float(self.packing.mean()) if self.count else 0.0])
+            self._cls_entry = np.ones(1)
+        self._masks: dict = {}  # (j, omega) -> touch masks (K, N_PHI) of the level's profile
         if self._planar and abs(self.omega) > 0 and prebuild:
             # the profiles of every plate distance the tables cover, at the scene's spindle speed
             h_hi = self._Rc + self.s_load + self.radius
             j_lo = int(math.floor((h_hi - self.table.e[-1]) / self.H_STEP)) - 1
-            for j in range(j_lo, int(math.ceil(h_hi / self.H_STEP)) + 2):
+            js = list(range(j_lo, int(math.ceil(h_hi / self.H_STEP)) + 2))
+            self._strike_masks(js)  # all levels' flights in one vectorized integration
+            for j in js:
                 self._level(j, None)
         self._stopped = None  # reason once a non-finite result stopped the model
         self._carry = None  # (sample id, force sum, torque sum) of a sample still open
@@ -393,12 +419,75 @@ class RealtimeBrush:
         j0 = np.floor(psi0).astype(np.int64)
         a = psi0 - j0
         out = {}
+        K = len(self._cls_rho)
         for k, w in {"F": self._stiff * inz, "Fz": self._stiff * inz * self._zc, "n": inz.astype(float)}.items():
-            hh = np.bincount(j0 % M, weights=w * (1 - a), minlength=M) + np.bincount((j0 + 1) % M, weights=w * a,
-                                                                                      minlength=M)
-            out[k] = np.fft.rfft(hh)
+            hk = []
+            for c in range(K):  # one histogram per packing class (their flights differ)
+                wc = np.where(self._cls == c, w, 0.0)
+                hh = (np.bincount(j0 % M, weights=wc * (1 - a), minlength=M)
+                      + np.bincount((j0 + 1) % M, weights=wc * a, minlength=M))
+                hk.append(np.fft.rfft(hh))
+            out[k] = np.array(hk)  # (K, M/2 + 1)
         self._levels[key] = out
         return out
+
+    PACKING_CLASSES = 1  #: packing classes of the striking model (1: the tool's mean packing damps every flight)
+    SCATTER_CLASSES = 4  #: classes of the tips' entry scatter per packing class
+
+    def _level_phase(self, j: int):
+        """(phi (N_PHI,), e (N_PHI,)) of one filament's pass for the surface at j H_STEP from the axis,
+        or None when the straight tips do not reach it."""
+        h = j * self.H_STEP
+        reach = self._Rc + self.s_load
+        cmax = (h - self.radius) / reach
+        if cmax >= 1.0:
+            return None
+        pmax = min(math.acos(max(-1.0, cmax)) + 2e-3, float(self.table.beta[-1]))
+        phi = np.linspace(-pmax, pmax, self.N_PHI)
+        return phi, reach * np.cos(phi) + self.radius - h
+
+    def strike_restitution(self, j: int) -> np.ndarray:
+        """Restitution of the tips' strikes per class for the surface at j H_STEP (calibration:
+        ``strike_restitution exp(-strike_damping rho max(e_max / d_f - strike_damping_onset, 0))``,
+        e_max the pass's largest infeed, rho the packing: the neighbours damp the rebound once the
+        zone bends the filaments by more than the onset, the more the denser the packing)."""
+        cal = self.calibration
+        e_max = max(self._Rc + self.s_load + self.radius - j * self.H_STEP, 0.0)
+        bent = max(e_max / self.scene.tool.filament_diameter - cal.strike_damping_onset, 0.0)
+        return cal.strike_restitution * np.exp(-cal.strike_damping * self._cls_rho * bent)
+
+    def _strike_masks(self, js) -> None:
+        """Touch masks (brush_sim.realtime.strike.contact_masks) of the levels ``js`` at the current
+        spindle speed, per packing class, into the mask cache (one vectorized integration)."""
+        from brush_sim.realtime.strike import TableSlice, contact_masks
+
+        if not self.striking:
+            return
+        todo = [j for j in js if (j, self.omega) not in self._masks]
+        rows, phis, es, rest, entry = [], [], [], [], []
+        for j in todo:
+            ph = self._level_phase(j)
+            if ph is None:
+                self._masks[(j, self.omega)] = None
+                continue
+            r = self.strike_restitution(j)
+            rows.append(j)
+            phis.append(np.broadcast_to(ph[0], (len(r), self.N_PHI)))
+            es.append(np.broadcast_to(ph[1], (len(r), self.N_PHI)))
+            rest.append(r)
+            entry.append(self._cls_entry)
+        if not rows:
+            return
+        key = ("slice", self.omega)
+        if key not in self._levels:
+            self._levels[key] = TableSlice(self.table, self.omega)
+        touch = contact_masks(self._levels[key], np.vstack(phis), np.vstack(es), self.omega,
+                              self._Rc + self.s_load, self.tip_mass, np.concatenate(rest), np.concatenate(entry))
+        K = len(self._cls_rho)
+        for i, j in enumerate(rows):
+            self._masks[(j, self.omega)] = touch[i * K:(i + 1) * K]
+        if len(self._masks) > 4 * self.MAX_LEVELS:
+            self._masks.clear()
 
     def _level(self, j: int, clip):
         """Force profile and tool sums for the surface at h = j H_STEP from the axis (cached): over the
@@ -413,22 +502,35 @@ class RealtimeBrush:
         h = j * self.H_STEP
         cal = self.calibration
         sgn = 1.0 if self.omega >= 0 else -1.0
-        reach = self._Rc + self.s_load
-        cmax = (h - self.radius) / reach
-        if cmax >= 1.0:
+        ph = self._level_phase(j)
+        if ph is None:
             lv = {"h": h, "empty": True}
         else:
-            pmax = min(math.acos(max(-1.0, cmax)) + 2e-3, float(self.table.beta[-1]))
-            phi = np.linspace(-pmax, pmax, self.N_PHI)
-            e = reach * np.cos(phi) + self.radius - h
+            phi, e = ph
             scale = cal.force_scale * (max(self.tip_speed, 1e-3) / cal.reference_speed) ** cal.speed_exponent
             F, u = self.table.lookup(phi, e, self.omega)
             F = F * scale
             x = sgn * (self._Rc * np.sin(phi) + u)  # contact point x in the tool frame
             act = e > 0
+            F_pass = np.where(act, F, 0.0)  # the whole pass (for the impulse of the striking profiles)
             if clip is not None:
                 act &= np.abs(x - clip[0]) <= self.plate_half[0]
             Fa = np.where(act, F, 0.0)
+            # striking: per packing class the tip touches only where its first-mode flight lets it; the
+            # pass's impulse (the calibrated quasi-static one) is dealt over the touches
+            if self.striking:
+                if (j, self.omega) not in self._masks:
+                    self._strike_masks([j])
+                touch = self._masks[(j, self.omega)]
+                tw = touch & (F_pass > 0)
+                imp = F_pass.sum()
+                got = (F_pass[None, :] * tw).sum(axis=1)
+                norm = np.where(got > 0, imp / np.maximum(got, 1e-300), 1.0)
+                tw = np.where((got > 0)[:, None], tw, (F_pass > 0)[None, :])
+                Fk = Fa[None, :] * tw * norm[:, None]  # (K, N_PHI)
+                actk = act[None, :] & tw
+            else:
+                Fk, actk = Fa[None, :], act[None, :]
             M = self.N_REV
             dpsi = 2 * math.pi / M
             koff = np.arange(M)
@@ -438,15 +540,19 @@ class RealtimeBrush:
                 return np.fft.rfft(np.interp(kphi, phi, vals, left=0.0, right=0.0))
 
             hs = self._hists(clip)
-            PF = prof(Fa)
-            sums = {"S0": np.fft.irfft(hs["F"] * PF, M), "Sz": np.fft.irfft(hs["Fz"] * PF, M),
-                    "Sx": np.fft.irfft(hs["F"] * prof(Fa * x), M),
-                    "count": np.fft.irfft(hs["n"] * prof(act.astype(float)), M)}
+            PF = np.array([prof(f) for f in Fk])  # (K, M/2 + 1)
+            PX = np.array([prof(f * x) for f in Fk])
+            PN = np.array([prof(a.astype(float)) for a in actk])
+            sums = {"S0": np.fft.irfft((hs["F"] * PF).sum(axis=0), M),
+                    "Sz": np.fft.irfft((hs["Fz"] * PF).sum(axis=0), M),
+                    "Sx": np.fft.irfft((hs["F"] * PX).sum(axis=0), M),
+                    "count": np.fft.irfft((hs["n"] * PN).sum(axis=0), M)}
             sums = np.vstack([sums[k] for k in ("S0", "Sz", "Sx", "count")]).astype(np.float32)  # (4, M)
             k_mid = len(phi) // 2
-            lv = {"h": h, "empty": False, "phi": phi, "e": e, "F": Fa, "x": x, "sgn": sgn, "sums": sums,
+            lv = {"h": h, "empty": False, "phi": phi, "e": e, "F": Fa, "Fk": Fk, "x": x, "sgn": sgn, "sums": sums,
                   "dpsi": dpsi, "bend": abs(u[k_mid] - self.s_load * math.sin(phi[k_mid])),
-                  "Fmax": float(Fa.max() * self._stiff.max()), "emax": float(np.where(act, e, 0).max()), "C": {}}
+                  "Fmax": float(Fk.max() * self._stiff.max()), "emax": float(np.where(act, e, 0).max()), "C": {},
+                  "duty": (actk.sum(axis=1) / max(int(act.sum()), 1)).tolist()}
         self._levels[key] = lv
         while len(self._levels) > self.MAX_LEVELS:
             self._levels.popitem(last=False)
@@ -464,12 +570,15 @@ class RealtimeBrush:
             ncol = int(np.ceil(col.max())) + 2 - c_lo
             j0 = np.floor(col).astype(np.int64)
             a = col - j0
-            w = lv["F"] * (phi[1] - phi[0]) / abs(self.omega)
-            inc = np.zeros((len(phi), ncol))
             rows = np.arange(len(phi))
-            for dj, wt in ((0, 1 - a), (1, a)):
-                np.add.at(inc, (rows, j0 + dj - c_lo), w * wt)
-            lv["C0"] = (np.vstack([np.zeros((1, ncol)), np.cumsum(inc, axis=0)]), c_lo)
+            Cs = []
+            for Fc in lv["Fk"]:  # one per packing class (striking), else one
+                w = Fc * (phi[1] - phi[0]) / abs(self.omega)
+                inc = np.zeros((len(phi), ncol))
+                for dj, wt in ((0, 1 - a), (1, a)):
+                    np.add.at(inc, (rows, j0 + dj - c_lo), w * wt)
+                Cs.append(np.vstack([np.zeros((1, ncol)), np.cumsum(inc, axis=0)]))
+            lv["C0"] = (np.array(Cs), c_lo)  # (K, N_PHI + 1, ncol)
         C, c_lo = lv["C0"]
         return C, c_lo - int(round(px / g.pitch))
 
@@ -578,25 +687,26 @@ class RealtimeBrush:
         """Add each filament's trace over ``full_turns`` revolutions plus ``rot`` [rad] of hub rotation
         from hub angle ``psi_a`` (the profile's time-integral of the node forces) to the map."""
         phi_g = pr["phi"]
-        C, c_lo = self._trace_matrix(pr, float(pm[0]))
+        C, c_lo = self._trace_matrix(pr, float(pm[0]))  # (K, N_PHI + 1, ncol)
         pa = self._phase(np.array([psi_a]))[0]
         step = phi_g[1] - phi_g[0]
         if full_turns:
             sel = np.arange(self.count)
-            D = np.broadcast_to(full_turns * C[-1], (self.count, C.shape[1])).copy()
+            D = full_turns * C[self._cls, -1]
         else:
             sel = np.nonzero(((pa + rot > phi_g[0]) & (pa < phi_g[-1]))
                              | ((pa - 2 * math.pi + rot > phi_g[0]) & (pa - 2 * math.pi < phi_g[-1])))[0]
             if not len(sel):
                 return
-            D = np.zeros((len(sel), C.shape[1]))
+            D = np.zeros((len(sel), C.shape[2]))
         ps = pa[sel]
+        cls = self._cls[sel]
         for shift in (0.0, -2 * math.pi):
             ia = np.clip(np.round((ps + shift - phi_g[0]) / step), 0, len(phi_g)).astype(np.int64)
             ib = np.clip(np.round((ps + shift + rot - phi_g[0]) / step), 0, len(phi_g)).astype(np.int64)
             m = ib > ia
             if m.any():
-                D[m] += C[ib[m]] - C[ia[m]]
+                D[m] += C[cls[m], ib[m]] - C[cls[m], ia[m]]
         D *= self._stiff[sel][:, None]
         g = self.grid
         z = self._zc[sel] + self.calibration.splay * pr["bend"] * self._push_z[sel] - pm[2]
@@ -611,7 +721,7 @@ class RealtimeBrush:
         ww = np.concatenate([1 - a, a])
         ok = (ii >= 0) & (ii < rows)
         sub = coo_matrix((ww[ok], (ii[ok], jj[ok])), shape=(rows, len(sel))).tocsr() @ D
-        lo, hi = max(c_lo, 0), min(c_lo + C.shape[1], ncols)
+        lo, hi = max(c_lo, 0), min(c_lo + C.shape[2], ncols)
         if hi > lo:
             self._map_sum[:, lo:hi] += sub[:, lo - c_lo:hi - c_lo]
 

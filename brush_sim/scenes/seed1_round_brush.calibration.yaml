@@ -1,16 +1,21 @@
 # realtime-level constants (brush_sim.realtime), written by `brush-sim calibrate`; see docs/fidelity.md
 constants:
-  force_scale: 1.0788225995344514
-  speed_exponent: 0.11520285023295963
-  speed_exponent_packed: -0.28230222543816275
+  force_scale: 1.08016668964728
+  speed_exponent: 0.11311914675444822
+  speed_exponent_packed: -0.2733275738395657
   reference_speed: 10.0
-  stiffening: 0.002450977559780524
+  stiffening: 0.0030265416337618596
   neighbour_radius: 1.5
   splay: 0.0
   evaluation_step: 2.5e-05
+  tip_mass: 0.2427
+  strike_restitution: 1.0
+  strike_damping: 0.5
+  strike_scatter: 0.1
+  strike_damping_onset: 1.0
 source:
   command: brush-sim calibrate seed1_round_brush --reference brush_sim/realtime/data/seed1_reduced_dem.json
-  date: 2026-12-15 09:07
+  date: 2026-12-15 11:40
   base_overrides:
   - model.elements_per_filament=10
   - model.contact_stiffness_factor=0.1
@@ -22,94 +27,115 @@ source:
   - speed_exponent
   - speed_exponent_packed
   - stiffening
+  - strike_restitution
+  - strike_damping
   points:
   - point:
       process.brushing_velocity: 10.0
       process.infeed: 0.002
     dem:
-      mean_normal_force: 187.64736938476562
-      mean_tangential_force: 56.10377422968546
-      contact_area: 0.0006586249999999999
-      pressure_max: 1711664.1865763208
-      pressure_mean: 284717.9209822235
-      wall_time: 190.62241908799996
+      mean_normal_force: 187.96356773376465
+      mean_tangential_force: 56.15792942047119
+      contact_area: 0.00065175
+      pressure_max: 1728375.392908349
+      pressure_mean: 288210.3108450203
+      wall_time: 121.42517635399781
       steps: 29441.0
       filament_count: 680.0
       element_count: 6800.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 187.64736951696136
-      mean_tangential_force: 56.29421085508841
+      mean_normal_force: 188.03201157018418
+      mean_tangential_force: 56.409603471055256
       contact_area: 0.00070875
     error:
-      mean_normal_force: 7.044902439190537e-10
-      mean_tangential_force: 0.003394363891158436
-      contact_area: 0.0761055228696148
+      mean_normal_force: 0.0003641335246225008
+      mean_tangential_force: 0.004481540775830739
+      contact_area: 0.0874568469505177
   - point:
       process.brushing_velocity: 30.0
       process.infeed: 0.002
     dem:
-      mean_normal_force: 179.13356399536133
-      mean_tangential_force: 53.06813955307007
-      contact_area: 0.0006990624999999999
-      pressure_max: 8723600.83112802
-      pressure_mean: 256187.92032838645
-      wall_time: 251.38993671800017
+      mean_normal_force: 180.37811355590821
+      mean_tangential_force: 53.38860816955567
+      contact_area: 0.0006909374999999999
+      pressure_max: 8478851.590927888
+      pressure_mean: 260454.82401148137
+      wall_time: 76.2423103630008
       steps: 9814.0
       filament_count: 680.0
       element_count: 6800.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 179.378863217439
-      mean_tangential_force: 53.813658965231696
-      contact_area: 0.00070875
+      mean_normal_force: 180.64357024827996
+      mean_tangential_force: 54.19307107448399
+      contact_area: 0.0006314375
     error:
-      mean_normal_force: 0.0013693649398056618
-      mean_tangential_force: 0.014048342723906426
-      contact_area: 0.013857845328565155
+      mean_normal_force: 0.001471667970900814
+      mean_tangential_force: 0.015068062879134203
+      contact_area: -0.0861148801447309
   - point:
       tool.filament_count: 1000
       process.brushing_velocity: 10.0
       process.infeed: 0.002
     dem:
-      mean_normal_force: 49.24605989456177
-      mean_tangential_force: 14.419992844263712
-      contact_area: 0.00047268749999999996
-      pressure_max: 1423773.733904544
-      pressure_mean: 104337.20355513802
-      wall_time: 55.01105306699992
+      mean_normal_force: 49.311548391977944
+      mean_tangential_force: 14.409168680508932
+      contact_area: 0.000476125
+      pressure_max: 1447315.6001847358
+      pressure_mean: 103700.86722248557
+      wall_time: 19.197269272000995
       steps: 29441.0
       filament_count: 173.0
       element_count: 1730.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 49.24605995486286
-      mean_tangential_force: 14.773817986458857
-      contact_area: 0.0005431874999999999
+      mean_normal_force: 49.022153820059664
+      mean_tangential_force: 14.706646146017901
+      contact_area: 0.0005430624999999999
     error:
-      mean_normal_force: 1.2244856240073432e-09
-      mean_tangential_force: 0.02453712328545965
-      contact_area: 0.14914716382387927
+      mean_normal_force: -0.005868697726096106
+      mean_tangential_force: 0.020645012360176018
+      contact_area: 0.14058808086111818
   - point:
       tool.filament_count: 1000
       process.brushing_velocity: 30.0
       process.infeed: 0.002
     dem:
-      mean_normal_force: 57.00083303451538
-      mean_tangential_force: 16.299632906913757
-      contact_area: 0.00027375
-      pressure_max: 4549576.941366192
-      pressure_mean: 210174.71269121673
-      wall_time: 40.67534430500018
+      mean_normal_force: 57.028171348571775
+      mean_tangential_force: 16.16611475944519
+      contact_area: 0.0002679375
+      pressure_max: 4539721.5100893155
+      pressure_mean: 215705.51149869317
+      wall_time: 11.38587899599952
       steps: 9814.0
       filament_count: 173.0
       element_count: 1730.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 57.04192483147865
-      mean_tangential_force: 17.112577449443595
-      contact_area: 0.000547125
+      mean_normal_force: 57.1663629663951
+      mean_tangential_force: 17.149908889918528
+      contact_area: 0.00028281249999999997
     error:
-      mean_normal_force: 0.0007208981829860406
-      mean_tangential_force: 0.04987502155248014
-      contact_area: 0.9986301369863011
+      mean_normal_force: 0.002423216711240128
+      mean_tangential_force: 0.060855322698890824
+      contact_area: 0.0555166783298342
+  striking:
+    set:
+    - tip_mass (first mode of a clamped beam)
+    - strike_damping_onset
+    - strike_scatter
+    grid:
+      strike_restitution:
+      - 0.6
+      - 0.7
+      - 0.8
+      - 0.9
+      - 1.0
+      strike_damping:
+      - 0.0
+      - 0.25
+      - 0.5
+      - 1.0
+      - 2.0
+    fitted_to: contact_area of the points (least squares on the log ratio)
