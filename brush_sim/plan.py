@@ -49,8 +49,8 @@ COSTS: dict[str, Cost] = {
 REALTIME_COSTS: dict[str, tuple[float, str]] = {
     "planar": (0.72, "fast path of a round brush over a plate: RTF 1.4 or more for the full 4094-filament "
                      "seed-1 tool, vm (2-core, shared)"),
-    "general": (1.0, "general path (cup brushes, tilted plates): every filament near the plate at every step; "
-                     "RTF 1.1 for the 36-rod cup brush with its force map, vm (2-core, shared)"),
+    "general": (1.35, "general path (cup brushes, tilted plates): every filament near the plate at every step; "
+                      "RTF 0.74-1.13 for the 36-rod cup brush with its force map, vm (2-core, shared)"),
 }
 REALTIME_STEP = 25e-6  #: [s] default internal step of the realtime level (Calibration.evaluation_step)
 

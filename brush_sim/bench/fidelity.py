@@ -49,6 +49,13 @@ def add_arguments(p) -> None:
                    help="stored DEM reference grid (default: the packaged seed-1 reduced-tool grid)")
     p.add_argument("--fidelity-doc", default="docs/fidelity.md", help="page the tables are appended to")
     p.add_argument("--rtf-time", type=float, default=0.1, help="sim time [s] of each full-tool speed run")
+    p.add_argument("--cup", action="store_true",
+                   help="only the cup brush: short DEM runs of seed2_cup_brush (--keep-going) against the realtime "
+                        "level of the same program, at the penetrations of --cup-infeed")
+    p.add_argument("--cup-infeed", default="0.001,0.0001,0.00002", metavar="M[,M...]",
+                   help="cup: penetrations [m] (default 0.001,0.0001,0.00002)")
+    p.add_argument("--cup-time", type=float, default=0.012,
+                   help="cup: sim time [s] of each run (default 0.012: 1 mm at 0.2 m/s, 1 ms dwell, then pass 1)")
 
 
 def _overrides(args, level: dict) -> list[str]:
@@ -63,6 +70,8 @@ def run(args) -> int:
     from brush_sim.dem.run import run_process
     from brush_sim.scene import load_scene
 
+    if args.cup:
+        return _cup_section(args)
     cache: dict = {}
 
     def measure(level: dict) -> dict:
@@ -117,8 +126,7 @@ def run(args) -> int:
     body += ("\n\nThe realtime row: brush_sim.realtime with the stored calibration of the scene, wall time "
              "including its construction (tables cached), against the 20-element DEM level. This point (1000 "
              "filaments, 30 m/s, 2 mm) is one of the realtime calibration points (its 10-element DEM run), so the "
-             "row shows cost, not validation; its A_c error is the striking of a sparse tool at 30 m/s that the "
-             "quasi-static model does not represent (docs/fidelity.md, Limits).")
+             "row shows cost, not validation.")
     append_section("Fidelity: cost vs accuracy (DEM round brush)", body, command=cmd,
                    device=args.device, path=args.results)
     append_section("Ladder: the realtime level and the DEM levels", body, command=cmd, device=args.device,
@@ -154,6 +162,9 @@ def _realtime_sections(args) -> int:
         raw = run_model_point(scene_name, ref["base_overrides"], p["point"], calibration=DEFAULTS,
                               sector_deg=ref.get("sector_deg"))
         err_raw = compare(raw, d)
+        qs = run_model_point(scene_name, ref["base_overrides"], p["point"], calibration=cal.with_values(tip_mass=0.0),
+                             sector_deg=ref.get("sector_deg"))
+        err_qs = compare(qs, d)
         used = tuple(sorted(p["point"].items())) in cal_points
         v = p["point"].get("process.brushing_velocity")
         a = p["point"].get("process.infeed")
@@ -162,7 +173,7 @@ def _realtime_sections(args) -> int:
                      d["mean_normal_force"], m["mean_normal_force"], err["mean_normal_force"] * 100,
                      d["mean_tangential_force"], m["mean_tangential_force"], err["mean_tangential_force"] * 100,
                      d["contact_area"] * 1e6, m["contact_area"] * 1e6, err["contact_area"] * 100,
-                     err_raw["mean_normal_force"] * 100,
+                     err_qs["contact_area"] * 100, err_raw["mean_normal_force"] * 100,
                      d.get("wall_time", float("nan")), m["wall_time"] + m["build_time"]])
         if nf == load_scene(scene_name).tool.filament_count:
             plot.append((v, a, err))
@@ -173,26 +184,35 @@ def _realtime_sections(args) -> int:
               f"F_t {err['mean_tangential_force'] * 100:+.1f} %, A_c {err['contact_area'] * 100:+.1f} %", flush=True)
     header = ["tool filaments", "v_b [m/s]", "a_e [mm]", "role", "F_n,mu DEM [N]", "F_n,mu realtime [N]", "dF_n [%]",
               "F_t,mu DEM [N]", "F_t,mu realtime [N]", "dF_t [%]", "A_c DEM [mm^2]", "A_c realtime [mm^2]",
-              "dA_c [%]", "dF_n uncalibrated [%]", "DEM wall [s]", "realtime wall incl. construction [s]"]
+              "dA_c [%]", "dA_c without striking [%]", "dF_n uncalibrated [%]", "DEM wall [s]",
+              "realtime wall incl. construction [s]"]
     grid_table = markdown_table(header, rows)
     print(grid_table)
     n_val = sum(1 for r in rows if r[3] == "validation")
     within = sum(1 for r in rows if r[3] == "validation" and abs(r[6]) <= 15 and abs(r[9]) <= 15 and abs(r[12]) <= 25)
+    every = sum(1 for r in rows if abs(r[6]) <= 15 and abs(r[9]) <= 15 and abs(r[12]) <= 25)
+    strike = (f"; striking: tip_mass {cal.tip_mass:.4g} (first mode), strike_restitution {cal.strike_restitution:.3g}, "
+              f"strike_damping {cal.strike_damping:.3g} (fitted to A_c), strike_scatter {cal.strike_scatter:.3g}, "
+              f"strike_damping_onset {cal.strike_damping_onset:.3g}" if cal.tip_mass > 0 else "; striking off")
     body = (f"Realtime level (brush_sim.realtime, calibration `{scene_name}.calibration.yaml`: force_scale "
             f"{cal.force_scale:.4g}, speed_exponent {cal.speed_exponent:.4g}, speed_exponent_packed "
-            f"{cal.speed_exponent_packed:.4g}, stiffening {cal.stiffening:.4g}, fitted on the points marked "
+            f"{cal.speed_exponent_packed:.4g}, stiffening {cal.stiffening:.4g}{strike}, fitted on the points marked "
             f"'calibration') against the stored DEM reference `{Path(path).name}` (made by "
             f"{'; '.join('`' + c + '`' for c in (ref.get('commands') or [ref.get('command')]))} on "
             f"{ref.get('machine')}, {ref.get('date')}), same reduced tool and window (sector "
             f"{ref.get('sector_deg')} deg, base overrides {' '.join(ref['base_overrides'])}).\n\n{grid_table}\n\n"
-            f"Validation points within the targets (F_n,mu and F_t,mu 15 %, A_c 25 %): {within} of {n_val}; "
+            f"Validation points within the targets (F_n,mu and F_t,mu 15 %, A_c 25 %): {within} of {n_val} "
+            f"(all points: {every} of {len(rows)}); "
             f"largest validation errors: F_n,mu {worst['F_n']:.1f} %, F_t,mu {worst['F_t']:.1f} %, "
-            f"A_c {worst['A_c']:.1f} %. 'dF_n uncalibrated': the quasi-static model with the documented defaults "
-            f"(force_scale 1, no speed or packing terms), i.e. the tabulated elastica alone.")
+            f"A_c {worst['A_c']:.1f} %. 'dA_c without striking': the same calibration with tip_mass 0 (the tips "
+            f"kept on the surface). 'dF_n uncalibrated': the quasi-static model with the documented defaults "
+            f"(force_scale 1, no speed, packing or striking terms), i.e. the tabulated elastica alone.")
     cmd = "brush-sim bench fidelity" + (" --skip-dem" if args.skip_dem else "") + \
         (f" --reference {args.reference}" if args.reference else "")
     append_section("Realtime level vs DEM over the seed-1 grid (reduced tool)", body, command=cmd,
                    device="cpu", path=args.fidelity_doc, area="Fidelity ladder and realtime level")
+    if any("previous" in p for p in ref["points"]):
+        _reference_section(ref, path, cmd, args)
     # speed of the full tool
     srows = []
     for v, a in ((10.0, 0.001), (30.0, 0.001), (30.0, 0.003)):
@@ -236,6 +256,102 @@ def _realtime_sections(args) -> int:
     append_section("Fidelity: the realtime level (summary)", summary, command=cmd, device="cpu", path=args.results)
     if args.plot:
         _plot_grid(plot, Path(args.plot).with_name("realtime_grid.png"))
+    return 0
+
+
+def _reference_section(ref: dict, path, cmd: str, args) -> None:
+    """The stored DEM reference against its previous figures (made before a fix of the DEM)."""
+    from brush_sim.bench._results import append_section, markdown_table
+    from brush_sim.realtime.fit import FIGURES
+
+    from brush_sim.scene import load_scene
+
+    rows, worst = [], 0.0
+    n_scene = load_scene(ref.get("scene", args.scene)).tool.filament_count
+    for p in ref["points"]:
+        if "previous" not in p:
+            continue
+        pt, d, o = p["point"], p["dem"], p["previous"]
+        ch = [(d[k] / o[k] - 1.0) * 100 for k in FIGURES]
+        worst = max(worst, *(abs(c) for c in ch))
+        rows.append([pt.get("tool.filament_count", n_scene), f"{pt['process.brushing_velocity']:g}",
+                     f"{pt['process.infeed'] * 1e3:g}", o["mean_normal_force"], d["mean_normal_force"], ch[0],
+                     o["mean_tangential_force"], d["mean_tangential_force"], ch[1], o["contact_area"] * 1e6,
+                     d["contact_area"] * 1e6, ch[2], d.get("wall_time", float("nan"))])
+    header = ["tool filaments", "v_b [m/s]", "a_e [mm]", "F_n,mu before [N]", "F_n,mu now [N]", "change [%]",
+              "F_t,mu before [N]", "F_t,mu now [N]", "change [%]", "A_c before [mm^2]", "A_c now [mm^2]",
+              "change [%]", "DEM wall now [s]"]
+    body = (f"The DEM reference `{Path(path).name}` rerun with the commands it records (`--jobs 1`; commit "
+            f"{ref.get('git_commit', '?')[:7]}, {ref.get('machine')}, {ref.get('date')}) against its figures from "
+            f"before the friction fix (commit {ref.get('previous_commit')}: the contact law's tangential stiffness, "
+            f"brush_sim/dem/contacts.py `tangential_stiffness`). Largest change {worst:.1f} %: the references were "
+            f"not stale; the rerun figures are the reference now.\n\n{markdown_table(header, rows)}")
+    append_section("DEM reference before and after the friction fix", body, command=cmd, device="cpu",
+                   path=args.fidelity_doc, area="Fidelity ladder and realtime level")
+
+
+def _cup_section(args) -> int:
+    """The cup brush on the DEM (--keep-going) and on the realtime level, same program (one command path)."""
+    import time
+
+    from brush_sim.bench._results import append_section, markdown_table
+    from brush_sim.dem.run import run_process
+    from brush_sim.scene import load_scene
+
+    base = ["outputs.force_map=true", "process.feed_rate=0.2", "process.start_gap=0", "process.dwell=0.001"]
+    rows, pairs = [], []
+    for pen in [float(v) for v in args.cup_infeed.split(",")]:
+        for inter in ("on", "off"):
+            out = {}
+            for level in ("dem", "realtime"):
+                if level == "realtime" and inter == "off":
+                    out[level] = pairs[-1][1]  # the realtime level has no element-element contact: same run
+                    continue
+                ov = base + [f"process.infeed={pen}", f"effects.inter_filament_contact={inter}",
+                             f"model.fidelity={level}"]
+                t0 = time.perf_counter()
+                import warnings
+
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    r = run_process(load_scene("seed2_cup_brush", overrides=ov), max_time=args.cup_time, progress=False,
+                                    keep_going=level == "dem")
+                s = r.summary
+                h = s["health"]
+                out[level] = {"fn": s["mean_normal_force"], "ft": s["mean_tangential_force"],
+                              "ac": s.get("contact_area"), "wall": s["wall_time"], "total": time.perf_counter() - t0,
+                              "window": s["window"], "rtf": s["real_time_factor"],
+                              "violations": len(h.get("violations", [])), "status": h["status"],
+                              "stress": (h.get("maxima") or {}).get("stress"), "steps": s["steps"]}
+                print(f"  cup {pen * 1e3:g} mm, inter-filament {inter}, {level}: F_n {s['mean_normal_force']:.4g} N, "
+                      f"F_t {s['mean_tangential_force']:.4g} N, A_c {(s.get('contact_area') or 0) * 1e6:.4g} mm^2",
+                      flush=True)
+            pairs.append((out["dem"], out["realtime"]))
+            d, m = out["dem"], out["realtime"]
+            for level, v in (("DEM", d), ("realtime", m)):
+                rows.append([f"{pen * 1e3:g}", inter, level, f"{v['window'][0] * 1e3:.3g}", v["fn"], v["ft"],
+                             v["ft"] / v["fn"], v["ac"] * 1e6,
+                             f"{v['stress'] / 1e6:.4g}" if v.get("stress") else "-",
+                             f"{v['status']} ({v['violations']} violations)" if level == "DEM" else
+                             "no calibration (defaults)", v["steps"], v["wall"], v["rtf"]])
+            rows.append([f"{pen * 1e3:g}", inter, "realtime / DEM", "", m["fn"] / d["fn"], m["ft"] / d["ft"],
+                         (m["ft"] / m["fn"]) / (d["ft"] / d["fn"]), m["ac"] / d["ac"], "", "", "", "", ""])
+    header = ["penetration [mm]", "inter-filament contact", "level", "window from [ms]", "F_n,mu [N]", "F_t,mu [N]",
+              "F_t/F_n", "A_c [mm^2]", "max rod stress [MPa]", "health", "steps", "wall [s]", "RTF"]
+    table = markdown_table(header, rows)
+    print(table)
+    scales = [d["fn"] / m["fn"] for d, m in pairs]
+    body = (f"seed2_cup_brush (36 brass rods, 300 rpm, 0.15 m/s pass) with `--set {' --set '.join(base)}` and the "
+            f"penetration, {args.cup_time * 1e3:g} ms of sim time: down at 0.2 m/s from the surface, 1 ms dwell, then "
+            f"the start of pass 1; means over pass 1 from its start ('window from') to the end (`--max-time` cuts the "
+            f"window); wall: the run's, without the build. DEM with `--keep-going` (its health guard records the rods past the brass yield strength of "
+            f"450 MPa, docs/stability.md), the realtime level (general path, documented defaults: the cup has no "
+            f"stored calibration) through the same `run_process` with `model.fidelity=realtime`. The realtime level "
+            f"has no element-element contact, so its row is the same for both settings.\n\n{table}\n\n"
+            f"DEM over realtime F_n,mu: {min(scales):.3g} to {max(scales):.3g}.")
+    cmd = f"brush-sim bench fidelity --cup --cup-infeed {args.cup_infeed} --cup-time {args.cup_time:g}"
+    append_section("Realtime level vs DEM: the cup brush (seed 2)", body, command=cmd, device="cpu",
+                   path=args.fidelity_doc, area="Fidelity ladder and realtime level")
     return 0
 
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from brush_sim.errors import ParameterError, UserError
+from brush_sim.runs import RunResult, SectorPlan, check_max_time, sector_plan  # shared with the realtime level
 
 __all__ = ["Simulation", "RunResult", "RunSummary", "run_process", "sector_plan", "check_max_time",
            "check_level_options", "window_sample_rate", "MIN_WINDOW_SAMPLES"]
@@ -237,46 +238,6 @@ class Simulation:
 # ----------------------------------------------------------------------------- process runner
 
 
-@dataclass(frozen=True, kw_only=True)
-class SectorPlan:
-    sector: object  #: brush.Sector
-    window: tuple[float, float]  #: [s] averaging window
-    end_time: float  #: [s]
-    contact_half_angle: float  #: [rad]
-
-
-def sector_plan(scene, sector_deg: float, *, entry_margin_deg: float = 3.0, exit_margin_deg: float = 12.0) -> SectorPlan:
-    """Sector and timing of a reduced round-brush run (module doc). The sector's leading edge is at
-    the contact-zone entry at t = 0; the window runs from its leaving the zone (plus a margin for the
-    trailing deflected tips) until the trailing edge reaches the entry."""
-    from brush_sim.dem.brush import Sector
-
-    tool, proc = scene.tool, scene.process
-    if tool.kind != "round":
-        raise ParameterError("sector_deg", "applies to round brushes only")
-    omega = proc.omega(tool.tip_radius)
-    if omega <= 0:
-        raise ParameterError("sector_deg", "needs a positive spindle speed")
-    r = tool.tip_radius
-    phi_c = math.acos(max(-1.0, (r - proc.infeed) / r))
-    theta = math.radians(sector_deg)
-    entry = -math.pi / 2 - phi_c - math.radians(entry_margin_deg)
-    t1 = (2 * phi_c + math.radians(entry_margin_deg + exit_margin_deg)) / omega
-    t2 = theta / omega
-    if t2 <= t1 * 1.1:
-        need = math.degrees(2 * phi_c) + entry_margin_deg + exit_margin_deg
-        raise ParameterError("sector_deg", f"{sector_deg:g} deg is too small for infeed {proc.infeed * 1e3:g} mm: the "
-                        f"contact zone and margins span {need:.1f} deg; use at least {1.2 * need:.0f} deg")
-    return SectorPlan(sector=Sector(start=entry - theta, angle=theta), window=(t1, t2), end_time=t2,
-                      contact_half_angle=phi_c)
-
-
-def check_max_time(max_time: float | None) -> None:
-    """`ParameterError` unless ``max_time`` [s] is None or a positive finite sim time."""
-    if max_time is not None and not (math.isfinite(max_time) and max_time > 0):
-        raise ParameterError("max_time", f"{max_time:g}: expected a positive sim time in seconds")
-
-
 def check_level_options(scene, *, device="cpu", keep_going: bool = False) -> None:
     """`UserError` naming each run option that the scene's fidelity level cannot do (nothing for the DEM):
     the realtime level runs on the CPU (numpy) and has no DEM health guard to keep going past."""
@@ -389,18 +350,6 @@ class RunSummary:
 
     def get(self, key, default=None):
         return self.as_dict().get(key, default)
-
-
-@dataclass(kw_only=True)
-class RunResult:
-    summary: RunSummary
-    times: np.ndarray  #: (n,) [s]
-    force: np.ndarray  #: (n, 3) [N], dynamometer frame
-    torque: np.ndarray  #: (n, 3) [N m]
-    force_map: np.ndarray | None = None  #: (rows, cols) [N] mean normal force per node
-    contact_frequency_map: np.ndarray | None = None  #: (rows, cols) [Hz]
-    grid: object = None
-    extra: dict = field(default_factory=dict)
 
 
 def run_process(scene, *, device="cpu", sector_deg: float | None = None, progress: bool = True,

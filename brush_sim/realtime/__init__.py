@@ -2,8 +2,9 @@
 
 :class:`RealtimeBrush` (brush_sim.realtime.model) evaluates every filament near the workpiece with
 a tabulated quasi-static large-deflection beam (brush_sim.realtime.elastica) while the tool turns
-rigidly; :func:`run_realtime` runs a scene's program with it as :func:`brush_sim.dem.run.run_process`
-runs the DEM. Its constants (brush_sim.realtime.calibration) come from DEM runs via
+rigidly, and the tips' first-mode flight between strikes (brush_sim.realtime.strike) where the tool
+is fast; :func:`run_realtime` runs a scene's program with it as :func:`brush_sim.dem.run.run_process`
+runs the DEM (run_process and ``brush-sim run`` call it for a scene at ``model.fidelity: realtime``). Its constants (brush_sim.realtime.calibration) come from DEM runs via
 ``brush-sim calibrate SCENE``. docs/fidelity.md has the formulation and its accuracy.
 """
 

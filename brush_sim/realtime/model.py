@@ -14,6 +14,10 @@ Formulation (docs/fidelity.md):
   negative: packed filaments share the load) and an axial splay of the contact point from their net
   push (constants in
   :class:`brush_sim.realtime.calibration.Calibration`, fitted by ``brush-sim calibrate``);
+- striking (fast path, ``Calibration.tip_mass > 0``): the tips' first-mode flight between strikes
+  (:mod:`brush_sim.realtime.strike`) decides where each class of filaments touches the surface;
+  each pass keeps the calibrated quasi-static impulse, dealt over the touches, and the node map
+  gets the trace only where the tip touches;
 - outputs follow the DEM's sensor conventions (brush_sim.dem.run.Simulation, docs/contacts.md):
   wrench samples as means over each sample interval in the dynamometer frame (workpiece axes,
   origin at the plate's bottom centre), normal forces shared bilinearly on the node grid.

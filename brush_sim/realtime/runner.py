@@ -38,7 +38,7 @@ def run_realtime(scene, *, sector_deg: float | None = None, clamps=None, calibra
     """Run ``scene``'s program (or the reduced sector pass) on the realtime level; a
     :class:`brush_sim.dem.run.RunResult` with ``summary['fidelity'] = 'realtime'``."""
     from brush_sim.dem.brush import tool_layout
-    from brush_sim.dem.run import RunResult, check_max_time, sector_plan
+    from brush_sim.runs import RunResult, check_max_time, sector_plan
     from brush_sim.dem.sensors import contact_metrics
     from brush_sim.process import MotionProgram, program_from_scene
     from brush_sim.realtime.model import RealtimeBrush
