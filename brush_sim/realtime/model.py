@@ -460,19 +460,31 @@ class RealtimeBrush:
         bent = max(e_max / self.scene.tool.filament_diameter - cal.strike_damping_onset, 0.0)
         return cal.strike_restitution * np.exp(-cal.strike_damping * self._cls_rho * bent)
 
+    MASK_OMEGA_STEP = 0.005  #: relative spindle-speed step of the cached touch masks (a ramp reuses them)
+
+    def _mask_omega(self) -> float:
+        """The spindle speed the touch masks are integrated at: the current one on a 0.5 % log grid."""
+        w = abs(self.omega)
+        if w == 0:
+            return 0.0
+        q = math.log1p(self.MASK_OMEGA_STEP)
+        return math.copysign(math.exp(round(math.log(w) / q) * q), self.omega)
+
     def _strike_masks(self, js) -> None:
         """Touch masks (brush_sim.realtime.strike.contact_masks) of the levels ``js`` at the current
-        spindle speed, per packing class, into the mask cache (one vectorized integration)."""
+        spindle speed (on the grid of :meth:`_mask_omega`), per class, into the mask cache (one
+        vectorized integration)."""
         from brush_sim.realtime.strike import TableSlice, contact_masks
 
         if not self.striking:
             return
-        todo = [j for j in js if (j, self.omega) not in self._masks]
+        wq = self._mask_omega()
+        todo = [j for j in js if (j, wq) not in self._masks]
         rows, phis, es, rest, entry = [], [], [], [], []
         for j in todo:
             ph = self._level_phase(j)
             if ph is None:
-                self._masks[(j, self.omega)] = None
+                self._masks[(j, wq)] = None
                 continue
             r = self.strike_restitution(j)
             rows.append(j)
@@ -482,14 +494,14 @@ class RealtimeBrush:
             entry.append(self._cls_entry)
         if not rows:
             return
-        key = ("slice", self.omega)
+        key = ("slice", wq)
         if key not in self._levels:
-            self._levels[key] = TableSlice(self.table, self.omega)
-        touch = contact_masks(self._levels[key], np.vstack(phis), np.vstack(es), self.omega,
+            self._levels[key] = TableSlice(self.table, wq)
+        touch = contact_masks(self._levels[key], np.vstack(phis), np.vstack(es), wq,
                               self._Rc + self.s_load, self.tip_mass, np.concatenate(rest), np.concatenate(entry))
         K = len(self._cls_rho)
         for i, j in enumerate(rows):
-            self._masks[(j, self.omega)] = touch[i * K:(i + 1) * K]
+            self._masks[(j, wq)] = touch[i * K:(i + 1) * K]
         if len(self._masks) > 4 * self.MAX_LEVELS:
             self._masks.clear()
 
@@ -523,9 +535,10 @@ class RealtimeBrush:
             # striking: per packing class the tip touches only where its first-mode flight lets it; the
             # pass's impulse (the calibrated quasi-static one) is dealt over the touches
             if self.striking:
-                if (j, self.omega) not in self._masks:
+                wq = self._mask_omega()
+                if (j, wq) not in self._masks:
                     self._strike_masks([j])
-                touch = self._masks[(j, self.omega)]
+                touch = self._masks[(j, wq)]
                 tw = touch & (F_pass > 0)
                 imp = F_pass.sum()
                 got = (F_pass[None, :] * tw).sum(axis=1)
@@ -634,7 +647,10 @@ class RealtimeBrush:
         acc = np.zeros((4, n))
         near = None
         hm = float(h.mean())
-        for j in np.unique(np.concatenate([jlo, jlo + 1])):
+        js = np.unique(np.concatenate([jlo, jlo + 1]))
+        if self.striking:  # the touch masks of new levels (a new spindle speed) in one integration
+            self._strike_masks([int(j) for j in js])
+        for j in js:
             lv = self._plate_level(int(j), pm)
             wt = np.where(jlo == j, 1 - wj, 0.0) + np.where(jlo + 1 == j, wj, 0.0)
             if near is None or abs(j * self.H_STEP - hm) < abs(near["h"] - hm):

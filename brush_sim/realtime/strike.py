@@ -92,62 +92,80 @@ def contact_masks(force, phi: np.ndarray, e: np.ndarray, omega: float, reach: fl
     left = np.zeros(n)  # [s] left of a strike's contact
     v_out = np.zeros(n)  # [m/s] relative speed the tip leaves a strike with
     e1 = float(force.e[1])
-    for k in range(P):
-        p, ek = phi[:, k], e[:, k]
-        ed = -reach * np.sin(p) * om  # de/dt: the surface approaching the straight tip (> 0 on entry)
-        edd = -reach * np.cos(p) * om * om
-        inside = ek > 0
-        Fe = force(p, np.maximum(ek, 0.0))
+    # along the whole pass at once: the surface's speed and acceleration relative to the straight tip
+    # (de/dt > 0 on entry), the beam's force on the surface, a strike's duration (half a period of the
+    # tip mass on the beam's initial stiffness F_el(beta, e_1) / e_1)
+    ED = -reach * np.sin(phi) * om
+    EDD = -reach * np.cos(phi) * om * om
+    FE = force(phi, np.maximum(e, 0.0))
+    TC = math.pi * np.sqrt(mass * e1 / np.maximum(force(phi, np.full_like(phi, e1)), 1e-12))
+    A = np.maximum(FE / mass + EDD, 1e-9)  # the tip's acceleration back towards the surface
+    INSIDE = e > 0
+    HOLDS = FE + mass * EDD >= 0.0
+    k = 0
+    while k < P:
+        if started.all() and on.all() and not (left > 0).any():
+            # every tip rests on the surface: it stays there up to its first lift-off (or the exit);
+            # jump to the first lift-off of any of them (the same steps as one by one)
+            lift = INSIDE[:, k:] & ~HOLDS[:, k:]
+            first = np.where(lift.any(axis=1), lift.argmax(axis=1), P - k)
+            k2 = k + int(first.min())
+            touch[:, k:k2] = INSIDE[:, k:k2]
+            if k2 >= P:
+                break
+            if k2 > k:
+                w, wd = e[:, k2 - 1].copy(), ED[:, k2 - 1].copy()
+                gone = ~INSIDE[:, k:k2].all(axis=1)  # left the zone on the way (no re-entry: e falls)
+                on &= ~gone
+            k = k2
+        ek, ed, edd, Fe = e[:, k], ED[:, k], EDD[:, k], FE[:, k]
+        inside = INSIDE[:, k]
         # entry: the straight tip reaches the surface; the tip (at rest on the straight filament)
         # strikes it with the approach speed
         new = inside & ~started
         if new.any():
             started |= new
-            w = np.where(new, ek, w)
-            wd = np.where(new, ed, wd)
-            t_c = math.pi * np.sqrt(mass * e1 / np.maximum(force(p, np.full(n, e1)), 1e-12))
-            left = np.where(new, t_c, left)
-            v_out = np.where(new, rest * ed * entry, v_out)
+            left[new] = TC[new, k]
+            v_out[new] = (rest * ed * entry)[new]
         live = started & inside
-        # a strike: the tip on the surface for half a period of its mass on the beam's initial
-        # stiffness, then off with r times the speed it came with
+        # a strike: the tip on the surface for its duration, then off with r times the speed it came with
         strike = live & (left > 0)
-        touch[:, k] |= strike
-        w = np.where(strike, ek, w)
-        wd = np.where(strike, ed, wd)
-        left = np.where(strike, left - dt, left)
+        touch[:, k] = strike
+        w[strike] = ek[strike]
+        wd[strike] = ed[strike]
+        left[strike] -= dt[strike]
         ends = strike & (left <= 0)
         if ends.any():
-            a = np.maximum(Fe / mass + edd, 1e-9)
-            rests = ends & (2.0 * v_out / a <= dt)  # its rebound would land within one step
-            on = np.where(rests, True, on)
-            wd = np.where(ends & ~rests, ed + v_out, wd)
+            rests = ends & (2.0 * v_out / A[:, k] <= dt)  # its rebound would land within one step
+            on |= rests
+            go = ends & ~rests
+            wd[go] = ed[go] + v_out[go]
         free = live & ~strike
         # on the surface: stays while the surface can hold it, else lifts off with the surface's speed
         hold = free & on & (Fe + mass * edd >= 0.0)
-        on = np.where(free & on & ~hold, False, on)
+        on &= ~(free & ~hold)
         touch[:, k] |= hold
-        w = np.where(hold, ek, w)
-        wd = np.where(hold, ed, wd)
+        w[hold] = ek[hold]
+        wd[hold] = ed[hold]
         # in flight: the first mode under the beam's restoring force
         fly = free & ~hold & ~ends
         if fly.any():
-            Fw = force(p, np.maximum(w, 0.0))
-            wd = np.where(fly, wd - Fw / mass * dt, wd)
-            w = np.where(fly, w + wd * dt, w)
-            land = fly & (w <= ek)
+            Fw = force(phi[fly, k], np.maximum(w[fly], 0.0))
+            wd[fly] -= Fw / mass * dt[fly]
+            w[fly] += wd[fly] * dt[fly]
+            land = np.zeros(n, bool)
+            land[fly] = w[fly] <= ek[fly]
             if land.any():  # a new strike with the landing speed
-                g_d = np.maximum(ed - wd, 0.0)
-                t_c = math.pi * np.sqrt(mass * e1 / np.maximum(force(p, np.full(n, e1)), 1e-12))
-                left = np.where(land, t_c, left)
-                v_out = np.where(land, rest * g_d, v_out)
-                w = np.where(land, ek, w)
-                wd = np.where(land, ed, wd)
+                left[land] = TC[land, k]
+                v_out[land] = rest[land] * np.maximum(ed[land] - wd[land], 0.0)
+                w[land] = ek[land]
+                wd[land] = ed[land]
                 touch[:, k] |= land
         # out of the zone: the straight tip is clear of the surface again
         gone = started & ~inside
-        on = np.where(gone, False, on)
-        left = np.where(gone, 0.0, left)
+        on &= ~gone
+        left[gone] = 0.0
+        k += 1
     return touch
 
 

@@ -15,7 +15,7 @@ constants:
   strike_damping_onset: 1.0
 source:
   command: brush-sim calibrate seed1_round_brush --reference brush_sim/realtime/data/seed1_reduced_dem.json
-  date: 2026-12-15 11:40
+  date: 2026-12-15 11:59
   base_overrides:
   - model.elements_per_filament=10
   - model.contact_stiffness_factor=0.1
@@ -67,13 +67,13 @@ source:
       element_count: 6800.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 180.64357024827996
-      mean_tangential_force: 54.19307107448399
-      contact_area: 0.0006314375
+      mean_normal_force: 180.6290586499092
+      mean_tangential_force: 54.18871759497276
+      contact_area: 0.0006299375
     error:
-      mean_normal_force: 0.001471667970900814
-      mean_tangential_force: 0.015068062879134203
-      contact_area: -0.0861148801447309
+      mean_normal_force: 0.0013912169777916539
+      mean_tangential_force: 0.014986519649960561
+      contact_area: -0.08828584350972402
   - point:
       tool.filament_count: 1000
       process.brushing_velocity: 10.0
@@ -90,12 +90,12 @@ source:
       element_count: 1730.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 49.022153820059664
-      mean_tangential_force: 14.706646146017901
+      mean_normal_force: 49.03560041712137
+      mean_tangential_force: 14.710680125136411
       contact_area: 0.0005430624999999999
     error:
-      mean_normal_force: -0.005868697726096106
-      mean_tangential_force: 0.020645012360176018
+      mean_normal_force: -0.00559601115469055
+      mean_tangential_force: 0.020924971545050353
       contact_area: 0.14058808086111818
   - point:
       tool.filament_count: 1000
@@ -113,13 +113,13 @@ source:
       element_count: 1730.0
       time_step: 2.6677430034961204e-07
     model:
-      mean_normal_force: 57.1663629663951
-      mean_tangential_force: 17.149908889918528
-      contact_area: 0.00028281249999999997
+      mean_normal_force: 57.18835349552837
+      mean_tangential_force: 17.15650604865851
+      contact_area: 0.00028112499999999996
     error:
-      mean_normal_force: 0.002423216711240128
-      mean_tangential_force: 0.060855322698890824
-      contact_area: 0.0555166783298342
+      mean_normal_force: 0.0028088248872213395
+      mean_tangential_force: 0.06126340830499655
+      contact_area: 0.04921856776300437
   striking:
     set:
     - tip_mass (first mode of a clamped beam)

@@ -111,3 +111,25 @@ def test_striking_is_the_fast_path_only_and_bad_constants_are_refused():
     for bad in ({"tip_mass": -1.0}, {"strike_restitution": 1.5}, {"strike_scatter": 2.0}, {"strike_damping": -1}):
         with pytest.raises(UserError, match="strike"):
             CAL.with_values(**bad)
+
+
+def test_full_tool_with_the_stored_calibration_strikes_and_is_faster_than_real_time():
+    # the real-time budget with striking on (docs/fidelity.md: RTF 7.4-7.7 on the vm): the full
+    # 4094-filament tool at 30 m/s, wrench at 10 kHz; measured in CPU time (a loaded machine's other
+    # work does not count), with a wide margin
+    import time
+
+    sc = load_scene("seed1_round_brush", overrides=["process.brushing_velocity=30", "process.infeed=0.001"])
+    b = RealtimeBrush(sc)
+    assert b.count == 4094 and b.striking and b.path == "planar"
+    y = -(0.5 * sc.tool.outer_diameter - 0.001)
+    b.set_segment(0.0, 0.0, (0.0, y, 0.0), (0.0, y, 0.0))
+    b.advance(0.002)
+    c0 = time.process_time()
+    n = 0
+    for _ in range(50):
+        t, f, _ = b.advance(0.001)
+        n += len(t)
+    cpu = time.process_time() - c0
+    assert n == 500 and np.all(-f[:, 1] > 0)
+    assert 0.05 / cpu > 2.0
