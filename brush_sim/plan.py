@@ -62,7 +62,7 @@ def _device_kind(device: str) -> str:
     return "cuda" if str(device).startswith("cuda") else "cpu"
 
 
-def _duration(s: float) -> str:
+def format_duration(s: float) -> str:
     """A wall time [s] in the unit a person reads best."""
     if s < 120:
         return f"{s:.0f} s"
@@ -100,13 +100,13 @@ class RunPlan:
             return [f"plan: {self.scene} on the realtime level (model.fidelity = realtime, brush_sim.realtime) on "
                     f"cpu, {what}: {self.filaments} filaments, {self.steps:,} steps of {self.time_step * 1e6:.3g} us "
                     f"= {self.sim_time * 1e3:.3g} ms sim time",
-                    f"plan: estimated wall time {_duration(self.estimated_wall_time)} ({self.path} path, about "
+                    f"plan: estimated wall time {format_duration(self.estimated_wall_time)} ({self.path} path, about "
                     f"{per:.2g} s per s of sim time: {src}) plus the build: seconds with the elastica tables "
                     f"cached or shipped, about a minute to tabulate them otherwise"]
         out = [f"plan: {self.scene} on {self.device}, {what}, DEM level: {self.filaments} filaments, "
                f"{self.elements} elements, "
                f"{self.steps:,} steps of {self.time_step * 1e9:.1f} ns = {self.sim_time * 1e3:.3g} ms sim time",
-               f"plan: estimated wall time {_duration(self.estimated_wall_time)} (about "
+               f"plan: estimated wall time {format_duration(self.estimated_wall_time)} (about "
                f"{self.seconds_per_step * 1e3:.3g} ms per step; inter-filament contact "
                f"{'on' if self.inter_filament else 'off'}; {COSTS[_device_kind(self.device)].source})"]
         if self.cheaper:
@@ -206,25 +206,25 @@ def _cheaper(scene, *, device, sector_deg, max_time, inter) -> list[str]:
         for deg in (60.0, 120.0):
             try:
                 out.append(f"--sector {deg:g}: one pass of a {deg:g} deg sector at full infeed, about "
-                           f"{_duration(_cost(scene, device, deg, max_time, inter))}")
+                           f"{format_duration(_cost(scene, device, deg, max_time, inter))}")
                 break
             except UserError:  # too small for this infeed: try the larger one
                 continue
     if _device_kind(device) == "cpu":
         out.append(f"--device cuda (a GPU, docs/gpu.md): about "
-                   f"{_duration(_cost(scene, 'cuda', sector_deg, max_time, inter))}")
+                   f"{format_duration(_cost(scene, 'cuda', sector_deg, max_time, inter))}")
     n = int(scene.model.elements_per_filament)
     if n > 5:
         coarse = max(5, n // 2)
         model = scene.model.model_copy(update={"elements_per_filament": coarse})
         lighter = scene.model_copy(update={"model": model})
         out.append(f"--set model.elements_per_filament={coarse} (coarser level, see the fidelity table in "
-                   f"docs/benchmarks.md): about {_duration(_cost(lighter, device, sector_deg, max_time, inter))}")
+                   f"docs/benchmarks.md): about {format_duration(_cost(lighter, device, sector_deg, max_time, inter))}")
     if scene.workpiece.kind == "plate":
         rt = scene.model_copy(update={"model": scene.model.model_copy(update={"fidelity": "realtime"})})
         out.append(f"--set model.fidelity=realtime (the reduced-order realtime level, docs/fidelity.md, its "
                    f"accuracy against the DEM there): about "
-                   f"{_duration(_plan_realtime(rt, sector_deg=sector_deg, max_time=max_time).estimated_wall_time)} "
+                   f"{format_duration(_plan_realtime(rt, sector_deg=sector_deg, max_time=max_time).estimated_wall_time)} "
                    f"plus its build")
     out.append("--max-time S: stop after S seconds of sim time")
     return out

@@ -353,7 +353,8 @@ class RunSummary:
 
 
 def run_process(scene, *, device="cpu", sector_deg: float | None = None, progress: bool = True,
-                base_dir=None, max_time: float | None = None, clamps=None, keep_going: bool = False) -> RunResult:
+                base_dir=None, max_time: float | None = None, clamps=None, keep_going: bool = False,
+                on_simulation=None) -> RunResult:
     """Run the scene's program (or the reduced sector pass) and measure (module doc).
 
     The scene's ``model.fidelity`` picks the level: ``dem`` runs this DEM, ``realtime`` runs the same
@@ -362,13 +363,18 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
     (:func:`check_level_options`).
 
     The health guard checks every chunk (brush_sim.dem.health): a crossed bound raises
-    `HealthError` unless ``keep_going``, which records it in the summary's ``health`` instead."""
+    `HealthError` unless ``keep_going``, which records it in the summary's ``health`` instead.
+    ``on_simulation(sim)`` is called once the `Simulation` is built, before it steps (a
+    measurement can attach an observer there, e.g. brush_sim.bench.fcp)."""
     from brush_sim.dem.sensors import contact_metrics
     from brush_sim.process import MotionProgram, program_from_scene
 
     check_max_time(max_time)
     if scene.model.fidelity == "realtime":
         check_level_options(scene, device=device, keep_going=keep_going)
+        if on_simulation is not None:
+            raise UserError("model.fidelity = realtime: on_simulation observes a DEM Simulation, which the "
+                            "realtime level does not build; run the DEM with model.fidelity=dem")
         from brush_sim.realtime.runner import run_realtime
 
         return run_realtime(scene, sector_deg=sector_deg, clamps=clamps, base_dir=base_dir, progress=progress,
@@ -412,6 +418,8 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         sim.check_clearance(pos)
     overlaps = sim.initial_overlaps()
     sim.driver.set_keyframes(prog.times, prog.positions)
+    if on_simulation is not None:
+        on_simulation(sim)
     # every analysis window's ends are chunk edges too: the cumulative sensors are read there
     marks = {float(t) for _, a, b in prog.analysis_windows for t in (a, b) if 0.0 < t < end}
     edges = sorted({0.0, min(w0, end), w1, end} | marks)
