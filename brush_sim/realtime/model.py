@@ -193,7 +193,7 @@ class RealtimeBrush:
         self._zc = self._c0[:, 2].copy()
         self.path = "planar" if self._planar else "general"
         # striking (brush_sim.realtime.strike): the first-mode flight of the tips on the fast path, per
-        # packing class (filaments binned by packing into at most STRIKE_CLASSES classes)
+        # class: PACKING_CLASSES packing bins (1: the tool's mean) x SCATTER_CLASSES entry speeds
         self.striking = bool(self._planar and cal.tip_mass > 0)
         self.tip_mass = cal.tip_mass * rod.mass_per_length * self.free_length  #: [kg] modal mass
         if self.striking:
@@ -215,7 +215,7 @@ class RealtimeBrush:
             self._cls = np.zeros(self.count, np.int64)
             self._cls_rho = np.array([float(self.packing.mean()) if self.count else 0.0])
             self._cls_entry = np.ones(1)
-        self._masks: dict = {}  # (j, omega) -> touch masks (K, N_PHI) of the level's profile
+        self._masks: dict = {}  # (j, omega on the mask grid) -> touch masks (K, N_PHI) of the level's profile
         if self._planar and abs(self.omega) > 0 and prebuild:
             # the profiles of every plate distance the tables cover, at the scene's spindle speed
             h_hi = self._Rc + self.s_load + self.radius
@@ -426,7 +426,7 @@ class RealtimeBrush:
         K = len(self._cls_rho)
         for k, w in {"F": self._stiff * inz, "Fz": self._stiff * inz * self._zc, "n": inz.astype(float)}.items():
             hk = []
-            for c in range(K):  # one histogram per packing class (their flights differ)
+            for c in range(K):  # one histogram per class (their flights differ)
                 wc = np.where(self._cls == c, w, 0.0)
                 hh = (np.bincount(j0 % M, weights=wc * (1 - a), minlength=M)
                       + np.bincount((j0 + 1) % M, weights=wc * a, minlength=M))
@@ -478,6 +478,8 @@ class RealtimeBrush:
 
         if not self.striking:
             return
+        if len(self._masks) > 4 * self.MAX_LEVELS:  # before adding: the callers read what is added
+            self._masks.clear()
         wq = self._mask_omega()
         todo = [j for j in js if (j, wq) not in self._masks]
         rows, phis, es, rest, entry = [], [], [], [], []
@@ -502,8 +504,6 @@ class RealtimeBrush:
         K = len(self._cls_rho)
         for i, j in enumerate(rows):
             self._masks[(j, wq)] = touch[i * K:(i + 1) * K]
-        if len(self._masks) > 4 * self.MAX_LEVELS:
-            self._masks.clear()
 
     def _level(self, j: int, clip):
         """Force profile and tool sums for the surface at h = j H_STEP from the axis (cached): over the
@@ -532,7 +532,7 @@ class RealtimeBrush:
             if clip is not None:
                 act &= np.abs(x - clip[0]) <= self.plate_half[0]
             Fa = np.where(act, F, 0.0)
-            # striking: per packing class the tip touches only where its first-mode flight lets it; the
+            # striking: per class the tip touches only where its first-mode flight lets it; the
             # pass's impulse (the calibrated quasi-static one) is dealt over the touches
             if self.striking:
                 wq = self._mask_omega()
@@ -589,7 +589,7 @@ class RealtimeBrush:
             a = col - j0
             rows = np.arange(len(phi))
             Cs = []
-            for Fc in lv["Fk"]:  # one per packing class (striking), else one
+            for Fc in lv["Fk"]:  # one per class (striking), else one
                 w = Fc * (phi[1] - phi[0]) / abs(self.omega)
                 inc = np.zeros((len(phi), ncol))
                 for dj, wt in ((0, 1 - a), (1, a)):

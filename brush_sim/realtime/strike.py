@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-__all__ = ["FIRST_MODE_MASS", "TableSlice", "contact_masks"]
+__all__ = ["FIRST_MODE_MASS", "TableSlice", "contact_masks", "strike_number"]
 
 FIRST_MODE_MASS = 0.2427  #: effective tip mass of a clamped beam's first mode over its mass (33/140)
 
