@@ -5,7 +5,7 @@ The DEM's sensor counts collision onsets per *element* pair under the separation
 collisions. Several element pairs of two filaments touch together when the filaments meet, so
 the element count can be a multiple of the filament-filament collisions. This benchmark runs the
 reduced tool (sector pass, brush_sim.dem.run) one substep at a time and reads the pairs touching
-after every substep (`FilamentContacts.touch_pair`). It counts onsets in the analysis window
+after every substep (`FilamentContacts.touching`). It counts onsets in the analysis window
 under three rules:
 
 - ``element pairs``: an element pair touches and has not touched for ``separation_time``;
@@ -13,7 +13,9 @@ under three rules:
   two filaments for ``separation_time``;
 - ``filament pairs, first touch``: only the first touch of a filament pair in the run.
 
-The sensor's own f_cp (gap and time rule) is printed beside them. Touches within one filament
+The sensor's own rates are printed beside them: its f_cp counts filament pairs under the same rule
+in the pair force kernel (brush_sim.dem.kernels_fpairs), so the two agree exactly (test), and its
+element-pair rate uses the gap and time rule. Touches within one filament
 (self-contact) are left out of the filament counts. Prints a table and files it in
 docs/benchmarks.md.
 """
@@ -59,8 +61,7 @@ class OnsetCounter:
     def __call__(self, model, state_out) -> None:
         self.step += 1
         fc = self.fc
-        n = min(int(fc.touch_count.numpy()[0]), fc.touch_pair.shape[0])
-        p = fc.touch_pair.numpy()[:n]
+        p = fc.touching()
         i = fc.live["i"].numpy()[p].astype(np.int64)
         j = fc.live["j"].numpy()[p].astype(np.int64)
         win = bool(self.sim.sensors.arrays.window_on.numpy()[0])
@@ -149,14 +150,15 @@ def run(args) -> int:
 
 
 def format_table(rows) -> str:
-    head = ("| v_b [m/s] | a_e [mm] | sensor f_cp (gap + time) [1/s] | element pairs, time rule [1/s] | "
+    head = ("| v_b [m/s] | a_e [mm] | sensor f_cp [1/s] | sensor element pairs (gap + time) [1/s] | element pairs, time rule [1/s] | "
             "filament pairs, time rule [1/s] | filament pairs, first touch [1/s] | filament pairs / seed | "
             "element / filament | collisions per filament per rev | touching filament pairs (mean) | "
-            "F_n,mu [N] | A_c [mm^2] | steps | wall [s] |\n" + "| --- " * 14 + "|\n")
+            "F_n,mu [N] | A_c [mm^2] | steps | wall [s] |\n" + "| --- " * 15 + "|\n")
     lines = []
     for r in rows:
         ratio = r["fcp_element_pairs"] / r["fcp_filament_pairs"] if r["fcp_filament_pairs"] else float("nan")
-        lines.append(f"| {r['v_b']:g} | {r['a_e'] * 1e3:g} | {r['sensor_fcp']:.3g} | {r['fcp_element_pairs']:.3g} | "
+        el = (r.get("rules") or {}).get("element_pairs", float("nan"))
+        lines.append(f"| {r['v_b']:g} | {r['a_e'] * 1e3:g} | {r['sensor_fcp']:.3g} | {el:.3g} | {r['fcp_element_pairs']:.3g} | "
                      f"{r['fcp_filament_pairs']:.3g} | {r['fcp_filament_first']:.3g} | "
                      f"{r['fcp_filament_pairs'] / SEED_FCP:.3g} | {ratio:.3g} | {r['per_filament_rev']:.3g} | "
                      f"{r['mean_touching_filament_pairs']:.0f} | {r['F_n_mu']:.4g} | {r['A_c_mm2']:.4g} | "
