@@ -24,9 +24,10 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from brush_sim.errors import ParameterError, UserError
+from brush_sim.runs import RunResult, SectorPlan, check_max_time, sector_plan  # shared with the realtime level
 
 __all__ = ["Simulation", "RunResult", "RunSummary", "run_process", "sector_plan", "check_max_time",
-           "window_sample_rate", "MIN_WINDOW_SAMPLES"]
+           "check_level_options", "window_sample_rate", "MIN_WINDOW_SAMPLES"]
 
 CHUNK_STEPS = 20000
 #: substeps between two health checks (brush_sim.dem.health): a run that goes wrong is stopped within
@@ -247,44 +248,20 @@ class Simulation:
 # ----------------------------------------------------------------------------- process runner
 
 
-@dataclass(frozen=True, kw_only=True)
-class SectorPlan:
-    sector: object  #: brush.Sector
-    window: tuple[float, float]  #: [s] averaging window
-    end_time: float  #: [s]
-    contact_half_angle: float  #: [rad]
-
-
-def sector_plan(scene, sector_deg: float, *, entry_margin_deg: float = 3.0, exit_margin_deg: float = 12.0) -> SectorPlan:
-    """Sector and timing of a reduced round-brush run (module doc). The sector's leading edge is at
-    the contact-zone entry at t = 0; the window runs from its leaving the zone (plus a margin for the
-    trailing deflected tips) until the trailing edge reaches the entry."""
-    from brush_sim.dem.brush import Sector
-
-    tool, proc = scene.tool, scene.process
-    if tool.kind != "round":
-        raise ParameterError("sector_deg", "applies to round brushes only")
-    omega = proc.omega(tool.tip_radius)
-    if omega <= 0:
-        raise ParameterError("sector_deg", "needs a positive spindle speed")
-    r = tool.tip_radius
-    phi_c = math.acos(max(-1.0, (r - proc.infeed) / r))
-    theta = math.radians(sector_deg)
-    entry = -math.pi / 2 - phi_c - math.radians(entry_margin_deg)
-    t1 = (2 * phi_c + math.radians(entry_margin_deg + exit_margin_deg)) / omega
-    t2 = theta / omega
-    if t2 <= t1 * 1.1:
-        need = math.degrees(2 * phi_c) + entry_margin_deg + exit_margin_deg
-        raise ParameterError("sector_deg", f"{sector_deg:g} deg is too small for infeed {proc.infeed * 1e3:g} mm: the "
-                        f"contact zone and margins span {need:.1f} deg; use at least {1.2 * need:.0f} deg")
-    return SectorPlan(sector=Sector(start=entry - theta, angle=theta), window=(t1, t2), end_time=t2,
-                      contact_half_angle=phi_c)
-
-
-def check_max_time(max_time: float | None) -> None:
-    """`ParameterError` unless ``max_time`` [s] is None or a positive finite sim time."""
-    if max_time is not None and not (math.isfinite(max_time) and max_time > 0):
-        raise ParameterError("max_time", f"{max_time:g}: expected a positive sim time in seconds")
+def check_level_options(scene, *, device="cpu", keep_going: bool = False) -> None:
+    """`UserError` naming each run option that the scene's fidelity level cannot do (nothing for the DEM):
+    the realtime level runs on the CPU (numpy) and has no DEM health guard to keep going past."""
+    if scene.model.fidelity != "realtime":
+        return
+    bad = []
+    if str(device) != "cpu":
+        bad.append(f"--device {device}: the realtime level runs on the CPU only (numpy, no Warp kernels)")
+    if keep_going:
+        bad.append("--keep-going: the realtime level has no DEM health guard to keep going past (it stops only "
+                   "on a non-finite result)")
+    if bad:
+        raise UserError("model.fidelity = realtime: " + "; ".join(bad) + "; drop the option, or run the DEM with "
+                        "--set model.fidelity=dem")
 
 
 MIN_WINDOW_SAMPLES = 20  #: wrench samples every averaging window must hold
@@ -366,6 +343,7 @@ class RunSummary:
     windows: dict = field(default_factory=dict)
     tip_force_max: dict | None = None  #: largest tip normal/tangential force [N] (tip_forces sensor on)
     spindle_speed: float | None = None  #: [rad/s] of the program
+    fidelity: str = "dem"  #: the level that ran (model.fidelity): the DEM here; run_realtime writes "realtime"
 
     def as_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -384,22 +362,15 @@ class RunSummary:
         return self.as_dict().get(key, default)
 
 
-@dataclass(kw_only=True)
-class RunResult:
-    summary: RunSummary
-    times: np.ndarray  #: (n,) [s]
-    force: np.ndarray  #: (n, 3) [N], dynamometer frame
-    torque: np.ndarray  #: (n, 3) [N m]
-    force_map: np.ndarray | None = None  #: (rows, cols) [N] mean normal force per node
-    contact_frequency_map: np.ndarray | None = None  #: (rows, cols) [Hz]
-    grid: object = None
-    extra: dict = field(default_factory=dict)
-
-
 def run_process(scene, *, device="cpu", sector_deg: float | None = None, progress: bool = True,
                 base_dir=None, max_time: float | None = None, clamps=None, keep_going: bool = False,
                 on_simulation=None) -> RunResult:
     """Run the scene's program (or the reduced sector pass) and measure (module doc).
+
+    The scene's ``model.fidelity`` picks the level: ``dem`` runs this DEM, ``realtime`` runs the same
+    program on the realtime level (:func:`brush_sim.realtime.run_realtime`, same summary keys and
+    outputs, ``summary['fidelity'] = 'realtime'``); options that level cannot do are refused
+    (:func:`check_level_options`).
 
     The health guard checks every chunk (brush_sim.dem.health): a crossed bound raises
     `HealthError` unless ``keep_going``, which records it in the summary's ``health`` instead.
@@ -409,6 +380,15 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
     from brush_sim.process import MotionProgram, program_from_scene
 
     check_max_time(max_time)
+    if scene.model.fidelity == "realtime":
+        check_level_options(scene, device=device, keep_going=keep_going)
+        if on_simulation is not None:
+            raise UserError("model.fidelity = realtime: on_simulation observes a DEM Simulation, which the "
+                            "realtime level does not build; run the DEM with model.fidelity=dem")
+        from brush_sim.realtime.runner import run_realtime
+
+        return run_realtime(scene, sector_deg=sector_deg, clamps=clamps, base_dir=base_dir, progress=progress,
+                            max_time=max_time)
     plan = sector_plan(scene, sector_deg) if sector_deg else None
     sector = None
     if plan is not None:
