@@ -2,7 +2,7 @@
 # One GPU session (see docs/gpu.md): checks the machine, then runs the GPU benchmarks and
 # full-size scenes, writing everything under $OUT (default ./out/gpu). Usage, on the GPU machine:
 #   export PYTHONPATH=$PWD/.gpu/site:$PWD && bash brush_sim/bench/gpu_session.sh STAGE...
-# Stages: check, mechanics, run-short, fidelity, sweep2, cup, contacts, grid, grid-patterns. Each is time-limited so
+# Stages: check, mechanics, run-short, fidelity, sweep2, cup, cup-time, contacts, grid, grid-patterns, peak. Each is time-limited so
 # one hang cannot eat the lease. grid / grid-patterns: the seed-1 grid on the full tool, one revolution of dwell
 # after the approach (MEASURED=clamps.csv for the measured-like pattern).
 set -u
@@ -11,13 +11,13 @@ OUT=${WORK:-out/gpu_work}; mkdir -p "$OUT" "$DEST"  # work folder; results go in
 export PYTHONUNBUFFERED=1
 PY=${PY:-python3}
 log() { echo "== $(date -u +%H:%M:%S) $*"; }
-# grid_point NAME LIMIT_S --set ...: one revolution of dwell (pi d_b / v_b) after the approach; stops at the
+# grid_point NAME LIMIT_S --set ...: one revolution of dwell (pi d_b / v_b; DWELL= to override) after the approach; stops at the
 # end of the dwell (the retract is not simulated); summary and maps under $OUT/grid/NAME
 grid_point() {
   local name=$1 limit=$2; shift 2
   mkdir -p "$OUT/grid"
   local v; v=$(echo "$@" | sed -n 's/.*brushing_velocity=\([0-9.]*\).*/\1/p')
-  local dwell; dwell=$($PY -c "import math; print(math.pi * 0.150 / $v)")
+  local dwell; dwell=${DWELL:-$($PY -c "import math; print(math.pi * 0.150 / $v)")}
   local end; end=$($PY -c "
 from brush_sim.scene import load_scene; from brush_sim.process import program_from_scene
 import sys; ov = [a for a in sys.argv[1:] if a != '--set'] + ['process.dwell=$dwell']
@@ -67,6 +67,13 @@ for stage in "$@"; do
       ls "$OUT"/cup_*_summary.json >/dev/null 2>&1 && timeout 60 $PY -m brush_sim.cli bench seed2 "$OUT"/cup_*_summary.json \
         --results "$OUT/benchmarks_gpu.md" --plot "$OUT/seed2_comparison.png"
       ;;
+    cup-time)
+      # the cup brush's step cost on this card: seed 2's scene at 600 rpm for 50 ms of sim time (~450k steps)
+      log "cup brush step cost, 600 rpm, 50 ms"
+      timeout 200 $PY -m brush_sim.cli run seed2_cup_brush --device cuda --keep-going --no-plots --max-time 0.05 \
+        --set process.spindle_speed=62.83 --out "$OUT/cup_time" > "$OUT/cup_time.log" 2>&1
+      echo "rc $? $(tail -c 400 "$OUT/cup_time.log" | tr '\r' '\n' | tail -3)"
+      ;;
     sweep2)
       # two seed-1 grid points (v_b 10, 20 m/s at a_e 2 mm) on the full tool, through the sweep path
       # (per-point task, results table with provenance). This machine has no ray and no package index,
@@ -86,16 +93,28 @@ for stage in "$@"; do
       fi
       ;;
     contacts)
-      log "bench contacts: CSR pair list vs slot table vs off, full tool"
-      timeout 420 $PY -m brush_sim.bench.contacts --device cuda --variants ${VARIANTS:-csr,slots,off} \
-        --steps ${STEPS:-20000} --results "$OUT/benchmarks_gpu.md" --json "$OUT/contacts.json"
+      # the substep folded (now) and separate (one kernel per term, before), side by side on one card:
+      # seed-1 tool with the pair list (csr), plate only (off), the cup brush (cup); add slots for the
+      # slot table. Kernels/step, us/step, health check cost and the per-kernel profile per row.
+      log "bench contacts: folded vs separate substep, full tool (csr, off) and cup brush"
+      timeout 600 $PY -m brush_sim.bench.contacts --device cuda --variants ${VARIANTS:-csr,off,cup} \
+        --sequences ${SEQUENCES:-folded,separate} --steps ${STEPS:-20000} --block-dim ${BLOCK_DIM:-256} \
+        --results "$OUT/benchmarks_gpu.md" \
+        --json "$OUT/contacts.json"
       ;;
     grid)
       # the seed's two pressure cases first, then the rest of the 3 x 3 grid
-      for va in "30 0.001" "10 0.003" "20 0.002" "10 0.001" "30 0.003" "20 0.001" "10 0.002" "30 0.002" "20 0.003"; do
+      # GRID="30 0.001,10 0.003" runs a subset (v_b a_e pairs, comma separated), e.g. to split the grid over two calls
+      IFS=, read -ra pts <<< "${GRID:-30 0.001,10 0.003,20 0.002,10 0.001,30 0.003,20 0.001,10 0.002,30 0.002,20 0.003}"
+      for va in "${pts[@]}"; do
         set -- $va
         grid_point "rsa_v$1_a$2" 150 --set process.brushing_velocity=$1 --set process.infeed=$2
       done
+      ;;
+    peak)
+      # is the striking case's p_n peak an averaging-time effect? v_b 30 m/s, a_e 1 mm over the seed's
+      # brushing time t_b = 0.114 s (7.3 revolutions) instead of one revolution (the grid point)
+      DWELL=0.114 grid_point "rsa_v30_a0.001_tb" 200 --set process.brushing_velocity=30 --set process.infeed=0.001
       ;;
     grid-patterns)
       [ -n "${MEASURED:-}" ] && for va in "10 0.003" "30 0.001"; do set -- $va

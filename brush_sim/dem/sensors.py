@@ -1,8 +1,9 @@
 """Sensors of a DEM run (docs/physics.md section 6), host side.
 
 :class:`Sensors` owns the device arrays of :class:`brush_sim.dem.kernels_sensor.SensorArrays`,
-is registered as the last force evaluator (its ``eval`` only launches the one-thread tick that
-closes a step: wrench sums and samples, sim time), and turns the raw accumulators into SI
+is registered as the solver's sensor (its ``eval`` only launches the one-thread tick that closes
+a step: wrench sums and samples, sim time; with ``drive(driver)`` the same thread also moves the
+workpiece for the next step), and turns the raw accumulators into SI
 results on the host between chunks: wrench series, node force map and pressures, contact area,
 contact frequency (total and map), slipped length, total contact area, tip forces.
 
@@ -109,13 +110,33 @@ class Sensors:
         self.pose_velocity = None  # the workpiece velocity array [m/s] (the health guard's work estimate)
         self.launched: dict[str, int] = {}
         self._area_samples = 0
+        self.driver = None  #: a WorkpieceDriver moved by the tick (drive)
+        self.adds_forces = False  #: reads sums, adds no force (the solver's accumulator flag)
 
     # ------------------------------------------------------------ device side
+    def drive(self, driver) -> None:
+        """Move the workpiece of ``driver`` (a brush_sim.dem.workpieces.WorkpieceDriver on this
+        sensors' pose) in the tick: one one-thread kernel at the end of a step instead of two
+        (kernels_workpiece.step_end_kernel: the tick, then the pose for the next step)."""
+        if driver.workpiece.pose is not self.pose or driver.time is not self.arrays.time:
+            raise ValueError("Sensors.drive: the driver must move the sensors' pose on their sim time")
+        self.pose_velocity = driver.workpiece.velocity
+        self.driver = driver
+        driver.at_step_end = True
+
     def eval(self, model, state, control, dt):
         if self.pose_velocity is None:
             self.pose_velocity = wp.zeros(1, dtype=wp.vec3, device=self.device)
-        wp.launch(ks.sensor_tick_kernel, dim=1, inputs=[self.arrays, self.pose, self.pose_velocity, float(dt)],
-                  device=self.device)
+        d = self.driver
+        if d is None:
+            wp.launch(ks.sensor_tick_kernel, dim=1, inputs=[self.arrays, self.pose, self.pose_velocity, float(dt)],
+                      device=self.device)
+        else:
+            from brush_sim.dem import kernels_workpiece as kw
+
+            wp.launch(kw.step_end_kernel, dim=1,
+                      inputs=[self.arrays, self.pose, self.pose_velocity, float(dt), d.key_t, d.key_p, d.key_count,
+                              d.rot], device=self.device)
         self.launched["sensor_tick"] = self.launched.get("sensor_tick", 0) + 1
 
     # ------------------------------------------------------------ host side
@@ -134,7 +155,8 @@ class Sensors:
                 "slot_overflow": int(c[ks.C_SLOT_OVERFLOW]), "neighbor_overflow": int(c[ks.C_NBR_OVERFLOW]),
                 "neighbor_rebuilds": int(c[ks.C_REBUILDS]), "element_contact_steps": int(c[ks.C_EE_CONTACTS]),
                 "window_steps": int(c[ks.C_WINDOW_STEPS]),
-                "onsets_gap_only": int(c[ks.C_ONSETS_GAP]), "onsets_any_touch": int(c[ks.C_ONSETS_TOUCH])}
+                "onsets_gap_only": int(c[ks.C_ONSETS_GAP]), "onsets_any_touch": int(c[ks.C_ONSETS_TOUCH]),
+                "onsets_element_pairs": int(c[ks.C_ONSETS_ELEMENT]), "filament_pair_table_full": int(c[ks.C_FPAIR_FULL])}
 
     def read_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Samples since the last read: times (n,) [s], force (n, 3) [N], torque (n, 3) [N m]
@@ -162,6 +184,7 @@ class Sensors:
         c[ks.C_ONSETS] = 0
         c[ks.C_ONSETS_GAP] = 0
         c[ks.C_ONSETS_TOUCH] = 0
+        c[ks.C_ONSETS_ELEMENT] = 0
         c[ks.C_WINDOW_STEPS] = 0
         self.arrays.counters.assign(c)
 
@@ -176,28 +199,29 @@ class Sensors:
         return self.arrays.force_map.numpy().astype(np.float64) / n
 
     def contact_frequency_map(self) -> np.ndarray | None:
-        """Element-element contact onsets per second per node [Hz] over the window; None if off."""
+        """Filament-pair collisions per second per node [Hz] over the window (each projected
+        radially from the contact point that started it); None if off."""
         if not self.spec.contact_frequency:
             return None
         w = self.window_time()
         return self.arrays.cf_map.numpy().astype(np.float64) / w if w > 0 else None
 
     def contact_frequency(self) -> float:
-        """Element-element collision onsets per second over the whole tool [Hz] in the window
-        (a touch counts only after the pair really separated: docs/contacts.md)."""
+        """f_cp: filament-pair collisions per second over the whole tool [Hz] in the window (two
+        filaments touching after no touch of the two for the separation time; docs/contacts.md)."""
         w = self.window_time()
         return self.counters()["onsets"] / w if w > 0 else 0.0
 
     def contact_frequency_rules(self) -> dict[str, float]:
-        """f_cp [Hz] in the window under the three onset rules: ``separated`` (gap and time apart,
-        what `contact_frequency` reports), ``gap_only`` (beyond the gap for one step), ``any_touch``
-        (every touch after a step without overlap)."""
+        """Collision rates [Hz] in the window under four onset rules: ``filament_pairs`` (what
+        `contact_frequency` reports), and per element pair ``element_pairs`` (gap and time apart),
+        ``gap_only`` (beyond the gap once since the last touch) and ``any_touch`` (every touch
+        after a step without overlap)."""
         w = self.window_time()
         c = self.counters()
-        if w <= 0:
-            return {"separated": 0.0, "gap_only": 0.0, "any_touch": 0.0}
-        return {"separated": c["onsets"] / w, "gap_only": c["onsets_gap_only"] / w,
-                "any_touch": c["onsets_any_touch"] / w}
+        keys = {"filament_pairs": "onsets", "element_pairs": "onsets_element_pairs", "gap_only": "onsets_gap_only",
+                "any_touch": "onsets_any_touch"}
+        return {k: (c[v] / w if w > 0 else 0.0) for k, v in keys.items()}
 
     def slipped_length(self) -> float | None:
         return float(self.arrays.slip_acc.numpy()[0]) if self.spec.slipped_length else None
