@@ -22,6 +22,7 @@ from brush_sim.vision.io import Clamps, Scan
 from brush_sim.vision.preprocess import PreprocessConfig, WorkingImage, prepare
 from brush_sim.vision.refine import refine_centers
 from brush_sim.vision.relief import ReliefConfig, detect_relief, prepare_relief
+from brush_sim.vision.relief import disc_fraction as _disc_fraction
 from brush_sim.vision.stitch import StitchResult, stitch_halves, suppress_close
 
 __all__ = ["DetectConfig", "HalfResult", "DetectionReport", "detect_scan", "detect_clamps",
@@ -183,23 +184,6 @@ def _circles(work: WorkingImage, d_f: float, cfg: DetectConfig) -> tuple[np.ndar
     if cfg.refine:
         c = refine_centers(work.binary, c)
     return c, rejected
-
-
-def _disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
-    """Fraction of points on each circle's disc (radius x ``inner``) where mask is set (outside: unset)."""
-    if len(circles) == 0:
-        return np.zeros(0)
-    t = np.linspace(0, 2 * math.pi, 16, endpoint=False)
-    f = inner * np.array([0.0, 0.3, 0.55, 0.8, 1.0])
-    ring_x = (f[:, None] * np.cos(t)[None, :]).ravel()
-    ring_y = (f[:, None] * np.sin(t)[None, :]).ravel()
-    x = circles[:, 0:1] + circles[:, 2:3] * ring_x[None, :]
-    y = circles[:, 1:2] + circles[:, 2:3] * ring_y[None, :]
-    ix, iy = np.rint(x).astype(np.int64), np.rint(y).astype(np.int64)
-    inside = (ix >= 0) & (ix < mask.shape[1]) & (iy >= 0) & (iy < mask.shape[0])
-    ok = np.zeros(ix.shape, bool)
-    ok[inside] = mask[iy[inside], ix[inside]]
-    return ok.sum(1) / ix.shape[1]  # beyond the image counts as unset: border discs get no credit
 
 
 def _detect_one(scan: Scan, cfg: DetectConfig) -> tuple[HalfResult, list[str]]:

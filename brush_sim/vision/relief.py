@@ -38,7 +38,7 @@ from scipy import ndimage
 
 __all__ = ["ReliefConfig", "fill_nearest", "lower_side_sigma", "epoxy_surface", "relative_binarize",
            "Evidence", "candidate_evidence", "disc_contrast", "rim_fit", "RimFit", "prepare_relief",
-           "relief_images", "low_clamp_pass", "detect_relief"]
+           "relief_images", "low_clamp_pass", "detect_relief", "disc_fraction"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -147,6 +147,23 @@ class ReliefConfig:
     low_search_rel: float = 0.25
     low_from_deferred: bool = True
     low_data_coverage: float = 0.97
+
+
+def disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
+    """Fraction of points on each circle's disc (radius x ``inner``) where mask is set (outside: unset)."""
+    if len(circles) == 0:
+        return np.zeros(0)
+    t = np.linspace(0, 2 * math.pi, 16, endpoint=False)
+    f = inner * np.array([0.0, 0.3, 0.55, 0.8, 1.0])
+    ring_x = (f[:, None] * np.cos(t)[None, :]).ravel()
+    ring_y = (f[:, None] * np.sin(t)[None, :]).ravel()
+    x = circles[:, 0:1] + circles[:, 2:3] * ring_x[None, :]
+    y = circles[:, 1:2] + circles[:, 2:3] * ring_y[None, :]
+    ix, iy = np.rint(x).astype(np.int64), np.rint(y).astype(np.int64)
+    inside = (ix >= 0) & (ix < mask.shape[1]) & (iy >= 0) & (iy < mask.shape[0])
+    ok = np.zeros(ix.shape, bool)
+    ok[inside] = mask[iy[inside], ix[inside]]
+    return ok.sum(1) / ix.shape[1]  # beyond the image counts as unset: border discs get no credit
 
 
 def fill_nearest(image: np.ndarray) -> np.ndarray:
@@ -808,10 +825,13 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     n_rays = val.shape[2]
     sec = np.arange(n_rays) * 6 // n_rays
     steps = np.zeros((len(cx), 6))
+    def sector_mean(rings: slice, m: np.ndarray) -> np.ndarray:
+        v, w = val[:, rings][:, :, m], wt[:, rings][:, :, m]
+        return (v * w).sum((1, 2)) / np.maximum(w.sum((1, 2)), 1e-6)
+
     for k in range(6):
         m = sec == k
-        inn = (val[:, 3:6][:, :, m] * wt[:, 3:6][:, :, m]).sum((1, 2)) / np.maximum(wt[:, 3:6][:, :, m].sum((1, 2)), 1e-6)
-        out = (val[:, 6:9][:, :, m] * wt[:, 6:9][:, :, m]).sum((1, 2)) / np.maximum(wt[:, 6:9][:, :, m].sum((1, 2)), 1e-6)
+        inn, out = sector_mean(slice(3, 6), m), sector_mean(slice(6, 9), m)
         seen = (wt[:, 3:9][:, :, m] > 0.5).mean((1, 2)) > 0.5
         steps[:, k] = np.where(seen, inn - out, 0.0)
     sectors = (steps > 0.25 * np.maximum(centre - outside, 0)[:, None]).sum(1)
@@ -842,7 +862,6 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     tests and refinement). trace: if a dict, the candidates of every stage are put in it.
     """
     from brush_sim.vision.chaccum import find_circles_phase
-    from brush_sim.vision.pipeline import _disc_fraction
 
     rc = cfg.relief
     r_min, r_max = radius_px
@@ -856,7 +875,7 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     on_data = work.valid >= 0.5
     c = np.vstack([hough, extra])
     n0 = len(c)
-    c = c[_disc_fraction(on_data, c) >= cfg.min_data_coverage]
+    c = c[disc_fraction(on_data, c) >= cfg.min_data_coverage]
     rejected["off data or border"] = n0 - len(c)
     n0 = len(c)
     c = c[_keep(c[:, :2], c[:, 3], rc.merge_rel * d_px)]
@@ -922,7 +941,7 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
         rejected["weak relief"] += n_low
         n0 = len(low)
         # no rim backs a low clamp: its whole disc must lie on data
-        low = low[_disc_fraction(on_data, low) >= rc.low_data_coverage] if len(low) else low
+        low = low[disc_fraction(on_data, low) >= rc.low_data_coverage] if len(low) else low
         rejected["off data or border"] += n0 - len(low)
         c = np.vstack([c, low])
     rejected["suppressed"] = suppressed
