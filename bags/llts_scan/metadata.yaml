@@ -41,7 +41,11 @@ rosbag2_bagfile_information:
       nanoseconds: 572000000
     message_count: 573
   custom_data:
-    content: synthetic LLTS scan (brush_nodes.bag.samples.make_llts_sample)
+    brush_cell.provenance: '{"created_utc": "2026-12-15T12:39:57+00:00", "device":
+      null, "git_commit": "01aa0d29866c5b6d1c990e4026f00c4caf048f2e-dirty", "host":
+      "vm", "numpy": "2.4.6", "overrides": [], "package": "brush-cell", "python":
+      "3.11.7", "version": "0.1.0", "warp": "1.19.0"}'
+    content: synthetic LLTS scan (brush_nodes.bag_samples.make_llts_sample)
     preset: easy
     seed: '0'
     pitch_dy_m: '1.0471975511965975e-05'

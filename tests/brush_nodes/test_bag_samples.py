@@ -37,7 +37,7 @@ def test_llts_sample_bag():
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert float(meta["custom_data"]["line_rate_hz"]) == pytest.approx(rate, rel=1e-3)
     truth = load_clamps(BAGS / "llts_scan_truth.csv")
-    assert len(truth) == 31 and np.all(np.isfinite(truth.uv))
+    assert len(truth) == 32 and np.all(np.isfinite(truth.uv))
 
 
 def test_twin_session_sample_bag():
