@@ -50,12 +50,11 @@ def filament_pair_onset(keys: wp.array(dtype=wp.int32), last: wp.array(dtype=wp.
     h = _hash(key, mask)
     slot = int(-1)
     for _probe in range(MAX_PROBES):
-        if slot < 0:
-            old = wp.atomic_cas(keys, h, EMPTY_KEY, key)
-            if old == EMPTY_KEY or old == key:
-                slot = h
-            else:
-                h = (h + 1) & mask
+        old = wp.atomic_cas(keys, h, EMPTY_KEY, key)
+        if old == EMPTY_KEY or old == key:
+            slot = h
+            break
+        h = (h + 1) & mask
     if slot < 0:
         return -1
     prev = wp.atomic_max(last, slot, now)
