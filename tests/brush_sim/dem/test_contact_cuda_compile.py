@@ -14,7 +14,7 @@ import pytest
 def test_contact_kernels_compile_for_cuda(tmp_path_factory):
     import warp as wp
 
-    from brush_sim.dem import effects, kernels_contact, kernels_rod, kernels_sensor, kernels_workpiece
+    from brush_sim.dem import effects, kernels_contact, kernels_fpairs, kernels_rod, kernels_sensor, kernels_workpiece
 
     from warp._src import context as warp_context
 
@@ -28,7 +28,7 @@ def test_contact_kernels_compile_for_cuda(tmp_path_factory):
     # the rod kernels with the folded terms (kernels_terms: gravity, air drag, workpiece contact,
     # rebuild check) inlined live in modules of their own, one per variant (kernels_rod.ROD_KERNELS)
     rod = [k.module for v in kernels_rod.ROD_KERNELS.values() for k in (v.step, v.integrate, v.walk)]
-    for module in (kernels_contact, kernels_workpiece, kernels_sensor, kernels_rod, effects, *rod):
+    for module in (kernels_contact, kernels_fpairs, kernels_workpiece, kernels_sensor, kernels_rod, effects, *rod):
         paths = wp.compile_aot_module(module, device=None, arch=90, module_dir=out_dir, use_ptx=True)
         assert paths and all(os.path.getsize(p) > 0 for p in paths)
 
