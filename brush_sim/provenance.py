@@ -94,3 +94,10 @@ def provenance(*, scene: Any = None, overrides: list[str] | tuple[str, ...] = ()
     if extra:
         out.update(extra)
     return out
+
+
+def recorded_overrides(record: dict) -> dict[str, str]:
+    """The ``--set KEY=VALUE`` overrides of a written record (a run's ``summary.json``, any
+    section with a ``provenance`` entry) as ``{key: value}`` strings; empty when none are recorded."""
+    ov = (record.get("provenance") or {}).get("overrides") or []
+    return dict(o.split("=", 1) for o in ov if "=" in o)

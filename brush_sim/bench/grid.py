@@ -31,12 +31,13 @@ def add_arguments(p) -> None:
 def point(run: Path) -> dict:
     """One run's row: v_b [m/s], a_e [mm], pattern, the means and the cost."""
     from brush_sim.errors import UserError
+    from brush_sim.provenance import recorded_overrides
 
     f = run / "summary.json"
     if not f.exists():
         raise UserError(f"{f}: no summary.json (not a finished brush-sim run)")
     s = json.loads(f.read_text())
-    ov = dict(o.split("=", 1) for o in (s.get("provenance") or {}).get("overrides") or [] if "=" in o)
+    ov = recorded_overrides(s)
     v = float(ov.get("process.brushing_velocity", "nan"))
     a = float(ov.get("process.infeed", "nan")) * 1e3
     rules = s.get("contact_frequency_rules") or {}

@@ -26,10 +26,12 @@ def add_arguments(p) -> None:
 
 
 def _label(run: Path) -> str:
+    from brush_sim.provenance import recorded_overrides
+
     s = json.loads((run / "summary.json").read_text()) if (run / "summary.json").exists() else {}
-    ov = (s.get("provenance") or {}).get("overrides") or []
     keys = ("brushing_velocity", "infeed", "dwell", "pattern.model")
-    picked = [o.split(".", 1)[1] if o.startswith("process.") else o for o in ov if any(k in o for k in keys)]
+    picked = [f"{k.split('.', 1)[1] if k.startswith('process.') else k}={v}"
+              for k, v in recorded_overrides(s).items() if any(w in k for w in keys)]
     win = s.get("window")
     extra = f", window {win[1] - win[0]:.4g} s" if win else ""
     return f"{run.name} ({', '.join(picked) or 'scene defaults'}{extra})"

@@ -22,3 +22,11 @@ def test_provenance_block_names_scene_overrides_and_versions():
     for key in ("version", "numpy", "warp", "python", "device", "created_utc", "git_commit"):
         assert key in p
     assert "scene" not in provenance(scene=s, include_scene=False)
+
+
+def test_recorded_overrides_of_a_written_summary():
+    from brush_sim.provenance import recorded_overrides
+
+    assert recorded_overrides({"provenance": {"overrides": ["process.infeed=0.001", "tool.pattern.file=a=b.csv"]}}) == {
+        "process.infeed": "0.001", "tool.pattern.file": "a=b.csv"}
+    assert recorded_overrides({}) == {} and recorded_overrides({"provenance": None}) == {}
