@@ -33,8 +33,12 @@ def table_size(filament_count: int, *, per_filament: int = 32) -> int:
 
 @wp.func
 def _hash(key: int, mask: int) -> int:
-    h = wp.uint32(key) * wp.uint32(2654435761)  # Knuth's multiplicative hash
-    h = h ^ (h >> wp.uint32(15))
+    # integer mixing with the multiplier 0x45d9f3b (it fits an int32 literal, which Warp's code
+    # generator needs: a larger literal is written as a narrowing int32 constant)
+    h = wp.uint32(key)
+    h = ((h >> wp.uint32(16)) ^ h) * wp.uint32(73244475)
+    h = ((h >> wp.uint32(16)) ^ h) * wp.uint32(73244475)
+    h = (h >> wp.uint32(16)) ^ h
     return int(h & wp.uint32(mask))
 
 
