@@ -94,6 +94,11 @@ class ReliefConfig:
     low_k: contrast sigmas of a maximum; low_sectors: sectors (of 6) with a rim step;
     low_k_short: the contrast sigmas for one sector fewer; low_locate / low_locate_rel /
     low_search_rel: place it by the least-squares disc of that radius within that distance;
+    low_locate_edge: if > 0, place it instead by the contrast of a disc of low_locate_rel - 0.05
+        against the ring from low_locate_rel + 0.05 to low_locate_rel + low_locate_edge (the
+        rim's step: a neighbour's skirt beside the ring does not pull it);
+    low_min_rel: a low clamp lies at least this far from the clamps found (the touching limit:
+        pressed clamps are 0.8 d_f apart; nearer, it is a gap between them);
     low_from_deferred: the candidates whose rim was too weak start there too;
     low_data_coverage: share of the disc that must lie on data.
     """
@@ -144,9 +149,11 @@ class ReliefConfig:
     low_k_short: float = 10.0
     low_locate: bool = True
     low_locate_rel: float = 0.5
+    low_locate_edge: float = 0.25
     low_search_rel: float = 0.25
     low_from_deferred: bool = True
     low_data_coverage: float = 0.97
+    low_min_rel: float = 0.8
 
 
 def disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
@@ -783,6 +790,11 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
         den = cv2.filter2D(wf, cv2.CV_32F, k, borderType=cv2.BORDER_REFLECT)
         # least squares of a disc of free height on the weighted pixels: num / sqrt(den)
         m = np.where(den > 0.5 * k.sum(), num / np.sqrt(np.maximum(den, 1e-9)), -1.0).astype(np.float32)
+        if rc.low_locate_edge > 0:
+            edge = replace(rc, disc_radius_rel=rc.low_locate_rel - 0.05,
+                           annulus_rel=(rc.low_locate_rel + 0.05, rc.low_locate_rel + rc.low_locate_edge))
+            ce, cv = disc_contrast(work.relief, wf, d_px, edge)
+            m = np.where(cv & (den > 0.5 * k.sum()), ce, -1.0).astype(np.float32)
         rad = max(int(round(rc.low_search_rel * d_px)), 1)
         best_x = np.clip(peaks[:, 0].astype(np.int64), 0, w - 1)
         best_y = np.clip(peaks[:, 1].astype(np.int64), 0, h - 1)
@@ -809,7 +821,7 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     if len(found):
         from scipy.spatial import cKDTree
 
-        far = cKDTree(found[:, :2]).query(np.column_stack([cx, cy]))[0] >= rc.suppression_rel * d_px
+        far = cKDTree(found[:, :2]).query(np.column_stack([cx, cy]))[0] >= rc.low_min_rel * d_px
         cx, cy, z, peaks = cx[far], cy[far], z[far], peaks[far]
     r = np.full(len(cx), 0.5 * d_px)
     fr = np.array([0.0, 0.25, 0.45, 0.6, 0.7, 0.8, 1.2, 1.3, 1.45])
