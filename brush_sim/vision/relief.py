@@ -81,6 +81,9 @@ class ReliefConfig:
     min_disc_sigma: a candidate's disc average must stand this many disc-noise sigmas above
         its ring (either this or min_contrast_sigma suffices as height evidence).
     epoxy_ring: the ring's level is the epoxy between the neighbours where that is lower.
+    ring_surface_floor: where the ring shows fewer than 8 epoxy samples (neighbours all round,
+        or a clamp sunk into a slope whose uphill ring is tall), its level is at most the
+        epoxy surface's (relief 0), not the taller neighbours'.
     rim_accept_snr / rim_accept_rays: or the median rim step stands this many noise sigmas
         up on this many rays (3x the sigmas on half the rays).
     min_edge_support: fraction of 48 directions with an inward edge (border ones count as none).
@@ -142,6 +145,7 @@ class ReliefConfig:
     rim_accept_rays: int = 16
     low_pass: bool = True
     epoxy_ring: bool = True
+    ring_surface_floor: bool = True
     low_disc_rel: float = 0.42
     low_annulus_rel: tuple[float, float] = (0.58, 0.8)
     low_k: float = 6.0
@@ -534,11 +538,13 @@ def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
                        disc_mean: np.ndarray | None = None,
                        sigma_disc: float | None = None,
                        epoxy: np.ndarray | None = None,
-                       edges: np.ndarray | None = None) -> Evidence:
+                       edges: np.ndarray | None = None, surface_floor: bool = False) -> Evidence:
     """Height contrast and edge support of circles (N, >=3) (x, y, r) [px] on a relief image [m].
 
     Inner level: median over the disc to 0.6 r. Ring level: 30th percentile over
-    1.3-1.7 r (touching neighbours cover part of the ring; the gaps show its epoxy).
+    1.3-1.7 r (touching neighbours cover part of the ring; the gaps show its epoxy), or
+    the median of its ``epoxy`` samples where that is lower; with fewer than 8 of those
+    and ``surface_floor``, at most 0 (the epoxy surface the relief is measured from).
     Edge support: of ``directions`` rays, those whose inward slope (best over radii
     0.8-1.2 r) reaches contrast / 4 per edge width (2.5 px), among rays with data.
     """
@@ -578,6 +584,8 @@ def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
             ring_e = np.concatenate(ring_e, 1)
             n_e = np.isfinite(ring_e).sum(1)
             ring_lvl = np.where(n_e >= 8, np.minimum(np.nanmedian(ring_e, axis=1), ring_lvl), ring_lvl)
+            if surface_floor:
+                ring_lvl = np.where(n_e >= 8, ring_lvl, np.minimum(ring_lvl, 0.0))
     contrast = np.nan_to_num(inner_lvl - ring_lvl, nan=0.0)
     # edge: inward slope across the rim, at radii 0.8 ... 1.2 r, step +-1.25 px around each
     # the rim must fall by a quarter of the step to the ring's level (seams of pressed
@@ -796,17 +804,7 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
             ce, cv = disc_contrast(work.relief, wf, d_px, edge)
             m = np.where(cv & (den > 0.5 * k.sum()), ce, -1.0).astype(np.float32)
         rad = max(int(round(rc.low_search_rel * d_px)), 1)
-        best_x = np.clip(peaks[:, 0].astype(np.int64), 0, w - 1)
-        best_y = np.clip(peaks[:, 1].astype(np.int64), 0, h - 1)
-        for _ in range(2):  # hill-climb twice: a start off by more than the radius gets there
-            ix, iy = best_x.copy(), best_y.copy()
-            for dy in range(-rad, rad + 1):
-                for dx in range(-rad, rad + 1):
-                    if dx * dx + dy * dy > rad * rad:
-                        continue
-                    qx, qy = np.clip(ix + dx, 0, w - 1), np.clip(iy + dy, 0, h - 1)
-                    better = m[qy, qx] > m[best_y, best_x]
-                    best_x, best_y = np.where(better, qx, best_x), np.where(better, qy, best_y)
+        best_x, best_y = _climb(m, peaks[:, 0], peaks[:, 1], rad)
         ixc, iyc = np.clip(best_x, 1, w - 2), np.clip(best_y, 1, h - 2)
         img = m
     else:
@@ -855,6 +853,24 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     out = np.column_stack([cx, cy, r, np.minimum(z, 50.0) / 4])[good]
     keep = _keep(out[:, :2], out[:, 3], rc.suppression_rel * d_px)
     return out[keep], int(len(peaks) - len(keep))
+
+
+def _climb(m: np.ndarray, x: np.ndarray, y: np.ndarray, rad: int, times: int = 2):
+    """Integer pixels (x, y) of the largest value of ``m`` within ``rad`` px of each start,
+    ``times`` over (a start off by more than the radius gets there)."""
+    h, w = m.shape
+    best_x = np.clip(np.round(x).astype(np.int64), 0, w - 1)
+    best_y = np.clip(np.round(y).astype(np.int64), 0, h - 1)
+    for _ in range(times):
+        ix, iy = best_x.copy(), best_y.copy()
+        for dy in range(-rad, rad + 1):
+            for dx in range(-rad, rad + 1):
+                if dx * dx + dy * dy > rad * rad:
+                    continue
+                qx, qy = np.clip(ix + dx, 0, w - 1), np.clip(iy + dy, 0, h - 1)
+                better = m[qy, qx] > m[best_y, best_x]
+                best_x, best_y = np.where(better, qx, best_x), np.where(better, qy, best_y)
+    return best_x, best_y
 
 
 def _parabola(f_m: np.ndarray, f_0: np.ndarray, f_p: np.ndarray) -> np.ndarray:
@@ -912,7 +928,8 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     _stage(trace, "candidates", c)
     ev = candidate_evidence(work.relief, c, work.sigma, nodata=work.nodata,
                             disc_mean=work.disc_mean, sigma_disc=work.sigma_disc,
-                            epoxy=work.epoxy if rc.epoxy_ring else None, edges=work.edges)
+                            epoxy=work.epoxy if rc.epoxy_ring else None, edges=work.edges,
+                            surface_floor=rc.ring_surface_floor)
     rim_snr = fit.step / (math.sqrt(2) * work.sigma)
     weak = (((ev.z < rc.min_contrast_sigma) & (ev.z_disc < rc.min_disc_sigma))
             | (ev.contrast < rc.min_contrast))
