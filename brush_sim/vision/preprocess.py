@@ -71,7 +71,9 @@ class WorkingImage:
         disc_mean / sigma_disc: relief averaged over a disc of 0.35 d_f [m] and its noise sigma [m];
         height: the heights it was made from (NaN filled) [m]; sigma_px: the epoxy's pixel sigma
         of the unsmoothed relief [m]; surface: the epoxy surface [m]; edges: the relief with
-        the seams between pressed clamps deepened [m] (gate, vote, rim fit).
+        the seams between pressed clamps deepened [m] (gate, vote, rim fit); raw / raw_pitch:
+        the scan's own samples (rows trimmed to one revolution) and their pitch (dy, dx) [m],
+        for a look at full resolution.
     """
 
     normalized: np.ndarray
@@ -91,6 +93,8 @@ class WorkingImage:
     sigma_px: float | None = None
     surface: np.ndarray | None = None
     edges: np.ndarray | None = None
+    raw: np.ndarray | None = None
+    raw_pitch: tuple[float, float] | None = None
 
 
 def _warn(message: str, notes: list[str] | None) -> None:

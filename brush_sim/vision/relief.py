@@ -81,16 +81,19 @@ class ReliefConfig:
     min_disc_sigma: a candidate's disc average must stand this many disc-noise sigmas above
         its ring (either this or min_contrast_sigma suffices as height evidence).
     epoxy_ring: the ring's level is the epoxy between the neighbours where that is lower.
-    ring_surface_floor: where the ring shows fewer than 8 epoxy samples (neighbours all round,
-        or a clamp sunk into a slope whose uphill ring is tall), its level is at most the
-        epoxy surface's (relief 0), not the taller neighbours'.
+    ring_surface_floor: the ring's level is at most the epoxy surface's (relief 0): where
+        neighbours cover the ring, or a clamp is sunk into a slope whose uphill ring stands
+        tall, the height is not measured from the taller neighbours.
     rim_accept_snr / rim_accept_rays: or the median rim step stands this many noise sigmas
         up on this many rays (3x the sigmas on half the rays).
     min_edge_support: fraction of 48 directions with an inward edge (border ones count as none).
     rim_snr_min: a candidate whose rim steps stand fewer noise sigmas up goes to the low pass.
     suppression_rel: of accepted centers closer than this x d_f keep the one with more rim
         (rim rays x log contrast); pressed_rel / pressed_rays: from pressed_rel on, two that
-        each have a rim of pressed_rays rays both stay.
+        each have a rim of pressed_rays rays both stay; seam_split / seam_min_sigma /
+        seam_beyond_rel: so do two from seam_beyond_rel on whose lower top stands
+        seam_min_sigma noise sigmas up and between which the scan at full resolution shows a
+        groove of seam_split x that top (:func:`seam_depth`; 0 disables).
     duplicate_rel: the halves and the wrapped seam merge clamps closer than this.
     Low clamps (:func:`low_clamp_pass`):
     low_pass: run it; low_disc_rel / low_annulus_rel: its contrast's disc and annulus;
@@ -135,6 +138,9 @@ class ReliefConfig:
     suppression_rel: float = 0.7
     pressed_rel: float = 0.6
     pressed_rays: int = 20
+    seam_split: float = 0.25
+    seam_min_sigma: float = 30.0
+    seam_beyond_rel: float = 0.6
     duplicate_rel: float = 0.5
     merge_rel: float = 0.15
     gray_hough: bool = True
@@ -543,8 +549,8 @@ def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
 
     Inner level: median over the disc to 0.6 r. Ring level: 30th percentile over
     1.3-1.7 r (touching neighbours cover part of the ring; the gaps show its epoxy), or
-    the median of its ``epoxy`` samples where that is lower; with fewer than 8 of those
-    and ``surface_floor``, at most 0 (the epoxy surface the relief is measured from).
+    the median of its (at least 8) ``epoxy`` samples where that is lower; with
+    ``surface_floor`` at most 0 (the epoxy surface the relief is measured from).
     Edge support: of ``directions`` rays, those whose inward slope (best over radii
     0.8-1.2 r) reaches contrast / 4 per edge width (2.5 px), among rays with data.
     """
@@ -585,7 +591,7 @@ def candidate_evidence(relief: np.ndarray, circles: np.ndarray, sigma: float, *,
             n_e = np.isfinite(ring_e).sum(1)
             ring_lvl = np.where(n_e >= 8, np.minimum(np.nanmedian(ring_e, axis=1), ring_lvl), ring_lvl)
             if surface_floor:
-                ring_lvl = np.where(n_e >= 8, ring_lvl, np.minimum(ring_lvl, 0.0))
+                ring_lvl = np.minimum(ring_lvl, 0.0)
     contrast = np.nan_to_num(inner_lvl - ring_lvl, nan=0.0)
     # edge: inward slope across the rim, at radii 0.8 ... 1.2 r, step +-1.25 px around each
     # the rim must fall by a quarter of the step to the ring's level (seams of pressed
@@ -658,7 +664,7 @@ def prepare_relief(height: np.ndarray, pitch: tuple[float, float], filament_diam
                         binary=np.zeros(filled.shape, np.uint8), valid=frac, nodata=nodata,
                         pixel=(py, px), origin=origin,
                         rows_per_revolution=img.shape[0] if full else None, pad_rows=pad,
-                        height=filled)
+                        height=filled, raw=trimmed, raw_pitch=(float(pitch[0]), float(pitch[1])))
     return relief_images(work, surface, mask, sigma_px, d_px, cfg)
 
 
@@ -705,7 +711,7 @@ def _stage(trace: dict | None, name: str, circles: np.ndarray, **extra) -> None:
 
 
 def _keep(xy: np.ndarray, metric: np.ndarray, dist: float, *, both: np.ndarray | None = None,
-          both_beyond: float = 0.0) -> np.ndarray:
+          both_beyond: float = 0.0, pair_ok=None) -> np.ndarray:
     """Indices (sorted) kept by a greedy suppression: of points closer than ``dist`` the
     higher metric stays (ties: the lower index), as :func:`~brush_sim.vision.stitch.suppress_close`.
     both: points that do not suppress each other if both are set and they are at least
@@ -718,7 +724,10 @@ def _keep(xy: np.ndarray, metric: np.ndarray, dist: float, *, both: np.ndarray |
     pairs = cKDTree(xy).query_pairs(dist, output_type="ndarray")
     if len(pairs) and both is not None:
         d = np.hypot(*(xy[pairs[:, 0]] - xy[pairs[:, 1]]).T)
-        pairs = pairs[~(both[pairs[:, 0]] & both[pairs[:, 1]] & (d >= both_beyond))]
+        stay = both[pairs[:, 0]] & both[pairs[:, 1]] & (d >= both_beyond)
+        if pair_ok is not None:
+            stay |= pair_ok(pairs, d)
+        pairs = pairs[~stay]
     if len(pairs) == 0:
         return np.arange(n)
     nbrs: list[list[int]] = [[] for _ in range(n)]
@@ -855,6 +864,52 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     return out[keep], int(len(peaks) - len(keep))
 
 
+def seam_depth(work, a: np.ndarray, b: np.ndarray, *, lines: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """Groove between circle centers a and b (N, 2) (x, y) [px] at the scan's full resolution
+    -> (depth [m], top [m]): the lower of the two tops (median height at 0.1-0.25 and
+    0.75-0.9 of the way) less the lowest point of the middle (0.3-0.7), on the median of
+    ``lines`` parallel profiles one raw pitch apart (the seam between two pressed clamps runs
+    across the segment), and that lower top above the epoxy surface."""
+    raw, (dy, dx) = work.raw, work.raw_pitch
+    py, px = work.pixel
+    n = len(a)
+    if n == 0 or raw is None:
+        return np.zeros(n), np.zeros(n)
+    # working px -> raw (row, col)
+    def to_raw(p):
+        u = work.origin[0] + p[..., 1] * py
+        v = work.origin[1] + p[..., 0] * px
+        return u / dy, v / dx
+    step = min(dy, dx)
+    length = np.hypot(*(b - a).T) * min(py, px)
+    m = max(int(np.ceil(length.max() / step)), 8)
+    f = np.linspace(0.0, 1.0, m + 1)
+    d = (b - a) / np.maximum(np.hypot(*(b - a).T), 1e-9)[:, None]
+    perp = np.column_stack([-d[:, 1], d[:, 0]]) * (step / min(py, px))
+    profs = []
+    rows_full = work.rows_per_revolution is not None
+    for k in range(lines):
+        off = (k - (lines - 1) / 2) * perp
+        p = a[:, None, :] + f[None, :, None] * (b - a)[:, None, :] + off[:, None, :]
+        r, c = to_raw(p)
+        r = np.rint(r).astype(np.int64)
+        c = np.clip(np.rint(c).astype(np.int64), 0, raw.shape[1] - 1)
+        r = np.mod(r, raw.shape[0]) if rows_full else np.clip(r, 0, raw.shape[0] - 1)
+        profs.append(raw[r, c])
+    with np.errstate(all="ignore"):
+        import warnings
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            prof = np.nanmedian(np.stack(profs), axis=0)
+            side_a = np.nanmedian(prof[:, (f >= 0.1) & (f <= 0.25)], axis=1)
+            side_b = np.nanmedian(prof[:, (f >= 0.75) & (f <= 0.9)], axis=1)
+            mid = np.nanmin(prof[:, (f >= 0.3) & (f <= 0.7)], axis=1)
+    top = np.minimum(side_a, side_b)
+    mx = 0.5 * (a + b)
+    base, _ = _sample(work.surface, np.ones(work.surface.shape, bool), mx[:, 0], mx[:, 1])
+    return np.nan_to_num(top - mid, nan=0.0), np.nan_to_num(top - base, nan=0.0)
+
+
 def _climb(m: np.ndarray, x: np.ndarray, y: np.ndarray, rad: int, times: int = 2):
     """Integer pixels (x, y) of the largest value of ``m`` within ``rad`` px of each start,
     ``times`` over (a start off by more than the radius gets there)."""
@@ -960,9 +1015,21 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     # pressed clamps are 0.8 d_f apart: between pressed_rel and the suppression distance two
     # circles both stay if each has a rim of its own (a duplicate shifted off a clamp has not)
     own_rim = (fit.inliers[good] >= rc.pressed_rays) & (rim_snr[good] >= rc.rim_accept_snr)
+    seam_ok = None
+    if rc.seam_split > 0 and work.raw is not None:
+        # two pressed clamps have a groove between them at full resolution (each face drops
+        # to half height over ~15 um, a fraction of a working pixel); two circles on one
+        # clamp have its top there
+        def seam_ok(pairs, dist):
+            out = np.zeros(len(pairs), bool)
+            far = dist >= rc.seam_beyond_rel * d_px
+            if far.any():
+                depth, top = seam_depth(work, c[pairs[far, 0], :2], c[pairs[far, 1], :2])
+                out[far] = (top >= rc.seam_min_sigma * work.sigma) & (depth >= rc.seam_split * top)
+            return out
     c = c[_keep(c[:, :2], c[:, 3], cfg.suppression * d_px,
                 both=own_rim if rc.pressed_rel < cfg.suppression else None,
-                both_beyond=rc.pressed_rel * d_px)]
+                both_beyond=rc.pressed_rel * d_px, pair_ok=seam_ok)]
     suppressed += n1 - len(c)
     if rc.low_pass:
         low, n_low = low_clamp_pass(work, c, d_px, rc, trace,
