@@ -89,7 +89,8 @@ class ReliefConfig:
     min_edge_support: fraction of 48 directions with an inward edge (border ones count as none).
     rim_snr_min: a candidate whose rim steps stand fewer noise sigmas up goes to the low pass.
     suppression_rel: of accepted centers closer than this x d_f keep the one with more rim
-        (rim rays x log contrast); pressed_rel / pressed_rays: from pressed_rel on, two that
+        (edge support x log contrast x (rim rays / 48) ** rim_power: of two circles on one
+        clamp, the one whose rim agrees with more rays); pressed_rel / pressed_rays: from pressed_rel on, two that
         each have a rim of pressed_rays rays both stay; seam_split / seam_min_sigma /
         seam_beyond_rel: so do two from seam_beyond_rel on whose lower top stands
         seam_min_sigma noise sigmas up and between which the scan at full resolution shows a
@@ -164,6 +165,7 @@ class ReliefConfig:
     low_from_deferred: bool = True
     low_data_coverage: float = 0.97
     low_min_rel: float = 0.8
+    rim_power: float = 2.0
 
 
 def disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
@@ -1010,7 +1012,7 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     # fitted circle count fully, the height only by its logarithm (a circle shifted onto the
     # high side of a clamp sunk into a sloping body has more contrast, not more rim)
     height = np.clip(np.maximum(ev.z[good], ev.z_disc[good] / 4), 0.0, 50.0)
-    c[:, 3] = ev.support[good] * np.log1p(height) * fit.inliers[good] / 48
+    c[:, 3] = ev.support[good] * np.log1p(height) * (fit.inliers[good] / 48) ** rc.rim_power
     n1 = len(c)
     # pressed clamps are 0.8 d_f apart: between pressed_rel and the suppression distance two
     # circles both stay if each has a rim of its own (a duplicate shifted off a clamp has not)
