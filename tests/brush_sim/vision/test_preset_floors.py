@@ -3,10 +3,10 @@
 One half scan per case (an 8 mm line over a 12 mm strip, 30 mm x d_f / 1.1 mm of arc, the
 sensor's pitch, seed 31), the default method (`relief`), P and R counted 1 d_f inside the
 patch's ends and the line's ends, tolerance 0.25 d_f. Measured when the floors were set
-(vm, 2 cores, shared): see FLOORS; each floor lies 2-4 points below the measured value
-(a patch has 110-230 clamps, one clamp is 0.4-0.9 points). The same patches with seed 32
-gave P / R within 3 points of these, except `lowrelief` (R 0.885 at 1.1 mm, 0.779 at
-0.6 mm) and `real` 0.6 mm (P 0.959): the low clamps' share varies from body to body.
+(vm, 2 cores, shared, 2026-12-15): see FLOORS; each floor lies 2-4 points below the measured
+value (a patch has 110-230 clamps, one clamp is 0.4-0.9 points). The same patches with seed 32
+gave P / R within 3 points of these, except `lowrelief` (R 0.894 at 1.1 mm, 0.810 at 0.6 mm)
+and `real` 0.6 mm (P 0.948): the low clamps' share varies from body to body.
 """
 
 from __future__ import annotations
@@ -25,15 +25,15 @@ FLOORS = {
     ("paper", 1.1e-3): (0.98, 0.98, 1.000, 1.000),
     ("paper", 0.6e-3): (0.98, 0.97, 1.000, 0.996),
     ("lowrelief", 1.1e-3): (0.97, 0.73, 1.000, 0.775),
-    ("lowrelief", 0.6e-3): (0.96, 0.66, 0.987, 0.696),
-    ("trend", 1.1e-3): (0.97, 0.93, 1.000, 0.967),
-    ("trend", 0.6e-3): (0.97, 0.94, 1.000, 0.973),
-    ("touching", 1.1e-3): (0.97, 0.91, 1.000, 0.942),
+    ("lowrelief", 0.6e-3): (0.97, 0.70, 1.000, 0.737),
+    ("trend", 1.1e-3): (0.97, 0.95, 1.000, 0.983),
+    ("trend", 0.6e-3): (0.97, 0.96, 1.000, 0.991),
+    ("touching", 1.1e-3): (0.97, 0.92, 1.000, 0.950),
     ("touching", 0.6e-3): (0.97, 0.95, 0.995, 0.982),
     ("damaged", 1.1e-3): (0.98, 0.96, 1.000, 0.992),
-    ("damaged", 0.6e-3): (0.97, 0.96, 1.000, 0.987),
-    ("real", 1.1e-3): (0.91, 0.76, 0.941, 0.798),
-    ("real", 0.6e-3): (0.95, 0.75, 0.978, 0.788),
+    ("damaged", 0.6e-3): (0.97, 0.96, 0.995, 0.987),
+    ("real", 1.1e-3): (0.92, 0.80, 0.952, 0.832),
+    ("real", 0.6e-3): (0.95, 0.75, 0.983, 0.784),
 }
 
 

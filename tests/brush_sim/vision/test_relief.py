@@ -87,3 +87,60 @@ def test_border_discs_need_the_same_evidence(easy_patch):
         border = (c.u < 0.5 * d_f) | (c.v > c1 * scan.pitch[1] - 0.5 * d_f)
         dist, _ = tree.query(c.uv[border])
         assert (dist < 0.25 * d_f).all(), (method, c.uv[border][dist >= 0.25 * d_f])
+
+
+def test_ring_of_taller_neighbours_is_measured_from_the_epoxy_surface():
+    """Analytic relief: a 6 um clamp ringed by six 60 um neighbours 0.85 d_f away, no epoxy
+    samples on its ring: its contrast is its height over the surface (relief 0), not below
+    its neighbours' tops."""
+    from brush_sim.vision.relief import candidate_evidence
+
+    d_px = 20.0
+    yy, xx = np.mgrid[0:200, 0:200].astype(np.float64)
+    relief = 6e-6 * ((yy - 100) ** 2 + (xx - 100) ** 2 <= 10.0 ** 2)
+    for k in range(6):
+        a = k * math.pi / 3
+        cy, cx = 100 + 0.85 * d_px * math.sin(a), 100 + 0.85 * d_px * math.cos(a)
+        relief = np.maximum(relief, 60e-6 * ((yy - cy) ** 2 + (xx - cx) ** 2 <= 10.0 ** 2))
+    relief = relief.astype(np.float32)
+    epoxy = np.zeros(relief.shape, bool)  # the neighbours cover the whole ring
+    circle = np.array([[100.0, 100.0, 10.0]])
+    off = candidate_evidence(relief, circle, 0.5e-6, epoxy=epoxy)
+    on = candidate_evidence(relief, circle, 0.5e-6, epoxy=epoxy, surface_floor=True)
+    assert off.contrast[0] < 0
+    assert on.contrast[0] == pytest.approx(6e-6, abs=0.5e-6)
+
+
+def test_seam_depth_shows_the_groove_between_pressed_clamps():
+    """`touching` patch: between two pressed clamps (centers < 0.85 d_f apart) the scan at full
+    resolution dips by a third of the lower top; across one clamp (two points 0.65 d_f apart
+    through its center) it does not."""
+    import warnings
+
+    from brush_sim.vision.pipeline import DetectConfig
+    from brush_sim.vision.relief import prepare_relief, seam_depth
+    from scipy.spatial import cKDTree
+
+    d_f = 1.1e-3
+    scans, truth, _ = make_patch("touching", seed=3, arc=0.008)
+    cfg = DetectConfig(filament_diameter=d_f, expect_full_revolution=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        work = prepare_relief(scans[0].height, scans[0].pitch, d_f, cfg.relief, cfg.preprocess,
+                              expect_full=False)
+    py, px = work.pixel
+    d_px = d_f / px
+    xy = np.column_stack([(truth.v - work.origin[1]) / px, (truth.u - work.origin[0]) / py])
+    h, w = work.relief.shape
+    inside = (xy[:, 0] > d_px) & (xy[:, 0] < w - d_px) & (xy[:, 1] > d_px) & (xy[:, 1] < h - d_px)
+    pairs = cKDTree(xy).query_pairs(0.85 * d_px, output_type="ndarray")
+    pairs = pairs[inside[pairs[:, 0]] & inside[pairs[:, 1]]]
+    assert len(pairs) >= 10
+    depth, top = seam_depth(work, xy[pairs[:, 0]], xy[pairs[:, 1]])
+    single = xy[inside][:40]
+    dv = np.array([0.325 * d_px, 0.0])
+    depth1, top1 = seam_depth(work, single - dv, single + dv)
+    pressed, one = top > 20e-6, top1 > 20e-6  # tops on data (the seam rule needs 30 sigmas)
+    assert pressed.sum() >= 10 and one.sum() >= 20
+    assert np.median(depth[pressed] / top[pressed]) > 0.25
+    assert np.median(depth1[one] / top1[one]) < 0.12
