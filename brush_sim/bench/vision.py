@@ -42,6 +42,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--plot", default=None, metavar="PNG", help="also plot P and R per scan and method")
     parser.add_argument("--wobble", action="store_true",
                         help="only the response of the quality report's wobble estimate to rendered wobble")
+    parser.add_argument("--noise-floor", action="store_true",
+                        help="only the noise floor of the low clamps' matched contrast on clamp-free renders "
+                             "of each preset and the best recall it leaves at P 99 %%")
 
 
 def _hwm_mb() -> float:
@@ -211,11 +214,116 @@ def _wobble_response(args) -> int:
     return 0
 
 
+FLOOR_THRESHOLDS_UM = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0)
+
+
+def _noise_floor(args) -> int:
+    """How far the body's own texture limits low clamps (issue 14's goal on `lowrelief`, `real`).
+
+    Per preset and d_f: the left half of a patch (the bench's arc) rendered without clamps
+    (one clamp beyond the scanned arc), the relief detector's epoxy surface and relief, and the
+    low pass's matched contrast on it (disc 0.42 d_f against the epoxy annulus 0.58-0.8 d_f,
+    ``low_clamp_pass``). Its local maxima (0.5 d_f window, 1.2 d_f inside the image) are what a
+    detector of low clamps would find on clamp-free epoxy. For thresholds t [um]: the maxima
+    above t expected where a false low clamp could lie (the share of the patch farther than
+    0.8 d_f from every clamp of the preset's pattern), against a budget of 1 % of the clamps
+    (P 99 %); and the recall of an ideal matched filter that knows every position, mean of
+    Phi((h - t) / sigma) over the pattern's clamp reliefs h (sigma: the contrast's lower-side
+    sigma). The best recall within the budget is the ceiling on R at P 99 % that the rendered
+    texture leaves at the working pixel.
+    """
+    import warnings
+    from dataclasses import replace
+
+    import cv2
+    import numpy as np
+    from scipy import ndimage
+    from scipy.stats import norm
+
+    from brush_sim.bench._results import append_section, markdown_table
+    from brush_sim.vision import relief as rl
+    from brush_sim.vision.pipeline import DetectConfig
+    from brush_sim.vision.synth import clamp_properties, random_pattern, reference_count, render_scans
+    from brush_sim.vision.synth_presets import get_preset, reference_geometry
+
+    presets = [p for p in args.presets.split(",") if p]
+    diameters = [float(d) for d in args.diameters.split(",") if d]
+    rows = []
+    for preset in presets:
+        for d_mm in diameters:
+            d_f = d_mm * 1e-3
+            arc = args.arc * d_mm / 1.1
+            pre = replace(get_preset(preset), filament_diameter=d_f)
+            geom = reference_geometry(arc_length=arc, u_start_left=0.002, u_start_right=0.0031)
+            outside = np.array([[geom.u_start_left + arc + 0.004, 0.5 * geom.width]])
+            scans, _ = render_scans(outside, pre, geom, halves=("left",), seed=args.seed,
+                                    filament_diameter=d_f)
+            cfg = DetectConfig(filament_diameter=d_f, expect_full_revolution=False)
+            rc = cfg.relief
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                work = rl.prepare_relief(scans[0].height, scans[0].pitch, d_f, rc, cfg.preprocess,
+                                         expect_full=False)
+            d_px = d_f / work.pixel[1]
+            low = replace(rc, disc_radius_rel=rc.low_disc_rel, annulus_rel=rc.low_annulus_rel)
+            c, valid = rl.disc_contrast(work.relief, (~work.nodata).astype(np.float32), d_px, low,
+                                        annulus_weight=(work.epoxy & ~work.nodata).astype(np.float32))
+            m = int(1.2 * d_px)
+            inner = np.zeros(valid.shape, bool)
+            inner[m:-m, m:-m] = True
+            ok = valid & inner & ~work.nodata
+            sigma = rl._negative_sigma(c, ok)
+            size = max(int(round(0.5 * d_px)) | 1, 3)
+            peaks = c[(c == ndimage.maximum_filter(c, size=size)) & ok]
+            area = ok.sum() * work.pixel[0] * work.pixel[1]
+            # the preset's pattern on this patch: its clamps' reliefs and the share of the area
+            # farther than 0.8 d_f from every clamp (where the low pass may put a clamp)
+            length = arc + 0.01
+            n = reference_count(filament_diameter=d_f, circumference=length, width=geom.width)
+            pat = random_pattern(count=n, circumference=length, width=geom.width,
+                                 min_distance=pre.min_spacing_rel * d_f, seed=args.seed, margin=0.55 * d_f)
+            h = clamp_properties(pat, pre, seed=args.seed, filament_diameter=d_f)["height"]
+            g = 0.25 * d_f
+            grid = np.ones((int(length / g), int(geom.width / g)), np.uint8)
+            iu = np.clip((pat[:, 0] / g).astype(int), 0, grid.shape[0] - 1)
+            iv = np.clip((pat[:, 1] / g).astype(int), 0, grid.shape[1] - 1)
+            grid[iu, iv] = 0
+            free = float((cv2.distanceTransform(grid, cv2.DIST_L2, 5) * g > rc.low_min_rel * d_f).mean())
+            per_area = n / (length * geom.width)
+            clamps = per_area * area  # clamps on the measured area
+            budget = 0.01 * clamps
+            best = None
+            for t_um in FLOOR_THRESHOLDS_UM:
+                t = t_um * 1e-6
+                fp = free * float((peaks > t).sum())
+                rec = float(norm.cdf((h - t) / sigma).mean())
+                if fp <= budget and best is None:
+                    best = (t_um, fp, rec)
+                rows.append([preset, d_mm, round(sigma * 1e6, 2), t_um, round(fp, 1), round(budget, 1),
+                             f"{np.mean(h < t):.1%}", f"{rec:.1%}", "yes" if fp <= budget else "no"])
+            print(f"{preset} {d_mm} mm: contrast sigma {sigma*1e6:.2f} um, {peaks.size} maxima on "
+                  f"{area*1e6:.0f} mm^2, free share {free:.2f}; best within budget: "
+                  + (f"t {best[0]} um, ideal R {best[2]:.1%}" if best else "none"), flush=True)
+    header = ["preset", "d_f [mm]", "contrast sigma [um]", "threshold [um]", "noise maxima (expected FP)",
+              "FP budget (1 %)", "clamps below", "ideal R", "within budget"]
+    table = markdown_table(header, rows)
+    print(table)
+    if not args.no_write:
+        path = append_section("Vision: noise floor of the low clamps' contrast", table +
+                              f"\n\nClamp-free left half of each patch (arc {args.arc*1e3:.0f} mm x d_f/1.1 mm), "
+                              f"seed {args.seed}; see brush_sim.bench.vision._noise_floor.",
+                              command="brush-sim bench vision " + " ".join(sys.argv[3:]), path=args.results)
+        print(f"appended to {path}")
+    return 0
+
+
 def run(args) -> int:
     import numpy as np
 
     if args.wobble:
         return _wobble_response(args)
+    if args.noise_floor:
+        return _noise_floor(args)
 
     from brush_sim.bench._results import append_section, markdown_table
 
