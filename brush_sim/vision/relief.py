@@ -106,6 +106,9 @@ class ReliefConfig:
         rim's step: a neighbour's skirt beside the ring does not pull it);
     low_min_rel: a low clamp lies at least this far from the clamps found (the touching limit:
         pressed clamps are 0.8 d_f apart; nearer, it is a gap between them);
+    low_first_share: and its contrast on the relief of the first epoxy surface (before the
+        refit) is at least this share of its contrast on the final one (0 disables): a gap
+        ringed by tall clamps, into which the refit sank, shows none there;
     low_from_deferred: the candidates whose rim was too weak start there too;
     low_data_coverage: share of the disc that must lie on data.
     """
@@ -166,6 +169,7 @@ class ReliefConfig:
     low_data_coverage: float = 0.97
     low_min_rel: float = 0.8
     rim_power: float = 2.0
+    low_first_share: float = 0.3
 
 
 def disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
@@ -761,7 +765,8 @@ def _ray_profile(relief: np.ndarray, weight: np.ndarray, cx: np.ndarray, cy: np.
 
 def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
                    trace: dict | None = None,
-                   starts: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+                   starts: np.ndarray | None = None,
+                   first_relief: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Clamps too low for their rim to place them (a few um proud): maxima of the matched
     disc-vs-annulus contrast over the pixels outside the clamps already ``found`` (N, >=3)
     (x, y, r) [px] -> (circles (M, 4) (x, y, r, metric) [px], candidates rejected).
@@ -827,11 +832,22 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     cx, cy = ixc + sx, iyc + sy
     # its contrast: the largest within 2 px of the place (the contrast's own maximum wanders)
     z = ndimage.maximum_filter(np.where(valid, c, 0.0), size=5)[iyc, ixc] / sig
+    z_first = None
+    if first_relief is not None and rc.low_first_share > 0:
+        # the same contrast on the relief of the first epoxy surface (before the refit took
+        # the candidates' discs out): a low clamp shows there too, if less; a dome the refit
+        # sank into a gap ringed by tall clamps does not
+        aw = (work.epoxy & weight).astype(np.float32)
+        z_first = np.max([_contrast_at(first_relief, wf, aw, np.clip(ixc + dx, 0, w - 1),
+                                       np.clip(iyc + dy, 0, h - 1), d_px, low)
+                          for dx in (-2, 0, 2) for dy in (-2, 0, 2)], axis=0) / sig
     if len(found):
         from scipy.spatial import cKDTree
 
         far = cKDTree(found[:, :2]).query(np.column_stack([cx, cy]))[0] >= rc.low_min_rel * d_px
         cx, cy, z, peaks = cx[far], cy[far], z[far], peaks[far]
+        if z_first is not None:
+            z_first = z_first[far]
     r = np.full(len(cx), 0.5 * d_px)
     fr = np.array([0.0, 0.25, 0.45, 0.6, 0.7, 0.8, 1.2, 1.3, 1.45])
     val, wt = _ray_profile(work.relief, wf, cx, cy, r, fr)
@@ -858,6 +874,8 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     sectors = (steps > 0.25 * np.maximum(centre - outside, 0)[:, None]).sum(1)
     # one sector short of low_sectors (a neighbour's skirt or a dropout on one side) needs
     # the contrast low_k_short sigmas up
+    if z_first is not None:
+        shaped = shaped & (z_first >= rc.low_first_share * z)
     good = ((z >= rc.low_k) & shaped & (centre - outside >= rc.min_contrast)
             & ((sectors >= rc.low_sectors) | ((sectors == rc.low_sectors - 1) & (z >= rc.low_k_short))))
     _stage(trace, "low", np.column_stack([cx, cy, r, z]), good=good, shaped=shaped, sectors=sectors)
@@ -930,6 +948,31 @@ def _climb(m: np.ndarray, x: np.ndarray, y: np.ndarray, rad: int, times: int = 2
     return best_x, best_y
 
 
+def _contrast_at(image: np.ndarray, weight: np.ndarray, annulus_weight: np.ndarray,
+                 ix: np.ndarray, iy: np.ndarray, d_px: float, cfg: ReliefConfig) -> np.ndarray:
+    """:func:`disc_contrast` (with ``annulus_weight``) at integer pixels (ix, iy) only, from
+    their windows (a few hundred points cost less than filtering the whole image); 0 where
+    it is not valid."""
+    kd = _disc(cfg.disc_radius_rel * d_px).astype(np.float32)
+    ka = _annulus(cfg.annulus_rel[0] * d_px, cfg.annulus_rel[1] * d_px).astype(np.float32)
+    o = (ka.shape[0] - kd.shape[0]) // 2
+    kd_full = np.zeros_like(ka)
+    kd_full[o:o + kd.shape[0], o:o + kd.shape[1]] = kd
+    h = ka.shape[0] // 2
+    pad = ((h, h), (h, h))
+    img = np.pad(image, pad, mode="reflect")
+    wd = np.pad(weight, pad, mode="reflect")
+    wa = np.pad(annulus_weight, pad, mode="reflect")
+    out = np.zeros(len(ix))
+    for k, (x, y) in enumerate(zip(np.asarray(ix, int), np.asarray(iy, int))):
+        win = (slice(y, y + 2 * h + 1), slice(x, x + 2 * h + 1))
+        v, a, b = img[win], wd[win], wa[win]
+        dd, ad = float((a * kd_full).sum()), float((b * ka).sum())
+        if dd > 0.3 * kd.sum() and ad > 0.05 * ka.sum():
+            out[k] = float((v * a * kd_full).sum()) / dd - float((v * b * ka).sum()) / ad
+    return out
+
+
 def _parabola(f_m: np.ndarray, f_0: np.ndarray, f_p: np.ndarray) -> np.ndarray:
     den = f_m - 2 * f_0 + f_p
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -951,6 +994,7 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     rc = cfg.relief
     r_min, r_max = radius_px
     rejected: dict[str, int] = {}
+    first_relief = None
     hough = find_circles_phase(work.normalized if rc.gray_hough else work.binary, r_min, r_max,
                                sensitivity=sensitivity)
     extra = np.vstack([disc_peaks(work.disc_mean, work.sigma_disc, d_px, rc, nodata=work.nodata),
@@ -977,6 +1021,7 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
         surface, mask, sigma_px = epoxy_surface(work.height, d_px, rc, nodata=work.nodata,
                                                 exclude=exclude,
                                                 initial=(work.surface, work.epoxy, work.sigma_px))
+        first_relief = work.relief
         work = relief_images(work, surface, mask, sigma_px, d_px, rc)
     keep = _keep(c[:, :2], c[:, 3], rc.merge_rel * d_px)  # candidates of one clamp meet at its center
     suppressed += len(c) - len(keep)
@@ -1035,7 +1080,8 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
     suppressed += n1 - len(c)
     if rc.low_pass:
         low, n_low = low_clamp_pass(work, c, d_px, rc, trace,
-                                    starts=deferred if rc.low_from_deferred else None)
+                                    starts=deferred if rc.low_from_deferred else None,
+                                    first_relief=first_relief)
         rejected["weak relief"] += n_low
         n0 = len(low)
         # no rim backs a low clamp: its whole disc must lie on data
