@@ -31,13 +31,18 @@ import numpy as np
 NAME = "contacts"
 HELP = "DEM substep of the seed-1 tool and the cup brush: us/step, launches, per-kernel time, folded vs separate"
 
-VARIANTS = ("csr", "slots", "off", "cup")
+VARIANTS = ("csr", "csr-scan", "slots", "off", "cup", "sector", "sector-scan")
 SEQUENCES = ("folded", "separate")
 
 
 def add_arguments(p) -> None:
     p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
-    p.add_argument("--variants", default="csr,off,cup", help="comma list of csr, slots, off, cup (default csr,off,cup)")
+    p.add_argument("--variants", default="csr,off,cup",
+                   help="comma list of csr, csr-scan, slots, off, cup, sector, sector-scan (default csr,off,cup); "
+                        "-scan: the two-pass pair-list rebuild before; sector: a --sector deg sector of the seed-1 "
+                        "tool passing the plate at full infeed (CPU-sized, no approach)")
+    p.add_argument("--sector", type=float, default=40.0, help="sector variants: sector [deg] (default 40)")
+    p.add_argument("--rebuild-repeats", type=int, default=5, help="rebuilds timed one by one per row (default 5)")
     p.add_argument("--sequences", default="folded,separate",
                    help="comma list of folded (the substep now), separate (one kernel per term, before)")
     p.add_argument("--skip-approach", action="store_true", help="time from t = 0 (a dry run; no contact phase)")
@@ -54,6 +59,7 @@ def add_arguments(p) -> None:
 def _scene(args, variant):
     from brush_sim.scene import load_scene
 
+    variant = variant.removesuffix("-scan")
     if variant == "cup":  # seed 2's own process (brush_sim/scenes/seed2_cup_brush.yaml)
         return load_scene("seed2_cup_brush", overrides=list(args.set))
     ov = [f"process.brushing_velocity={args.velocity:g}", f"process.infeed={args.infeed:g}", *args.set]
@@ -62,20 +68,39 @@ def _scene(args, variant):
     return load_scene("seed1_round_brush", overrides=ov)
 
 
-def _simulation(scene, variant, device, sequence="folded"):
-    from brush_sim.dem.contacts import SlotFilamentContacts
+def sector_pass(scene, sector_deg: float):
+    """Sector and program of a reduced run of ``scene`` (brush_sim.runs.sector_plan): the sector's
+    leading edge at the contact-zone entry at t = 0, the plate held at full infeed."""
+    from brush_sim.process import MotionProgram, program_from_scene
+    from brush_sim.runs import sector_plan
+
+    plan = sector_plan(scene, sector_deg)
+    full = program_from_scene(scene)
+    p = tuple(full.position(full.dwell_window[0]))
+    prog = MotionProgram(name="sector_pass_at_full_infeed", times=(0.0, plan.end_time), positions=(p, p),
+                         phases=("dwell",), spindle_speed_rad_s=full.spindle_speed_rad_s,
+                         surface_normal=full.surface_normal, orientation_xyzw=full.orientation_xyzw,
+                         tip_envelope=full.tip_envelope, analysis_windows=(("dwell",) + plan.window,))
+    return plan.sector, prog
+
+
+def _simulation(scene, variant, device, sequence="folded", sector_deg: float = 40.0):
+    from brush_sim.dem.contacts import ScanFilamentContacts, SlotFilamentContacts
     from brush_sim.dem.run import Simulation
 
     # the cup's rods pass the brass yield at first contact (docs/stability.md): recorded, not stopped
     kw = dict(device=device, fold=sequence == "folded", keep_going=variant == "cup")
-    if variant != "slots":
+    if variant.startswith("sector"):
+        kw["sector"], kw["program"] = sector_pass(scene, sector_deg)
+    cls = {"slots": SlotFilamentContacts, "scan": ScanFilamentContacts}.get(variant.split("-")[-1])
+    if cls is None:
         return Simulation(scene, **kw)
 
-    class SlotSimulation(Simulation):
-        def _filament_contacts(self, cls):
-            return super()._filament_contacts(SlotFilamentContacts)
+    class VariantSimulation(Simulation):
+        def _filament_contacts(self, _cls):
+            return super()._filament_contacts(cls)
 
-    return SlotSimulation(scene, **kw)
+    return VariantSimulation(scene, **kw)
 
 
 def _filament_contacts(sim):
@@ -85,6 +110,147 @@ def _filament_contacts(sim):
         if isinstance(ev, (FilamentContacts, SlotFilamentContacts)):
             return ev
     return None
+
+
+_CENSUS = None
+
+
+def _census_kernel():
+    """Warp kernel counting what one rebuild's grid walk tests (built on first use)."""
+    global _CENSUS
+    if _CENSUS is not None:
+        return _CENSUS
+    import warp as wp
+
+    from brush_sim.dem import kernels_contact as kc
+
+    @wp.kernel
+    def pair_census_kernel(grid: wp.uint64, element_filament: wp.array(dtype=wp.int32),
+                           element_index: wp.array(dtype=wp.int32), element_kinematic: wp.array(dtype=wp.int32),
+                           centers_hub: wp.array(dtype=wp.vec3), query_radius: float, pair_mask: int,
+                           out: wp.array(dtype=wp.int32)):
+        tid = wp.tid()
+        i = tid / 27
+        k = tid - 27 * i
+        c_i = centers_hub[i]
+        query = kc.cell_query(grid, c_i, query_radius, k)
+        j = int(0)
+        visits = int(0)
+        upper = int(0)
+        sphere = int(0)
+        segment = int(0)
+        while wp.hash_grid_query_next(query, j):
+            visits += 1
+            if j <= i:
+                continue
+            upper += 1
+            if wp.length(c_i - centers_hub[j]) > query_radius:
+                continue
+            sphere += 1
+            if element_filament[j] == element_filament[i]:
+                if (pair_mask & 2) == 0 or wp.abs(element_index[j] - element_index[i]) <= 1:
+                    continue
+            elif (pair_mask & 1) == 0:
+                continue
+            if element_kinematic[i] != 0 and element_kinematic[j] != 0:
+                continue
+            segment += 1
+        wp.atomic_add(out, 0, visits)
+        wp.atomic_add(out, 1, upper)
+        wp.atomic_add(out, 2, sphere)
+        wp.atomic_add(out, 3, segment)
+
+    _CENSUS = pair_census_kernel
+    return _CENSUS
+
+
+def rebuild_census(fc, model) -> dict[str, int]:
+    """What the grid walk of one rebuild of ``fc`` (a FilamentContacts, grid built) tests, from the
+    state of its last rebuild: candidates visited in the 27 cells of every element (``visits``),
+    of them with j > i (``upper``), within the query radius of the centres (``sphere``: the
+    segment test and the pair kinds' loads follow only for these in the one-pass route; the
+    two-pass route loads the kinds first), of the kinds searched (``segment``: segment distances
+    computed), and the pairs listed. Threads: 27 per element in both routes' walks."""
+    import warp as wp
+
+    out = wp.zeros(4, dtype=wp.int32, device=fc.device)
+    wp.launch(_census_kernel(), dim=27 * fc.n,
+              inputs=[fc.grid.id, model.element_filament, model.element_index, model.element_kinematic,
+                      fc.centers_hub, float(fc.query_radius), int(fc.settings.pair_mask)],
+              outputs=[out], device=fc.device)
+    v = out.numpy()
+    return {"visits": int(v[0]), "upper": int(v[1]), "sphere": int(v[2]), "segment": int(v[3]),
+            "listed": len(fc.pairs()[0]) - fc.pinned, "walk_threads": 27 * fc.n,
+            "walks": 1 if getattr(fc, "rebuild_route", "scan") == "gather" else 2,
+            "scan_length": (1 if getattr(fc, "rebuild_route", "scan") == "gather" else 27) * fc.n}
+
+
+def rebuild_profile(fc, model, state, repeats: int = 5) -> dict[str, float]:
+    """Wall time [us] of one rebuild of ``fc`` and of each operation in it (kernel name, grid
+    build, scan), median of ``repeats`` rebuilds from ``state``, each operation timed alone with a
+    device synchronize on either side (on CUDA a kernel then carries its launch latency)."""
+    import warp as wp
+
+    dev = fc.device
+    ops: dict[str, list[float]] = defaultdict(list)
+    launch, scan, build = wp.launch, wp.utils.array_scan, fc.grid.build
+
+    def timed(name, fn, *a, **k):
+        wp.synchronize_device(dev)
+        t0 = time.perf_counter()
+        r = fn(*a, **k)
+        wp.synchronize_device(dev)
+        ops[name].append(time.perf_counter() - t0)
+        return r
+
+    def t_launch(kernel, *a, **k):
+        return timed(getattr(kernel, "key", str(kernel)), launch, kernel, *a, **k)
+
+    for _ in range(2):  # warm: load the modules
+        fc._rebuild(model, state)
+    totals = []
+    try:
+        wp.launch = t_launch
+        wp.utils.array_scan = lambda *a, **k: timed("array_scan", scan, *a, **k)
+        fc.grid.build = lambda *a, **k: timed("hash_grid_build", build, *a, **k)
+        for _ in range(max(1, repeats)):
+            wp.synchronize_device(dev)
+            t0 = time.perf_counter()
+            fc._rebuild(model, state)
+            wp.synchronize_device(dev)
+            totals.append(time.perf_counter() - t0)
+    finally:
+        wp.launch, wp.utils.array_scan = launch, scan
+        del fc.grid.build
+    out = {k: float(np.median(v)) * 1e6 for k, v in ops.items()}
+    out["rebuild"] = float(np.median(totals)) * 1e6
+    return out
+
+
+def rebuild_line(r: dict) -> str:
+    """One line per row: rebuilds per 1000 substeps, tests and us per rebuild, us per substep."""
+    c, ops = r["rebuild_census"], r["rebuild_ops_us"]
+    per_k = 1000.0 * r["rebuilds"] / max(r["steps"], 1)
+    walk = ", ".join(f"{k.split('_kernel')[0]} {v:.0f}" for k, v in ops.items() if k != "rebuild")
+    return (f"  rebuild [{r['rebuild_route']}]: {per_k:.1f} rebuilds/1000 steps, {ops['rebuild']:.0f} us/rebuild "
+            f"({walk}), {per_k * ops['rebuild'] / 1000.0:.2f} us/step amortized; per rebuild "
+            f"{c['walks']} x {c['walk_threads']} walk threads, {c['visits']} visits, {c['upper']} with j > i, "
+            f"{c['sphere']} in the centre sphere, {c['segment']} segment tests, {c['listed']} listed; scan over "
+            f"{c['scan_length']}")
+
+
+def rebuild_table(rows: list[dict], markdown_table) -> str:
+    head = ["variant", "route", "rebuilds/1000 steps", "us/rebuild", "us/step (amortized)", "walks x threads",
+            "visits", "j > i", "in sphere", "segment tests", "listed", "scan length", "operations [us]"]
+    t = []
+    for r in rows:
+        c, ops = r["rebuild_census"], r["rebuild_ops_us"]
+        per_k = 1000.0 * r["rebuilds"] / max(r["steps"], 1)
+        t.append([r["variant"], r["rebuild_route"], per_k, ops["rebuild"], per_k * ops["rebuild"] / 1000.0,
+                  f"{c['walks']} x {c['walk_threads']}", c["visits"], c["upper"], c["sphere"], c["segment"],
+                  c["listed"], c["scan_length"],
+                  "; ".join(f"{k.split('_kernel')[0]} {v:.0f}" for k, v in ops.items() if k != "rebuild")])
+    return markdown_table(head, t)
 
 
 def step_bytes(sim, listed_pairs: int, touching_pairs: float) -> dict[str, float]:
@@ -207,14 +373,14 @@ def measure(args, variant: str, sequence: str = "folded") -> dict:
     dev = args.device
     scene = _scene(args, variant)
     t0 = time.perf_counter()
-    sim = _simulation(scene, variant, dev, sequence)
+    sim = _simulation(scene, variant, dev, sequence, sector_deg=getattr(args, "sector", 40.0))
     sim.solver.block_dim = int(getattr(args, "block_dim", 256))
     build = time.perf_counter() - t0
     prog = sim.program
     sim.driver.set_keyframes(prog.times, prog.positions)
     w0, _ = prog.dwell_window
     t0 = time.perf_counter()
-    if not getattr(args, "skip_approach", False):
+    if not getattr(args, "skip_approach", False) and not variant.startswith("sector"):  # sector: plate in place
         sim.advance_steps(sim.steps_for(w0))
     sim.sensors.set_window(True)
     # at least one graph captured before the clock starts
@@ -232,18 +398,22 @@ def measure(args, variant: str, sequence: str = "folded") -> dict:
     fc = _filament_contacts(sim)
     rebuild_ms = float("nan")
     listed = 0
+    ops, census = {}, {}
     if fc is not None:
-        for _ in range(2):
-            fc._rebuild(sim.model, sim.state)  # warm (first launch may load a module)
-        wp.synchronize_device(dev)
-        t1 = time.perf_counter()
-        for _ in range(5):
-            fc._rebuild(sim.model, sim.state)
-        wp.synchronize_device(dev)
-        rebuild_ms = (time.perf_counter() - t1) / 5 * 1e3
         if hasattr(fc, "pairs"):
+            ops = rebuild_profile(fc, sim.model, sim.state, repeats=getattr(args, "rebuild_repeats", 5))
+            rebuild_ms = ops["rebuild"] * 1e-3
+            census = rebuild_census(fc, sim.model)
             listed = len(fc.pairs()[0])
         else:
+            for _ in range(2):
+                fc._rebuild(sim.model, sim.state)  # warm (first launch may load a module)
+            wp.synchronize_device(dev)
+            t1 = time.perf_counter()
+            for _ in range(5):
+                fc._rebuild(sim.model, sim.state)
+            wp.synchronize_device(dev)
+            rebuild_ms = (time.perf_counter() - t1) / 5 * 1e3
             listed = int(fc.nbr_count.numpy().sum())
     touching = (c1["element_contact_steps"] - c0["element_contact_steps"]) / max(args.steps, 1)
     launches = launches_per_step(sim)
@@ -256,6 +426,8 @@ def measure(args, variant: str, sequence: str = "folded") -> dict:
             "warm_s": warm, "steps": args.steps, "us_per_step": wall / args.steps * 1e6,
             "element_steps_per_s": sim.model.element_count * args.steps / wall,
             "rebuilds": c1["neighbor_rebuilds"] - c0["neighbor_rebuilds"], "rebuild_ms": rebuild_ms,
+            "rebuild_route": getattr(fc, "rebuild_route", "") if fc is not None else "",
+            "rebuild_ops_us": ops, "rebuild_census": census,
             "listed_pairs": listed, "pinned_pairs": sim.pinned.get("pinned_pairs", 0),
             "touching_pairs_per_step": touching,
             "onsets_per_s": (c1["onsets"] - c0["onsets"]) / (args.steps * sim.dt),
@@ -284,6 +456,8 @@ def run(args) -> int:
             rows.append(r)
             print(f"{v} ({seq}): {r['us_per_step']:.2f} us/step, {r['kernels_per_step']:g} kernels/step, build "
                   f"{r['build_s']:.1f} s, rebuilds {r['rebuilds']}", flush=True)
+            if r["rebuild_census"]:
+                print(rebuild_line(r), flush=True)
     bw = bandwidth(args.device)
     head = ["variant", "sequence", "elements", "build [s]", "steps", "us/step", "kernels/step", "element-steps/s",
             "rebuilds", "rebuild [ms]", "listed pairs", "pinned", "touching pairs/step", "overflow",
@@ -304,6 +478,11 @@ def run(args) -> int:
             f"{rows[0]['dt'] * 1e9:.2f} ns (first row). Kernels/step: launches in the replayed graph per substep. "
             f"Copy bandwidth {bw / 1e12:.3g} TB/s (floor = bytes/step over it).\n\n"
             + markdown_table(head, table))
+    reb = [r for r in rows if r["rebuild_census"]]
+    if reb:
+        body += ("\n\nPair-list rebuild per row (`rebuild_profile`, `rebuild_census`: one rebuild from the state at "
+                 "the end of the timed run, each operation timed alone between device synchronizes; tests counted "
+                 "by a census kernel over the same grid walk):\n\n" + rebuild_table(reb, markdown_table))
     names = sorted({k for r in rows for k in r["kernels_us"]})
     if names:
         kt = [[k] + [r["kernels_us"].get(k, 0.0) for r in rows] for k in names]
@@ -316,7 +495,8 @@ def run(args) -> int:
             json.dump({"rows": rows, "bandwidth": bw}, fh, indent=1, default=float)
     cmd = (f"brush-sim bench contacts --device {args.device} --variants {args.variants} --sequences "
            f"{args.sequences} --velocity {args.velocity:g} --infeed {args.infeed:g} --steps {args.steps} "
-           f"--block-dim {getattr(args, 'block_dim', 256)}")
+           f"--block-dim {getattr(args, 'block_dim', 256)} --warm-dwell {args.warm_dwell:g}"
+           + (f" --sector {args.sector:g}" if any(v.startswith("sector") for v in variants) else ""))
     path = append_section("Contact step per kernel (DEM seed-1 tool)", body, command=cmd, device=args.device,
                           path=args.results, area="GPU" if args.device.startswith("cuda") else None)
     print(f"appended to {path}")

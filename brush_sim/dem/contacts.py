@@ -42,6 +42,7 @@ __all__ = [
     "WorkpieceContacts",
     "FilamentContacts",
     "SlotFilamentContacts",
+    "ScanFilamentContacts",
 ]
 
 
@@ -295,6 +296,9 @@ class SlotFilamentContacts:
         self._count("element_contact")
 
 
+ROW_CAPACITY = 32  #: searched pairs (j > i) per element the one-pass rebuild holds at least (kernels_contact)
+
+
 class FilamentContacts:
     """Element-element contact force evaluator on a CSR pair list (kernels_contact "CSR pair list").
 
@@ -313,6 +317,11 @@ class FilamentContacts:
       ``separation_time`` ago (docs/contacts.md); the rules "gap only" and "any touch" are counted
       beside it.
     """
+
+    #: how a device rebuild finds the pairs: "gather" (one walk of the hash grid into per-element
+    #: rows, a scan over the n rows) or "scan" (count, scan over 27 n, fill: the route before,
+    #: `ScanFilamentContacts`, kept for the benchmark)
+    rebuild_route = "gather"
 
     def __init__(self, model, settings: ContactSettings, sensors, workpiece, *, device=None):
         if not settings.inter_filament:
@@ -339,8 +348,13 @@ class FilamentContacts:
         self.touch_count = wp.zeros(1, dtype=wp.int32, device=d)
         self.touch_last = wp.zeros(1, dtype=wp.int32, device=d)  # folded: the last step's touch_count
         self.touch_pair = wp.zeros(max(n, 64), dtype=wp.int32, device=d)  # pairs touching this step
-        self.counts = wp.zeros(27 * n, dtype=wp.int32, device=d)  # per (element, neighbour cell)
-        self.cell_end = wp.zeros(27 * n, dtype=wp.int32, device=d)
+        if self.rebuild_route == "scan":  # per (element, neighbour cell)
+            self.counts = wp.zeros(27 * n, dtype=wp.int32, device=d)
+            self.cell_end = wp.zeros(27 * n, dtype=wp.int32, device=d)
+        else:  # per element; the rows' table comes with the list (_allocate)
+            self.row_count = wp.zeros(n, dtype=wp.int32, device=d)
+            self.row_scan = wp.zeros(n, dtype=wp.int32, device=d)
+        self.row_j = None
         self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=d)
         # f_cp's filament-pair collision table (kernels_fpairs): keys lo * F + hi in int32
         self.filament_count = F = int(model.filament_count)
@@ -362,8 +376,11 @@ class FilamentContacts:
                        pin_offset=np.zeros(1, np.float32), pin_row_end=np.zeros(n, np.int32))
 
     # ------------------------------------------------------------ list storage
-    def _allocate(self, pinned: int, capacity: int, *, pin_offset, pin_row_end):
+    def _allocate(self, pinned: int, capacity: int, *, pin_offset, pin_row_end, row_capacity: int = ROW_CAPACITY):
         d, n = self.device, self.n
+        if self.rebuild_route == "gather":  # the gather's per-element rows (searched pairs j > i)
+            self.row_capacity = int(row_capacity)
+            self.row_j = wp.zeros((n, self.row_capacity), dtype=wp.int32, device=d)
         fr = self.settings.friction
         self.pinned = int(pinned)
         self.capacity = cap = int(max(capacity, pinned + 1))
@@ -402,7 +419,9 @@ class FilamentContacts:
         free = len(fi)
         want = self.settings.pair_capacity
         cap = P + (max(2 * free + 2 * n, 64) if want is None else int(want))
-        self._allocate(P, cap, pin_offset=po, pin_row_end=np.cumsum(np.bincount(pi_, minlength=n)).astype(np.int32))
+        rows = np.bincount(fi, minlength=n)
+        self._allocate(P, cap, pin_offset=po, pin_row_end=np.cumsum(np.bincount(pi_, minlength=n)).astype(np.int32),
+                       row_capacity=max(ROW_CAPACITY, 2 * int(rows.max(initial=0))))
         keep = min(free, cap - P)
         ii = np.concatenate([pi_, fi[:keep]]).astype(np.int32)
         jj = np.concatenate([pj_, fj[:keep]]).astype(np.int32)
@@ -485,6 +504,39 @@ class FilamentContacts:
     def _rebuild(self, model, state):
         self._prepare(model, state)
         self.grid.build(self.centers_hub, self.query_radius)
+        if self.rebuild_route == "gather":
+            self._gather(model)
+        else:
+            self._scan_fill(model, state)
+        lv, sc = self.live, self.scratch
+        fr = int(self.settings.friction)
+        wp.launch(kc.pair_commit_kernel, dim=max(self.capacity, self.n),
+                  inputs=[self.pinned, fr, sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"],
+                          self.new_row_end],
+                  outputs=[lv["i"], lv["j"], lv["delta0"], lv["xi"], lv["touch"], lv["far"], self.row_end],
+                  device=self.device)
+        self.flag.zero_()  # the list is fresh (the folded check sets the flag only between rebuilds)
+
+    def _gather(self, model):
+        """One walk of the grid into per-element rows, a scan over the rows, a sorted compaction
+        with the history (kernels_contact "one-pass rebuild"); the new list lands in ``scratch``."""
+        lv, sc = self.live, self.scratch
+        wp.launch(kc.pair_gather_kernel, dim=27 * self.n,
+                  inputs=[self.grid.id, model.element_radius, model.element_filament, model.element_index,
+                          model.element_kinematic, self.centers_hub, self.ref_a, self.ref_b, self.pin_row_end,
+                          lv["j"], float(self.query_radius), float(self.skin), int(self.params.geometry),
+                          float(self.params.radius_scale), int(self.settings.pair_mask)],
+                  outputs=[self.row_count, self.row_j, self.sensors.arrays.counters], device=self.device)
+        wp.utils.array_scan(self.row_count, self.row_scan, inclusive=True)
+        wp.launch(kc.pair_compact_kernel, dim=self.n,
+                  inputs=[self.pinned, int(self.settings.friction), self.row_count, self.row_j, self.row_scan,
+                          lv["j"], self.row_end, lv["delta0"], lv["xi"], lv["touch"], lv["far"]],
+                  outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"], self.new_row_end,
+                           self.sensors.arrays.counters], device=self.device)
+
+    def _scan_fill(self, model, state):
+        """The two-pass rebuild (``rebuild_route = "scan"``): count per (element, cell), scan over
+        27 n, fill with the history; the new list lands in ``scratch``."""
         common = [self.grid.id, state.x, state.q, model.element_radius, model.element_half_length,
                   model.element_filament, model.element_index, model.element_kinematic, self.centers_hub,
                   self.ref_a, self.ref_b, self.pin_row_end]
@@ -500,12 +552,6 @@ class FilamentContacts:
                                          lv["delta0"], lv["xi"], lv["touch"], lv["far"]],
                   outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"], self.new_row_end,
                            self.sensors.arrays.counters], device=self.device)
-        wp.launch(kc.pair_commit_kernel, dim=max(self.capacity, self.n),
-                  inputs=[self.pinned, fr, sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"],
-                          self.new_row_end],
-                  outputs=[lv["i"], lv["j"], lv["delta0"], lv["xi"], lv["touch"], lv["far"], self.row_end],
-                  device=self.device)
-        self.flag.zero_()  # the list is fresh (the folded check sets the flag only between rebuilds)
 
     def after_graph(self, model, state) -> None:
         """Between CUDA graph replays: rebuild the list if any substep flagged it (one host read per
@@ -583,4 +629,12 @@ class FilamentContacts:
                           self.fp_last, self.filament_count],
                   outputs=[state.f, state.t], device=self.device)
         self._count("pair_contact")  # narrow phase + forces: one contact step
+
+
+class ScanFilamentContacts(FilamentContacts):
+    """`FilamentContacts` with the two-pass rebuild it had before (count per (element, neighbour
+    cell), a scan over the 27 n counts, a second walk that fills): the same list, kept for the
+    before/after benchmark (`brush-sim bench contacts`, variant ``csr-scan``)."""
+
+    rebuild_route = "scan"
 

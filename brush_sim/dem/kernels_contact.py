@@ -1013,3 +1013,167 @@ def pair_pin_offset_kernel(
     p = wp.tid()
     delta, dist, nrm, c = pair_geometry(x, q, radius, half_length, element_is_tip, par, pair_i[p], pair_j[p])
     pin_offset[p] = wp.max(delta, 0.0)
+
+
+# --------------------------------------------------------------------------------------------
+# element - element, CSR pair list: the one-pass rebuild (FilamentContacts.rebuild_route "gather")
+#
+# One walk of the hash grid instead of two: each (element, neighbour cell) thread appends the pairs
+# it finds to the element's row of a fixed-capacity scratch table (``row_j``, one atomic counter per
+# element), a scan over the n row counts (not 27 n cell counts) places the rows, and one thread per
+# element sorts its row by partner and writes it into the new list with the history each pair had
+# (a merge with the old row, which is sorted the same way). The candidate test rejects by the
+# centre distance (bounding spheres) before anything else is loaded.
+
+
+@wp.func
+def searched_pair(i: int, j: int, radius: wp.array(dtype=float), element_filament: wp.array(dtype=wp.int32),
+                  element_index: wp.array(dtype=wp.int32), element_kinematic: wp.array(dtype=wp.int32),
+                  c_i: wp.vec3, c_j: wp.vec3, a_i: wp.vec3, b_i: wp.vec3,
+                  ref_a: wp.array(dtype=wp.vec3), ref_b: wp.array(dtype=wp.vec3),
+                  pin_row_end: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
+                  query_radius: float, skin: float, geometry: int, radius_scale: float, pair_mask: int) -> bool:
+    """`listed_pair` with the cheap tests first: index order, then the centre distance (``c_i``,
+    ``c_j``: hub-frame centres; the query radius bounds two elements' reach), then the pair kinds,
+    the segment distance (``a_i``/``b_i``: element i's reference ends) and the pinned prefix. The
+    same conjunction, so the same pairs."""
+    if j <= i:
+        return False
+    if wp.length(c_i - c_j) > query_radius:
+        return False
+    f_i = element_filament[i]
+    if element_filament[j] == f_i:
+        if (pair_mask & 2) == 0 or wp.abs(element_index[j] - element_index[i]) <= 1:
+            return False
+    elif (pair_mask & 1) == 0:
+        return False
+    if element_kinematic[i] != 0 and element_kinematic[j] != 0:
+        return False
+    a_j = ref_a[j]
+    b_j = ref_b[j]
+    dist = float(0.0)
+    if geometry == GEOM_SPHERE:
+        dist = wp.length(b_i - b_j)
+    else:
+        s, u = closest_segment_segment(a_i, b_i, a_j, b_j)
+        dist = wp.length(a_i + (b_i - a_i) * s - a_j - (b_j - a_j) * u)
+    if dist >= (radius[i] + radius[j]) * radius_scale + skin:
+        return False
+    for k in range(row_start(pin_row_end, i), pin_row_end[i]):
+        if pair_j[k] == j:
+            return False
+    return True
+
+
+@wp.kernel
+def pair_gather_kernel(
+    grid: wp.uint64,
+    radius: wp.array(dtype=float),
+    element_filament: wp.array(dtype=wp.int32),
+    element_index: wp.array(dtype=wp.int32),
+    element_kinematic: wp.array(dtype=wp.int32),
+    centers_hub: wp.array(dtype=wp.vec3),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    pin_row_end: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    query_radius: float,
+    skin: float,
+    geometry: int,
+    radius_scale: float,
+    pair_mask: int,
+    row_count: wp.array(dtype=wp.int32),
+    row_j: wp.array(dtype=wp.int32, ndim=2),
+    counters: wp.array(dtype=wp.int32),
+):
+    """The searched pairs of element i in neighbour cell k (one thread per (i, k), as
+    `pair_count_kernel`), appended to row i of ``row_j`` (unordered). ``row_count`` (zero on entry)
+    ends at the row's length, at most the row capacity: a pair beyond it is counted in
+    ``C_NBR_OVERFLOW`` and its increment taken back (the counter never falls below the capacity
+    once there, so the kept slots are distinct)."""
+    tid = wp.tid()
+    i = tid / 27
+    k = tid - 27 * i
+    cap = row_j.shape[1]
+    c_i = centers_hub[i]
+    a_i = ref_a[i]
+    b_i = ref_b[i]
+    query = cell_query(grid, c_i, query_radius, k)
+    j = int(0)
+    while wp.hash_grid_query_next(query, j):
+        if searched_pair(i, j, radius, element_filament, element_index, element_kinematic, c_i, centers_hub[j],
+                         a_i, b_i, ref_a, ref_b, pin_row_end, pair_j, query_radius, skin, geometry, radius_scale,
+                         pair_mask):
+            s = wp.atomic_add(row_count, i, 1)
+            if s < cap:
+                row_j[i, s] = j
+            else:
+                wp.atomic_add(row_count, i, -1)
+                wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+
+
+@wp.kernel
+def pair_compact_kernel(
+    pinned: int,
+    friction: int,
+    row_count: wp.array(dtype=wp.int32),
+    row_j: wp.array(dtype=wp.int32, ndim=2),
+    row_scan: wp.array(dtype=wp.int32),
+    # the live list (read: history to carry)
+    pair_j: wp.array(dtype=wp.int32),
+    row_end: wp.array(dtype=wp.int32),
+    h_delta0: wp.array(dtype=float),
+    h_xi: wp.array(dtype=wp.vec3),
+    h_touch: wp.array(dtype=wp.int32),
+    h_far: wp.array(dtype=wp.int32),
+    # the new list (written)
+    n_pair_i: wp.array(dtype=wp.int32),
+    n_pair_j: wp.array(dtype=wp.int32),
+    n_delta0: wp.array(dtype=float),
+    n_xi: wp.array(dtype=wp.vec3),
+    n_touch: wp.array(dtype=wp.int32),
+    n_far: wp.array(dtype=wp.int32),
+    new_row_end: wp.array(dtype=wp.int32),
+    counters: wp.array(dtype=wp.int32),
+):
+    """Row i of the new list (``row_scan``: inclusive scan of ``row_count``), sorted by partner,
+    each pair with the history it had in the live list (rows sorted by partner: one merge walk),
+    or fresh history. Empties ``row_count[i]`` for the next rebuild."""
+    i = wp.tid()
+    c = row_count[i]
+    row_count[i] = 0
+    for a in range(1, c):  # insertion sort of the row (a few entries)
+        v = row_j[i, a]
+        b = a - 1
+        while b >= 0 and row_j[i, b] > v:
+            row_j[i, b + 1] = row_j[i, b]
+            b -= 1
+        row_j[i, b + 1] = v
+    end = row_scan[i]
+    new_row_end[i] = end
+    cap = n_pair_j.shape[0]
+    out = pinned + end - c
+    old = pinned + row_start(row_end, i)
+    old1 = wp.min(pinned + row_end[i], cap)
+    for a in range(c):
+        j = row_j[i, a]
+        if out >= cap:
+            wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+            continue
+        while old < old1 and pair_j[old] < j:
+            old += 1
+        n_pair_i[out] = i
+        n_pair_j[out] = j
+        if old < old1 and pair_j[old] == j:
+            n_delta0[out] = h_delta0[old]
+            n_touch[out] = h_touch[old]
+            n_far[out] = h_far[old]
+            if friction != 0:
+                n_xi[out] = h_xi[old]
+        else:
+            n_delta0[out] = 0.0
+            n_touch[out] = NEVER
+            n_far[out] = 1
+            if friction != 0:
+                n_xi[out] = wp.vec3(0.0)
+        out += 1

@@ -138,3 +138,72 @@ def test_pair_list_reproduces_the_slot_table_on_a_dense_sector():
     # contact-step counts agree to 1 % (forces of such touches are ~K_L * 1e-10 m, invisible above)
     assert cb["element_contact_steps"] > 0
     assert abs(ca["element_contact_steps"] - cb["element_contact_steps"]) <= 0.01 * cb["element_contact_steps"]
+
+
+def _sector_pair_sims(*names, kick=(0.0, 0.0, 3.0)):
+    sims = {k: _sector_sim(k) for k in names}
+    for sim in sims.values():
+        p = sim.program
+        sim.driver.set_keyframes(p.times, p.positions)
+        st = sim.state.numpy()
+        sim.state.set_numpy(v=st["v"] + np.array(kick, np.float32))
+    return sims
+
+
+def _pair_contacts(sim):
+    from brush_sim.dem.contacts import FilamentContacts
+
+    return next(ev for ev in sim.evaluators if isinstance(ev, FilamentContacts))
+
+
+def _history(fc):
+    """(i, j) -> (delta0, xi, touch, far) of every listed pair (host read)."""
+    i, j = fc.pairs()
+    lv = fc.live
+    d0, xi, touch, far = (lv[k].numpy() for k in ("delta0", "xi", "touch", "far"))
+    return {(int(a), int(b)): (float(d0[p]), tuple(xi[p]), int(touch[p]), int(far[p]))
+            for p, (a, b) in enumerate(zip(i, j))}
+
+
+def test_one_pass_rebuild_lists_the_pairs_of_the_two_pass_one_and_of_the_host_tree():
+    """The one-pass rebuild (FilamentContacts, route "gather") against the two-pass one it replaced
+    (ScanFilamentContacts) on a dense sector in motion: the same pairs with the same history after
+    every chunk (rebuilds included), the same counters; and a rebuild from the state now lists what
+    the host k-d tree lists from it."""
+    from brush_sim.dem.pairlist import host_pairs
+
+    sims = _sector_pair_sims("FilamentContacts", "ScanFilamentContacts")
+    new, old = sims["FilamentContacts"], sims["ScanFilamentContacts"]
+    fn, fo = _pair_contacts(new), _pair_contacts(old)
+    assert (fn.rebuild_route, fo.rebuild_route) == ("gather", "scan")
+    for _ in range(4):
+        for sim in sims.values():
+            sim.advance_steps(60)
+        hn, ho = _history(fn), _history(fo)
+        assert hn.keys() == ho.keys()
+        for key, value in ho.items():
+            a = hn[key]
+            assert a[2:] == value[2:], key  # touch stamp, separated flag
+            assert abs(a[0] - value[0]) <= 1e-3 * abs(value[0]) + 1e-12  # the same forces summed in another order
+    cn, co = new.sensors.counters(), old.sensors.counters()
+    assert cn["neighbor_rebuilds"] == co["neighbor_rebuilds"] >= 2
+    assert cn["neighbor_overflow"] == co["neighbor_overflow"] == 0
+    assert cn["onsets"] == co["onsets"] and cn["onsets_element_pairs"] == co["onsets_element_pairs"]
+    # rows sorted by partner (the compaction's merge relies on it)
+    i, j = (a[fn.pinned:] for a in fn.pairs())
+    assert np.all(np.diff(i) >= 0) and np.all((np.diff(j) > 0) | (np.diff(i) > 0))
+    # a rebuild from the state now: the host tree's list from that state, the pinned prefix aside
+    m = new.model
+    fn._rebuild(m, new.state)
+    hp = host_pairs(x=new.state.x.numpy(), q=new.state.q.numpy(), radius=m.element_radius.numpy(),
+                    half_length=m.element_half_length.numpy(), filament=m.element_filament.numpy(),
+                    index=m.element_index.numpy(), kinematic=m.element_kinematic.numpy(),
+                    is_tip=fn.is_tip.numpy(), skin=fn.skin)
+    pi, pj = fn.pairs()
+    pinned = set(zip(pi[:fn.pinned].tolist(), pj[:fn.pinned].tolist()))
+    searched = set(zip(pi[fn.pinned:].tolist(), pj[fn.pinned:].tolist()))
+    host = set(zip(hp.i.tolist(), hp.j.tolist())) - pinned
+    near_edge = set(zip(hp.i[np.abs(hp.distance - (2 * R + fn.skin)) < 1e-8].tolist(),
+                        hp.j[np.abs(hp.distance - (2 * R + fn.skin)) < 1e-8].tolist()))
+    assert len(host) > 100 and searched.isdisjoint(pinned)
+    assert searched.symmetric_difference(host) <= near_edge
