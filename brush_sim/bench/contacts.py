@@ -127,13 +127,23 @@ def _census_kernel():
     @wp.kernel
     def pair_census_kernel(grid: wp.uint64, element_filament: wp.array(dtype=wp.int32),
                            element_index: wp.array(dtype=wp.int32), element_kinematic: wp.array(dtype=wp.int32),
-                           centers_hub: wp.array(dtype=wp.vec3), query_radius: float, pair_mask: int,
-                           out: wp.array(dtype=wp.int32)):
+                           centers_hub: wp.array(dtype=wp.vec3), query_radius: float, cell_inv: float,
+                           shell: int, pair_mask: int, out: wp.array(dtype=wp.int32)):
         tid = wp.tid()
-        i = tid / 27
-        k = tid - 27 * i
+        per = 27
+        if shell != 0:
+            per = 14
+        i = tid / per
+        k = tid - per * i
         c_i = centers_hub[i]
+        walk = kc.grid_cell(c_i, cell_inv)
         query = kc.cell_query(grid, c_i, query_radius, k)
+        if shell != 0:
+            k = k + 13
+            walk = walk + wp.vec3i(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1)
+            cell = 1.0 / cell_inv
+            at = wp.vec3(float(walk[0]) + 0.5, float(walk[1]) + 0.5, float(walk[2]) + 0.5) * cell
+            query = wp.hash_grid_query(grid, at, 0.25 * cell)
         j = int(0)
         visits = int(0)
         upper = int(0)
@@ -141,8 +151,13 @@ def _census_kernel():
         segment = int(0)
         while wp.hash_grid_query_next(query, j):
             visits += 1
-            if j <= i:
-                continue
+            if shell == 0 or k == 13:
+                if j <= i:
+                    continue
+            if shell != 0:
+                cj = kc.grid_cell(centers_hub[j], cell_inv)
+                if cj[0] != walk[0] or cj[1] != walk[1] or cj[2] != walk[2]:
+                    continue
             upper += 1
             if wp.length(c_i - centers_hub[j]) > query_radius:
                 continue
@@ -167,22 +182,25 @@ def _census_kernel():
 def rebuild_census(fc, model) -> dict[str, int]:
     """What the grid walk of one rebuild of ``fc`` (a FilamentContacts, grid built) tests, from the
     state of its last rebuild: candidates visited in the 27 cells of every element (``visits``),
-    of them with j > i (``upper``), within the query radius of the centres (``sphere``: the
+    of them with j > i (``upper``; one-pass route: its 14-cell half shell, ``upper`` the candidates
+    it owns), within the query radius of the centres (``sphere``: the
     segment test and the pair kinds' loads follow only for these in the one-pass route; the
     two-pass route loads the kinds first), of the kinds searched (``segment``: segment distances
-    computed), and the pairs listed. Threads: 27 per element in both routes' walks."""
+    computed), and the pairs listed."""
     import warp as wp
 
+    shell = getattr(fc, "rebuild_route", "scan") == "gather"
+    per = 14 if shell else 27
     out = wp.zeros(4, dtype=wp.int32, device=fc.device)
-    wp.launch(_census_kernel(), dim=27 * fc.n,
+    wp.launch(_census_kernel(), dim=per * fc.n,
               inputs=[fc.grid.id, model.element_filament, model.element_index, model.element_kinematic,
-                      fc.centers_hub, float(fc.query_radius), int(fc.settings.pair_mask)],
+                      fc.centers_hub, float(fc.query_radius), float(np.float32(1.0) / np.float32(fc.query_radius)),
+                      int(shell), int(fc.settings.pair_mask)],
               outputs=[out], device=fc.device)
     v = out.numpy()
     return {"visits": int(v[0]), "upper": int(v[1]), "sphere": int(v[2]), "segment": int(v[3]),
-            "listed": len(fc.pairs()[0]) - fc.pinned, "walk_threads": 27 * fc.n,
-            "walks": 1 if getattr(fc, "rebuild_route", "scan") == "gather" else 2,
-            "scan_length": (1 if getattr(fc, "rebuild_route", "scan") == "gather" else 27) * fc.n}
+            "listed": len(fc.pairs()[0]) - fc.pinned, "walk_threads": per * fc.n,
+            "walks": 1 if shell else 2, "scan_length": (1 if shell else 27) * fc.n}
 
 
 def rebuild_profile(fc, model, state, repeats: int = 5) -> dict[str, float]:

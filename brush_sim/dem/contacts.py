@@ -494,6 +494,12 @@ class FilamentContacts:
     def query_radius(self) -> float:
         return 2.0 * self._h_max + 2.0 * self._r_max * self.params.radius_scale + self.skin
 
+    @property
+    def cell_inv(self) -> float:
+        """1 / the hash grid's cell width as the grid holds it (float32 of the width, then float32
+        division): the one-pass rebuild bins candidates with the grid's own arithmetic."""
+        return float(np.float32(1.0) / np.float32(self.query_radius))
+
     def _prepare(self, model, state, *, count=True):
         wp.launch(kc.pair_prepare_kernel, dim=self.n,
                   inputs=[state.x, state.q, model.element_half_length, state.hub_angle],
@@ -521,16 +527,16 @@ class FilamentContacts:
         """One walk of the grid into per-element rows, a scan over the rows, a sorted compaction
         with the history (kernels_contact "one-pass rebuild"); the new list lands in ``scratch``."""
         lv, sc = self.live, self.scratch
-        wp.launch(kc.pair_gather_kernel, dim=27 * self.n,
+        wp.launch(kc.pair_gather_kernel, dim=14 * self.n,
                   inputs=[self.grid.id, model.element_radius, model.element_filament, model.element_index,
                           model.element_kinematic, self.centers_hub, self.ref_a, self.ref_b, self.pin_row_end,
-                          lv["j"], float(self.query_radius), float(self.skin), int(self.params.geometry),
-                          float(self.params.radius_scale), int(self.settings.pair_mask)],
+                          lv["j"], float(self.query_radius), self.cell_inv, float(self.skin),
+                          int(self.params.geometry), float(self.params.radius_scale), int(self.settings.pair_mask)],
                   outputs=[self.row_count, self.row_j, self.sensors.arrays.counters], device=self.device)
         wp.utils.array_scan(self.row_count, self.row_scan, inclusive=True)
         wp.launch(kc.pair_compact_kernel, dim=self.n,
                   inputs=[self.pinned, int(self.settings.friction), self.row_count, self.row_j, self.row_scan,
-                          lv["j"], self.row_end, lv["delta0"], lv["xi"], lv["touch"], lv["far"]],
+                          lv["i"], lv["j"], self.row_end, lv["delta0"], lv["xi"], lv["touch"], lv["far"]],
                   outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"], self.new_row_end,
                            self.sensors.arrays.counters], device=self.device)
 

@@ -1018,51 +1018,62 @@ def pair_pin_offset_kernel(
 # --------------------------------------------------------------------------------------------
 # element - element, CSR pair list: the one-pass rebuild (FilamentContacts.rebuild_route "gather")
 #
-# One walk of the hash grid instead of two: each (element, neighbour cell) thread appends the pairs
-# it finds to the element's row of a fixed-capacity scratch table (``row_j``, one atomic counter per
-# element), a scan over the n row counts (not 27 n cell counts) places the rows, and one thread per
-# element sorts its row by partner and writes it into the new list with the history each pair had
-# (a merge with the old row, which is sorted the same way). The candidate test rejects by the
-# centre distance (bounding spheres) before anything else is loaded.
+# One walk of the hash grid instead of two, over half the neighbour cells: every pair is found by
+# one of its two elements, its *owner*: the element whose grid cell comes first (cells ordered by z,
+# then y, then x; within one cell the lower index), so the thread of element i walks its own cell
+# and the 13 cells after it in that order (14 threads per element, not 27), and a candidate counts
+# only if its own cell is the one walked (which also drops the far cells a hash bucket may alias).
+# Each (element, cell) thread appends the pairs it finds to the owner's row of a fixed-capacity
+# scratch table (``row_j``, one atomic counter per element); a scan over the n row counts (not 27 n
+# cell counts) places the rows, and one thread per element sorts its row by partner and writes it
+# into the new list, each pair as (lower, higher) index, with the history it had (found in the old
+# row of either element). The candidate test rejects by the centre distance (bounding spheres)
+# before anything else is loaded. Rows of the list are then grouped by owner, not by the lower
+# index; nothing but the rebuild reads them by row.
 
 
-@wp.func
-def searched_pair(i: int, j: int, radius: wp.array(dtype=float), element_filament: wp.array(dtype=wp.int32),
+@wp.func(inline=True)
+def searched_pair(lo: int, hi: int, radius: wp.array(dtype=float), element_filament: wp.array(dtype=wp.int32),
                   element_index: wp.array(dtype=wp.int32), element_kinematic: wp.array(dtype=wp.int32),
-                  c_i: wp.vec3, c_j: wp.vec3, a_i: wp.vec3, b_i: wp.vec3,
-                  ref_a: wp.array(dtype=wp.vec3), ref_b: wp.array(dtype=wp.vec3),
+                  c_lo: wp.vec3, c_hi: wp.vec3, ref_a: wp.array(dtype=wp.vec3), ref_b: wp.array(dtype=wp.vec3),
                   pin_row_end: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
                   query_radius: float, skin: float, geometry: int, radius_scale: float, pair_mask: int) -> bool:
-    """`listed_pair` with the cheap tests first: index order, then the centre distance (``c_i``,
-    ``c_j``: hub-frame centres; the query radius bounds two elements' reach), then the pair kinds,
-    the segment distance (``a_i``/``b_i``: element i's reference ends) and the pinned prefix. The
-    same conjunction, so the same pairs."""
-    if j <= i:
+    """`listed_pair` for the pair ``lo < hi`` with the cheap tests first: the centre distance
+    (``c_lo``, ``c_hi``: hub-frame centres; the query radius bounds two elements' reach), then the
+    pair kinds, the segment distance of the reference ends and the pinned prefix. The same
+    conjunction, so the same pairs."""
+    if wp.length(c_lo - c_hi) > query_radius:
         return False
-    if wp.length(c_i - c_j) > query_radius:
-        return False
-    f_i = element_filament[i]
-    if element_filament[j] == f_i:
-        if (pair_mask & 2) == 0 or wp.abs(element_index[j] - element_index[i]) <= 1:
+    if element_filament[hi] == element_filament[lo]:
+        if (pair_mask & 2) == 0 or wp.abs(element_index[hi] - element_index[lo]) <= 1:
             return False
     elif (pair_mask & 1) == 0:
         return False
-    if element_kinematic[i] != 0 and element_kinematic[j] != 0:
+    if element_kinematic[lo] != 0 and element_kinematic[hi] != 0:
         return False
-    a_j = ref_a[j]
-    b_j = ref_b[j]
+    a_i = ref_a[lo]
+    b_i = ref_b[lo]
+    a_j = ref_a[hi]
+    b_j = ref_b[hi]
     dist = float(0.0)
     if geometry == GEOM_SPHERE:
         dist = wp.length(b_i - b_j)
     else:
         s, u = closest_segment_segment(a_i, b_i, a_j, b_j)
         dist = wp.length(a_i + (b_i - a_i) * s - a_j - (b_j - a_j) * u)
-    if dist >= (radius[i] + radius[j]) * radius_scale + skin:
+    if dist >= (radius[lo] + radius[hi]) * radius_scale + skin:
         return False
-    for k in range(row_start(pin_row_end, i), pin_row_end[i]):
-        if pair_j[k] == j:
+    for k in range(row_start(pin_row_end, lo), pin_row_end[lo]):
+        if pair_j[k] == hi:
             return False
     return True
+
+
+@wp.func(inline=True)
+def grid_cell(p: wp.vec3, cell_inv: float):
+    """Integer cell of point ``p`` in the hash grid of cell width ``1 / cell_inv`` (``cell_inv``
+    exactly as the grid holds it, float32 1 / width: the same product and floor as its binning)."""
+    return wp.vec3i(int(wp.floor(p[0] * cell_inv)), int(wp.floor(p[1] * cell_inv)), int(wp.floor(p[2] * cell_inv)))
 
 
 @wp.kernel
@@ -1078,6 +1089,7 @@ def pair_gather_kernel(
     pin_row_end: wp.array(dtype=wp.int32),
     pair_j: wp.array(dtype=wp.int32),
     query_radius: float,
+    cell_inv: float,
     skin: float,
     geometry: int,
     radius_scale: float,
@@ -1086,30 +1098,54 @@ def pair_gather_kernel(
     row_j: wp.array(dtype=wp.int32, ndim=2),
     counters: wp.array(dtype=wp.int32),
 ):
-    """The searched pairs of element i in neighbour cell k (one thread per (i, k), as
-    `pair_count_kernel`), appended to row i of ``row_j`` (unordered). ``row_count`` (zero on entry)
-    ends at the row's length, at most the row capacity: a pair beyond it is counted in
-    ``C_NBR_OVERFLOW`` and its increment taken back (the counter never falls below the capacity
-    once there, so the kept slots are distinct)."""
+    """The searched pairs element i owns in cell k of its half shell (one thread per (i, k), k = 0:
+    its own cell, 1..13 the cells after it), appended to row i of ``row_j`` (unordered).
+    ``row_count`` (zero on entry) ends at the row's length, at most the row capacity: a pair beyond
+    it is counted in ``C_NBR_OVERFLOW`` and its increment taken back (the counter never falls below
+    the capacity once there, so the kept slots are distinct)."""
     tid = wp.tid()
-    i = tid / 27
-    k = tid - 27 * i
+    i = tid / 14
+    k = tid - 14 * i + 13  # 13: (0, 0, 0); 14..26: the offsets after it, z first
+    o = wp.vec3i(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1)
     cap = row_j.shape[1]
     c_i = centers_hub[i]
-    a_i = ref_a[i]
-    b_i = ref_b[i]
-    query = cell_query(grid, c_i, query_radius, k)
+    walk = grid_cell(c_i, cell_inv) + o
+    cell = 1.0 / cell_inv
+    at = wp.vec3(float(walk[0]) + 0.5, float(walk[1]) + 0.5, float(walk[2]) + 0.5) * cell
+    query = wp.hash_grid_query(grid, at, 0.25 * cell)
     j = int(0)
     while wp.hash_grid_query_next(query, j):
-        if searched_pair(i, j, radius, element_filament, element_index, element_kinematic, c_i, centers_hub[j],
-                         a_i, b_i, ref_a, ref_b, pin_row_end, pair_j, query_radius, skin, geometry, radius_scale,
-                         pair_mask):
+        if k == 13 and j <= i:
+            continue
+        c_j = centers_hub[j]
+        cj = grid_cell(c_j, cell_inv)
+        if cj[0] != walk[0] or cj[1] != walk[1] or cj[2] != walk[2]:
+            continue
+        lo = wp.min(i, j)
+        hi = wp.max(i, j)
+        c_lo = c_i
+        c_hi = c_j
+        if j < i:
+            c_lo = c_j
+            c_hi = c_i
+        if searched_pair(lo, hi, radius, element_filament, element_index, element_kinematic, c_lo, c_hi, ref_a, ref_b,
+                         pin_row_end, pair_j, query_radius, skin, geometry, radius_scale, pair_mask):
             s = wp.atomic_add(row_count, i, 1)
             if s < cap:
                 row_j[i, s] = j
             else:
                 wp.atomic_add(row_count, i, -1)
                 wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+
+
+@wp.func(inline=True)
+def find_in_row(pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32), row: int, partner: int,
+                p0: int, p1: int) -> int:
+    """Index in ``[p0, p1)`` (the pairs of row ``row``) of the pair of ``row`` with ``partner``, or -1."""
+    for p in range(p0, p1):
+        if pair_i[p] + pair_j[p] - row == partner:
+            return p
+    return -1
 
 
 @wp.kernel
@@ -1120,6 +1156,7 @@ def pair_compact_kernel(
     row_j: wp.array(dtype=wp.int32, ndim=2),
     row_scan: wp.array(dtype=wp.int32),
     # the live list (read: history to carry)
+    pair_i: wp.array(dtype=wp.int32),
     pair_j: wp.array(dtype=wp.int32),
     row_end: wp.array(dtype=wp.int32),
     h_delta0: wp.array(dtype=float),
@@ -1136,9 +1173,10 @@ def pair_compact_kernel(
     new_row_end: wp.array(dtype=wp.int32),
     counters: wp.array(dtype=wp.int32),
 ):
-    """Row i of the new list (``row_scan``: inclusive scan of ``row_count``), sorted by partner,
-    each pair with the history it had in the live list (rows sorted by partner: one merge walk),
-    or fresh history. Empties ``row_count[i]`` for the next rebuild."""
+    """Row i of the new list (``row_scan``: inclusive scan of ``row_count``), sorted by partner, each
+    pair as (lower, higher) index with the history it had in the live list (in the old row of i, or
+    of its partner if that element owned it then), or fresh history. Empties ``row_count[i]`` for
+    the next rebuild."""
     i = wp.tid()
     c = row_count[i]
     row_count[i] = 0
@@ -1153,23 +1191,24 @@ def pair_compact_kernel(
     new_row_end[i] = end
     cap = n_pair_j.shape[0]
     out = pinned + end - c
-    old = pinned + row_start(row_end, i)
+    old0 = pinned + row_start(row_end, i)
     old1 = wp.min(pinned + row_end[i], cap)
     for a in range(c):
         j = row_j[i, a]
         if out >= cap:
             wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
             continue
-        while old < old1 and pair_j[old] < j:
-            old += 1
-        n_pair_i[out] = i
-        n_pair_j[out] = j
-        if old < old1 and pair_j[old] == j:
-            n_delta0[out] = h_delta0[old]
-            n_touch[out] = h_touch[old]
-            n_far[out] = h_far[old]
+        h = find_in_row(pair_i, pair_j, i, j, old0, old1)
+        if h < 0:
+            h = find_in_row(pair_i, pair_j, j, i, pinned + row_start(row_end, j), wp.min(pinned + row_end[j], cap))
+        n_pair_i[out] = wp.min(i, j)
+        n_pair_j[out] = wp.max(i, j)
+        if h >= 0:
+            n_delta0[out] = h_delta0[h]
+            n_touch[out] = h_touch[h]
+            n_far[out] = h_far[h]
             if friction != 0:
-                n_xi[out] = h_xi[old]
+                n_xi[out] = h_xi[h]
         else:
             n_delta0[out] = 0.0
             n_touch[out] = NEVER

@@ -189,9 +189,14 @@ def test_one_pass_rebuild_lists_the_pairs_of_the_two_pass_one_and_of_the_host_tr
     assert cn["neighbor_rebuilds"] == co["neighbor_rebuilds"] >= 2
     assert cn["neighbor_overflow"] == co["neighbor_overflow"] == 0
     assert cn["onsets"] == co["onsets"] and cn["onsets_element_pairs"] == co["onsets_element_pairs"]
-    # rows sorted by partner (the compaction's merge relies on it)
+    # every pair as (lower, higher), once; rows grouped by owner, sorted by partner
     i, j = (a[fn.pinned:] for a in fn.pairs())
-    assert np.all(np.diff(i) >= 0) and np.all((np.diff(j) > 0) | (np.diff(i) > 0))
+    assert np.all(i < j) and len(set(zip(i.tolist(), j.tolist()))) == len(i)
+    ends = fn.row_end.numpy()
+    owner = np.repeat(np.arange(fn.n), np.diff(np.concatenate([[0], ends])))
+    assert np.all((i == owner) | (j == owner))
+    partner = i + j - owner
+    assert np.all((np.diff(partner) > 0) | (np.diff(owner) > 0))
     # a rebuild from the state now: the host tree's list from that state, the pinned prefix aside
     m = new.model
     fn._rebuild(m, new.state)
