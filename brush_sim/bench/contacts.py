@@ -31,18 +31,23 @@ import numpy as np
 NAME = "contacts"
 HELP = "DEM substep of the seed-1 tool and the cup brush: us/step, launches, per-kernel time, folded vs separate"
 
-VARIANTS = ("csr", "csr-scan", "slots", "off", "cup", "sector", "sector-scan")
+VARIANTS = ("csr", "csr-gather", "csr-scan", "slots", "off", "cup", "sector", "sector-gather", "sector-scan")
 SEQUENCES = ("folded", "separate")
 
 
 def add_arguments(p) -> None:
     p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
     p.add_argument("--variants", default="csr,off,cup",
-                   help="comma list of csr, csr-scan, slots, off, cup, sector, sector-scan (default csr,off,cup); "
-                        "-scan: the two-pass pair-list rebuild before; sector: a --sector deg sector of the seed-1 "
-                        "tool passing the plate at full infeed (CPU-sized, no approach)")
+                   help="comma list of csr, csr-gather, csr-scan, slots, off, cup, sector, sector-gather, "
+                        "sector-scan (default csr,off,cup); csr/sector: the pair list with the refresh rebuild, "
+                        "-gather: full one-pass rebuilds, -scan: the two-pass rebuild before; sector: a --sector "
+                        "deg sector of the seed-1 tool passing the plate at full infeed (CPU-sized, no approach)")
     p.add_argument("--sector", type=float, default=40.0, help="sector variants: sector [deg] (default 40)")
-    p.add_argument("--rebuild-repeats", type=int, default=5, help="rebuilds timed one by one per row (default 5)")
+    p.add_argument("--refresh-fraction", type=float, default=None,
+                   help="refresh route: re-reference elements that moved more than this fraction of the rebuild "
+                        "trigger (default: FilamentContacts.refresh_fraction)")
+    p.add_argument("--rebuild-steps", type=int, default=256,
+                   help="substeps without graphs whose pair-list rebuilds are timed one by one (default 256)")
     p.add_argument("--sequences", default="folded,separate",
                    help="comma list of folded (the substep now), separate (one kernel per term, before)")
     p.add_argument("--skip-approach", action="store_true", help="time from t = 0 (a dry run; no contact phase)")
@@ -59,7 +64,7 @@ def add_arguments(p) -> None:
 def _scene(args, variant):
     from brush_sim.scene import load_scene
 
-    variant = variant.removesuffix("-scan")
+    variant = variant.split("-")[0]
     if variant == "cup":  # seed 2's own process (brush_sim/scenes/seed2_cup_brush.yaml)
         return load_scene("seed2_cup_brush", overrides=list(args.set))
     ov = [f"process.brushing_velocity={args.velocity:g}", f"process.infeed={args.infeed:g}", *args.set]
@@ -85,14 +90,15 @@ def sector_pass(scene, sector_deg: float):
 
 
 def _simulation(scene, variant, device, sequence="folded", sector_deg: float = 40.0):
-    from brush_sim.dem.contacts import ScanFilamentContacts, SlotFilamentContacts
+    from brush_sim.dem.contacts import GatherFilamentContacts, ScanFilamentContacts, SlotFilamentContacts
     from brush_sim.dem.run import Simulation
 
     # the cup's rods pass the brass yield at first contact (docs/stability.md): recorded, not stopped
     kw = dict(device=device, fold=sequence == "folded", keep_going=variant == "cup")
     if variant.startswith("sector"):
         kw["sector"], kw["program"] = sector_pass(scene, sector_deg)
-    cls = {"slots": SlotFilamentContacts, "scan": ScanFilamentContacts}.get(variant.split("-")[-1])
+    cls = {"slots": SlotFilamentContacts, "scan": ScanFilamentContacts,
+           "gather": GatherFilamentContacts}.get(variant.split("-")[-1])
     if cls is None:
         return Simulation(scene, **kw)
 
@@ -128,17 +134,20 @@ def _census_kernel():
     def pair_census_kernel(grid: wp.uint64, element_filament: wp.array(dtype=wp.int32),
                            element_index: wp.array(dtype=wp.int32), element_kinematic: wp.array(dtype=wp.int32),
                            centers_hub: wp.array(dtype=wp.vec3), query_radius: float, cell_inv: float,
-                           shell: int, pair_mask: int, out: wp.array(dtype=wp.int32)):
+                           shell: int, moved: wp.array(dtype=wp.int32), pair_mask: int, out: wp.array(dtype=wp.int32)):
         tid = wp.tid()
         per = 27
-        if shell != 0:
+        if shell == 1:
             per = 14
         i = tid / per
         k = tid - per * i
+        if shell == 2:  # refresh: the walks of the moved elements
+            if moved[i] == 0:
+                return
         c_i = centers_hub[i]
         walk = kc.grid_cell(c_i, cell_inv)
         query = kc.cell_query(grid, c_i, query_radius, k)
-        if shell != 0:
+        if shell == 1:
             k = k + 13
             walk = walk + wp.vec3i(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1)
             cell = 1.0 / cell_inv
@@ -151,10 +160,13 @@ def _census_kernel():
         segment = int(0)
         while wp.hash_grid_query_next(query, j):
             visits += 1
-            if shell == 0 or k == 13:
+            if shell == 2:
+                if j == i or (j < i and moved[j] != 0):
+                    continue
+            elif shell == 0 or k == 13:
                 if j <= i:
                     continue
-            if shell != 0:
+            if shell == 1:
                 cj = kc.grid_cell(centers_hub[j], cell_inv)
                 if cj[0] != walk[0] or cj[1] != walk[1] or cj[2] != walk[2]:
                     continue
@@ -182,36 +194,45 @@ def _census_kernel():
 def rebuild_census(fc, model) -> dict[str, int]:
     """What the grid walk of one rebuild of ``fc`` (a FilamentContacts, grid built) tests, from the
     state of its last rebuild: candidates visited in the 27 cells of every element (``visits``),
-    of them with j > i (``upper``; one-pass route: its 14-cell half shell, ``upper`` the candidates
-    it owns), within the query radius of the centres (``sphere``: the
+    of them with j > i (``upper``; gather route: its 14-cell half shell, ``upper`` the candidates
+    it owns; refresh route: the walks of the elements the last rebuild re-referenced, ``upper``
+    the candidates each pair's walk takes), within the query radius of the centres (``sphere``: the
     segment test and the pair kinds' loads follow only for these in the one-pass route; the
     two-pass route loads the kinds first), of the kinds searched (``segment``: segment distances
     computed), and the pairs listed."""
     import warp as wp
 
-    shell = getattr(fc, "rebuild_route", "scan") == "gather"
-    per = 14 if shell else 27
+    route = getattr(fc, "rebuild_route", "scan")
+    shell = {"scan": 0, "gather": 1, "refresh": 2}[route]
+    per = 14 if shell == 1 else 27
+    moved = fc.moved if shell == 2 else wp.zeros(1, dtype=wp.int32, device=fc.device)
     out = wp.zeros(4, dtype=wp.int32, device=fc.device)
     wp.launch(_census_kernel(), dim=per * fc.n,
               inputs=[fc.grid.id, model.element_filament, model.element_index, model.element_kinematic,
                       fc.centers_hub, float(fc.query_radius), float(np.float32(1.0) / np.float32(fc.query_radius)),
-                      int(shell), int(fc.settings.pair_mask)],
+                      shell, moved, int(fc.settings.pair_mask)],
               outputs=[out], device=fc.device)
     v = out.numpy()
     return {"visits": int(v[0]), "upper": int(v[1]), "sphere": int(v[2]), "segment": int(v[3]),
             "listed": len(fc.pairs()[0]) - fc.pinned, "walk_threads": per * fc.n,
-            "walks": 1 if shell else 2, "scan_length": (1 if shell else 27) * fc.n}
+            "walks": 2 if shell == 0 else 1, "scan_length": (27 if shell == 0 else 1) * fc.n}
 
 
-def rebuild_profile(fc, model, state, repeats: int = 5) -> dict[str, float]:
-    """Wall time [us] of one rebuild of ``fc`` and of each operation in it (kernel name, grid
-    build, scan), median of ``repeats`` rebuilds from ``state``, each operation timed alone with a
-    device synchronize on either side (on CUDA a kernel then carries its launch latency)."""
+def rebuild_profile(sim, fc, steps: int = 256) -> dict[str, float]:
+    """Wall time [us] of the pair-list rebuilds of ``fc`` (a FilamentContacts of ``sim``) that
+    happen in ``steps`` further substeps run without graphs (so that each rebuild is a host call),
+    and of each operation in them (kernel name, grid build, scan): medians over those rebuilds,
+    each operation timed alone between device synchronizes (on CUDA a kernel then carries its
+    launch latency; the per-kernel table from wp.timing has the kernels' own time). A rebuild
+    from the state reached is added if none happened. ``moved``: elements re-referenced per
+    rebuild (the refresh route; all of them in the others)."""
     import warp as wp
 
     dev = fc.device
     ops: dict[str, list[float]] = defaultdict(list)
-    launch, scan, build = wp.launch, wp.utils.array_scan, fc.grid.build
+    totals: list[float] = []
+    moved: list[int] = []
+    launch, scan, build, rebuild = wp.launch, wp.utils.array_scan, fc.grid.build, fc._rebuild
 
     def timed(name, fn, *a, **k):
         wp.synchronize_device(dev)
@@ -224,42 +245,60 @@ def rebuild_profile(fc, model, state, repeats: int = 5) -> dict[str, float]:
     def t_launch(kernel, *a, **k):
         return timed(getattr(kernel, "key", str(kernel)), launch, kernel, *a, **k)
 
+    def t_rebuild(model, state):
+        wp.synchronize_device(dev)
+        t0 = time.perf_counter()
+        try:
+            wp.launch = t_launch
+            wp.utils.array_scan = lambda *a, **k: timed("array_scan", scan, *a, **k)
+            fc.grid.build = lambda *a, **k: timed("hash_grid_build", build, *a, **k)
+            rebuild(model, state)
+            wp.synchronize_device(dev)
+        finally:
+            wp.launch, wp.utils.array_scan = launch, scan
+            del fc.grid.build
+        totals.append(time.perf_counter() - t0)
+        moved.append(int(fc.moved.numpy().sum()) if fc.rebuild_route == "refresh" else fc.n)
+
     for _ in range(2):  # warm: load the modules
-        fc._rebuild(model, state)
-    totals = []
+        rebuild(sim.model, sim.state)
+    use = sim.solver.use_graphs
     try:
-        wp.launch = t_launch
-        wp.utils.array_scan = lambda *a, **k: timed("array_scan", scan, *a, **k)
-        fc.grid.build = lambda *a, **k: timed("hash_grid_build", build, *a, **k)
-        for _ in range(max(1, repeats)):
-            wp.synchronize_device(dev)
-            t0 = time.perf_counter()
-            fc._rebuild(model, state)
-            wp.synchronize_device(dev)
-            totals.append(time.perf_counter() - t0)
+        fc._rebuild = t_rebuild
+        sim.solver.use_graphs = False
+        sim.advance_steps(steps)
+        if not totals:
+            t_rebuild(sim.model, sim.state)
     finally:
-        wp.launch, wp.utils.array_scan = launch, scan
-        del fc.grid.build
+        sim.solver.use_graphs = use
+        del fc._rebuild
     out = {k: float(np.median(v)) * 1e6 for k, v in ops.items()}
     out["rebuild"] = float(np.median(totals)) * 1e6
+    out["profiled_rebuilds"] = len(totals)
+    out["moved"] = float(np.mean(moved))
     return out
+
+
+_NOT_OPS = ("rebuild", "profiled_rebuilds", "moved")
 
 
 def rebuild_line(r: dict) -> str:
     """One line per row: rebuilds per 1000 substeps, tests and us per rebuild, us per substep."""
     c, ops = r["rebuild_census"], r["rebuild_ops_us"]
     per_k = 1000.0 * r["rebuilds"] / max(r["steps"], 1)
-    walk = ", ".join(f"{k.split('_kernel')[0]} {v:.0f}" for k, v in ops.items() if k != "rebuild")
+    walk = ", ".join(f"{k.split('_kernel')[0]} {v:.0f}" for k, v in ops.items() if k not in _NOT_OPS)
     return (f"  rebuild [{r['rebuild_route']}]: {per_k:.1f} rebuilds/1000 steps, {ops['rebuild']:.0f} us/rebuild "
             f"({walk}), {per_k * ops['rebuild'] / 1000.0:.2f} us/step amortized; per rebuild "
             f"{c['walks']} x {c['walk_threads']} walk threads, {c['visits']} visits, {c['upper']} with j > i, "
             f"{c['sphere']} in the centre sphere, {c['segment']} segment tests, {c['listed']} listed; scan over "
-            f"{c['scan_length']}")
+            f"{c['scan_length']}; {ops['moved']:.0f} elements re-referenced per rebuild ({ops['profiled_rebuilds']} "
+            f"rebuilds timed)")
 
 
 def rebuild_table(rows: list[dict], markdown_table) -> str:
     head = ["variant", "route", "rebuilds/1000 steps", "us/rebuild", "us/step (amortized)", "walks x threads",
-            "visits", "j > i", "in sphere", "segment tests", "listed", "scan length", "operations [us]"]
+            "visits", "j > i", "in sphere", "segment tests", "listed", "scan length", "moved/rebuild",
+            "rebuilds timed", "operations [us]"]
     t = []
     for r in rows:
         c, ops = r["rebuild_census"], r["rebuild_ops_us"]
@@ -267,7 +306,8 @@ def rebuild_table(rows: list[dict], markdown_table) -> str:
         t.append([r["variant"], r["rebuild_route"], per_k, ops["rebuild"], per_k * ops["rebuild"] / 1000.0,
                   f"{c['walks']} x {c['walk_threads']}", c["visits"], c["upper"], c["sphere"], c["segment"],
                   c["listed"], c["scan_length"],
-                  "; ".join(f"{k.split('_kernel')[0]} {v:.0f}" for k, v in ops.items() if k != "rebuild")])
+                  ops["moved"], ops["profiled_rebuilds"],
+                  "; ".join(f"{k.split('_kernel')[0]} {v:.0f}" for k, v in ops.items() if k not in _NOT_OPS)])
     return markdown_table(head, t)
 
 
@@ -388,7 +428,11 @@ def measure(args, variant: str, sequence: str = "folded") -> dict:
 
     from brush_sim.dem.run import CHECK_STEPS
 
+    from brush_sim.dem.contacts import FilamentContacts
+
     dev = args.device
+    if getattr(args, "refresh_fraction", None) is not None:
+        FilamentContacts.refresh_fraction = float(args.refresh_fraction)
     scene = _scene(args, variant)
     t0 = time.perf_counter()
     sim = _simulation(scene, variant, dev, sequence, sector_deg=getattr(args, "sector", 40.0))
@@ -419,7 +463,7 @@ def measure(args, variant: str, sequence: str = "folded") -> dict:
     ops, census = {}, {}
     if fc is not None:
         if hasattr(fc, "pairs"):
-            ops = rebuild_profile(fc, sim.model, sim.state, repeats=getattr(args, "rebuild_repeats", 5))
+            ops = rebuild_profile(sim, fc, steps=getattr(args, "rebuild_steps", 256))
             rebuild_ms = ops["rebuild"] * 1e-3
             census = rebuild_census(fc, sim.model)
             listed = len(fc.pairs()[0])

@@ -43,6 +43,7 @@ __all__ = [
     "FilamentContacts",
     "SlotFilamentContacts",
     "ScanFilamentContacts",
+    "GatherFilamentContacts",
 ]
 
 
@@ -297,6 +298,9 @@ class SlotFilamentContacts:
 
 
 ROW_CAPACITY = 32  #: searched pairs (j > i) per element the one-pass rebuild holds at least (kernels_contact)
+#: refresh route: walk threads for n / this moved elements at a time (27 each); more moved elements
+#: are walked in turns by the same threads
+REFRESH_SLOTS_DIVISOR = 16
 
 
 class FilamentContacts:
@@ -318,10 +322,15 @@ class FilamentContacts:
       beside it.
     """
 
-    #: how a device rebuild finds the pairs: "gather" (one walk of the hash grid into per-element
-    #: rows, a scan over the n rows) or "scan" (count, scan over 27 n, fill: the route before,
-    #: `ScanFilamentContacts`, kept for the benchmark)
-    rebuild_route = "gather"
+    #: how a device rebuild finds the pairs: "refresh" (the elements that moved get new references
+    #: and a search around them, the pairs of the others are kept: kernels_contact "refresh"),
+    #: "gather" (every element re-referenced, one walk of the hash grid over half shells into
+    #: per-element rows, a scan over the n rows: `GatherFilamentContacts`) or "scan" (count, scan
+    #: over 27 n, fill: the route before, `ScanFilamentContacts`); the last two for the benchmark
+    rebuild_route = "refresh"
+    #: refresh route: a rebuild re-references the elements whose ends moved more than this
+    #: fraction of the trigger since their own reference (the others keep theirs and their pairs)
+    refresh_fraction = 0.25
 
     def __init__(self, model, settings: ContactSettings, sensors, workpiece, *, device=None):
         if not settings.inter_filament:
@@ -354,6 +363,10 @@ class FilamentContacts:
         else:  # per element; the rows' table comes with the list (_allocate)
             self.row_count = wp.zeros(n, dtype=wp.int32, device=d)
             self.row_scan = wp.zeros(n, dtype=wp.int32, device=d)
+            self.moved = wp.zeros(n, dtype=wp.int32, device=d)  # refresh: re-referenced in this rebuild
+            self.moved_list = wp.zeros(n + 1, dtype=wp.int32, device=d)  # ... their ids, the count last
+            #: refresh walk threads: 27 per list slot, for this many slots at a time
+            self.moved_stride = max(1, min(n, -(-n // REFRESH_SLOTS_DIVISOR)))
         self.row_j = None
         self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=d)
         # f_cp's filament-pair collision table (kernels_fpairs): keys lo * F + hi in int32
@@ -378,7 +391,7 @@ class FilamentContacts:
     # ------------------------------------------------------------ list storage
     def _allocate(self, pinned: int, capacity: int, *, pin_offset, pin_row_end, row_capacity: int = ROW_CAPACITY):
         d, n = self.device, self.n
-        if self.rebuild_route == "gather":  # the gather's per-element rows (searched pairs j > i)
+        if self.rebuild_route != "scan":  # the per-element rows of the one-pass routes (searched pairs)
             self.row_capacity = int(row_capacity)
             self.row_j = wp.zeros((n, self.row_capacity), dtype=wp.int32, device=d)
         fr = self.settings.friction
@@ -508,9 +521,20 @@ class FilamentContacts:
                   device=self.device)
 
     def _rebuild(self, model, state):
-        self._prepare(model, state)
+        if self.rebuild_route == "refresh":
+            self.moved_list.zero_()
+            wp.launch(kc.pair_mark_kernel, dim=self.n,
+                      inputs=[state.x, state.q, model.element_half_length, state.hub_angle,
+                              float(self.refresh_fraction * self.trigger)],
+                      outputs=[self.centers_hub, self.ref_a, self.ref_b, self.moved, self.moved_list,
+                               self.sensors.arrays.counters],
+                      device=self.device)
+        else:
+            self._prepare(model, state)
         self.grid.build(self.centers_hub, self.query_radius)
-        if self.rebuild_route == "gather":
+        if self.rebuild_route == "refresh":
+            self._refresh(model)
+        elif self.rebuild_route == "gather":
             self._gather(model)
         else:
             self._scan_fill(model, state)
@@ -523,6 +547,30 @@ class FilamentContacts:
                   device=self.device)
         self.flag.zero_()  # the list is fresh (the folded check sets the flag only between rebuilds)
 
+    def _refresh(self, model):
+        """The refresh route after the marking and the grid: keep the pairs of unmoved elements,
+        search around the moved ones, scan the rows, compact with the history (into ``scratch``)."""
+        lv, sc = self.live, self.scratch
+        wp.launch(kc.pair_keep_kernel, dim=self.n,
+                  inputs=[self.pinned, self.moved, lv["j"], self.row_end],
+                  outputs=[self.row_count, self.row_j, self.sensors.arrays.counters], device=self.device)
+        wp.launch(kc.pair_refresh_kernel, dim=27 * self.moved_stride,
+                  inputs=[self.grid.id, self.moved, self.moved_list, self.moved_stride, model.element_radius, model.element_filament, model.element_index,
+                          model.element_kinematic, self.centers_hub, self.ref_a, self.ref_b, self.pin_row_end,
+                          lv["j"], float(self.query_radius), self.cell_inv, float(self.skin),
+                          int(self.params.geometry), float(self.params.radius_scale), int(self.settings.pair_mask)],
+                  outputs=[self.row_count, self.row_j, self.sensors.arrays.counters], device=self.device)
+        self._compact()
+
+    def _compact(self):
+        lv, sc = self.live, self.scratch
+        wp.utils.array_scan(self.row_count, self.row_scan, inclusive=True)
+        wp.launch(kc.pair_compact_kernel, dim=self.n,
+                  inputs=[self.pinned, int(self.settings.friction), self.row_count, self.row_j, self.row_scan,
+                          lv["i"], lv["j"], self.row_end, lv["delta0"], lv["xi"], lv["touch"], lv["far"]],
+                  outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"], self.new_row_end,
+                           self.sensors.arrays.counters], device=self.device)
+
     def _gather(self, model):
         """One walk of the grid into per-element rows, a scan over the rows, a sorted compaction
         with the history (kernels_contact "one-pass rebuild"); the new list lands in ``scratch``."""
@@ -533,12 +581,7 @@ class FilamentContacts:
                           lv["j"], float(self.query_radius), self.cell_inv, float(self.skin),
                           int(self.params.geometry), float(self.params.radius_scale), int(self.settings.pair_mask)],
                   outputs=[self.row_count, self.row_j, self.sensors.arrays.counters], device=self.device)
-        wp.utils.array_scan(self.row_count, self.row_scan, inclusive=True)
-        wp.launch(kc.pair_compact_kernel, dim=self.n,
-                  inputs=[self.pinned, int(self.settings.friction), self.row_count, self.row_j, self.row_scan,
-                          lv["i"], lv["j"], self.row_end, lv["delta0"], lv["xi"], lv["touch"], lv["far"]],
-                  outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"], self.new_row_end,
-                           self.sensors.arrays.counters], device=self.device)
+        self._compact()
 
     def _scan_fill(self, model, state):
         """The two-pass rebuild (``rebuild_route = "scan"``): count per (element, cell), scan over
@@ -643,4 +686,12 @@ class ScanFilamentContacts(FilamentContacts):
     before/after benchmark (`brush-sim bench contacts`, variant ``csr-scan``)."""
 
     rebuild_route = "scan"
+
+
+class GatherFilamentContacts(FilamentContacts):
+    """`FilamentContacts` re-referencing every element at each rebuild, with the one-pass search
+    over half shells (kernels_contact "one-pass rebuild"): the refresh route's full-rebuild
+    counterpart, kept for the benchmark (variant ``csr-gather``)."""
+
+    rebuild_route = "gather"
 

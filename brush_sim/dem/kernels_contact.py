@@ -1216,3 +1216,149 @@ def pair_compact_kernel(
             if friction != 0:
                 n_xi[out] = wp.vec3(0.0)
         out += 1
+
+
+# --------------------------------------------------------------------------------------------
+# element - element, CSR pair list: the refresh (FilamentContacts.rebuild_route "refresh")
+#
+# A rebuild that searches again only around the elements that moved. Each element keeps its own
+# reference ends (``ref_a``/``ref_b``) and centre, and the list holds exactly the pairs whose
+# reference shapes are closer than contact distance + skin: a pair of two elements whose
+# references did not change keeps its status, so a rebuild re-references only the elements that
+# moved more than ``refresh`` since their own reference (``pair_mark_kernel``), keeps the listed
+# pairs of two unmoved elements (``pair_keep_kernel``), and walks the 27 hash cells around each
+# moved element only (``pair_refresh_kernel``); rows are by the lower index, the compaction is
+# `pair_compact_kernel`'s. The rebuild rule is unchanged (an end moved more than the trigger since
+# *its* reference), so every unlisted pair is still at least contact distance + skin - 2 x
+# trigger - lag apart: no contact is missed while each end moved less than skin / 2.
+
+
+@wp.kernel
+def pair_mark_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    half_length: wp.array(dtype=float),
+    hub_angle: wp.array(dtype=wp.float64),
+    refresh: float,
+    centers_hub: wp.array(dtype=wp.vec3),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    moved: wp.array(dtype=wp.int32),
+    moved_list: wp.array(dtype=wp.int32),
+    counters: wp.array(dtype=wp.int32),
+):
+    """Elements whose ends moved more than ``refresh`` [m] in the hub frame since their reference
+    get ``moved`` = 1, new references (ends and centre, as `pair_prepare_kernel`) and a place in
+    ``moved_list`` (its count in the last entry, zero on entry); the others keep theirs. Thread 0
+    counts the rebuild."""
+    i = wp.tid()
+    if i == 0:
+        wp.atomic_add(counters, C_REBUILDS, 1)
+    rq = hub_rotation(hub_angle[0])
+    if ends_moved(x[i], q[i], half_length[i], rq, ref_a, ref_b, i, refresh):
+        ax = element_axis(q[i]) * half_length[i]
+        ref_a[i] = wp.quat_rotate(rq, x[i] - ax)
+        ref_b[i] = wp.quat_rotate(rq, x[i] + ax)
+        centers_hub[i] = wp.quat_rotate(rq, x[i])
+        moved[i] = 1
+        s = wp.atomic_add(moved_list, moved_list.shape[0] - 1, 1)
+        moved_list[s] = i
+    else:
+        moved[i] = 0
+
+
+@wp.kernel
+def pair_keep_kernel(
+    pinned: int,
+    moved: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    row_end: wp.array(dtype=wp.int32),
+    row_count: wp.array(dtype=wp.int32),
+    row_j: wp.array(dtype=wp.int32, ndim=2),
+    counters: wp.array(dtype=wp.int32),
+):
+    """Row i of the live list (rows by the lower index): its pairs with an unmoved partner, if i did
+    not move either, go on into row i of ``row_j`` (the references they were listed by still hold)."""
+    i = wp.tid()
+    if moved[i] != 0:
+        return
+    cap = row_j.shape[1]
+    p1 = wp.min(pinned + row_end[i], pair_j.shape[0])
+    for p in range(pinned + row_start(row_end, i), p1):
+        j = pair_j[p]
+        if moved[j] == 0:
+            s = wp.atomic_add(row_count, i, 1)
+            if s < cap:
+                row_j[i, s] = j
+            else:
+                wp.atomic_add(row_count, i, -1)
+                wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+
+
+@wp.kernel
+def pair_refresh_kernel(
+    grid: wp.uint64,
+    moved: wp.array(dtype=wp.int32),
+    moved_list: wp.array(dtype=wp.int32),
+    moved_stride: int,
+    radius: wp.array(dtype=float),
+    element_filament: wp.array(dtype=wp.int32),
+    element_index: wp.array(dtype=wp.int32),
+    element_kinematic: wp.array(dtype=wp.int32),
+    centers_hub: wp.array(dtype=wp.vec3),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    pin_row_end: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    query_radius: float,
+    cell_inv: float,
+    skin: float,
+    geometry: int,
+    radius_scale: float,
+    pair_mask: int,
+    row_count: wp.array(dtype=wp.int32),
+    row_j: wp.array(dtype=wp.int32, ndim=2),
+    counters: wp.array(dtype=wp.int32),
+):
+    """The searched pairs of the moved elements (``moved_list``, its count in the last entry),
+    one thread per (list slot, neighbour cell) for ``dim / 27`` slots at a time (a thread takes
+    slot s, s + dim / 27, ... while the list lasts), appended to the row of the pair's lower index;
+    a pair of two moved elements is taken by the lower one only."""
+    tid = wp.tid()
+    slots = moved_stride
+    s0 = tid / 27
+    k = tid - 27 * s0
+    count = moved_list[moved_list.shape[0] - 1]
+    cap = row_j.shape[1]
+    cell = 1.0 / cell_inv
+    o = wp.vec3i(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1)
+    slot = s0
+    while slot < count:
+        i = moved_list[slot]
+        slot += slots
+        c_i = centers_hub[i]
+        walk = grid_cell(c_i, cell_inv) + o
+        at = wp.vec3(float(walk[0]) + 0.5, float(walk[1]) + 0.5, float(walk[2]) + 0.5) * cell
+        query = wp.hash_grid_query(grid, at, 0.25 * cell)
+        j = int(0)
+        while wp.hash_grid_query_next(query, j):
+            if j == i:
+                continue
+            if j < i and moved[j] != 0:
+                continue
+            c_j = centers_hub[j]
+            lo = wp.min(i, j)
+            hi = wp.max(i, j)
+            c_lo = c_i
+            c_hi = c_j
+            if j < i:
+                c_lo = c_j
+                c_hi = c_i
+            if searched_pair(lo, hi, radius, element_filament, element_index, element_kinematic, c_lo, c_hi, ref_a,
+                             ref_b, pin_row_end, pair_j, query_radius, skin, geometry, radius_scale, pair_mask):
+                r = wp.atomic_add(row_count, lo, 1)
+                if r < cap:
+                    row_j[lo, r] = hi
+                else:
+                    wp.atomic_add(row_count, lo, -1)
+                    wp.atomic_add(counters, C_NBR_OVERFLOW, 1)

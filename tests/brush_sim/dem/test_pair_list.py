@@ -140,13 +140,16 @@ def test_pair_list_reproduces_the_slot_table_on_a_dense_sector():
     assert abs(ca["element_contact_steps"] - cb["element_contact_steps"]) <= 0.01 * cb["element_contact_steps"]
 
 
-def _sector_pair_sims(*names, kick=(0.0, 0.0, 3.0)):
+def _sector_pair_sims(*names, kick=(0.0, 0.0, 3.0), every=1):
+    """The dense sector of `_sector_sim` per contacts class, every ``every``-th filament kicked."""
     sims = {k: _sector_sim(k) for k in names}
     for sim in sims.values():
         p = sim.program
         sim.driver.set_keyframes(p.times, p.positions)
         st = sim.state.numpy()
-        sim.state.set_numpy(v=st["v"] + np.array(kick, np.float32))
+        hit = (sim.model.element_filament.numpy() % every == 0)[:, None]
+        sim.state.set_numpy(v=st["v"] + np.where(hit, np.array(kick, np.float32), np.float32(0.0)))
+        sim.sensors.set_window(True)  # onsets are counted in the window only
     return sims
 
 
@@ -166,14 +169,14 @@ def _history(fc):
 
 
 def test_one_pass_rebuild_lists_the_pairs_of_the_two_pass_one_and_of_the_host_tree():
-    """The one-pass rebuild (FilamentContacts, route "gather") against the two-pass one it replaced
-    (ScanFilamentContacts) on a dense sector in motion: the same pairs with the same history after
-    every chunk (rebuilds included), the same counters; and a rebuild from the state now lists what
-    the host k-d tree lists from it."""
+    """The one-pass rebuild over half shells (GatherFilamentContacts, route "gather") against the
+    two-pass one (ScanFilamentContacts) on a dense sector in motion: the same pairs with the same
+    history after every chunk (rebuilds included), the same counters; and a rebuild from the state
+    now lists what the host k-d tree lists from it."""
     from brush_sim.dem.pairlist import host_pairs
 
-    sims = _sector_pair_sims("FilamentContacts", "ScanFilamentContacts")
-    new, old = sims["FilamentContacts"], sims["ScanFilamentContacts"]
+    sims = _sector_pair_sims("GatherFilamentContacts", "ScanFilamentContacts")
+    new, old = sims["GatherFilamentContacts"], sims["ScanFilamentContacts"]
     fn, fo = _pair_contacts(new), _pair_contacts(old)
     assert (fn.rebuild_route, fo.rebuild_route) == ("gather", "scan")
     for _ in range(4):
@@ -212,3 +215,65 @@ def test_one_pass_rebuild_lists_the_pairs_of_the_two_pass_one_and_of_the_host_tr
                         hp.j[np.abs(hp.distance - (2 * R + fn.skin)) < 1e-8].tolist()))
     assert len(host) > 100 and searched.isdisjoint(pinned)
     assert searched.symmetric_difference(host) <= near_edge
+
+
+def _reference_pairs(fc, model):
+    """The pairs (i < j) whose *reference* shapes (each element's hub-frame ends at its last
+    re-referencing, ``ref_a``/``ref_b``) are closer than contact distance + skin, of the kinds
+    searched, the pinned prefix aside; and those within 1e-8 m of that limit (float32 vs float64)."""
+    from scipy.spatial import cKDTree
+
+    from brush_sim.dem.pairlist import segment_distance
+
+    a, b = fc.ref_a.numpy().astype(np.float64), fc.ref_b.numpy().astype(np.float64)
+    r = model.element_radius.numpy().astype(np.float64) * fc.params.radius_scale
+    fil, idx, kin = (getattr(model, k).numpy() for k in ("element_filament", "element_index", "element_kinematic"))
+    cand = cKDTree(0.5 * (a + b)).query_pairs(fc.query_radius, output_type="ndarray")
+    i, j = np.sort(cand, axis=1).T
+    keep = ~((fil[i] == fil[j]) & (np.abs(idx[i] - idx[j]) <= 1)) & ~((kin[i] != 0) & (kin[j] != 0))
+    i, j = i[keep], j[keep]
+    d = segment_distance(a[i], b[i], a[j], b[j])[0] - (r[i] + r[j] + fc.skin)
+    pi, pj = fc.pairs()
+    pinned = set(zip(pi[:fc.pinned].tolist(), pj[:fc.pinned].tolist()))
+    inside = set(zip(i[d < 0].tolist(), j[d < 0].tolist())) - pinned
+    edge = set(zip(i[np.abs(d) < 1e-8].tolist(), j[np.abs(d) < 1e-8].tolist()))
+    return inside, edge
+
+
+def test_refresh_rebuild_keeps_every_contact_and_the_forces_of_the_full_rebuild():
+    """The refresh rebuild (FilamentContacts: only the elements that moved get new references and a
+    search) against full rebuilds (ScanFilamentContacts) on a dense sector in motion: the same
+    states up to float32 rounding, the same contact steps and collision onsets; its list is exactly
+    the pairs closer than contact distance + skin by the references it holds (the invariant that
+    keeps every contact listed), it holds every pair touching now, and it re-referenced only part
+    of the elements."""
+    from brush_sim.dem.pairlist import host_pairs
+
+    sims = _sector_pair_sims("FilamentContacts", "ScanFilamentContacts", every=3)
+    new, old = sims["FilamentContacts"], sims["ScanFilamentContacts"]
+    fn = _pair_contacts(new)
+    assert fn.rebuild_route == "refresh"
+    moved = []
+    for _ in range(4):
+        for sim in sims.values():
+            sim.advance_steps(60)
+        moved.append(int(fn.moved.numpy().sum()))
+        fa, fb = new.state.numpy(), old.state.numpy()
+        assert np.abs(fa["x"] - fb["x"]).max() < 4 * np.spacing(np.float32(0.08))
+        assert np.abs(fa["v"] - fb["v"]).max() < 1e-3 * np.abs(fb["v"]).max()
+        inside, edge = _reference_pairs(fn, new.model)
+        pi, pj = fn.pairs()
+        searched = set(zip(pi[fn.pinned:].tolist(), pj[fn.pinned:].tolist()))
+        assert len(inside) > 100 and searched.symmetric_difference(inside) <= edge
+    cn, co = new.sensors.counters(), old.sensors.counters()
+    assert cn["neighbor_rebuilds"] >= co["neighbor_rebuilds"] >= 2 and cn["neighbor_overflow"] == 0
+    assert cn["element_contact_steps"] == co["element_contact_steps"] > 0
+    assert cn["onsets"] == co["onsets"]  # f_cp (filament-pair collisions)
+    assert 0 < max(moved) < fn.n  # a refresh, not a full rebuild
+    m = new.model
+    touching = host_pairs(x=new.state.x.numpy(), q=new.state.q.numpy(), radius=m.element_radius.numpy(),
+                          half_length=m.element_half_length.numpy(), filament=m.element_filament.numpy(),
+                          index=m.element_index.numpy(), kinematic=m.element_kinematic.numpy(),
+                          is_tip=fn.is_tip.numpy(), skin=0.0)
+    listed = set(zip(*(a.tolist() for a in fn.pairs())))
+    assert len(touching) > 20 and set(zip(touching.i.tolist(), touching.j.tolist())) <= listed
