@@ -94,12 +94,13 @@ for stage in "$@"; do
       ;;
     contacts)
       # the substep folded (now) and separate (one kernel per term, before), side by side on one card:
-      # seed-1 tool with the pair list (csr), plate only (off), the cup brush (cup); add slots for the
-      # slot table. Kernels/step, us/step, health check cost and the per-kernel profile per row.
-      # CONTACTS_SET=model.verlet_skin=0.0004 times another skin (the rebuild after every graph is 35 %
-      # of the step at the default 0.2 mm: docs/benchmarks.md, GPU area)
-      log "bench contacts: folded vs separate substep, full tool (csr, off) and cup brush"
-      timeout 600 $PY -m brush_sim.bench.contacts --device cuda --variants ${VARIANTS:-csr,off,cup} \
+      # seed-1 tool with the pair list (csr: the refresh rebuild; csr-scan: the two-pass rebuild before;
+      # add csr-gather for full one-pass rebuilds), plate only (off), the cup brush (cup); add slots for
+      # the slot table. Kernels/step, us/step, health check cost, the per-kernel profile and the rebuild
+      # line (rebuilds/1000 steps, us/rebuild, tests/rebuild) per row.
+      # CONTACTS_SET=model.verlet_skin=0.0004 times another skin; SEQUENCES=folded halves the stage
+      log "bench contacts: folded vs separate substep, full tool (csr, csr-scan, off) and cup brush"
+      timeout 600 $PY -m brush_sim.bench.contacts --device cuda --variants ${VARIANTS:-csr,csr-scan,off,cup} \
         --sequences ${SEQUENCES:-folded,separate} --steps ${STEPS:-20000} --block-dim ${BLOCK_DIM:-256} \
         ${CONTACTS_SET:+--set $CONTACTS_SET} --results "$OUT/benchmarks_gpu.md" \
         --json "$OUT/contacts.json"

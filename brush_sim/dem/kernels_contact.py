@@ -1278,21 +1278,22 @@ def pair_keep_kernel(
     counters: wp.array(dtype=wp.int32),
 ):
     """Row i of the live list (rows by the lower index): its pairs with an unmoved partner, if i did
-    not move either, go on into row i of ``row_j`` (the references they were listed by still hold)."""
+    not move either, go on into row i of ``row_j`` (the references they were listed by still hold).
+    Runs before `pair_refresh_kernel` and sets ``row_count[i]`` to what it kept."""
     i = wp.tid()
-    if moved[i] != 0:
-        return
-    cap = row_j.shape[1]
-    p1 = wp.min(pinned + row_end[i], pair_j.shape[0])
-    for p in range(pinned + row_start(row_end, i), p1):
-        j = pair_j[p]
-        if moved[j] == 0:
-            s = wp.atomic_add(row_count, i, 1)
-            if s < cap:
-                row_j[i, s] = j
-            else:
-                wp.atomic_add(row_count, i, -1)
-                wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+    kept = int(0)
+    if moved[i] == 0:
+        cap = row_j.shape[1]
+        p1 = wp.min(pinned + row_end[i], pair_j.shape[0])
+        for p in range(pinned + row_start(row_end, i), p1):
+            j = pair_j[p]
+            if moved[j] == 0:
+                if kept < cap:
+                    row_j[i, kept] = j
+                    kept += 1
+                else:
+                    wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+    row_count[i] = kept
 
 
 @wp.kernel
