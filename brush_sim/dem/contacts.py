@@ -5,9 +5,10 @@ Two evaluators plug into the solver (``solver.add_force_evaluator``):
 - :class:`WorkpieceContacts`: every element against the workpiece (plane fast path or triangle
   mesh); history ``delta0``/``xi`` per element (one workpiece contact per element).
 - :class:`FilamentContacts`: element-element contacts between filaments and within a filament more
-  than one joint apart, from a Verlet neighbour list built with ``wp.HashGrid`` in the hub
-  (rotating) frame, rebuilt on the device (``wp.capture_if``) only when an element end moved more
-  than ``skin / 2`` there; history in ``contact_slots`` slots per element keyed by partner id.
+  than one joint apart, from a CSR pair list with a Verlet skin, searched with ``wp.HashGrid`` in
+  the hub (rotating) frame and refreshed on the device only around the elements whose ends moved
+  more than ``skin / 4`` there (between CUDA graph replays, or ``wp.capture_if`` on CPU); history
+  with each pair. (:class:`SlotFilamentContacts`: the slot table it replaced, for the benchmark.)
 
 Both only launch kernels in ``eval`` (graph capturable, no host reads) and record what they launch
 in ``launched`` (kernel name -> count) so tests can check that a switched-off effect ran nothing.
@@ -311,9 +312,11 @@ class FilamentContacts:
       overlap at t = 0; their initial overlap is an offset, so they start force-free). One thread per
       pair computes its force; history lives with the pair and is carried across rebuilds.
     - The first list comes from the host (`pin_initial_overlaps`: k-d tree, brush_sim.dem.pairlist),
-      later ones from the device: hash grid in the hub frame, count, scan, fill with the old
-      history, commit. A rebuild is flagged when an element end moved more than ``skin / 4`` in the
-      hub frame since the last one: the other quarter of the skin covers the lag of a rebuild
+      later ones from the device (`rebuild_route`): by default a refresh that re-references and
+      searches around only the elements that moved (hash grid in the hub frame), keeps the pairs
+      of the others and compacts the rows with their history. A rebuild is flagged when an element
+      end moved more than ``skin / 4`` in the hub frame since its reference: the other quarter of
+      the skin covers the lag of a rebuild
       deferred to the end of a CUDA graph (32 substeps x 60 ns x 26 m/s of relative motion in the
       hub frame), so the list misses no pair while every end moved less than ``skin / 2``.
     - Collision onsets (f_cp) follow the separation rule: a touch is a new collision only if the
