@@ -214,7 +214,8 @@ def rebuild_census(fc, model) -> dict[str, int]:
               outputs=[out], device=fc.device)
     v = out.numpy()
     return {"visits": int(v[0]), "upper": int(v[1]), "sphere": int(v[2]), "segment": int(v[3]),
-            "listed": len(fc.pairs()[0]) - fc.pinned, "walk_threads": per * fc.n,
+            "listed": len(fc.pairs()[0]) - fc.pinned,
+            "walk_threads": 27 * fc.moved_stride if shell == 2 else per * fc.n,
             "walks": 2 if shell == 0 else 1, "scan_length": (27 if shell == 0 else 1) * fc.n}
 
 
