@@ -560,11 +560,14 @@ def element_contact_kernel(
 # element - element, CSR pair list (one thread per pair; docs/contacts.md "pair list")
 #
 # The list holds every pair (i < j) whose shapes were closer than the Verlet skin at the last
-# rebuild, sorted by i: rows ``[row_end[i-1], row_end[i])`` after a prefix of ``pinned`` fixed pairs
-# (clamped neighbours that overlap at t = 0, with their initial overlap as offset). History is one
-# entry per pair (hysteresis offset, tangential spring, the last step the pair touched, and whether
-# its gap exceeded the separation gap since); a rebuild writes the new list into scratch arrays,
-# carries each surviving pair's history by a search of the old row of i, then commits. Contact
+# rebuild (the refresh route: whose reference shapes are), in rows ``[row_end[r-1], row_end[r])``
+# (row r: the pairs of lower index r; the gather route: those owned by r) after a prefix of
+# ``pinned`` fixed pairs (clamped neighbours that overlap at t = 0, with their initial overlap as
+# offset). History is one entry per pair (hysteresis offset, tangential spring, the last step the
+# pair touched, and whether its gap exceeded the separation gap since); a rebuild writes the new
+# list into scratch arrays, carries each surviving pair's history by a search of its old row, then
+# commits. This section: the two-pass rebuild (count, scan, fill) and the kernels of every step;
+# the one-pass and refresh rebuilds follow at the end of the module. Contact
 # onsets follow the separation rule of docs/contacts.md: a touch is a new collision only if the gap
 # exceeded ``gap_sep`` since the pair's last touch, more than ``steps_apart`` steps ago; the two
 # simpler rules are counted beside it.
