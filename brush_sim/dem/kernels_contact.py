@@ -659,6 +659,24 @@ def row_start(row_end: wp.array(dtype=wp.int32), i: int) -> int:
     return row_end[i - 1]
 
 
+@wp.func(inline=True)
+def searched_kind(lo: int, hi: int, element_filament: wp.array(dtype=wp.int32),
+                  element_index: wp.array(dtype=wp.int32), element_kinematic: wp.array(dtype=wp.int32),
+                  pair_mask: int) -> bool:
+    """Pair (lo, hi) is of a kind the device search lists: ``pair_mask`` bit 1 keeps pairs of
+    different filaments, bit 2 pairs within one filament (self-contact) except joint neighbours;
+    never two kinematic (clamped root) elements. The one place of this rule for every rebuild route
+    (`listed_pair`, `searched_pair`); the host list's twin is brush_sim.dem.pairlist.host_pairs."""
+    if element_filament[hi] == element_filament[lo]:
+        if (pair_mask & 2) == 0 or wp.abs(element_index[hi] - element_index[lo]) <= 1:
+            return False
+    elif (pair_mask & 1) == 0:
+        return False
+    if element_kinematic[lo] != 0 and element_kinematic[hi] != 0:
+        return False
+    return True
+
+
 @wp.func
 def listed_pair(i: int, j: int, x: wp.array(dtype=wp.vec3), q: wp.array(dtype=wp.quat),
                 radius: wp.array(dtype=float), half_length: wp.array(dtype=float),
@@ -672,12 +690,7 @@ def listed_pair(i: int, j: int, x: wp.array(dtype=wp.vec3), q: wp.array(dtype=wp
     pinned (pinned pairs live in the fixed prefix), shapes closer than contact distance + skin."""
     if j <= i:
         return False
-    if element_filament[j] == element_filament[i]:
-        if (pair_mask & 2) == 0 or wp.abs(element_index[j] - element_index[i]) <= 1:
-            return False
-    elif (pair_mask & 1) == 0:
-        return False
-    if element_kinematic[i] != 0 and element_kinematic[j] != 0:
+    if not searched_kind(i, j, element_filament, element_index, element_kinematic, pair_mask):
         return False
     if wp.length(centers_hub[i] - centers_hub[j]) > query_radius:
         return False
@@ -1047,12 +1060,7 @@ def searched_pair(lo: int, hi: int, radius: wp.array(dtype=float), element_filam
     conjunction, so the same pairs."""
     if wp.length(c_lo - c_hi) > query_radius:
         return False
-    if element_filament[hi] == element_filament[lo]:
-        if (pair_mask & 2) == 0 or wp.abs(element_index[hi] - element_index[lo]) <= 1:
-            return False
-    elif (pair_mask & 1) == 0:
-        return False
-    if element_kinematic[lo] != 0 and element_kinematic[hi] != 0:
+    if not searched_kind(lo, hi, element_filament, element_index, element_kinematic, pair_mask):
         return False
     a_i = ref_a[lo]
     b_i = ref_b[lo]
