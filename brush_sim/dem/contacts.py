@@ -553,7 +553,7 @@ class FilamentContacts:
     def _refresh(self, model):
         """The refresh route after the marking and the grid: keep the pairs of unmoved elements,
         search around the moved ones, scan the rows, compact with the history (into ``scratch``)."""
-        lv, sc = self.live, self.scratch
+        lv = self.live
         wp.launch(kc.pair_keep_kernel, dim=self.n,
                   inputs=[self.pinned, self.moved, lv["j"], self.row_end],
                   outputs=[self.row_count, self.row_j, self.sensors.arrays.counters], device=self.device)
@@ -577,7 +577,7 @@ class FilamentContacts:
     def _gather(self, model):
         """One walk of the grid into per-element rows, a scan over the rows, a sorted compaction
         with the history (kernels_contact "one-pass rebuild"); the new list lands in ``scratch``."""
-        lv, sc = self.live, self.scratch
+        lv = self.live
         wp.launch(kc.pair_gather_kernel, dim=14 * self.n,
                   inputs=[self.grid.id, model.element_radius, model.element_filament, model.element_index,
                           model.element_kinematic, self.centers_hub, self.ref_a, self.ref_b, self.pin_row_end,
