@@ -45,6 +45,7 @@ __all__ = [
     "SlotFilamentContacts",
     "ScanFilamentContacts",
     "GatherFilamentContacts",
+    "lag_graph_steps",
 ]
 
 
@@ -304,6 +305,25 @@ ROW_CAPACITY = 32  #: searched pairs (j > i) per element the one-pass rebuild ho
 REFRESH_SLOTS_DIVISOR = 16
 
 
+#: margin on the kinematic hub-frame speed (omega r_tip + workpiece speed) in `lag_graph_steps`: a tip
+#: held on the workpiece moves at that speed in the hub frame; measured on the seed-1 tool at 30 m/s,
+#: 57.6 um per 32-substep graph (30.2 m/s), so 1.25 leaves a quarter for tips thrown off faster; the
+#: refresh rebuild counts any element it finds past skin / 2 (``pair_list_late``, a health warning)
+LAG_SPEED_FACTOR = 1.25
+
+
+def lag_graph_steps(trigger: float, speed: float, dt: float, *, most: int = 32) -> int:
+    """Substeps per CUDA graph for a pair list whose rebuild waits for the graph's end: the largest
+    even count <= ``most`` (at least 2) over which an element at ``LAG_SPEED_FACTOR * speed`` [m/s]
+    moves at most ``trigger`` [m] (the quarter of the skin kept for that lag), so that no element is
+    more than skin / 2 from its reference when the list is rebuilt."""
+    v = LAG_SPEED_FACTOR * max(float(speed), 0.0)
+    if v <= 0.0:
+        return int(most)
+    n = int(trigger / (v * dt))
+    return int(max(2, min(most, n - n % 2)))
+
+
 class FilamentContacts:
     """Element-element contact force evaluator on a CSR pair list (kernels_contact "CSR pair list").
 
@@ -528,7 +548,7 @@ class FilamentContacts:
             self.moved_list.zero_()
             wp.launch(kc.pair_mark_kernel, dim=self.n,
                       inputs=[state.x, state.q, model.element_half_length, state.hub_angle,
-                              float(self.refresh_fraction * self.trigger)],
+                              float(self.refresh_fraction * self.trigger), float(0.5 * self.skin)],
                       outputs=[self.centers_hub, self.ref_a, self.ref_b, self.moved, self.moved_list,
                                self.sensors.arrays.counters],
                       device=self.device)

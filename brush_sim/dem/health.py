@@ -138,7 +138,8 @@ class HealthGuard:
         self.stopped = False
         self.maxima = {"speed": 0.0, "stress": 0.0, "axial_stress": 0.0, "bending_stress": 0.0, "force": 0.0,
                        "energy": 0.0, "energy_allowed": 0.0, "slot_overflow_ratio": 0.0, "nonfinite_elements": 0}
-        self._last_counters = {"slot_overflow": 0, "element_contact_steps": 0, "neighbor_overflow": 0}
+        self._last_counters = {"slot_overflow": 0, "element_contact_steps": 0, "neighbor_overflow": 0,
+                               "pair_list_late": 0}
         self._speed_work = 0.0  #: [J] from spindle-speed changes
         self._omega_max = abs(float(sim.omega))
         self._last_omega = None
@@ -268,7 +269,8 @@ class HealthGuard:
         d_ovf = c["slot_overflow"] - self._last_counters["slot_overflow"]
         d_ee = c["element_contact_steps"] - self._last_counters["element_contact_steps"]
         d_nbr = c["neighbor_overflow"] - self._last_counters["neighbor_overflow"]
-        self._last_counters = {k: c[k] for k in self._last_counters}
+        d_late = c.get("pair_list_late", 0) - self._last_counters["pair_list_late"]
+        self._last_counters = {k: c.get(k, 0) for k in self._last_counters}
         if d_ovf > 0:
             ratio = d_ovf / max(d_ee + d_ovf, 1)
             mx["slot_overflow_ratio"] = max(mx["slot_overflow_ratio"], ratio)
@@ -282,6 +284,10 @@ class HealthGuard:
                                             f"{t_now:.6g} s ({ratio:.3%} of contact-steps)")
         if d_nbr > 0:
             self._warn("neighbor_overflow", f"{d_nbr} neighbour-list entries dropped by t = {t_now:.6g} s")
+        if d_late > 0:  # the pair list's no-miss rule broken (brush_sim.dem.contacts.FilamentContacts)
+            self._warn("pair_list_late", f"{d_late} element rebuilds found an element more than skin / 2 "
+                                         f"({0.5e3 * sim.contact.skin:.3g} mm) from its pair-list reference by "
+                                         f"t = {t_now:.6g} s: pairs may have been missed; raise model.verlet_skin")
         if b.stress is None:
             self._warn("stress", f"{sim.scene.tool.material} has no yield strength in brush_sim.materials: "
                                  "stresses are reported, not checked")

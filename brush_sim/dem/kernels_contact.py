@@ -19,7 +19,7 @@ import warp as wp
 
 from brush_sim.dem.kernels_fpairs import filament_pair_onset
 from brush_sim.dem.kernels_sensor import (
-    C_EE_CONTACTS, C_FPAIR_FULL, C_NBR_OVERFLOW, C_ONSETS, C_ONSETS_ELEMENT, C_ONSETS_GAP, C_ONSETS_TOUCH, C_REBUILDS,
+    C_EE_CONTACTS, C_FPAIR_FULL, C_LIST_LATE, C_NBR_OVERFLOW, C_ONSETS, C_ONSETS_ELEMENT, C_ONSETS_GAP, C_ONSETS_TOUCH, C_REBUILDS,
     C_SLOT_OVERFLOW, SensorArrays,
     deposit_nearest,
 )
@@ -1251,6 +1251,7 @@ def pair_mark_kernel(
     half_length: wp.array(dtype=float),
     hub_angle: wp.array(dtype=wp.float64),
     refresh: float,
+    late: float,
     centers_hub: wp.array(dtype=wp.vec3),
     ref_a: wp.array(dtype=wp.vec3),
     ref_b: wp.array(dtype=wp.vec3),
@@ -1261,11 +1262,14 @@ def pair_mark_kernel(
     """Elements whose ends moved more than ``refresh`` [m] in the hub frame since their reference
     get ``moved`` = 1, new references (ends and centre, as `pair_prepare_kernel`) and a place in
     ``moved_list`` (its count in the last entry, zero on entry); the others keep theirs. Thread 0
-    counts the rebuild."""
+    counts the rebuild. An element whose ends moved more than ``late`` (skin / 2) is counted in
+    ``C_LIST_LATE``: past that, the list may have missed one of its pairs."""
     i = wp.tid()
     if i == 0:
         wp.atomic_add(counters, C_REBUILDS, 1)
     rq = hub_rotation(hub_angle[0])
+    if ends_moved(x[i], q[i], half_length[i], rq, ref_a, ref_b, i, late):
+        wp.atomic_add(counters, C_LIST_LATE, 1)
     if ends_moved(x[i], q[i], half_length[i], rq, ref_a, ref_b, i, refresh):
         ax = element_axis(q[i]) * half_length[i]
         ref_a[i] = wp.quat_rotate(rq, x[i] - ax)

@@ -12,7 +12,7 @@ at local ``(x, z) = origin + (c, r) * pitch``.
 import warp as wp
 
 __all__ = ["SensorArrays", "deposit_bilinear", "deposit_nearest", "sensor_tick", "sensor_tick_kernel", "WRENCH_SLOTS",
-           "COUNTER_COUNT"]
+           "C_LIST_LATE", "COUNTER_COUNT"]
 
 #: indices into SensorArrays.wrench: instantaneous force [N] and torque [N m] on the workpiece in
 #: the tool frame (reset every step), then their running sums over the current sample interval.
@@ -37,7 +37,8 @@ C_ONSETS_GAP = wp.constant(9)  #: onsets counting every touch after one step bey
 C_ONSETS_TOUCH = wp.constant(10)  #: onsets counting every touch after one step without overlap
 C_ONSETS_ELEMENT = wp.constant(11)  #: element-pair onsets under the separation rule (gap and time apart)
 C_FPAIR_FULL = wp.constant(12)  #: filament-pair touches without room in the collision table (kernels_fpairs)
-COUNTER_COUNT = 13
+C_LIST_LATE = wp.constant(13)  #: elements found at a refresh rebuild more than skin / 2 from their reference (pairs may have been missed)
+COUNTER_COUNT = 14
 
 
 @wp.struct

@@ -125,8 +125,10 @@ class Simulation:
         self.control = self.model.control(hub_speed=self.omega)
         self.pinned = {"pinned_pairs": 0, "unpinned_pairs": 0, "pinned_max_overlap": 0.0}
         self.evaluators = [self.driver, WorkpieceContacts(self.model, self.contact, self.workpiece, self.sensors)]
+        self.filament_contacts = None
         if self.contact.inter_filament:
-            self.evaluators.append(self._filament_contacts(FilamentContacts))
+            self.filament_contacts = self._filament_contacts(FilamentContacts)
+            self.evaluators.append(self.filament_contacts)
         self.evaluators.append(self.sensors)
         self.solver.add_driver(self.driver)
         for ev in self.evaluators[1:-1]:
@@ -144,6 +146,14 @@ class Simulation:
         from brush_sim.dem.health import HealthGuard
 
         self.guard = HealthGuard(self, keep_going=keep_going)
+        fc = self.filament_contacts
+        if fc is not None:  # the rebuild waits for the graph's end: bound that lag
+            from brush_sim.dem.contacts import lag_graph_steps
+
+            b = self.guard.bounds
+            self.solver.graph_steps = lag_graph_steps(getattr(fc, "trigger", 0.25 * fc.skin),
+                                                      b.tip_speed + b.workpiece_speed, self.dt,
+                                                      most=self.solver.graph_steps)
 
     def _filament_contacts(self, cls):
         """Element-element contacts with the initial overlaps pinned.

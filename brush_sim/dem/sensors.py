@@ -156,7 +156,8 @@ class Sensors:
                 "neighbor_rebuilds": int(c[ks.C_REBUILDS]), "element_contact_steps": int(c[ks.C_EE_CONTACTS]),
                 "window_steps": int(c[ks.C_WINDOW_STEPS]),
                 "onsets_gap_only": int(c[ks.C_ONSETS_GAP]), "onsets_any_touch": int(c[ks.C_ONSETS_TOUCH]),
-                "onsets_element_pairs": int(c[ks.C_ONSETS_ELEMENT]), "filament_pair_table_full": int(c[ks.C_FPAIR_FULL])}
+                "onsets_element_pairs": int(c[ks.C_ONSETS_ELEMENT]), "filament_pair_table_full": int(c[ks.C_FPAIR_FULL]),
+                "pair_list_late": int(c[ks.C_LIST_LATE])}
 
     def read_series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Samples since the last read: times (n,) [s], force (n, 3) [N], torque (n, 3) [N m]

@@ -277,3 +277,41 @@ def test_refresh_rebuild_keeps_every_contact_and_the_forces_of_the_full_rebuild(
                           is_tip=fn.is_tip.numpy(), skin=0.0)
     listed = set(zip(*(a.tolist() for a in fn.pairs())))
     assert len(touching) > 20 and set(zip(touching.i.tolist(), touching.j.tolist())) <= listed
+
+
+def test_a_rebuild_counts_elements_past_half_the_skin():
+    """The pair list's no-miss rule (every element within skin / 2 of its reference at a rebuild) is
+    watched: elements found beyond it are counted (``pair_list_late``), those within it are not."""
+    from brush_sim.dem.contacts import FilamentContacts
+    from brush_sim.dem.workpieces import Workpiece
+
+    rng = np.random.default_rng(3)
+    n = 12
+    x = rng.uniform(-3e-3, 3e-3, (n, 3))
+    b = Bodies(x=x, directions=np.tile([0.0, 0.0, 1.0], (n, 1)), half_length=H)
+    wpc = Workpiece(kind="plate", size=(0.01, 0.01), thickness=0.001, position=(0.0, -1.0, 0.0))
+    sens = sensors(n)
+    sens.pose = wpc.pose
+    fc = FilamentContacts(b.model, settings(restitution=1.0, mu_filament=0.5), sens, wpc)
+    fc.pin_initial_overlaps(b.model, b.state)  # the first list: references at x
+    shift = np.zeros((n, 3))
+    shift[:3, 0] = 0.6 * fc.skin   # three elements past skin / 2
+    shift[3:6, 0] = 0.4 * fc.skin  # three moved, but within it
+    b.set(x=x + shift)
+    fc._rebuild(b.model, b.state)
+    assert sens.counters()["pair_list_late"] == 3
+
+
+def test_graph_steps_bound_the_rebuild_lag():
+    """Substeps per graph: an element at 1.25x the kinematic hub-frame speed moves at most the trigger
+    in one graph; at the seed-1 tool's 30 m/s and dt 59.65 ns that is 22 (32 until ~24 m/s)."""
+    from brush_sim.dem.contacts import LAG_SPEED_FACTOR, lag_graph_steps
+
+    dt, trig = 59.65e-9, 5.0e-5
+    for v in (1.0, 10.0, 24.0, 30.0, 60.0, 1e4):
+        n = lag_graph_steps(trig, v, dt)
+        assert n % 2 == 0 and 2 <= n <= 32
+        assert n == 2 or n * dt * LAG_SPEED_FACTOR * v <= trig
+        assert n == 32 or (n + 2) * dt * LAG_SPEED_FACTOR * v > trig
+    assert lag_graph_steps(trig, 30.0, dt) == 22
+    assert lag_graph_steps(trig, 0.0, dt) == 32
