@@ -337,8 +337,8 @@ class FilamentContacts:
       of the others and compacts the rows with their history. A rebuild is flagged when an element
       end moved more than ``skin / 4`` in the hub frame since its reference: the other quarter of
       the skin covers the lag of a rebuild
-      deferred to the end of a CUDA graph (32 substeps x 60 ns x 26 m/s of relative motion in the
-      hub frame), so the list misses no pair while every end moved less than ``skin / 2``.
+      deferred to the end of a CUDA graph (`lag_graph_steps` sets the substeps per graph), so the
+      list misses no pair while every end moved less than ``skin / 2`` (counted if not: ``C_LIST_LATE``).
     - Collision onsets (f_cp) follow the separation rule: a touch is a new collision only if the
       pair's gap exceeded ``separation_gap * r`` since its last touch and that touch is more than
       ``separation_time`` ago (docs/contacts.md); the rules "gap only" and "any touch" are counted
