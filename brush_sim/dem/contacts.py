@@ -5,9 +5,10 @@ Two evaluators plug into the solver (``solver.add_force_evaluator``):
 - :class:`WorkpieceContacts`: every element against the workpiece (plane fast path or triangle
   mesh); history ``delta0``/``xi`` per element (one workpiece contact per element).
 - :class:`FilamentContacts`: element-element contacts between filaments and within a filament more
-  than one joint apart, from a Verlet neighbour list built with ``wp.HashGrid`` in the hub
-  (rotating) frame, rebuilt on the device (``wp.capture_if``) only when an element end moved more
-  than ``skin / 2`` there; history in ``contact_slots`` slots per element keyed by partner id.
+  than one joint apart, from a CSR pair list with a Verlet skin, searched with ``wp.HashGrid`` in
+  the hub (rotating) frame and refreshed on the device only around the elements whose ends moved
+  more than ``skin / 4`` there (between CUDA graph replays, or ``wp.capture_if`` on CPU); history
+  with each pair. (:class:`SlotFilamentContacts`: the slot table it replaced, for the benchmark.)
 
 Both only launch kernels in ``eval`` (graph capturable, no host reads) and record what they launch
 in ``launched`` (kernel name -> count) so tests can check that a switched-off effect ran nothing.
@@ -42,6 +43,9 @@ __all__ = [
     "WorkpieceContacts",
     "FilamentContacts",
     "SlotFilamentContacts",
+    "ScanFilamentContacts",
+    "GatherFilamentContacts",
+    "lag_graph_steps",
 ]
 
 
@@ -295,6 +299,31 @@ class SlotFilamentContacts:
         self._count("element_contact")
 
 
+ROW_CAPACITY = 32  #: searched pairs (j > i) per element the one-pass rebuild holds at least (kernels_contact)
+#: refresh route: walk threads for n / this moved elements at a time (27 each); more moved elements
+#: are walked in turns by the same threads
+REFRESH_SLOTS_DIVISOR = 16
+
+
+#: margin on the kinematic hub-frame speed (omega r_tip + workpiece speed) in `lag_graph_steps`: a tip
+#: held on the workpiece moves at that speed in the hub frame; measured on the seed-1 tool at 30 m/s,
+#: 57.6 um per 32-substep graph (30.2 m/s), so 1.25 leaves a quarter for tips thrown off faster; the
+#: refresh rebuild counts any element it finds past skin / 2 (``pair_list_late``, a health warning)
+LAG_SPEED_FACTOR = 1.25
+
+
+def lag_graph_steps(trigger: float, speed: float, dt: float, *, most: int = 32) -> int:
+    """Substeps per CUDA graph for a pair list whose rebuild waits for the graph's end: the largest
+    even count <= ``most`` (at least 2) over which an element at ``LAG_SPEED_FACTOR * speed`` [m/s]
+    moves at most ``trigger`` [m] (the quarter of the skin kept for that lag), so that no element is
+    more than skin / 2 from its reference when the list is rebuilt."""
+    v = LAG_SPEED_FACTOR * max(float(speed), 0.0)
+    if v <= 0.0:
+        return int(most)
+    n = int(trigger / (v * dt))
+    return int(max(2, min(most, n - n % 2)))
+
+
 class FilamentContacts:
     """Element-element contact force evaluator on a CSR pair list (kernels_contact "CSR pair list").
 
@@ -303,16 +332,28 @@ class FilamentContacts:
       overlap at t = 0; their initial overlap is an offset, so they start force-free). One thread per
       pair computes its force; history lives with the pair and is carried across rebuilds.
     - The first list comes from the host (`pin_initial_overlaps`: k-d tree, brush_sim.dem.pairlist),
-      later ones from the device: hash grid in the hub frame, count, scan, fill with the old
-      history, commit. A rebuild is flagged when an element end moved more than ``skin / 4`` in the
-      hub frame since the last one: the other quarter of the skin covers the lag of a rebuild
-      deferred to the end of a CUDA graph (32 substeps x 60 ns x 26 m/s of relative motion in the
-      hub frame), so the list misses no pair while every end moved less than ``skin / 2``.
+      later ones from the device (`rebuild_route`): by default a refresh that re-references and
+      searches around only the elements that moved (hash grid in the hub frame), keeps the pairs
+      of the others and compacts the rows with their history. A rebuild is flagged when an element
+      end moved more than ``skin / 4`` in the hub frame since its reference: the other quarter of
+      the skin covers the lag of a rebuild
+      deferred to the end of a CUDA graph (`lag_graph_steps` sets the substeps per graph), so the
+      list misses no pair while every end moved less than ``skin / 2`` (counted if not: ``C_LIST_LATE``).
     - Collision onsets (f_cp) follow the separation rule: a touch is a new collision only if the
       pair's gap exceeded ``separation_gap * r`` since its last touch and that touch is more than
       ``separation_time`` ago (docs/contacts.md); the rules "gap only" and "any touch" are counted
       beside it.
     """
+
+    #: how a device rebuild finds the pairs: "refresh" (the elements that moved get new references
+    #: and a search around them, the pairs of the others are kept: kernels_contact "refresh"),
+    #: "gather" (every element re-referenced, one walk of the hash grid over half shells into
+    #: per-element rows, a scan over the n rows: `GatherFilamentContacts`) or "scan" (count, scan
+    #: over 27 n, fill: the route before, `ScanFilamentContacts`); the last two for the benchmark
+    rebuild_route = "refresh"
+    #: refresh route: a rebuild re-references the elements whose ends moved more than this
+    #: fraction of the trigger since their own reference (the others keep theirs and their pairs)
+    refresh_fraction = 0.25
 
     def __init__(self, model, settings: ContactSettings, sensors, workpiece, *, device=None):
         if not settings.inter_filament:
@@ -339,8 +380,17 @@ class FilamentContacts:
         self.touch_count = wp.zeros(1, dtype=wp.int32, device=d)
         self.touch_last = wp.zeros(1, dtype=wp.int32, device=d)  # folded: the last step's touch_count
         self.touch_pair = wp.zeros(max(n, 64), dtype=wp.int32, device=d)  # pairs touching this step
-        self.counts = wp.zeros(27 * n, dtype=wp.int32, device=d)  # per (element, neighbour cell)
-        self.cell_end = wp.zeros(27 * n, dtype=wp.int32, device=d)
+        if self.rebuild_route == "scan":  # per (element, neighbour cell)
+            self.counts = wp.zeros(27 * n, dtype=wp.int32, device=d)
+            self.cell_end = wp.zeros(27 * n, dtype=wp.int32, device=d)
+        else:  # per element; the rows' table comes with the list (_allocate)
+            self.row_count = wp.zeros(n, dtype=wp.int32, device=d)
+            self.row_scan = wp.zeros(n, dtype=wp.int32, device=d)
+            self.moved = wp.zeros(n, dtype=wp.int32, device=d)  # refresh: re-referenced in this rebuild
+            self.moved_list = wp.zeros(n + 1, dtype=wp.int32, device=d)  # ... their ids, the count last
+            #: refresh walk threads: 27 per list slot, for this many slots at a time
+            self.moved_stride = max(1, min(n, -(-n // REFRESH_SLOTS_DIVISOR)))
+        self.row_j = None
         self.is_tip = wp.array(_tip_flags(model), dtype=wp.int32, device=d)
         # f_cp's filament-pair collision table (kernels_fpairs): keys lo * F + hi in int32
         self.filament_count = F = int(model.filament_count)
@@ -362,8 +412,11 @@ class FilamentContacts:
                        pin_offset=np.zeros(1, np.float32), pin_row_end=np.zeros(n, np.int32))
 
     # ------------------------------------------------------------ list storage
-    def _allocate(self, pinned: int, capacity: int, *, pin_offset, pin_row_end):
+    def _allocate(self, pinned: int, capacity: int, *, pin_offset, pin_row_end, row_capacity: int = ROW_CAPACITY):
         d, n = self.device, self.n
+        if self.rebuild_route != "scan":  # the per-element rows of the one-pass routes (searched pairs)
+            self.row_capacity = int(row_capacity)
+            self.row_j = wp.zeros((n, self.row_capacity), dtype=wp.int32, device=d)
         fr = self.settings.friction
         self.pinned = int(pinned)
         self.capacity = cap = int(max(capacity, pinned + 1))
@@ -402,7 +455,9 @@ class FilamentContacts:
         free = len(fi)
         want = self.settings.pair_capacity
         cap = P + (max(2 * free + 2 * n, 64) if want is None else int(want))
-        self._allocate(P, cap, pin_offset=po, pin_row_end=np.cumsum(np.bincount(pi_, minlength=n)).astype(np.int32))
+        rows = np.bincount(fi, minlength=n)
+        self._allocate(P, cap, pin_offset=po, pin_row_end=np.cumsum(np.bincount(pi_, minlength=n)).astype(np.int32),
+                       row_capacity=max(ROW_CAPACITY, 2 * int(rows.max(initial=0))))
         keep = min(free, cap - P)
         ii = np.concatenate([pi_, fi[:keep]]).astype(np.int32)
         jj = np.concatenate([pj_, fj[:keep]]).astype(np.int32)
@@ -475,6 +530,12 @@ class FilamentContacts:
     def query_radius(self) -> float:
         return 2.0 * self._h_max + 2.0 * self._r_max * self.params.radius_scale + self.skin
 
+    @property
+    def cell_inv(self) -> float:
+        """1 / the hash grid's cell width as the grid holds it (float32 of the width, then float32
+        division): the one-pass rebuild bins candidates with the grid's own arithmetic."""
+        return float(np.float32(1.0) / np.float32(self.query_radius))
+
     def _prepare(self, model, state, *, count=True):
         wp.launch(kc.pair_prepare_kernel, dim=self.n,
                   inputs=[state.x, state.q, model.element_half_length, state.hub_angle],
@@ -483,8 +544,71 @@ class FilamentContacts:
                   device=self.device)
 
     def _rebuild(self, model, state):
-        self._prepare(model, state)
+        if self.rebuild_route == "refresh":
+            self.moved_list.zero_()
+            wp.launch(kc.pair_mark_kernel, dim=self.n,
+                      inputs=[state.x, state.q, model.element_half_length, state.hub_angle,
+                              float(self.refresh_fraction * self.trigger), float(0.5 * self.skin)],
+                      outputs=[self.centers_hub, self.ref_a, self.ref_b, self.moved, self.moved_list,
+                               self.sensors.arrays.counters],
+                      device=self.device)
+        else:
+            self._prepare(model, state)
         self.grid.build(self.centers_hub, self.query_radius)
+        if self.rebuild_route == "refresh":
+            self._refresh(model)
+        elif self.rebuild_route == "gather":
+            self._gather(model)
+        else:
+            self._scan_fill(model, state)
+        lv, sc = self.live, self.scratch
+        fr = int(self.settings.friction)
+        wp.launch(kc.pair_commit_kernel, dim=max(self.capacity, self.n),
+                  inputs=[self.pinned, fr, sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"],
+                          self.new_row_end],
+                  outputs=[lv["i"], lv["j"], lv["delta0"], lv["xi"], lv["touch"], lv["far"], self.row_end],
+                  device=self.device)
+        self.flag.zero_()  # the list is fresh (the folded check sets the flag only between rebuilds)
+
+    def _refresh(self, model):
+        """The refresh route after the marking and the grid: keep the pairs of unmoved elements,
+        search around the moved ones, scan the rows, compact with the history (into ``scratch``)."""
+        lv = self.live
+        wp.launch(kc.pair_keep_kernel, dim=self.n,
+                  inputs=[self.pinned, self.moved, lv["j"], self.row_end],
+                  outputs=[self.row_count, self.row_j, self.sensors.arrays.counters], device=self.device)
+        wp.launch(kc.pair_refresh_kernel, dim=27 * self.moved_stride,
+                  inputs=[self.grid.id, self.moved, self.moved_list, self.moved_stride, model.element_radius, model.element_filament, model.element_index,
+                          model.element_kinematic, self.centers_hub, self.ref_a, self.ref_b, self.pin_row_end,
+                          lv["j"], float(self.query_radius), self.cell_inv, float(self.skin),
+                          int(self.params.geometry), float(self.params.radius_scale), int(self.settings.pair_mask)],
+                  outputs=[self.row_count, self.row_j, self.sensors.arrays.counters], device=self.device)
+        self._compact()
+
+    def _compact(self):
+        lv, sc = self.live, self.scratch
+        wp.utils.array_scan(self.row_count, self.row_scan, inclusive=True)
+        wp.launch(kc.pair_compact_kernel, dim=self.n,
+                  inputs=[self.pinned, int(self.settings.friction), self.row_count, self.row_j, self.row_scan,
+                          lv["i"], lv["j"], self.row_end, lv["delta0"], lv["xi"], lv["touch"], lv["far"]],
+                  outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"], self.new_row_end,
+                           self.sensors.arrays.counters], device=self.device)
+
+    def _gather(self, model):
+        """One walk of the grid into per-element rows, a scan over the rows, a sorted compaction
+        with the history (kernels_contact "one-pass rebuild"); the new list lands in ``scratch``."""
+        lv = self.live
+        wp.launch(kc.pair_gather_kernel, dim=14 * self.n,
+                  inputs=[self.grid.id, model.element_radius, model.element_filament, model.element_index,
+                          model.element_kinematic, self.centers_hub, self.ref_a, self.ref_b, self.pin_row_end,
+                          lv["j"], float(self.query_radius), self.cell_inv, float(self.skin),
+                          int(self.params.geometry), float(self.params.radius_scale), int(self.settings.pair_mask)],
+                  outputs=[self.row_count, self.row_j, self.sensors.arrays.counters], device=self.device)
+        self._compact()
+
+    def _scan_fill(self, model, state):
+        """The two-pass rebuild (``rebuild_route = "scan"``): count per (element, cell), scan over
+        27 n, fill with the history; the new list lands in ``scratch``."""
         common = [self.grid.id, state.x, state.q, model.element_radius, model.element_half_length,
                   model.element_filament, model.element_index, model.element_kinematic, self.centers_hub,
                   self.ref_a, self.ref_b, self.pin_row_end]
@@ -500,12 +624,6 @@ class FilamentContacts:
                                          lv["delta0"], lv["xi"], lv["touch"], lv["far"]],
                   outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"], self.new_row_end,
                            self.sensors.arrays.counters], device=self.device)
-        wp.launch(kc.pair_commit_kernel, dim=max(self.capacity, self.n),
-                  inputs=[self.pinned, fr, sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"],
-                          self.new_row_end],
-                  outputs=[lv["i"], lv["j"], lv["delta0"], lv["xi"], lv["touch"], lv["far"], self.row_end],
-                  device=self.device)
-        self.flag.zero_()  # the list is fresh (the folded check sets the flag only between rebuilds)
 
     def after_graph(self, model, state) -> None:
         """Between CUDA graph replays: rebuild the list if any substep flagged it (one host read per
@@ -583,4 +701,20 @@ class FilamentContacts:
                           self.fp_last, self.filament_count],
                   outputs=[state.f, state.t], device=self.device)
         self._count("pair_contact")  # narrow phase + forces: one contact step
+
+
+class ScanFilamentContacts(FilamentContacts):
+    """`FilamentContacts` with the two-pass rebuild it had before (count per (element, neighbour
+    cell), a scan over the 27 n counts, a second walk that fills): the same list, kept for the
+    before/after benchmark (`brush-sim bench contacts`, variant ``csr-scan``)."""
+
+    rebuild_route = "scan"
+
+
+class GatherFilamentContacts(FilamentContacts):
+    """`FilamentContacts` re-referencing every element at each rebuild, with the one-pass search
+    over half shells (kernels_contact "one-pass rebuild"): the refresh route's full-rebuild
+    counterpart, kept for the benchmark (variant ``csr-gather``)."""
+
+    rebuild_route = "gather"
 
