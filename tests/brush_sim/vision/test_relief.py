@@ -144,3 +144,24 @@ def test_seam_depth_shows_the_groove_between_pressed_clamps():
     assert pressed.sum() >= 10 and one.sum() >= 20
     assert np.median(depth[pressed] / top[pressed]) > 0.25
     assert np.median(depth1[one] / top1[one]) < 0.12
+
+
+def test_noise_floor_bench_counts_fewer_maxima_at_higher_thresholds(capsys):
+    """`brush-sim bench vision --noise-floor` on one small clamp-free render: a contrast sigma
+    of a few tenths of a um, and noise maxima and ideal recall both falling with the threshold."""
+    import re
+
+    from brush_sim.cli import main
+
+    rc = main(["bench", "vision", "--noise-floor", "--presets", "lowrelief", "--diameters", "1.1",
+               "--arc", "0.012", "--seed", "3", "--no-write"])
+    assert rc == 0
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| lowrelief |")]
+    assert len(rows) >= 5
+    cells = [[c.strip() for c in r.strip("|").split("|")] for r in rows]
+    sigma = float(cells[0][2])
+    fp = [float(c[4]) for c in cells]
+    rec = [float(re.sub("%", "", c[7])) for c in cells]
+    assert 0.05 < sigma < 1.5
+    assert all(a >= b for a, b in zip(fp, fp[1:])) and fp[0] > fp[-1]
+    assert all(a >= b for a, b in zip(rec, rec[1:]))
