@@ -87,6 +87,9 @@ class ReliefConfig:
     rim_accept_snr / rim_accept_rays: or the median rim step stands this many noise sigmas
         up on this many rays (3x the sigmas on half the rays).
     min_edge_support: fraction of 48 directions with an inward edge (border ones count as none).
+    pressed_support / pressed_z: or this fraction for a candidate with a strong rim of its own
+        (rim_accept_rays rays at 2 x rim_accept_snr) and a contrast of pressed_z sigmas: a
+        pressed clamp whose seams take the other directions (0 disables).
     rim_snr_min: a candidate whose rim steps stand fewer noise sigmas up goes to the low pass.
     suppression_rel: of accepted centers closer than this x d_f keep the one with more rim
         (edge support x log contrast x (rim rays / 48) ** rim_power: of two circles on one
@@ -142,6 +145,8 @@ class ReliefConfig:
     suppression_rel: float = 0.7
     pressed_rel: float = 0.6
     pressed_rays: int = 20
+    pressed_support: float = 0.3
+    pressed_z: float = 20.0
     seam_split: float = 0.25
     seam_min_sigma: float = 30.0
     seam_beyond_rel: float = 0.6
@@ -1043,6 +1048,12 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
                      | ((rim_snr >= 3 * rc.rim_accept_snr) & (fit.inliers >= rc.rim_accept_rays // 2))))
     weak &= ~rim_height
     no_edge = ~weak & (ev.support < rc.min_edge_support)
+    if rc.pressed_support > 0:
+        # a pressed clamp shares much of its rim with seams: a strong rim of its own and a
+        # clear height over its ring stand in for the edge directions the seams take
+        strong = (fit.ok & (fit.inliers >= rc.rim_accept_rays) & (rim_snr >= 2 * rc.rim_accept_snr)
+                  & (ev.z >= rc.pressed_z))
+        no_edge &= ~(strong & (ev.support >= rc.pressed_support))
     placed = fit.ok & (rim_snr >= rc.rim_snr_min) if rc.low_pass else np.ones(len(c), bool)
     _stage(trace, "evidence", c, z=ev.z, z_disc=ev.z_disc, contrast=ev.contrast,
            support=ev.support, weak=weak, no_edge=no_edge, rim_snr=rim_snr, placed=placed,
