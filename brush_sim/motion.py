@@ -316,8 +316,14 @@ def hold(*, position: Any, spindle_speed: float, surface_normal: Any, orientatio
 
 
 def cup_tip_reach(tool: Any) -> float:
-    """Depth of the rod tips below the holder plane [m]: ``filament_length * cos(mount_angle)``."""
-    return float(tool.filament_length) * math.cos(float(tool.mount_angle))
+    """Depth of the lowest point of the rod tips below the holder plane [m]:
+    ``(l_f - r) cos(mount_angle) + r`` with ``r = d_f / 2``: the tip element's end cap (centre
+    ``r`` short of the rod end, as the contact kernels place it) reaches ``r (1 - cos(mount_angle))``
+    below the rod end's axis point ``l_f cos(mount_angle)`` (6.8 um for seed 2's rods). A plate at
+    this depth just touches the straight tips, so ``start_gap = 0`` starts without overlap."""
+    r = 0.5 * float(tool.filament_diameter)
+    c = math.cos(float(tool.mount_angle))
+    return (float(tool.filament_length) - r) * c + r
 
 
 def program_from_scene(scene: Any, *, program: str | None = None) -> MotionProgram:

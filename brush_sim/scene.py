@@ -220,6 +220,10 @@ class ModelConfig(_Frozen):
     node_pitch: Positive = 0.00025  #: s_t, workpiece node grid pitch [m]
     contact_slots: Annotated[int, Field(ge=1, le=64)] = 8  #: history slots per element
     verlet_skin: NonNegative = 0.0002  #: neighbour-list skin [m]
+    #: filaments that overlap at t = 0 (dense or published patterns): "pin" keeps each overlapping element
+    #: pair's initial overlap as a force-free offset (they push only beyond it); "exclude" makes such
+    #: two filaments never contact each other (a tuft as one bundle, seed 2); docs/stability.md
+    initial_overlaps: Literal["pin", "exclude"] = "pin"
     active_set: bool = False  #: far, resting filaments advance as rigid rotation (not implemented: refused)
 
 

@@ -45,6 +45,13 @@ __all__ = [
 ]
 
 
+#: how filaments that overlap at t = 0 interact (ContactSettings.initial_overlaps, model.initial_overlaps)
+INITIAL_OVERLAP_RULES = ("pin", "exclude")
+#: offset [m] of an excluded pair in the fixed prefix of the pair list: its overlap minus this is
+#: never positive, so it never touches, and being in the prefix keeps it out of every rebuild's search
+EXCLUDED_OFFSET = 1.0e3
+
+
 class ContactLaw(str, Enum):
     HYSTERETIC = "hysteretic"  #: Walton-Braun normal + linear spring Coulomb limit (seed 1)
     SPRING_DASHPOT = "spring_dashpot"  #: seed 2 eq. 5-6
@@ -77,8 +84,14 @@ class ContactSettings:
     separation_gap: float = 0.1  #: a pair has separated once its gap exceeds this x the element radius [-]
     separation_time: float = 0.625e-3  #: ... for longer than this [s] (a quarter period of f1 = 400 Hz, seed 1)
     filament_radius_scale: float = 1.0  #: element-element contact radius / element radius [-]
+    #: filaments that overlap at t = 0: "pin" (each overlapping element pair keeps its initial overlap
+    #: as a force-free offset) or "exclude" (the two filaments never contact each other: one bundle)
+    initial_overlaps: str = "pin"
 
     def __post_init__(self):
+        if self.initial_overlaps not in INITIAL_OVERLAP_RULES:
+            raise UserError(f"model.initial_overlaps = {self.initial_overlaps!r}: allowed: "
+                            f"{', '.join(INITIAL_OVERLAP_RULES)}")
         if not 0.0 < self.restitution <= 1.0:
             raise UserError(f"model.restitution = {self.restitution}: expected 0 < e <= 1")
         if not self.separation_gap > 0.0 or not self.separation_time >= 0.0:
@@ -226,6 +239,9 @@ class SlotFilamentContacts:
     def pin_initial_overlaps(self, model, state) -> dict:
         """Give every pair that overlaps in ``state`` a pinned slot with that overlap as offset (host
         call before running). Returns ``{"pinned_pairs", "unpinned_pairs", "pinned_max_overlap" [m]}``."""
+        if self.settings.initial_overlaps != "pin":
+            raise UserError(f"model.initial_overlaps = {self.settings.initial_overlaps!r} needs the CSR pair list "
+                            "(FilamentContacts); the slot path pins initial overlaps only; allowed here: pin")
         # the hash grid needs the hub-frame centres; before the first step they are still zero, which put
         # every element into one cell (an all-pairs search: minutes for the 81,880-element seed-1 tool)
         wp.launch(kc.hub_frame_check_kernel, dim=model.element_count,
@@ -398,6 +414,10 @@ class FilamentContacts:
         n = self.n
         pi_, pj_, po = hp.i[pin], hp.j[pin], hp.overlap[pin]
         fi, fj = hp.i[~pin], hp.j[~pin]
+        excluded = np.zeros(len(pi_), bool)
+        self.excluded_filament_pairs = np.zeros((0, 2), np.int32)
+        if self.settings.initial_overlaps == "exclude":
+            pi_, pj_, po, fi, fj, excluded = self._exclude(pi_, pj_, po, fi, fj, h)
         P = len(pi_)
         free = len(fi)
         want = self.settings.pair_capacity
@@ -412,29 +432,69 @@ class FilamentContacts:
             self.live[name].assign(host)
         touch = self.live["touch"].numpy()
         far = self.live["far"].numpy()
-        # pinned pairs are in contact now: no onset on their next push
-        touch[:P] = int(self.clock.numpy()[0]) - self._clock_lead
-        far[:P] = 0
+        # pinned pairs are in contact now: no onset on their next push (excluded ones never touch)
+        touch[:P] = np.where(excluded, int(kc.NEVER), int(self.clock.numpy()[0]) - self._clock_lead)
+        far[:P] = excluded.astype(np.int32)
         self.live["touch"].assign(touch)
         self.live["far"].assign(far)
         self.row_end.assign(np.cumsum(np.bincount(fi[:keep], minlength=n)).astype(np.int32))
         if P:  # their filament pairs touch now too (f_cp: no collision on their next push)
-            wp.launch(kfp.mark_touching_kernel, dim=P,
-                      inputs=[self.live["i"], self.live["j"], model.element_filament, self.fp_keys, self.fp_last,
-                              self.filament_count, int(self.clock.numpy()[0])], device=self.device)
+            if not excluded.all():
+                wp.launch(kfp.mark_touching_kernel, dim=P,
+                          inputs=[self.live["i"], self.live["j"], model.element_filament, self.fp_keys,
+                                  self.fp_last, self.filament_count, int(self.clock.numpy()[0])], device=self.device)
             wp.launch(kc.pair_pin_offset_kernel, dim=P,
                       inputs=[state.x, state.q, model.element_radius, model.element_half_length, self.is_tip,
                               self.live["i"], self.live["j"], self.params], outputs=[self.pin_offset],
                       device=self.device)
             po = self.pin_offset.numpy()
+            if excluded.any():
+                po[excluded] = EXCLUDED_OFFSET
+                self.pin_offset.assign(po)
         self._prepare(model, state, count=False)
         if free > keep:  # the initial list did not fit: counted like a device overflow
             c = self.sensors.arrays.counters.numpy()
             c[ks.C_NBR_OVERFLOW] += free - keep
             self.sensors.arrays.counters.assign(c)
-        return {"pinned_pairs": int(P), "unpinned_pairs": 0,
-                "pinned_max_overlap": float(po.max()) if P else 0.0, "listed_pairs": int(P + keep),
-                "pair_capacity": int(cap)}
+        held = po[~excluded] if P else po[:0]
+        return {"pinned_pairs": int(P - excluded.sum()), "unpinned_pairs": 0,
+                "pinned_max_overlap": float(held.max()) if len(held) else 0.0, "listed_pairs": int(P + keep),
+                "pair_capacity": int(cap), "rule": self.settings.initial_overlaps,
+                "excluded_filament_pairs": int(len(self.excluded_filament_pairs)),
+                "excluded_element_pairs": int(excluded.sum())}
+
+    def _exclude(self, pi_, pj_, po, fi, fj, h):
+        """``initial_overlaps = "exclude"``: every two filaments with an element pair that overlaps now
+        never contact each other. All their element pairs (but kinematic-kinematic ones) go into the
+        fixed prefix with the offset `EXCLUDED_OFFSET`, where the narrow phase never finds them
+        touching and `kernels_contact.listed_pair` keeps them out of every rebuild; their searched
+        candidates leave the free list. Overlaps within one filament stay pinned. Returns the new
+        prefix (sorted by i, then j), the free list and the prefix's excluded flags."""
+        fil, kin = h["element_filament"], h["element_kinematic"]
+        a, b = fil[pi_], fil[pj_]
+        cross = a != b
+        fp = np.unique(np.stack([np.minimum(a[cross], b[cross]), np.maximum(a[cross], b[cross])], axis=1), axis=0)
+        self.excluded_filament_pairs = fp.astype(np.int32)
+        members = [np.nonzero(fil == f)[0] for f in range(int(fil.max()) + 1)] if len(fil) else []
+        ei, ej = [], []
+        for fa, fb in fp:
+            ii, jj = np.meshgrid(members[fa], members[fb], indexing="ij")
+            ii, jj = ii.ravel(), jj.ravel()
+            keep = ~((kin[ii] != 0) & (kin[jj] != 0))
+            ei.append(np.minimum(ii, jj)[keep])
+            ej.append(np.maximum(ii, jj)[keep])
+        ei = np.concatenate(ei) if ei else np.zeros(0, np.int64)
+        ej = np.concatenate(ej) if ej else np.zeros(0, np.int64)
+        n = max(self.n, 1)
+        drop = np.isin(fi.astype(np.int64) * n + fj, ei.astype(np.int64) * n + ej)
+        fi, fj = fi[~drop], fj[~drop]
+        held = ~cross  # overlaps within one filament: still pinned
+        ii = np.concatenate([pi_[held], ei]).astype(np.int64)
+        jj = np.concatenate([pj_[held], ej]).astype(np.int64)
+        off = np.concatenate([po[held], np.full(len(ei), EXCLUDED_OFFSET)])
+        exc = np.concatenate([np.zeros(int(held.sum()), bool), np.ones(len(ei), bool)])
+        order = np.lexsort((jj, ii))
+        return (ii[order].astype(np.int32), jj[order].astype(np.int32), off[order], fi, fj, exc[order])
 
     def pairs(self) -> tuple[np.ndarray, np.ndarray]:
         """The listed pairs (i, j) now (host read; pinned prefix first)."""

@@ -53,7 +53,7 @@ def _contact_settings(scene, analysis):
         inter_filament=analysis.effects["inter_filament_contact"].on or analysis.effects["self_contact"].on,
         pair_mask=(1 if analysis.effects["inter_filament_contact"].on else 0)
         | (2 if analysis.effects["self_contact"].on else 0),
-        slots=min(m.contact_slots, 31), skin=max(m.verlet_skin, 1e-6),
+        slots=min(m.contact_slots, 31), skin=max(m.verlet_skin, 1e-6), initial_overlaps=m.initial_overlaps,
         # collisions (f_cp): apart for a quarter period of the first bending mode (docs/contacts.md)
         separation_time=0.25 / mechanics.cantilever_first_frequency(
             E=f_mat.E, density=f_mat.rho, length=tool.filament_length, diameter=tool.filament_diameter))
