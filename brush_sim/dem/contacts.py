@@ -50,6 +50,8 @@ INITIAL_OVERLAP_RULES = ("pin", "exclude")
 #: offset [m] of an excluded pair in the fixed prefix of the pair list: its overlap minus this is
 #: never positive, so it never touches, and being in the prefix keeps it out of every rebuild's search
 EXCLUDED_OFFSET = 1.0e3
+#: "exclude": pairs closer than (r_i + r_j) x (1 + this) at t = 0 count as touching [-]
+EXCLUDE_TOUCH_TOLERANCE = 1.0e-3
 
 
 class ContactLaw(str, Enum):
@@ -417,7 +419,7 @@ class FilamentContacts:
         excluded = np.zeros(len(pi_), bool)
         self.excluded_filament_pairs = np.zeros((0, 2), np.int32)
         if self.settings.initial_overlaps == "exclude":
-            pi_, pj_, po, fi, fj, excluded = self._exclude(pi_, pj_, po, fi, fj, h)
+            pi_, pj_, po, fi, fj, excluded = self._exclude(hp, h)
         P = len(pi_)
         free = len(fi)
         want = self.settings.pair_capacity
@@ -463,38 +465,36 @@ class FilamentContacts:
                 "excluded_filament_pairs": int(len(self.excluded_filament_pairs)),
                 "excluded_element_pairs": int(excluded.sum())}
 
-    def _exclude(self, pi_, pj_, po, fi, fj, h):
-        """``initial_overlaps = "exclude"``: every two filaments with an element pair that overlaps now
-        never contact each other. All their element pairs (but kinematic-kinematic ones) go into the
-        fixed prefix with the offset `EXCLUDED_OFFSET`, where the narrow phase never finds them
-        touching and `kernels_contact.listed_pair` keeps them out of every rebuild; their searched
-        candidates leave the free list. Overlaps within one filament stay pinned. Returns the new
-        prefix (sorted by i, then j), the free list and the prefix's excluded flags."""
-        fil, kin = h["element_filament"], h["element_kinematic"]
-        a, b = fil[pi_], fil[pj_]
-        cross = a != b
+    def _exclude(self, hp, h):
+        """``initial_overlaps = "exclude"``: element pairs that touch now (overlap above
+        -`EXCLUDE_TOUCH_TOLERANCE` x (r_i + r_j)) never contact: for two filaments, every element pair
+        of the two (but kinematic-kinematic ones, one bundle); within one filament, those element pairs
+        (capsules as long as they are thick touch end to end two joints apart at rest: a chain of
+        spheres would not). They go into the fixed prefix with the offset `EXCLUDED_OFFSET`, where the
+        narrow phase never finds them touching and `kernels_contact.listed_pair` keeps them out of
+        every rebuild; they leave the free list. Returns the prefix (sorted by i, then j; nothing is
+        pinned), the free list and the prefix's excluded flags."""
+        fil, kin, r = h["element_filament"], h["element_kinematic"], h["element_radius"]
+        touch = hp.overlap > -EXCLUDE_TOUCH_TOLERANCE * (r[hp.i] + r[hp.j]) * self.params.radius_scale
+        a, b = fil[hp.i], fil[hp.j]
+        cross = touch & (a != b)
         fp = np.unique(np.stack([np.minimum(a[cross], b[cross]), np.maximum(a[cross], b[cross])], axis=1), axis=0)
         self.excluded_filament_pairs = fp.astype(np.int32)
         members = [np.nonzero(fil == f)[0] for f in range(int(fil.max()) + 1)] if len(fil) else []
-        ei, ej = [], []
+        ei, ej = [hp.i[touch & (a == b)].astype(np.int64)], [hp.j[touch & (a == b)].astype(np.int64)]
         for fa, fb in fp:
             ii, jj = np.meshgrid(members[fa], members[fb], indexing="ij")
             ii, jj = ii.ravel(), jj.ravel()
             keep = ~((kin[ii] != 0) & (kin[jj] != 0))
             ei.append(np.minimum(ii, jj)[keep])
             ej.append(np.maximum(ii, jj)[keep])
-        ei = np.concatenate(ei) if ei else np.zeros(0, np.int64)
-        ej = np.concatenate(ej) if ej else np.zeros(0, np.int64)
+        ei, ej = np.concatenate(ei), np.concatenate(ej)
         n = max(self.n, 1)
-        drop = np.isin(fi.astype(np.int64) * n + fj, ei.astype(np.int64) * n + ej)
-        fi, fj = fi[~drop], fj[~drop]
-        held = ~cross  # overlaps within one filament: still pinned
-        ii = np.concatenate([pi_[held], ei]).astype(np.int64)
-        jj = np.concatenate([pj_[held], ej]).astype(np.int64)
-        off = np.concatenate([po[held], np.full(len(ei), EXCLUDED_OFFSET)])
-        exc = np.concatenate([np.zeros(int(held.sum()), bool), np.ones(len(ei), bool)])
-        order = np.lexsort((jj, ii))
-        return (ii[order].astype(np.int32), jj[order].astype(np.int32), off[order], fi, fj, exc[order])
+        drop = np.isin(hp.i.astype(np.int64) * n + hp.j, ei * n + ej)
+        fi, fj = hp.i[~drop], hp.j[~drop]
+        order = np.lexsort((ej, ei))
+        return (ei[order].astype(np.int32), ej[order].astype(np.int32), np.full(len(ei), EXCLUDED_OFFSET),
+                fi, fj, np.ones(len(ei), bool))
 
     def pairs(self) -> tuple[np.ndarray, np.ndarray]:
         """The listed pairs (i, j) now (host read; pinned prefix first)."""
