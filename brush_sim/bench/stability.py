@@ -5,8 +5,8 @@ starts, or the guard's one line when a bound is crossed).
 Cases (``CASES``): brushing velocity 10-100 m/s x infeed 0-10 mm, time-step safety factor 0.9,
 joint damping zeta 0 and 1, restitution 0.05 and 0.99 (both contact laws), mu 0 and 2, a step
 jump of the commanded infeed, a workpiece with a hole and a groove (sharp edges), the dense
-interlocked pattern, the published cup brush with its root overlaps, and a filament bent past
-90 degrees released in the running brush. Each case is a short run of a small tool (a 60 degree
+interlocked pattern, the cup brush (seed 2's process with its root overlaps pinned, and the
+scene), and a filament bent past 90 degrees released in the running brush. Each case is a short run of a small tool (a 60 degree
 sector of a 200-filament round brush, 4 elements per filament, plate at full infeed from t = 0,
 the same reduced set-up as the tests) for ``--duration`` of sim time: the suite probes robustness,
 not accuracy. ``--quick`` runs the CI-sized subset (the tests run it). Prints a markdown table
@@ -67,10 +67,14 @@ def _cases() -> list[Case]:
         Case(name="dense interlocked pattern (4094 filaments, on)", overrides=(
             "tool.filament_count=4094", "effects.inter_filament_contact=on", "process.infeed=0.001")),
         Case(name="filament bent past 90 deg, released", overrides=("process.infeed=0.001",), setup="bend_past_90"),
-        Case(name="cup brush, published (1 mm at 0.01 m/s, root overlaps pinned)", scene="seed2_cup_brush",
-             setup="cup", overrides=("process.start_gap=0",), quick=True, extra={"duration": 2e-3}),
-        Case(name="cup brush, 2 um penetration", scene="seed2_cup_brush", setup="cup",
-             overrides=("process.start_gap=0", "process.infeed=0.000002"), extra={"duration": 2e-3}),
+        # seed 2's own process: 1 mm at 0.01 m/s, brass-steel mu 0.44, the overlapping tufts pinned
+        Case(name="cup brush, published (1 mm, mu 0.44, root overlaps pinned)", scene="seed2_cup_brush",
+             setup="cup", overrides=("process.start_gap=0", "process.infeed=0.001", "model.friction_workpiece=0.44",
+                                     "model.initial_overlaps=pin"), quick=True, extra={"duration": 2e-3}),
+        Case(name="cup brush, 2 um at mu 0.44 (tufts excluded)", scene="seed2_cup_brush", setup="cup",
+             overrides=("process.start_gap=0", "model.friction_workpiece=0.44"), extra={"duration": 2e-3}),
+        Case(name="cup brush, the scene (2 um, mu 0.15, tufts excluded)", scene="seed2_cup_brush", setup="cup",
+             overrides=("process.start_gap=0",), extra={"duration": 2e-3}),
     ]
     return c
 

@@ -128,7 +128,9 @@ def test_post_step_readers_see_the_same_touching_pairs_in_both_sequences():
 
     seen = {}
     for fold in (False, True):
-        sim = _cup(fold=fold)[0]
+        # pinned initial overlaps: the rods' end-to-end touching elements press on each other (the
+        # scene's "exclude" rule leaves no element-element contact this early)
+        sim = _cup("model.initial_overlaps=pin", fold=fold)[0]
         fc = next(ev for ev in sim.evaluators if isinstance(ev, FilamentContacts))
         rows = seen[fold] = []
         fc.post_step = lambda model, state_out, fc=fc, rows=rows: rows.append(sorted(fc.touching().tolist()))

@@ -93,17 +93,19 @@ def test_energy_beyond_the_work_put_in_is_a_violation():
 
 
 def test_the_published_cup_brush_is_stopped_at_first_contact_by_rod_yield():
-    """seed 2 pressed at the issue's pace (start_gap 0, feed 0.2 m/s): the tips stick (F_t/F_n ~ tan 10 deg
-    < mu = 0.44) and the rods are loaded as columns; the guard stops it within 0.1 ms, where it used to
-    run on to 25 kN."""
+    """seed 2's process (1 mm, mu = 0.44) pressed at the issue's pace (start_gap 0, feed 0.2 m/s): the tips
+    stick (F_t/F_n ~ tan 10 deg < mu) and the rods are loaded as columns (E A / l_free in series with the
+    contact: 8.5 MN/m, 160 N a rod after 20 um); the guard stops it within 0.15 ms (the axial stress
+    alone reaches 450 MPa after 33 um), where it used to run on to 25 kN."""
     from brush_sim.dem.health import HealthError
 
-    sim = _sim("process.start_gap=0", "process.feed_rate=0.2", scene="seed2_cup_brush")
+    sim = _sim("process.start_gap=0", "process.feed_rate=0.2", "process.infeed=0.001", "model.friction_workpiece=0.44",
+               scene="seed2_cup_brush")
     sim.driver.set_keyframes(sim.program.times, sim.program.positions)
     with pytest.raises(HealthError, match=r"rod stress .* crossed the yield strength 450 MPa of brass_c2600"):
         for _ in range(8):
             sim.advance(sim.steps_for(2.5e-5))
-    assert sim.sim_time <= 1.0e-4 + 1e-9
+    assert sim.sim_time <= 1.5e-4 + 1e-9
 
 
 def test_summary_has_health_window_samples_and_explains_a_max_time_before_the_window():

@@ -11,7 +11,8 @@ from brush_sim.realtime import calibration_path
 from brush_sim.scene import load_scene
 
 CUP = ["outputs.force_map=true", "process.feed_rate=0.2", "process.start_gap=0", "process.dwell=0.001",
-       "process.infeed=0.00002", "effects.inter_filament_contact=off"]
+       "process.infeed=0.00002", "effects.inter_filament_contact=off",
+       "model.friction_workpiece=0.44"]  # seed 2's brass-steel mu (the scene slides its tips at 0.15)
 
 
 def test_cup_dem_and_realtime_differ_in_kind_and_the_cup_has_no_calibration():
