@@ -50,10 +50,13 @@ for stage in "$@"; do
       timeout 500 $PY -m brush_sim.cli bench fidelity --device cuda --filaments 4094 --results "$OUT/benchmarks_gpu.md" --plot "$OUT/fidelity_gpu.png"
       ;;
     cup)
-      # seed 2's process (brush_sim/scenes/seed2_cup_brush.yaml, 0.973 s of sim time) at the five speeds,
-      # dt = 0.45 dt_crit = 1.115e-7 s: 8.7 M steps each, so all five fit in ~7.3 min at 10 us/step (110 s: 12.6).
-      # --keep-going: the rods pass the brass yield at first contact (docs/stability.md); the summaries
-      # record it under health and run on as the seed's elastic model did.
+      # seed 2's process as the scene runs it (brush_sim/scenes/seed2_cup_brush.yaml: 2 um, mu 0.15, tufts
+      # excluded; the passes of 0.283 s each as the seed's, pass 1 from 0.0212 s, pass 2 from 0.348 s,
+      # 0.633 s of sim time in all) at the five speeds, dt = 0.45 dt_crit = 1.115e-7 s: 5.7 M steps each,
+      # so all five fit in 4.7 min at 10 us/step and 7.1 min at 15 (110 s each: up to 19 us/step). The
+      # scene stays inside the health bounds on the CPU (no pair-list rebuild in its first 30 ms);
+      # --keep-going so that the holes' edges, which the CPU runs did not reach, are recorded, not stopped.
+      # Seed 2's own 1 mm / mu 0.44 jams and snaps through (docs/stability.md): not run here.
       # the seed's bumpy part: three 4 mm holes, 1 mm deep, along pass 1 (plate z = -15 mm + tip radius)
       HOLES='[{kind: hole, center: [-0.0175, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0175, -0.01034], width: 0.004, depth: 0.001}]'
       for rpm in 300 450 600 750 900; do
