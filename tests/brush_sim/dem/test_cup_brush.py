@@ -160,3 +160,20 @@ def test_first_contact_loads_the_rods_as_columns():
     on = tips[:, 0] > 0.02  # sliding, the rods splay: F_n ~ 3 E I / (l^3 sin^2 10 deg) x feed, ~0.4 N
     assert on.sum() >= 30 and tips[on, 0].max() < 0.2 * column
     assert np.median(tips[on, 1] / tips[on, 0]) == pytest.approx(0.1, rel=0.02)
+
+
+def test_the_scene_keeps_the_seed_passes_and_slides_its_tips():
+    """The scene's departures from seed 2 stay what docs/stability.md says: passes of the seed's
+    0.283 s at 0.15 m/s, tufts excluded, plate friction below tan(tilt) (no jamming)."""
+    from brush_sim.process import program_from_scene
+
+    sc = load_scene("seed2_cup_brush")
+    assert sc.model.initial_overlaps == "exclude"
+    assert sc.model.friction_workpiece < math.tan(sc.tool.mount_angle)
+    for name in ("pass_1", "pass_2"):
+        t0, t1 = program_from_scene(sc).window(name)
+        assert t1 - t0 == pytest.approx(0.404 - 0.121, rel=1e-6)
+    # at the ends of the path the tip circle reaches at most 0.2 mm past the plate's edge (0.14 mm; a
+    # path of the plate's 51.5 mm put the axis on the edge, half the tips off the plate)
+    half = 0.5 * sc.workpiece.size[0]
+    assert 0.5 * sc.process.path_length + sc.tool.tip_radius < half + 0.2e-3
