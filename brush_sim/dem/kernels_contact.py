@@ -19,7 +19,7 @@ import warp as wp
 
 from brush_sim.dem.kernels_fpairs import filament_pair_onset
 from brush_sim.dem.kernels_sensor import (
-    C_EE_CONTACTS, C_FPAIR_FULL, C_NBR_OVERFLOW, C_ONSETS, C_ONSETS_ELEMENT, C_ONSETS_GAP, C_ONSETS_TOUCH, C_REBUILDS,
+    C_EE_CONTACTS, C_FPAIR_FULL, C_LIST_LATE, C_NBR_OVERFLOW, C_ONSETS, C_ONSETS_ELEMENT, C_ONSETS_GAP, C_ONSETS_TOUCH, C_REBUILDS,
     C_SLOT_OVERFLOW, SensorArrays,
     deposit_nearest,
 )
@@ -560,11 +560,14 @@ def element_contact_kernel(
 # element - element, CSR pair list (one thread per pair; docs/contacts.md "pair list")
 #
 # The list holds every pair (i < j) whose shapes were closer than the Verlet skin at the last
-# rebuild, sorted by i: rows ``[row_end[i-1], row_end[i])`` after a prefix of ``pinned`` fixed pairs
-# (clamped neighbours that overlap at t = 0, with their initial overlap as offset). History is one
-# entry per pair (hysteresis offset, tangential spring, the last step the pair touched, and whether
-# its gap exceeded the separation gap since); a rebuild writes the new list into scratch arrays,
-# carries each surviving pair's history by a search of the old row of i, then commits. Contact
+# rebuild (the refresh route: whose reference shapes are), in rows ``[row_end[r-1], row_end[r])``
+# (row r: the pairs of lower index r; the gather route: those owned by r) after a prefix of
+# ``pinned`` fixed pairs (clamped neighbours that overlap at t = 0, with their initial overlap as
+# offset). History is one entry per pair (hysteresis offset, tangential spring, the last step the
+# pair touched, and whether its gap exceeded the separation gap since); a rebuild writes the new
+# list into scratch arrays, carries each surviving pair's history by a search of its old row, then
+# commits. This section: the two-pass rebuild (count, scan, fill) and the kernels of every step;
+# the one-pass and refresh rebuilds follow at the end of the module. Contact
 # onsets follow the separation rule of docs/contacts.md: a touch is a new collision only if the gap
 # exceeded ``gap_sep`` since the pair's last touch, more than ``steps_apart`` steps ago; the two
 # simpler rules are counted beside it.
@@ -656,6 +659,24 @@ def row_start(row_end: wp.array(dtype=wp.int32), i: int) -> int:
     return row_end[i - 1]
 
 
+@wp.func(inline=True)
+def searched_kind(lo: int, hi: int, element_filament: wp.array(dtype=wp.int32),
+                  element_index: wp.array(dtype=wp.int32), element_kinematic: wp.array(dtype=wp.int32),
+                  pair_mask: int) -> bool:
+    """Pair (lo, hi) is of a kind the device search lists: ``pair_mask`` bit 1 keeps pairs of
+    different filaments, bit 2 pairs within one filament (self-contact) except joint neighbours;
+    never two kinematic (clamped root) elements. The one place of this rule for every rebuild route
+    (`listed_pair`, `searched_pair`); the host list's twin is brush_sim.dem.pairlist.host_pairs."""
+    if element_filament[hi] == element_filament[lo]:
+        if (pair_mask & 2) == 0 or wp.abs(element_index[hi] - element_index[lo]) <= 1:
+            return False
+    elif (pair_mask & 1) == 0:
+        return False
+    if element_kinematic[lo] != 0 and element_kinematic[hi] != 0:
+        return False
+    return True
+
+
 @wp.func
 def listed_pair(i: int, j: int, x: wp.array(dtype=wp.vec3), q: wp.array(dtype=wp.quat),
                 radius: wp.array(dtype=float), half_length: wp.array(dtype=float),
@@ -669,12 +690,7 @@ def listed_pair(i: int, j: int, x: wp.array(dtype=wp.vec3), q: wp.array(dtype=wp
     pinned (pinned pairs live in the fixed prefix), shapes closer than contact distance + skin."""
     if j <= i:
         return False
-    if element_filament[j] == element_filament[i]:
-        if (pair_mask & 2) == 0 or wp.abs(element_index[j] - element_index[i]) <= 1:
-            return False
-    elif (pair_mask & 1) == 0:
-        return False
-    if element_kinematic[i] != 0 and element_kinematic[j] != 0:
+    if not searched_kind(i, j, element_filament, element_index, element_kinematic, pair_mask):
         return False
     if wp.length(centers_hub[i] - centers_hub[j]) > query_radius:
         return False
@@ -1013,3 +1029,352 @@ def pair_pin_offset_kernel(
     p = wp.tid()
     delta, dist, nrm, c = pair_geometry(x, q, radius, half_length, element_is_tip, par, pair_i[p], pair_j[p])
     pin_offset[p] = wp.max(delta, 0.0)
+
+
+# --------------------------------------------------------------------------------------------
+# element - element, CSR pair list: the one-pass rebuild (FilamentContacts.rebuild_route "gather")
+#
+# One walk of the hash grid instead of two, over half the neighbour cells: every pair is found by
+# one of its two elements, its *owner*: the element whose grid cell comes first (cells ordered by z,
+# then y, then x; within one cell the lower index), so the thread of element i walks its own cell
+# and the 13 cells after it in that order (14 threads per element, not 27), and a candidate counts
+# only if its own cell is the one walked (which also drops the far cells a hash bucket may alias).
+# Each (element, cell) thread appends the pairs it finds to the owner's row of a fixed-capacity
+# scratch table (``row_j``, one atomic counter per element); a scan over the n row counts (not 27 n
+# cell counts) places the rows, and one thread per element sorts its row by partner and writes it
+# into the new list, each pair as (lower, higher) index, with the history it had (found in the old
+# row of either element). The candidate test rejects by the centre distance (bounding spheres)
+# before anything else is loaded. Rows of the list are then grouped by owner, not by the lower
+# index; nothing but the rebuild reads them by row.
+
+
+@wp.func(inline=True)
+def searched_pair(lo: int, hi: int, radius: wp.array(dtype=float), element_filament: wp.array(dtype=wp.int32),
+                  element_index: wp.array(dtype=wp.int32), element_kinematic: wp.array(dtype=wp.int32),
+                  c_lo: wp.vec3, c_hi: wp.vec3, ref_a: wp.array(dtype=wp.vec3), ref_b: wp.array(dtype=wp.vec3),
+                  pin_row_end: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
+                  query_radius: float, skin: float, geometry: int, radius_scale: float, pair_mask: int) -> bool:
+    """`listed_pair` for the pair ``lo < hi`` with the cheap tests first: the centre distance
+    (``c_lo``, ``c_hi``: hub-frame centres; the query radius bounds two elements' reach), then the
+    pair kinds, the segment distance of the reference ends and the pinned prefix. The same
+    conjunction, so the same pairs."""
+    if wp.length(c_lo - c_hi) > query_radius:
+        return False
+    if not searched_kind(lo, hi, element_filament, element_index, element_kinematic, pair_mask):
+        return False
+    a_i = ref_a[lo]
+    b_i = ref_b[lo]
+    a_j = ref_a[hi]
+    b_j = ref_b[hi]
+    dist = float(0.0)
+    if geometry == GEOM_SPHERE:
+        dist = wp.length(b_i - b_j)
+    else:
+        s, u = closest_segment_segment(a_i, b_i, a_j, b_j)
+        dist = wp.length(a_i + (b_i - a_i) * s - a_j - (b_j - a_j) * u)
+    if dist >= (radius[lo] + radius[hi]) * radius_scale + skin:
+        return False
+    for k in range(row_start(pin_row_end, lo), pin_row_end[lo]):
+        if pair_j[k] == hi:
+            return False
+    return True
+
+
+@wp.func(inline=True)
+def grid_cell(p: wp.vec3, cell_inv: float):
+    """Integer cell of point ``p`` in the hash grid of cell width ``1 / cell_inv`` (``cell_inv``
+    exactly as the grid holds it, float32 1 / width: the same product and floor as its binning)."""
+    return wp.vec3i(int(wp.floor(p[0] * cell_inv)), int(wp.floor(p[1] * cell_inv)), int(wp.floor(p[2] * cell_inv)))
+
+
+@wp.kernel
+def pair_gather_kernel(
+    grid: wp.uint64,
+    radius: wp.array(dtype=float),
+    element_filament: wp.array(dtype=wp.int32),
+    element_index: wp.array(dtype=wp.int32),
+    element_kinematic: wp.array(dtype=wp.int32),
+    centers_hub: wp.array(dtype=wp.vec3),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    pin_row_end: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    query_radius: float,
+    cell_inv: float,
+    skin: float,
+    geometry: int,
+    radius_scale: float,
+    pair_mask: int,
+    row_count: wp.array(dtype=wp.int32),
+    row_j: wp.array(dtype=wp.int32, ndim=2),
+    counters: wp.array(dtype=wp.int32),
+):
+    """The searched pairs element i owns in cell k of its half shell (one thread per (i, k), k = 0:
+    its own cell, 1..13 the cells after it), appended to row i of ``row_j`` (unordered).
+    ``row_count`` (zero on entry) ends at the row's length, at most the row capacity: a pair beyond
+    it is counted in ``C_NBR_OVERFLOW`` and its increment taken back (the counter never falls below
+    the capacity once there, so the kept slots are distinct)."""
+    tid = wp.tid()
+    i = tid / 14
+    k = tid - 14 * i + 13  # 13: (0, 0, 0); 14..26: the offsets after it, z first
+    o = wp.vec3i(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1)
+    cap = row_j.shape[1]
+    c_i = centers_hub[i]
+    walk = grid_cell(c_i, cell_inv) + o
+    cell = 1.0 / cell_inv
+    at = wp.vec3(float(walk[0]) + 0.5, float(walk[1]) + 0.5, float(walk[2]) + 0.5) * cell
+    query = wp.hash_grid_query(grid, at, 0.25 * cell)
+    j = int(0)
+    while wp.hash_grid_query_next(query, j):
+        if k == 13 and j <= i:
+            continue
+        c_j = centers_hub[j]
+        cj = grid_cell(c_j, cell_inv)
+        if cj[0] != walk[0] or cj[1] != walk[1] or cj[2] != walk[2]:
+            continue
+        lo = wp.min(i, j)
+        hi = wp.max(i, j)
+        c_lo = c_i
+        c_hi = c_j
+        if j < i:
+            c_lo = c_j
+            c_hi = c_i
+        if searched_pair(lo, hi, radius, element_filament, element_index, element_kinematic, c_lo, c_hi, ref_a, ref_b,
+                         pin_row_end, pair_j, query_radius, skin, geometry, radius_scale, pair_mask):
+            s = wp.atomic_add(row_count, i, 1)
+            if s < cap:
+                row_j[i, s] = j
+            else:
+                wp.atomic_add(row_count, i, -1)
+                wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+
+
+@wp.func(inline=True)
+def find_in_row(pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32), row: int, partner: int,
+                p0: int, p1: int) -> int:
+    """Index in ``[p0, p1)`` (the pairs of row ``row``) of the pair of ``row`` with ``partner``, or -1."""
+    for p in range(p0, p1):
+        if pair_i[p] + pair_j[p] - row == partner:
+            return p
+    return -1
+
+
+@wp.kernel
+def pair_compact_kernel(
+    pinned: int,
+    friction: int,
+    row_count: wp.array(dtype=wp.int32),
+    row_j: wp.array(dtype=wp.int32, ndim=2),
+    row_scan: wp.array(dtype=wp.int32),
+    # the live list (read: history to carry)
+    pair_i: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    row_end: wp.array(dtype=wp.int32),
+    h_delta0: wp.array(dtype=float),
+    h_xi: wp.array(dtype=wp.vec3),
+    h_touch: wp.array(dtype=wp.int32),
+    h_far: wp.array(dtype=wp.int32),
+    # the new list (written)
+    n_pair_i: wp.array(dtype=wp.int32),
+    n_pair_j: wp.array(dtype=wp.int32),
+    n_delta0: wp.array(dtype=float),
+    n_xi: wp.array(dtype=wp.vec3),
+    n_touch: wp.array(dtype=wp.int32),
+    n_far: wp.array(dtype=wp.int32),
+    new_row_end: wp.array(dtype=wp.int32),
+    counters: wp.array(dtype=wp.int32),
+):
+    """Row i of the new list (``row_scan``: inclusive scan of ``row_count``), sorted by partner, each
+    pair as (lower, higher) index with the history it had in the live list (in the old row of i, or
+    of its partner if that element owned it then), or fresh history. Empties ``row_count[i]`` for
+    the next rebuild."""
+    i = wp.tid()
+    c = row_count[i]
+    row_count[i] = 0
+    for a in range(1, c):  # insertion sort of the row (a few entries)
+        v = row_j[i, a]
+        b = a - 1
+        while b >= 0 and row_j[i, b] > v:
+            row_j[i, b + 1] = row_j[i, b]
+            b -= 1
+        row_j[i, b + 1] = v
+    end = row_scan[i]
+    new_row_end[i] = end
+    cap = n_pair_j.shape[0]
+    out = pinned + end - c
+    old0 = pinned + row_start(row_end, i)
+    old1 = wp.min(pinned + row_end[i], cap)
+    for a in range(c):
+        j = row_j[i, a]
+        if out >= cap:
+            wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+            continue
+        h = find_in_row(pair_i, pair_j, i, j, old0, old1)
+        if h < 0:
+            h = find_in_row(pair_i, pair_j, j, i, pinned + row_start(row_end, j), wp.min(pinned + row_end[j], cap))
+        n_pair_i[out] = wp.min(i, j)
+        n_pair_j[out] = wp.max(i, j)
+        if h >= 0:
+            n_delta0[out] = h_delta0[h]
+            n_touch[out] = h_touch[h]
+            n_far[out] = h_far[h]
+            if friction != 0:
+                n_xi[out] = h_xi[h]
+        else:
+            n_delta0[out] = 0.0
+            n_touch[out] = NEVER
+            n_far[out] = 1
+            if friction != 0:
+                n_xi[out] = wp.vec3(0.0)
+        out += 1
+
+
+# --------------------------------------------------------------------------------------------
+# element - element, CSR pair list: the refresh (FilamentContacts.rebuild_route "refresh")
+#
+# A rebuild that searches again only around the elements that moved. Each element keeps its own
+# reference ends (``ref_a``/``ref_b``) and centre, and the list holds exactly the pairs whose
+# reference shapes are closer than contact distance + skin: a pair of two elements whose
+# references did not change keeps its status, so a rebuild re-references only the elements that
+# moved more than ``refresh`` since their own reference (``pair_mark_kernel``), keeps the listed
+# pairs of two unmoved elements (``pair_keep_kernel``), and walks the 27 hash cells around each
+# moved element only (``pair_refresh_kernel``); rows are by the lower index, the compaction is
+# `pair_compact_kernel`'s. The rebuild rule is unchanged (an end moved more than the trigger since
+# *its* reference), so every unlisted pair is still at least contact distance + skin - 2 x
+# trigger - lag apart: no contact is missed while each end moved less than skin / 2.
+
+
+@wp.kernel
+def pair_mark_kernel(
+    x: wp.array(dtype=wp.vec3),
+    q: wp.array(dtype=wp.quat),
+    half_length: wp.array(dtype=float),
+    hub_angle: wp.array(dtype=wp.float64),
+    refresh: float,
+    late: float,
+    centers_hub: wp.array(dtype=wp.vec3),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    moved: wp.array(dtype=wp.int32),
+    moved_list: wp.array(dtype=wp.int32),
+    counters: wp.array(dtype=wp.int32),
+):
+    """Elements whose ends moved more than ``refresh`` [m] in the hub frame since their reference
+    get ``moved`` = 1, new references (ends and centre, as `pair_prepare_kernel`) and a place in
+    ``moved_list`` (its count in the last entry, zero on entry); the others keep theirs. Thread 0
+    counts the rebuild. An element whose ends moved more than ``late`` (skin / 2) is counted in
+    ``C_LIST_LATE``: past that, the list may have missed one of its pairs."""
+    i = wp.tid()
+    if i == 0:
+        wp.atomic_add(counters, C_REBUILDS, 1)
+    rq = hub_rotation(hub_angle[0])
+    if ends_moved(x[i], q[i], half_length[i], rq, ref_a, ref_b, i, late):
+        wp.atomic_add(counters, C_LIST_LATE, 1)
+    if ends_moved(x[i], q[i], half_length[i], rq, ref_a, ref_b, i, refresh):
+        ax = element_axis(q[i]) * half_length[i]
+        ref_a[i] = wp.quat_rotate(rq, x[i] - ax)
+        ref_b[i] = wp.quat_rotate(rq, x[i] + ax)
+        centers_hub[i] = wp.quat_rotate(rq, x[i])
+        moved[i] = 1
+        s = wp.atomic_add(moved_list, moved_list.shape[0] - 1, 1)
+        moved_list[s] = i
+    else:
+        moved[i] = 0
+
+
+@wp.kernel
+def pair_keep_kernel(
+    pinned: int,
+    moved: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    row_end: wp.array(dtype=wp.int32),
+    row_count: wp.array(dtype=wp.int32),
+    row_j: wp.array(dtype=wp.int32, ndim=2),
+    counters: wp.array(dtype=wp.int32),
+):
+    """Row i of the live list (rows by the lower index): its pairs with an unmoved partner, if i did
+    not move either, go on into row i of ``row_j`` (the references they were listed by still hold).
+    Runs before `pair_refresh_kernel` and sets ``row_count[i]`` to what it kept."""
+    i = wp.tid()
+    kept = int(0)
+    if moved[i] == 0:
+        cap = row_j.shape[1]
+        p1 = wp.min(pinned + row_end[i], pair_j.shape[0])
+        for p in range(pinned + row_start(row_end, i), p1):
+            j = pair_j[p]
+            if moved[j] == 0:
+                if kept < cap:
+                    row_j[i, kept] = j
+                    kept += 1
+                else:
+                    wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+    row_count[i] = kept
+
+
+@wp.kernel
+def pair_refresh_kernel(
+    grid: wp.uint64,
+    moved: wp.array(dtype=wp.int32),
+    moved_list: wp.array(dtype=wp.int32),
+    moved_stride: int,
+    radius: wp.array(dtype=float),
+    element_filament: wp.array(dtype=wp.int32),
+    element_index: wp.array(dtype=wp.int32),
+    element_kinematic: wp.array(dtype=wp.int32),
+    centers_hub: wp.array(dtype=wp.vec3),
+    ref_a: wp.array(dtype=wp.vec3),
+    ref_b: wp.array(dtype=wp.vec3),
+    pin_row_end: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    query_radius: float,
+    cell_inv: float,
+    skin: float,
+    geometry: int,
+    radius_scale: float,
+    pair_mask: int,
+    row_count: wp.array(dtype=wp.int32),
+    row_j: wp.array(dtype=wp.int32, ndim=2),
+    counters: wp.array(dtype=wp.int32),
+):
+    """The searched pairs of the moved elements (``moved_list``, its count in the last entry),
+    one thread per (list slot, neighbour cell) for ``dim / 27`` slots at a time (a thread takes
+    slot s, s + dim / 27, ... while the list lasts), appended to the row of the pair's lower index;
+    a pair of two moved elements is taken by the lower one only."""
+    tid = wp.tid()
+    slots = moved_stride
+    s0 = tid / 27
+    k = tid - 27 * s0
+    count = moved_list[moved_list.shape[0] - 1]
+    cap = row_j.shape[1]
+    cell = 1.0 / cell_inv
+    o = wp.vec3i(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1)
+    slot = s0
+    while slot < count:
+        i = moved_list[slot]
+        slot += slots
+        c_i = centers_hub[i]
+        walk = grid_cell(c_i, cell_inv) + o
+        at = wp.vec3(float(walk[0]) + 0.5, float(walk[1]) + 0.5, float(walk[2]) + 0.5) * cell
+        query = wp.hash_grid_query(grid, at, 0.25 * cell)
+        j = int(0)
+        while wp.hash_grid_query_next(query, j):
+            if j == i:
+                continue
+            if j < i and moved[j] != 0:
+                continue
+            c_j = centers_hub[j]
+            lo = wp.min(i, j)
+            hi = wp.max(i, j)
+            c_lo = c_i
+            c_hi = c_j
+            if j < i:
+                c_lo = c_j
+                c_hi = c_i
+            if searched_pair(lo, hi, radius, element_filament, element_index, element_kinematic, c_lo, c_hi, ref_a,
+                             ref_b, pin_row_end, pair_j, query_radius, skin, geometry, radius_scale, pair_mask):
+                r = wp.atomic_add(row_count, lo, 1)
+                if r < cap:
+                    row_j[lo, r] = hi
+                else:
+                    wp.atomic_add(row_count, lo, -1)
+                    wp.atomic_add(counters, C_NBR_OVERFLOW, 1)

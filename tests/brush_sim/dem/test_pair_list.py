@@ -138,3 +138,180 @@ def test_pair_list_reproduces_the_slot_table_on_a_dense_sector():
     # contact-step counts agree to 1 % (forces of such touches are ~K_L * 1e-10 m, invisible above)
     assert cb["element_contact_steps"] > 0
     assert abs(ca["element_contact_steps"] - cb["element_contact_steps"]) <= 0.01 * cb["element_contact_steps"]
+
+
+def _sector_pair_sims(*names, kick=(0.0, 0.0, 3.0), every=1):
+    """The dense sector of `_sector_sim` per contacts class, every ``every``-th filament kicked."""
+    sims = {k: _sector_sim(k) for k in names}
+    for sim in sims.values():
+        p = sim.program
+        sim.driver.set_keyframes(p.times, p.positions)
+        st = sim.state.numpy()
+        hit = (sim.model.element_filament.numpy() % every == 0)[:, None]
+        sim.state.set_numpy(v=st["v"] + np.where(hit, np.array(kick, np.float32), np.float32(0.0)))
+        sim.sensors.set_window(True)  # onsets are counted in the window only
+    return sims
+
+
+def _pair_contacts(sim):
+    from brush_sim.dem.contacts import FilamentContacts
+
+    return next(ev for ev in sim.evaluators if isinstance(ev, FilamentContacts))
+
+
+def _history(fc):
+    """(i, j) -> (delta0, xi, touch, far) of every listed pair (host read)."""
+    i, j = fc.pairs()
+    lv = fc.live
+    d0, xi, touch, far = (lv[k].numpy() for k in ("delta0", "xi", "touch", "far"))
+    return {(int(a), int(b)): (float(d0[p]), tuple(xi[p]), int(touch[p]), int(far[p]))
+            for p, (a, b) in enumerate(zip(i, j))}
+
+
+def test_one_pass_rebuild_lists_the_pairs_of_the_two_pass_one_and_of_the_host_tree():
+    """The one-pass rebuild over half shells (GatherFilamentContacts, route "gather") against the
+    two-pass one (ScanFilamentContacts) on a dense sector in motion: the same pairs with the same
+    history after every chunk (rebuilds included), the same counters; and a rebuild from the state
+    now lists what the host k-d tree lists from it."""
+    from brush_sim.dem.pairlist import host_pairs
+
+    sims = _sector_pair_sims("GatherFilamentContacts", "ScanFilamentContacts")
+    new, old = sims["GatherFilamentContacts"], sims["ScanFilamentContacts"]
+    fn, fo = _pair_contacts(new), _pair_contacts(old)
+    assert (fn.rebuild_route, fo.rebuild_route) == ("gather", "scan")
+    for _ in range(4):
+        for sim in sims.values():
+            sim.advance_steps(60)
+        hn, ho = _history(fn), _history(fo)
+        assert hn.keys() == ho.keys()
+        for key, value in ho.items():
+            a = hn[key]
+            assert a[2:] == value[2:], key  # touch stamp, separated flag
+            assert abs(a[0] - value[0]) <= 1e-3 * abs(value[0]) + 1e-12  # the same forces summed in another order
+    cn, co = new.sensors.counters(), old.sensors.counters()
+    assert cn["neighbor_rebuilds"] == co["neighbor_rebuilds"] >= 2
+    assert cn["neighbor_overflow"] == co["neighbor_overflow"] == 0
+    assert cn["onsets"] == co["onsets"] and cn["onsets_element_pairs"] == co["onsets_element_pairs"]
+    # every pair as (lower, higher), once; rows grouped by owner, sorted by partner
+    i, j = (a[fn.pinned:] for a in fn.pairs())
+    assert np.all(i < j) and len(set(zip(i.tolist(), j.tolist()))) == len(i)
+    ends = fn.row_end.numpy()
+    owner = np.repeat(np.arange(fn.n), np.diff(np.concatenate([[0], ends])))
+    assert np.all((i == owner) | (j == owner))
+    partner = i + j - owner
+    assert np.all((np.diff(partner) > 0) | (np.diff(owner) > 0))
+    # a rebuild from the state now: the host tree's list from that state, the pinned prefix aside
+    m = new.model
+    fn._rebuild(m, new.state)
+    hp = host_pairs(x=new.state.x.numpy(), q=new.state.q.numpy(), radius=m.element_radius.numpy(),
+                    half_length=m.element_half_length.numpy(), filament=m.element_filament.numpy(),
+                    index=m.element_index.numpy(), kinematic=m.element_kinematic.numpy(),
+                    is_tip=fn.is_tip.numpy(), skin=fn.skin)
+    pi, pj = fn.pairs()
+    pinned = set(zip(pi[:fn.pinned].tolist(), pj[:fn.pinned].tolist()))
+    searched = set(zip(pi[fn.pinned:].tolist(), pj[fn.pinned:].tolist()))
+    host = set(zip(hp.i.tolist(), hp.j.tolist())) - pinned
+    near_edge = set(zip(hp.i[np.abs(hp.distance - (2 * R + fn.skin)) < 1e-8].tolist(),
+                        hp.j[np.abs(hp.distance - (2 * R + fn.skin)) < 1e-8].tolist()))
+    assert len(host) > 100 and searched.isdisjoint(pinned)
+    assert searched.symmetric_difference(host) <= near_edge
+
+
+def _reference_pairs(fc, model):
+    """The pairs (i < j) whose *reference* shapes (each element's hub-frame ends at its last
+    re-referencing, ``ref_a``/``ref_b``) are closer than contact distance + skin, of the kinds
+    searched, the pinned prefix aside; and those within 1e-8 m of that limit (float32 vs float64)."""
+    from scipy.spatial import cKDTree
+
+    from brush_sim.dem.pairlist import segment_distance
+
+    a, b = fc.ref_a.numpy().astype(np.float64), fc.ref_b.numpy().astype(np.float64)
+    r = model.element_radius.numpy().astype(np.float64) * fc.params.radius_scale
+    fil, idx, kin = (getattr(model, k).numpy() for k in ("element_filament", "element_index", "element_kinematic"))
+    cand = cKDTree(0.5 * (a + b)).query_pairs(fc.query_radius, output_type="ndarray")
+    i, j = np.sort(cand, axis=1).T
+    keep = ~((fil[i] == fil[j]) & (np.abs(idx[i] - idx[j]) <= 1)) & ~((kin[i] != 0) & (kin[j] != 0))
+    i, j = i[keep], j[keep]
+    d = segment_distance(a[i], b[i], a[j], b[j])[0] - (r[i] + r[j] + fc.skin)
+    pi, pj = fc.pairs()
+    pinned = set(zip(pi[:fc.pinned].tolist(), pj[:fc.pinned].tolist()))
+    inside = set(zip(i[d < 0].tolist(), j[d < 0].tolist())) - pinned
+    edge = set(zip(i[np.abs(d) < 1e-8].tolist(), j[np.abs(d) < 1e-8].tolist()))
+    return inside, edge
+
+
+def test_refresh_rebuild_keeps_every_contact_and_the_forces_of_the_full_rebuild():
+    """The refresh rebuild (FilamentContacts: only the elements that moved get new references and a
+    search) against full rebuilds (ScanFilamentContacts) on a dense sector in motion: the same
+    states up to float32 rounding, the same contact steps and collision onsets; its list is exactly
+    the pairs closer than contact distance + skin by the references it holds (the invariant that
+    keeps every contact listed), it holds every pair touching now, and it re-referenced only part
+    of the elements."""
+    from brush_sim.dem.pairlist import host_pairs
+
+    sims = _sector_pair_sims("FilamentContacts", "ScanFilamentContacts", every=3)
+    new, old = sims["FilamentContacts"], sims["ScanFilamentContacts"]
+    fn = _pair_contacts(new)
+    assert fn.rebuild_route == "refresh"
+    moved = []
+    for _ in range(4):
+        for sim in sims.values():
+            sim.advance_steps(60)
+        moved.append(int(fn.moved.numpy().sum()))
+        fa, fb = new.state.numpy(), old.state.numpy()
+        assert np.abs(fa["x"] - fb["x"]).max() < 4 * np.spacing(np.float32(0.08))
+        assert np.abs(fa["v"] - fb["v"]).max() < 1e-3 * np.abs(fb["v"]).max()
+        inside, edge = _reference_pairs(fn, new.model)
+        pi, pj = fn.pairs()
+        searched = set(zip(pi[fn.pinned:].tolist(), pj[fn.pinned:].tolist()))
+        assert len(inside) > 100 and searched.symmetric_difference(inside) <= edge
+    cn, co = new.sensors.counters(), old.sensors.counters()
+    assert cn["neighbor_rebuilds"] >= co["neighbor_rebuilds"] >= 2 and cn["neighbor_overflow"] == 0
+    assert cn["element_contact_steps"] == co["element_contact_steps"] > 0
+    assert cn["onsets"] == co["onsets"]  # f_cp (filament-pair collisions)
+    assert 0 < max(moved) < fn.n  # a refresh, not a full rebuild
+    m = new.model
+    touching = host_pairs(x=new.state.x.numpy(), q=new.state.q.numpy(), radius=m.element_radius.numpy(),
+                          half_length=m.element_half_length.numpy(), filament=m.element_filament.numpy(),
+                          index=m.element_index.numpy(), kinematic=m.element_kinematic.numpy(),
+                          is_tip=fn.is_tip.numpy(), skin=0.0)
+    listed = set(zip(*(a.tolist() for a in fn.pairs())))
+    assert len(touching) > 20 and set(zip(touching.i.tolist(), touching.j.tolist())) <= listed
+
+
+def test_a_rebuild_counts_elements_past_half_the_skin():
+    """The pair list's no-miss rule (every element within skin / 2 of its reference at a rebuild) is
+    watched: elements found beyond it are counted (``pair_list_late``), those within it are not."""
+    from brush_sim.dem.contacts import FilamentContacts
+    from brush_sim.dem.workpieces import Workpiece
+
+    rng = np.random.default_rng(3)
+    n = 12
+    x = rng.uniform(-3e-3, 3e-3, (n, 3))
+    b = Bodies(x=x, directions=np.tile([0.0, 0.0, 1.0], (n, 1)), half_length=H)
+    wpc = Workpiece(kind="plate", size=(0.01, 0.01), thickness=0.001, position=(0.0, -1.0, 0.0))
+    sens = sensors(n)
+    sens.pose = wpc.pose
+    fc = FilamentContacts(b.model, settings(restitution=1.0, mu_filament=0.5), sens, wpc)
+    fc.pin_initial_overlaps(b.model, b.state)  # the first list: references at x
+    shift = np.zeros((n, 3))
+    shift[:3, 0] = 0.6 * fc.skin   # three elements past skin / 2
+    shift[3:6, 0] = 0.4 * fc.skin  # three moved, but within it
+    b.set(x=x + shift)
+    fc._rebuild(b.model, b.state)
+    assert sens.counters()["pair_list_late"] == 3
+
+
+def test_graph_steps_bound_the_rebuild_lag():
+    """Substeps per graph: an element at 1.25x the kinematic hub-frame speed moves at most the trigger
+    in one graph; at the seed-1 tool's 30 m/s and dt 59.65 ns that is 22 (32 until ~24 m/s)."""
+    from brush_sim.dem.contacts import LAG_SPEED_FACTOR, lag_graph_steps
+
+    dt, trig = 59.65e-9, 5.0e-5
+    for v in (1.0, 10.0, 24.0, 30.0, 60.0, 1e4):
+        n = lag_graph_steps(trig, v, dt)
+        assert n % 2 == 0 and 2 <= n <= 32
+        assert n == 2 or n * dt * LAG_SPEED_FACTOR * v <= trig
+        assert n == 32 or (n + 2) * dt * LAG_SPEED_FACTOR * v > trig
+    assert lag_graph_steps(trig, 30.0, dt) == 22
+    assert lag_graph_steps(trig, 0.0, dt) == 32
