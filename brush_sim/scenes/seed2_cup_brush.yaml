@@ -10,9 +10,9 @@
 # the seed's process is beyond the rods' elastic range by its own numbers, and with mu 0.44 > tan 10 deg
 # the tips stick and the rods act as columns (E A / l_free = 9.6 MN/m): a rod dragged towards its root
 # by the pass jams (it straightens and digs in) at any penetration, 3 GPa at 2 um, snap-through at
-# 1 mm (hundreds of m/s). The scene keeps everything else and runs inside the health bounds:
+# 1 mm (0.9-1.8 km/s, 49-83 GPa). The scene keeps everything else and runs inside the health bounds:
 # - process.infeed 2 um instead of ~1 mm: the stuck-column stiffness gives the seed's tip normal force
-#   (~15 N) at ~2 um; 1 mm is 35x the cantilever's yield deflection;
+#   (~15 N) at ~2 um; 1 mm bends each rod 5.8 mm sideways, 37x its yield deflection;
 # - model.friction_workpiece 0.15 instead of 0.44 (brass-steel, Table 1): below tan 10 deg = 0.176 the
 #   tips slide at mu from first contact instead of jamming.
 # The seed's own process: --set process.infeed=0.001 --set model.friction_workpiece=0.44 --keep-going.
