@@ -298,7 +298,9 @@ def _cup_section(args) -> int:
     from brush_sim.dem.run import run_process
     from brush_sim.scene import load_scene
 
-    base = ["outputs.force_map=true", "process.feed_rate=0.2", "process.start_gap=0", "process.dwell=0.001"]
+    # seed 2's brass-steel friction (the scene slides its tips at 0.15: docs/stability.md)
+    base = ["outputs.force_map=true", "process.feed_rate=0.2", "process.start_gap=0", "process.dwell=0.001",
+            "model.friction_workpiece=0.44"]
     rows, pairs = [], []
     for pen in [float(v) for v in args.cup_infeed.split(",")]:
         for inter in ("on", "off"):
