@@ -397,7 +397,6 @@ class FilamentContacts:
         self.clock = wp.zeros(1, dtype=wp.int32, device=d)
         self.touch_count = wp.zeros(1, dtype=wp.int32, device=d)
         self.touch_last = wp.zeros(1, dtype=wp.int32, device=d)  # folded: the last step's touch_count
-        self.touch_pair = wp.zeros(max(n, 64), dtype=wp.int32, device=d)  # pairs touching this step
         if self.rebuild_route == "scan":  # per (element, neighbour cell)
             self.counts = wp.zeros(27 * n, dtype=wp.int32, device=d)
             self.cell_end = wp.zeros(27 * n, dtype=wp.int32, device=d)
@@ -438,6 +437,9 @@ class FilamentContacts:
         fr = self.settings.friction
         self.pinned = int(pinned)
         self.capacity = cap = int(max(capacity, pinned + 1))
+        # pairs touching this step (one force thread each): pinned pairs can all press at once (a
+        # cup brush's locked tufts: 752 for 360 elements), so room for them and a quarter of n more
+        self.touch_pair = wp.zeros(max(n, 64, self.pinned + n // 4), dtype=wp.int32, device=d)
         self.pin_offset = wp.array(np.asarray(pin_offset, np.float32).reshape(-1) if len(pin_offset) else
                                    np.zeros(1, np.float32), dtype=float, device=d)
         self.pin_row_end = wp.array(np.asarray(pin_row_end, np.int32), dtype=wp.int32, device=d)
