@@ -59,7 +59,7 @@ for stage in "$@"; do
       # Seed 2's own 1 mm / mu 0.44 jams and snaps through (docs/stability.md): not run here.
       # the seed's bumpy part: three 4 mm holes, 1 mm deep, along pass 1 (plate z = -15 mm + tip radius)
       HOLES='[{kind: hole, center: [-0.0175, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0175, -0.01034], width: 0.004, depth: 0.001}]'
-      for rpm in 300 450 600 750 900; do
+      for rpm in ${RPMS:-300 450 600 750 900}; do  # RPMS="300 900": a subset
         log "cup brush, seed 2 process, $rpm rpm"
         w=$($PY -c "import math; print($rpm * 2 * math.pi / 60)")
         timeout 110 $PY -m brush_sim.cli run seed2_cup_brush --device cuda --keep-going --no-plots \
