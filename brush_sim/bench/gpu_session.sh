@@ -62,7 +62,7 @@ for stage in "$@"; do
       for rpm in ${RPMS:-300 450 600 750 900}; do  # RPMS="300 900": a subset
         log "cup brush, seed 2 process, $rpm rpm"
         w=$($PY -c "import math; print($rpm * 2 * math.pi / 60)")
-        timeout 110 $PY -m brush_sim.cli run seed2_cup_brush --device cuda --keep-going --no-plots \
+        timeout ${CUP_S:-110} $PY -m brush_sim.cli run seed2_cup_brush --device cuda --keep-going --no-plots \
           --set process.spindle_speed=$w --set workpiece.kind=heightfield --set workpiece.heightfield.pitch=0.00025 \
           --set "workpiece.heightfield.features=$HOLES" --out "$OUT/cup_$rpm"
         cp "$OUT/cup_$rpm/summary.json" "$OUT/cup_${rpm}_summary.json" 2>/dev/null || echo "cup $rpm rpm: no summary (timeout?)"
