@@ -49,6 +49,15 @@ __all__ = [
 ]
 
 
+#: how filaments that overlap at t = 0 interact (ContactSettings.initial_overlaps, model.initial_overlaps)
+INITIAL_OVERLAP_RULES = ("pin", "exclude")
+#: offset [m] of an excluded pair in the fixed prefix of the pair list: its overlap minus this is
+#: never positive, so it never touches, and being in the prefix keeps it out of every rebuild's search
+EXCLUDED_OFFSET = 1.0e3
+#: "exclude": pairs closer than (r_i + r_j) x (1 + this) at t = 0 count as touching [-]
+EXCLUDE_TOUCH_TOLERANCE = 1.0e-3
+
+
 class ContactLaw(str, Enum):
     HYSTERETIC = "hysteretic"  #: Walton-Braun normal + linear spring Coulomb limit (seed 1)
     SPRING_DASHPOT = "spring_dashpot"  #: seed 2 eq. 5-6
@@ -81,8 +90,14 @@ class ContactSettings:
     separation_gap: float = 0.1  #: a pair has separated once its gap exceeds this x the element radius [-]
     separation_time: float = 0.625e-3  #: ... for longer than this [s] (a quarter period of f1 = 400 Hz, seed 1)
     filament_radius_scale: float = 1.0  #: element-element contact radius / element radius [-]
+    #: filaments that overlap at t = 0: "pin" (each overlapping element pair keeps its initial overlap
+    #: as a force-free offset) or "exclude" (the two filaments never contact each other: one bundle)
+    initial_overlaps: str = "pin"
 
     def __post_init__(self):
+        if self.initial_overlaps not in INITIAL_OVERLAP_RULES:
+            raise UserError(f"model.initial_overlaps = {self.initial_overlaps!r}: allowed: "
+                            f"{', '.join(INITIAL_OVERLAP_RULES)}")
         if not 0.0 < self.restitution <= 1.0:
             raise UserError(f"model.restitution = {self.restitution}: expected 0 < e <= 1")
         if not self.separation_gap > 0.0 or not self.separation_time >= 0.0:
@@ -230,6 +245,9 @@ class SlotFilamentContacts:
     def pin_initial_overlaps(self, model, state) -> dict:
         """Give every pair that overlaps in ``state`` a pinned slot with that overlap as offset (host
         call before running). Returns ``{"pinned_pairs", "unpinned_pairs", "pinned_max_overlap" [m]}``."""
+        if self.settings.initial_overlaps != "pin":
+            raise UserError(f"model.initial_overlaps = {self.settings.initial_overlaps!r} needs the CSR pair list "
+                            "(FilamentContacts); the slot path pins initial overlaps only; allowed here: pin")
         # the hash grid needs the hub-frame centres; before the first step they are still zero, which put
         # every element into one cell (an all-pairs search: minutes for the 81,880-element seed-1 tool)
         wp.launch(kc.hub_frame_check_kernel, dim=model.element_count,
@@ -379,7 +397,6 @@ class FilamentContacts:
         self.clock = wp.zeros(1, dtype=wp.int32, device=d)
         self.touch_count = wp.zeros(1, dtype=wp.int32, device=d)
         self.touch_last = wp.zeros(1, dtype=wp.int32, device=d)  # folded: the last step's touch_count
-        self.touch_pair = wp.zeros(max(n, 64), dtype=wp.int32, device=d)  # pairs touching this step
         if self.rebuild_route == "scan":  # per (element, neighbour cell)
             self.counts = wp.zeros(27 * n, dtype=wp.int32, device=d)
             self.cell_end = wp.zeros(27 * n, dtype=wp.int32, device=d)
@@ -420,6 +437,9 @@ class FilamentContacts:
         fr = self.settings.friction
         self.pinned = int(pinned)
         self.capacity = cap = int(max(capacity, pinned + 1))
+        # pairs touching this step (one force thread each): pinned pairs can all press at once (a
+        # cup brush's locked tufts: 752 for 360 elements), so room for them and a quarter of n more
+        self.touch_pair = wp.zeros(max(n, 64, self.pinned + n // 4), dtype=wp.int32, device=d)
         self.pin_offset = wp.array(np.asarray(pin_offset, np.float32).reshape(-1) if len(pin_offset) else
                                    np.zeros(1, np.float32), dtype=float, device=d)
         self.pin_row_end = wp.array(np.asarray(pin_row_end, np.int32), dtype=wp.int32, device=d)
@@ -451,6 +471,10 @@ class FilamentContacts:
         n = self.n
         pi_, pj_, po = hp.i[pin], hp.j[pin], hp.overlap[pin]
         fi, fj = hp.i[~pin], hp.j[~pin]
+        excluded = np.zeros(len(pi_), bool)
+        self.excluded_filament_pairs = np.zeros((0, 2), np.int32)
+        if self.settings.initial_overlaps == "exclude":
+            pi_, pj_, po, fi, fj, excluded = self._exclude(hp, h)
         P = len(pi_)
         free = len(fi)
         want = self.settings.pair_capacity
@@ -467,29 +491,67 @@ class FilamentContacts:
             self.live[name].assign(host)
         touch = self.live["touch"].numpy()
         far = self.live["far"].numpy()
-        # pinned pairs are in contact now: no onset on their next push
-        touch[:P] = int(self.clock.numpy()[0]) - self._clock_lead
-        far[:P] = 0
+        # pinned pairs are in contact now: no onset on their next push (excluded ones never touch)
+        touch[:P] = np.where(excluded, int(kc.NEVER), int(self.clock.numpy()[0]) - self._clock_lead)
+        far[:P] = excluded.astype(np.int32)
         self.live["touch"].assign(touch)
         self.live["far"].assign(far)
         self.row_end.assign(np.cumsum(np.bincount(fi[:keep], minlength=n)).astype(np.int32))
         if P:  # their filament pairs touch now too (f_cp: no collision on their next push)
-            wp.launch(kfp.mark_touching_kernel, dim=P,
-                      inputs=[self.live["i"], self.live["j"], model.element_filament, self.fp_keys, self.fp_last,
-                              self.filament_count, int(self.clock.numpy()[0])], device=self.device)
+            if not excluded.all():
+                wp.launch(kfp.mark_touching_kernel, dim=P,
+                          inputs=[self.live["i"], self.live["j"], model.element_filament, self.fp_keys,
+                                  self.fp_last, self.filament_count, int(self.clock.numpy()[0])], device=self.device)
             wp.launch(kc.pair_pin_offset_kernel, dim=P,
                       inputs=[state.x, state.q, model.element_radius, model.element_half_length, self.is_tip,
                               self.live["i"], self.live["j"], self.params], outputs=[self.pin_offset],
                       device=self.device)
             po = self.pin_offset.numpy()
+            if excluded.any():
+                po[excluded] = EXCLUDED_OFFSET
+                self.pin_offset.assign(po)
         self._prepare(model, state, count=False)
         if free > keep:  # the initial list did not fit: counted like a device overflow
             c = self.sensors.arrays.counters.numpy()
             c[ks.C_NBR_OVERFLOW] += free - keep
             self.sensors.arrays.counters.assign(c)
-        return {"pinned_pairs": int(P), "unpinned_pairs": 0,
-                "pinned_max_overlap": float(po.max()) if P else 0.0, "listed_pairs": int(P + keep),
-                "pair_capacity": int(cap)}
+        held = po[~excluded] if P else po[:0]
+        return {"pinned_pairs": int(P - excluded.sum()), "unpinned_pairs": 0,
+                "pinned_max_overlap": float(held.max()) if len(held) else 0.0, "listed_pairs": int(P + keep),
+                "pair_capacity": int(cap), "rule": self.settings.initial_overlaps,
+                "excluded_filament_pairs": int(len(self.excluded_filament_pairs)),
+                "excluded_element_pairs": int(excluded.sum())}
+
+    def _exclude(self, hp, h):
+        """``initial_overlaps = "exclude"``: element pairs that touch now (overlap above
+        -`EXCLUDE_TOUCH_TOLERANCE` x (r_i + r_j)) never contact: for two filaments, every element pair
+        of the two (but kinematic-kinematic ones, one bundle); within one filament, those element pairs
+        (capsules as long as they are thick touch end to end two joints apart at rest: a chain of
+        spheres would not). They go into the fixed prefix with the offset `EXCLUDED_OFFSET`, where the
+        narrow phase never finds them touching and `kernels_contact.listed_pair` keeps them out of
+        every rebuild; they leave the free list. Returns the prefix (sorted by i, then j; nothing is
+        pinned), the free list and the prefix's excluded flags."""
+        fil, kin, r = h["element_filament"], h["element_kinematic"], h["element_radius"]
+        touch = hp.overlap > -EXCLUDE_TOUCH_TOLERANCE * (r[hp.i] + r[hp.j]) * self.params.radius_scale
+        a, b = fil[hp.i], fil[hp.j]
+        cross = touch & (a != b)
+        fp = np.unique(np.stack([np.minimum(a[cross], b[cross]), np.maximum(a[cross], b[cross])], axis=1), axis=0)
+        self.excluded_filament_pairs = fp.astype(np.int32)
+        members = [np.nonzero(fil == f)[0] for f in range(int(fil.max()) + 1)] if len(fil) else []
+        ei, ej = [hp.i[touch & (a == b)].astype(np.int64)], [hp.j[touch & (a == b)].astype(np.int64)]
+        for fa, fb in fp:
+            ii, jj = np.meshgrid(members[fa], members[fb], indexing="ij")
+            ii, jj = ii.ravel(), jj.ravel()
+            keep = ~((kin[ii] != 0) & (kin[jj] != 0))
+            ei.append(np.minimum(ii, jj)[keep])
+            ej.append(np.maximum(ii, jj)[keep])
+        ei, ej = np.concatenate(ei), np.concatenate(ej)
+        n = max(self.n, 1)
+        drop = np.isin(hp.i.astype(np.int64) * n + hp.j, ei * n + ej)
+        fi, fj = hp.i[~drop], hp.j[~drop]
+        order = np.lexsort((ej, ei))
+        return (ei[order].astype(np.int32), ej[order].astype(np.int32), np.full(len(ei), EXCLUDED_OFFSET),
+                fi, fj, np.ones(len(ei), bool))
 
     def pairs(self) -> tuple[np.ndarray, np.ndarray]:
         """The listed pairs (i, j) now (host read; pinned prefix first)."""
