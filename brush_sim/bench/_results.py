@@ -115,6 +115,21 @@ def _render(preamble: str, areas: list[tuple[str, list[str]]]) -> str:
     return out
 
 
+_REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def portable_command(command: str) -> str:
+    """``command`` as a results page may show it: absolute paths inside the repository become
+    relative, others (scratch folders on one machine) become ``RUNS/<last part>``."""
+    def one(m):
+        p = Path(m.group(0))
+        try:
+            return str(p.resolve().relative_to(_REPO_ROOT))
+        except ValueError:
+            return f"RUNS/{p.name}" if p.name else "RUNS"
+    return re.sub(r"(?<![\w.~-])/[^\s`'\"]+", one, command)
+
+
 def append_section(title: str, body: str, *, command: str, device: str = "cpu",
                    path: Path | str | None = None, area: str | None = None) -> Path:
     """Put a dated section (title, machine, command, provenance, body) into its area of the results
@@ -124,7 +139,7 @@ def append_section(title: str, body: str, *, command: str, device: str = "cpu",
     area = area or area_for(title)
     stamp = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
     section = (f"### {title} ({stamp})\n\nMachine: {machine_description(device)}  \n"
-               f"Command: `{command}`  \nProvenance: {provenance_line(device)}\n\n{body.rstrip()}\n")
+               f"Command: `{portable_command(command)}`  \nProvenance: {provenance_line(device)}\n\n{body.rstrip()}\n")
     preamble, areas = _parse(path.read_text() if path.exists() else _HEADER)
     if not preamble.strip():
         preamble = _HEADER

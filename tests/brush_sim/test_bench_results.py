@@ -33,3 +33,16 @@ def test_text_under_an_area_title_survives_a_rewrite(tmp_path):
     assert "Preamble." in text and "Hand-written reading of the ladder." in text and "new run" in text
     assert "old run" not in text
     assert text.index("Hand-written reading") < text.index("### Filament mechanics (cpu)")
+
+
+def test_results_pages_show_no_machine_paths(tmp_path):
+    """A command run with scratch folders is filed with them as RUNS/<name>, paths in the
+    repository as relative ones, so a results page names no folder outside the repository."""
+    from brush_sim.bench._results import _REPO_ROOT, append_section
+
+    page = tmp_path / "bench.md"
+    cmd = f"brush-sim bench vision --workdir {tmp_path}/scratch/b11 --plot {_REPO_ROOT}/docs/img/v.png"
+    append_section("Vision: detector bench", "| a |\n| --- |\n| 1 |\n", command=cmd, path=page)
+    text = page.read_text()
+    assert "--workdir RUNS/b11 --plot docs/img/v.png" in text
+    assert str(tmp_path) not in text
