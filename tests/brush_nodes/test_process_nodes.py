@@ -72,7 +72,9 @@ def test_seed2_cup_path_through_the_nodes(rclpy_context):
     from brush_sim.motion import program_from_scene
     from brush_sim.scene import load_scene
 
-    ov = ["outputs.wrench_sample_rate=1000", "process.dwell=0.01"]
+    # seed 2's own 1 mm (the scene runs 2 um, docs/stability.md): the path's following is checked
+    # against a depth well above the follower's um-scale integration error
+    ov = ["outputs.wrench_sample_rate=1000", "process.dwell=0.01", "process.infeed=0.001"]
     prog = program_from_scene(load_scene("seed2_cup_brush", overrides=ov))
     end = prog.window("pass_1")[0] + 0.05  # down, dwell and the start of pass 1
     twin, t, fy, n = _run(rclpy_context, "seed2_cup_brush", ov, 0.005, end, 2000.0)
