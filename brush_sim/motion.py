@@ -123,6 +123,25 @@ class MotionProgram:
         _, t0, t1 = self.analysis_windows[0]
         return (t0, t1)
 
+    def run_window(self, max_time: float | None) -> tuple[float, float, float, list[str], str | None]:
+        """What a run that stops at ``max_time`` [s] (None: the whole program) can average:
+        ``(t0, t1, end, notes, early)``, the dwell window cut at the run's ``end``, the notes a
+        summary carries about the cut, and ``early``, the note when the run ends before the window
+        starts (no mean can be measured), else None."""
+        w0, w1 = self.dwell_window
+        end = self.duration if max_time is None else min(self.duration, max_time)
+        notes: list[str] = []
+        early = None
+        if end <= w0:
+            early = (f"--max-time {max_time:g} s ends before the averaging window [{w0:.6g}, {w1:.6g}] s of "
+                     f"program {self.name} starts: no mean can be measured (use --max-time above {w0:.6g} s "
+                     "or leave it out)")
+            notes.append(early)
+        elif end < w1:
+            notes.append(f"--max-time {max_time:g} s cuts the averaging window to [{w0:.6g}, {end:.6g}] s of "
+                         f"[{w0:.6g}, {w1:.6g}] s")
+        return w0, min(w1, end), end, notes, early
+
     def window(self, name: str) -> tuple[float, float]:
         """The analysis window called ``name`` [s]."""
         for n, t0, t1 in self.analysis_windows:

@@ -413,18 +413,7 @@ def run_process(scene, *, device="cpu", sector_deg: float | None = None, progres
         sector = plan.sector
     else:
         prog = program_from_scene(scene)
-    w0, w1 = prog.dwell_window
-    end = prog.duration if max_time is None else min(prog.duration, max_time)
-    notes: list[str] = []
-    early = None
-    if end <= w0:
-        early = (f"--max-time {max_time:g} s ends before the averaging window [{w0:.6g}, {w1:.6g}] s of program "
-                 f"{prog.name} starts: no mean can be measured (use --max-time above {w0:.6g} s or leave it out)")
-        notes.append(early)
-    elif end < w1:
-        notes.append(f"--max-time {max_time:g} s cuts the averaging window to [{w0:.6g}, {end:.6g}] s of "
-                     f"[{w0:.6g}, {w1:.6g}] s")
-    w1 = min(w1, end)
+    w0, w1, end, notes, early = prog.run_window(max_time)
     from brush_sim.derived import derive
 
     rate, note = scene.outputs.wrench_sample_rate, None

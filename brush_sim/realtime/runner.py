@@ -67,18 +67,7 @@ def run_realtime(scene, *, sector_deg: float | None = None, clamps=None, calibra
     brush = RealtimeBrush(scene, clamps=clamps, calibration=calibration, base_dir=base_dir)
     build = _time.perf_counter() - wall0
     brush.set_spindle_speed(prog.spindle_speed_rad_s)
-    w0, w1 = prog.dwell_window
-    end = prog.duration if max_time is None else min(prog.duration, max_time)
-    notes: list[str] = []
-    early = None
-    if end <= w0:  # as run_process says it
-        early = (f"--max-time {max_time:g} s ends before the averaging window [{w0:.6g}, {w1:.6g}] s of program "
-                 f"{prog.name} starts: no mean can be measured (use --max-time above {w0:.6g} s or leave it out)")
-        notes.append(early)
-    elif end < w1:
-        notes.append(f"--max-time {max_time:g} s cuts the averaging window to [{w0:.6g}, {end:.6g}] s of "
-                     f"[{w0:.6g}, {w1:.6g}] s")
-    w1 = min(w1, end)
+    w0, w1, end, notes, early = prog.run_window(max_time)
     times = np.asarray(prog.times, float)
     edges = sorted({0.0, min(w0, end), w1, end} | {float(t) for t in times if t < end})
     bar = None
