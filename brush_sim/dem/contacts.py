@@ -332,13 +332,15 @@ LAG_SPEED_FACTOR = 1.25
 
 def lag_graph_steps(trigger: float, speed: float, dt: float, *, most: int = 32) -> int:
     """Substeps per CUDA graph for a pair list whose rebuild waits for the graph's end: the largest
-    even count <= ``most`` (at least 2) over which an element at ``LAG_SPEED_FACTOR * speed`` [m/s]
-    moves at most ``trigger`` [m] (the quarter of the skin kept for that lag), so that no element is
-    more than skin / 2 from its reference when the list is rebuilt."""
+    even count n <= ``most`` (at least 2) such that an element at ``LAG_SPEED_FACTOR * speed`` [m/s]
+    moves at most ``trigger`` [m] (the quarter of the skin kept for that lag) in n + 1 substeps (the
+    separate sequence checks the state a substep reads, so a graph's last state is checked one
+    substep later), so that no element is more than skin / 2 from its reference when the list is
+    rebuilt."""
     v = LAG_SPEED_FACTOR * max(float(speed), 0.0)
     if v <= 0.0:
         return int(most)
-    n = int(trigger / (v * dt))
+    n = int(trigger / (v * dt)) - 1
     return int(max(2, min(most, n - n % 2)))
 
 
@@ -405,6 +407,7 @@ class FilamentContacts:
             self.row_scan = wp.zeros(n, dtype=wp.int32, device=d)
             self.moved = wp.zeros(n, dtype=wp.int32, device=d)  # refresh: re-referenced in this rebuild
             self.moved_list = wp.zeros(n + 1, dtype=wp.int32, device=d)  # ... their ids, the count last
+            self.overflow_seen = wp.zeros(1, dtype=wp.int32, device=d)  # C_NBR_OVERFLOW at the last rebuild
             #: refresh walk threads: 27 per list slot, for this many slots at a time
             self.moved_stride = max(1, min(n, -(-n // REFRESH_SLOTS_DIVISOR)))
         self.row_j = None
@@ -611,9 +614,11 @@ class FilamentContacts:
             wp.launch(kc.pair_mark_kernel, dim=self.n,
                       inputs=[state.x, state.q, model.element_half_length, state.hub_angle,
                               float(self.refresh_fraction * self.trigger), float(0.5 * self.skin)],
-                      outputs=[self.centers_hub, self.ref_a, self.ref_b, self.moved, self.moved_list,
+                      outputs=[self.centers_hub, self.ref_a, self.ref_b, self.moved, self.moved_list, self.overflow_seen,
                                self.sensors.arrays.counters],
                       device=self.device)
+            wp.launch(kc.overflow_seen_kernel, dim=1, inputs=[self.sensors.arrays.counters],
+                      outputs=[self.overflow_seen], device=self.device)
         else:
             self._prepare(model, state)
         self.grid.build(self.centers_hub, self.query_radius)

@@ -1257,20 +1257,25 @@ def pair_mark_kernel(
     ref_b: wp.array(dtype=wp.vec3),
     moved: wp.array(dtype=wp.int32),
     moved_list: wp.array(dtype=wp.int32),
+    overflow_seen: wp.array(dtype=wp.int32),
     counters: wp.array(dtype=wp.int32),
 ):
     """Elements whose ends moved more than ``refresh`` [m] in the hub frame since their reference
     get ``moved`` = 1, new references (ends and centre, as `pair_prepare_kernel`) and a place in
     ``moved_list`` (its count in the last entry, zero on entry); the others keep theirs. Thread 0
     counts the rebuild. An element whose ends moved more than ``late`` (skin / 2) is counted in
-    ``C_LIST_LATE``: past that, the list may have missed one of its pairs."""
+    ``C_LIST_LATE``: past that, the list may have missed one of its pairs. If pairs were dropped
+    for lack of room since the last rebuild (``C_NBR_OVERFLOW`` not ``overflow_seen``), every
+    element counts as moved: a full search, so that no dropped pair stays dropped while its two
+    elements keep still."""
     i = wp.tid()
     if i == 0:
         wp.atomic_add(counters, C_REBUILDS, 1)
     rq = hub_rotation(hub_angle[0])
     if ends_moved(x[i], q[i], half_length[i], rq, ref_a, ref_b, i, late):
         wp.atomic_add(counters, C_LIST_LATE, 1)
-    if ends_moved(x[i], q[i], half_length[i], rq, ref_a, ref_b, i, refresh):
+    full = counters[C_NBR_OVERFLOW] != overflow_seen[0]  # != : a sensor reset starts it over
+    if full or ends_moved(x[i], q[i], half_length[i], rq, ref_a, ref_b, i, refresh):
         ax = element_axis(q[i]) * half_length[i]
         ref_a[i] = wp.quat_rotate(rq, x[i] - ax)
         ref_b[i] = wp.quat_rotate(rq, x[i] + ax)
@@ -1280,6 +1285,13 @@ def pair_mark_kernel(
         moved_list[s] = i
     else:
         moved[i] = 0
+
+
+@wp.kernel
+def overflow_seen_kernel(counters: wp.array(dtype=wp.int32), overflow_seen: wp.array(dtype=wp.int32)):
+    """One thread, after `pair_mark_kernel`: the overflow total the rebuild starts from (drops in its
+    own search then make the next rebuild a full one)."""
+    overflow_seen[0] = counters[C_NBR_OVERFLOW]
 
 
 @wp.kernel

@@ -304,14 +304,47 @@ def test_a_rebuild_counts_elements_past_half_the_skin():
 
 def test_graph_steps_bound_the_rebuild_lag():
     """Substeps per graph: an element at 1.25x the kinematic hub-frame speed moves at most the trigger
-    in one graph; at the seed-1 tool's 30 m/s and dt 59.65 ns that is 22 (32 until ~24 m/s)."""
+    in one graph and one substep more; at the seed-1 tool's 30 m/s and dt 59.65 ns that is 20 (32
+    until ~23 m/s)."""
     from brush_sim.dem.contacts import LAG_SPEED_FACTOR, lag_graph_steps
 
     dt, trig = 59.65e-9, 5.0e-5
     for v in (1.0, 10.0, 24.0, 30.0, 60.0, 1e4):
         n = lag_graph_steps(trig, v, dt)
         assert n % 2 == 0 and 2 <= n <= 32
-        assert n == 2 or n * dt * LAG_SPEED_FACTOR * v <= trig
-        assert n == 32 or (n + 2) * dt * LAG_SPEED_FACTOR * v > trig
-    assert lag_graph_steps(trig, 30.0, dt) == 22
+        assert n == 2 or (n + 1) * dt * LAG_SPEED_FACTOR * v <= trig
+        assert n == 32 or (n + 3) * dt * LAG_SPEED_FACTOR * v > trig
+    assert lag_graph_steps(trig, 30.0, dt) == 20
     assert lag_graph_steps(trig, 0.0, dt) == 32
+
+
+def test_pairs_dropped_for_room_are_found_again_once_there_is_room():
+    """The refresh rebuild keeps the listed pairs of elements that did not move: a pair dropped for
+    lack of row room must not stay dropped for that reason, so a rebuild after an overflow searches
+    every element again."""
+    import warp as wp
+
+    from brush_sim.dem.contacts import FilamentContacts
+    from brush_sim.dem.workpieces import Workpiece
+
+    a = np.radians([0.0, 120.0, 240.0])
+    # element 0 with three neighbours 1.2 mm away (contact 1.1 mm + skin 0.2 mm: listed, none
+    # overlapping), the neighbours 2.1 mm from each other (not listed)
+    x = np.vstack([[0.0, 0.0, 0.0], np.c_[1.2e-3 * np.cos(a), 1.2e-3 * np.sin(a), np.zeros(3)]])
+    b = Bodies(x=x, directions=np.tile([0.0, 0.0, 1.0], (4, 1)), half_length=H)
+    wpc = Workpiece(kind="plate", size=(0.01, 0.01), thickness=0.001, position=(0.0, -1.0, 0.0))
+    sens = sensors(4)
+    sens.pose = wpc.pose
+    fc = FilamentContacts(b.model, settings(restitution=1.0, mu_filament=0.5), sens, wpc)
+    assert fc.rebuild_route == "refresh"
+    fc.pin_initial_overlaps(b.model, b.state)
+    assert set(zip(*(p.tolist() for p in fc.pairs()))) == {(0, 1), (0, 2), (0, 3)}
+    fc.row_capacity = 2  # room for two of element 0's three pairs
+    fc.row_j = wp.zeros((4, 2), dtype=wp.int32, device=fc.device)
+    fc._rebuild(b.model, b.state)
+    assert sens.counters()["neighbor_overflow"] == 1 and len(fc.pairs()[0]) == 2
+    far = x.copy()
+    far[1] += [0.0, 0.0, 0.05]  # element 1 leaves: room for both others
+    b.set(x=far)
+    fc._rebuild(b.model, b.state)
+    assert set(zip(*(p.tolist() for p in fc.pairs()))) == {(0, 2), (0, 3)}
