@@ -147,7 +147,7 @@ class ReliefConfig:
     pressed_rays: int = 20
     pressed_support: float = 0.3
     pressed_z: float = 20.0
-    seam_split: float = 0.25
+    seam_split: float = 0.2
     seam_min_sigma: float = 30.0
     seam_beyond_rel: float = 0.6
     duplicate_rel: float = 0.5
