@@ -692,10 +692,17 @@ class FilamentContacts:
                   outputs=[sc["i"], sc["j"], sc["delta0"], sc["xi"], sc["touch"], sc["far"], self.new_row_end,
                            self.sensors.arrays.counters], device=self.device)
 
+    #: defer the rebuild of a captured graph to `after_graph`: None for CUDA graphs only (they must);
+    #: True also for Warp's CPU graphs, so that a CPU test runs the path a CUDA run takes
+    defer_rebuild: bool | None = None
+
+    def _defers(self) -> bool:
+        return wp.get_device(self.device).is_cuda if self.defer_rebuild is None else bool(self.defer_rebuild)
+
     def after_graph(self, model, state) -> None:
-        """Between CUDA graph replays: rebuild the list if any substep flagged it (one host read per
-        graph). Only graphs captured on CUDA defer the rebuild (see `eval`)."""
-        if not wp.get_device(self.device).is_cuda:
+        """Between graph replays: rebuild the list if any substep flagged it (one host read per
+        graph), where captured graphs defer the rebuild (CUDA; see `eval` and ``defer_rebuild``)."""
+        if not self._defers():
             return
         if int(self.flag.numpy()[0]):
             self._rebuild(model, state)
@@ -738,8 +745,7 @@ class FilamentContacts:
         # and `after_graph` rebuilds between replays (the trigger at skin / 4 covers that lag).
         # Folded (fold_into): the rod kernels of the step before checked this state and set the flag
         # (and advanced the clock); a rebuild clears it.
-        dev = wp.get_device(self.device)
-        deferred = dev.is_cuda and dev.is_capturing
+        deferred = self._defers() and wp.get_device(self.device).is_capturing
         if not self.folded:
             if not deferred:
                 self.flag.zero_()

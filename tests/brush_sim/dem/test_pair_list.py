@@ -348,3 +348,26 @@ def test_pairs_dropped_for_room_are_found_again_once_there_is_room():
     b.set(x=far)
     fc._rebuild(b.model, b.state)
     assert set(zip(*(p.tolist() for p in fc.pairs()))) == {(0, 2), (0, 3)}
+
+
+def test_the_deferred_rebuild_of_cuda_graphs_run_on_cpu_graphs():
+    """The path CUDA runs take (the flag gathered over a captured graph, the rebuild between
+    replays in `after_graph`, the lag rule), forced on Warp's CPU graphs: rebuilds happen, none
+    finds an element past skin / 2, and the motion is the in-graph rebuild's within float32 rounding."""
+    sims = _sector_pair_sims("FilamentContacts", "ScanFilamentContacts")
+    now, ref = sims["FilamentContacts"], sims["ScanFilamentContacts"]
+    fd = _pair_contacts(now)
+    fd.defer_rebuild = True
+    assert now.solver.use_graphs and now.solver.graph_steps == ref.solver.graph_steps
+    flags = []
+    for _ in range(4):
+        for sim in sims.values():
+            sim.advance_steps(4 * sim.solver.graph_steps)
+        flags.append(int(fd.flag.numpy()[0]))
+        a, b = now.state.numpy(), ref.state.numpy()
+        assert np.abs(a["x"] - b["x"]).max() < 16 * np.spacing(np.float32(0.08))
+    c = now.sensors.counters()
+    assert c["neighbor_rebuilds"] >= 2 and c["pair_list_late"] == 0 and c["neighbor_overflow"] == 0
+    assert not any(flags)  # every flagged rebuild was done between replays
+    assert abs(c["element_contact_steps"] - ref.sensors.counters()["element_contact_steps"]) <= \
+        0.01 * ref.sensors.counters()["element_contact_steps"]
