@@ -269,8 +269,8 @@ class HealthGuard:
         d_ovf = c["slot_overflow"] - self._last_counters["slot_overflow"]
         d_ee = c["element_contact_steps"] - self._last_counters["element_contact_steps"]
         d_nbr = c["neighbor_overflow"] - self._last_counters["neighbor_overflow"]
-        d_late = c.get("pair_list_late", 0) - self._last_counters["pair_list_late"]
-        self._last_counters = {k: c.get(k, 0) for k in self._last_counters}
+        d_late = c["pair_list_late"] - self._last_counters["pair_list_late"]
+        self._last_counters = {k: c[k] for k in self._last_counters}
         if d_ovf > 0:
             ratio = d_ovf / max(d_ee + d_ovf, 1)
             mx["slot_overflow_ratio"] = max(mx["slot_overflow_ratio"], ratio)

@@ -1087,6 +1087,20 @@ def grid_cell(p: wp.vec3, cell_inv: float):
     return wp.vec3i(int(wp.floor(p[0] * cell_inv)), int(wp.floor(p[1] * cell_inv)), int(wp.floor(p[2] * cell_inv)))
 
 
+@wp.func(inline=True)
+def row_append(row_count: wp.array(dtype=wp.int32), row_j: wp.array(dtype=wp.int32, ndim=2), row: int, value: int,
+               counters: wp.array(dtype=wp.int32)):
+    """Append ``value`` to row ``row`` of ``row_j`` (threads in parallel: the slot reserved by an
+    atomic); a full row counts the pair in ``C_NBR_OVERFLOW`` and takes the increment back (the
+    counter never falls below the capacity once there, so the kept slots are distinct)."""
+    s = wp.atomic_add(row_count, row, 1)
+    if s < row_j.shape[1]:
+        row_j[row, s] = value
+    else:
+        wp.atomic_add(row_count, row, -1)
+        wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+
+
 @wp.kernel
 def pair_gather_kernel(
     grid: wp.uint64,
@@ -1111,14 +1125,11 @@ def pair_gather_kernel(
 ):
     """The searched pairs element i owns in cell k of its half shell (one thread per (i, k), k = 0:
     its own cell, 1..13 the cells after it), appended to row i of ``row_j`` (unordered).
-    ``row_count`` (zero on entry) ends at the row's length, at most the row capacity: a pair beyond
-    it is counted in ``C_NBR_OVERFLOW`` and its increment taken back (the counter never falls below
-    the capacity once there, so the kept slots are distinct)."""
+    ``row_count`` (zero on entry) ends at the row's length, at most the row capacity (`row_append`)."""
     tid = wp.tid()
     i = tid / 14
     k = tid - 14 * i + 13  # 13: (0, 0, 0); 14..26: the offsets after it, z first
     o = wp.vec3i(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1)
-    cap = row_j.shape[1]
     c_i = centers_hub[i]
     walk = grid_cell(c_i, cell_inv) + o
     cell = 1.0 / cell_inv
@@ -1141,12 +1152,7 @@ def pair_gather_kernel(
             c_hi = c_i
         if searched_pair(lo, hi, radius, element_filament, element_index, element_kinematic, c_lo, c_hi, ref_a, ref_b,
                          pin_row_end, pair_j, query_radius, skin, geometry, radius_scale, pair_mask):
-            s = wp.atomic_add(row_count, i, 1)
-            if s < cap:
-                row_j[i, s] = j
-            else:
-                wp.atomic_add(row_count, i, -1)
-                wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+            row_append(row_count, row_j, i, j, counters)
 
 
 @wp.func(inline=True)
@@ -1357,7 +1363,6 @@ def pair_refresh_kernel(
     s0 = tid / 27
     k = tid - 27 * s0
     count = moved_list[moved_list.shape[0] - 1]
-    cap = row_j.shape[1]
     cell = 1.0 / cell_inv
     o = wp.vec3i(k % 3 - 1, (k / 3) % 3 - 1, k / 9 - 1)
     slot = s0
@@ -1384,9 +1389,4 @@ def pair_refresh_kernel(
                 c_hi = c_i
             if searched_pair(lo, hi, radius, element_filament, element_index, element_kinematic, c_lo, c_hi, ref_a,
                              ref_b, pin_row_end, pair_j, query_radius, skin, geometry, radius_scale, pair_mask):
-                r = wp.atomic_add(row_count, lo, 1)
-                if r < cap:
-                    row_j[lo, r] = hi
-                else:
-                    wp.atomic_add(row_count, lo, -1)
-                    wp.atomic_add(counters, C_NBR_OVERFLOW, 1)
+                row_append(row_count, row_j, lo, hi, counters)
