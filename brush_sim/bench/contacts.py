@@ -109,13 +109,6 @@ def _simulation(scene, variant, device, sequence="folded", sector_deg: float = 4
     return VariantSimulation(scene, **kw)
 
 
-def _filament_contacts(sim):
-    from brush_sim.dem.contacts import FilamentContacts, SlotFilamentContacts
-
-    for ev in sim.evaluators:
-        if isinstance(ev, (FilamentContacts, SlotFilamentContacts)):
-            return ev
-    return None
 
 
 _CENSUS = None
@@ -327,7 +320,7 @@ def step_bytes(sim, listed_pairs: int, touching_pairs: float) -> dict[str, float
     rod = 4 + 4 + 12 + 12 + 4 + 12 + 16 + 16 + 16  # flags, inv mass, inertia, inv inertia, h, rest x/q, k, c
     shape = 12 + 16 + 12 + 12 + 4 + 4 + 4 + 4  # x, q, v, w, r, h, m, tip flag
     history = 4 + 4 + 12  # workpiece contact: active, delta0, xi
-    fc = _filament_contacts(sim)
+    fc = sim.filament_contacts
     folded = getattr(sim, "fold", False)
     out = {"step_filaments": n * (state + rod + state)}
     if sim.solver.terms.accumulate:
@@ -458,7 +451,7 @@ def measure(args, variant: str, sequence: str = "folded") -> dict:
     wall = time.perf_counter() - t0
     fn = float(-force[:, 1].mean()) if len(force) else float("nan")
     c1 = sim.sensors.counters()
-    fc = _filament_contacts(sim)
+    fc = sim.filament_contacts
     rebuild_ms = float("nan")
     listed = 0
     ops, census = {}, {}

@@ -92,13 +92,12 @@ class OnsetCounter:
 
 def measure(scene, *, sector_deg: float, device: str = "cpu") -> dict:
     """One reduced-tool pass with the onset counter; returns the row (rates per second)."""
-    from brush_sim.dem.contacts import FilamentContacts
     from brush_sim.dem.run import run_process
 
     holder = {}
 
     def attach(sim):
-        fc = next(ev for ev in sim.evaluators if isinstance(ev, FilamentContacts))
+        fc = sim.filament_contacts
         sim.solver.use_graphs = False  # every substep through Solver.step, so the hook sees each one
         holder["counter"] = fc.post_step = OnsetCounter(sim, fc)
 

@@ -24,10 +24,6 @@ def _sim(*overrides, keep_going=False):
     return sim
 
 
-def _filament_contacts(sim):
-    from brush_sim.dem.contacts import FilamentContacts
-
-    return next(e for e in sim.evaluators if isinstance(e, FilamentContacts))
 
 
 def _tuft_pairs(scene) -> set[tuple[int, int]]:
@@ -84,7 +80,7 @@ def test_exclude_keeps_tuft_members_apart_pin_holds_their_overlap():
     assert len(expected) == 24
 
     pin = _sim("model.initial_overlaps=pin")
-    fp = _filament_contacts(pin)
+    fp = pin.filament_contacts
     fil = pin.model.host["element_filament"]
     i, j = fp.pairs()
     offs = fp.pin_offset.numpy()[:fp.pinned]
@@ -93,7 +89,7 @@ def test_exclude_keeps_tuft_members_apart_pin_holds_their_overlap():
     assert offs[cross].max() > 1.5e-4  # 0.29 mm at the root
 
     sim = _sim("process.start_gap=0", "model.initial_overlaps=exclude", keep_going=True)
-    fc = _filament_contacts(sim)
+    fc = sim.filament_contacts
     assert {tuple(map(int, p)) for p in fc.excluded_filament_pairs} == expected
     assert sim.pinned["excluded_filament_pairs"] == 24
     # every element pair of the 24 (but the 2 x 2 kinematic ones), and the 8 pairs k, k + 2 of each rod

@@ -153,10 +153,6 @@ def _sector_pair_sims(*names, kick=(0.0, 0.0, 3.0), every=1):
     return sims
 
 
-def _pair_contacts(sim):
-    from brush_sim.dem.contacts import FilamentContacts
-
-    return next(ev for ev in sim.evaluators if isinstance(ev, FilamentContacts))
 
 
 def _history(fc):
@@ -177,7 +173,7 @@ def test_one_pass_rebuild_lists_the_pairs_of_the_two_pass_one_and_of_the_host_tr
 
     sims = _sector_pair_sims("GatherFilamentContacts", "ScanFilamentContacts")
     new, old = sims["GatherFilamentContacts"], sims["ScanFilamentContacts"]
-    fn, fo = _pair_contacts(new), _pair_contacts(old)
+    fn, fo = new.filament_contacts, old.filament_contacts
     assert (fn.rebuild_route, fo.rebuild_route) == ("gather", "scan")
     for _ in range(4):
         for sim in sims.values():
@@ -251,7 +247,7 @@ def test_refresh_rebuild_keeps_every_contact_and_the_forces_of_the_full_rebuild(
 
     sims = _sector_pair_sims("FilamentContacts", "ScanFilamentContacts", every=3)
     new, old = sims["FilamentContacts"], sims["ScanFilamentContacts"]
-    fn = _pair_contacts(new)
+    fn = new.filament_contacts
     assert fn.rebuild_route == "refresh"
     moved = []
     for _ in range(4):
@@ -356,7 +352,7 @@ def test_the_deferred_rebuild_of_cuda_graphs_run_on_cpu_graphs():
     finds an element past skin / 2, and the motion is the in-graph rebuild's within float32 rounding."""
     sims = _sector_pair_sims("FilamentContacts", "ScanFilamentContacts")
     now, ref = sims["FilamentContacts"], sims["ScanFilamentContacts"]
-    fd = _pair_contacts(now)
+    fd = now.filament_contacts
     fd.defer_rebuild = True
     assert now.solver.use_graphs and now.solver.graph_steps == ref.solver.graph_steps
     flags = []
