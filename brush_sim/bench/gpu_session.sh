@@ -59,10 +59,12 @@ for stage in "$@"; do
       # Seed 2's own 1 mm / mu 0.44 jams and snaps through (docs/stability.md): not run here.
       # the seed's bumpy part: three 4 mm holes, 1 mm deep, along pass 1 (plate z = -15 mm + tip radius)
       HOLES='[{kind: hole, center: [-0.0175, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0175, -0.01034], width: 0.004, depth: 0.001}]'
-      for rpm in ${RPMS:-300 450 600 750 900}; do  # RPMS="300 900": a subset
+      # RPMS="300 900": a subset; CUP_DEVICE=cpu runs them on the CPU (about 120 us/step, 11 min per speed, one core
+      # each: RPMS=300 ... & RPMS=900 ... in parallel), CUP_S the per-speed limit
+      for rpm in ${RPMS:-300 450 600 750 900}; do
         log "cup brush, seed 2 process, $rpm rpm"
         w=$($PY -c "import math; print($rpm * 2 * math.pi / 60)")
-        timeout ${CUP_S:-110} $PY -m brush_sim.cli run seed2_cup_brush --device cuda --keep-going --no-plots \
+        timeout ${CUP_S:-110} $PY -m brush_sim.cli run seed2_cup_brush --device ${CUP_DEVICE:-cuda} --keep-going --no-plots \
           --set process.spindle_speed=$w --set workpiece.kind=heightfield --set workpiece.heightfield.pitch=0.00025 \
           --set "workpiece.heightfield.features=$HOLES" --out "$OUT/cup_$rpm"
         cp "$OUT/cup_$rpm/summary.json" "$OUT/cup_${rpm}_summary.json" 2>/dev/null || echo "cup $rpm rpm: no summary (timeout?)"
