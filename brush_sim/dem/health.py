@@ -274,13 +274,12 @@ class HealthGuard:
         if d_ovf > 0:
             ratio = d_ovf / max(d_ee + d_ovf, 1)
             mx["slot_overflow_ratio"] = max(mx["slot_overflow_ratio"], ratio)
+            what, change = _overflow_words(sim)
             if ratio > b.overflow_ratio:
-                problems.append((f"{d_ovf} element-element contacts found no history slot in the last chunk "
-                                 f"({ratio:.3%} of contact-steps, bound {b.overflow_ratio:.1%}; "
-                                 f"{sim.contact.slots} slots)",
-                                 f"raise model.contact_slots (now {sim.contact.slots}, at most 31)"))
+                problems.append((f"{d_ovf} element-element contacts {what} in the last chunk "
+                                 f"({ratio:.3%} of contact-steps, bound {b.overflow_ratio:.1%})", change))
             else:
-                self._warn("slot_overflow", f"{d_ovf} element-element contacts found no history slot by t = "
+                self._warn("slot_overflow", f"{d_ovf} element-element contacts {what} by t = "
                                             f"{t_now:.6g} s ({ratio:.3%} of contact-steps)")
         if d_nbr > 0:
             self._warn("neighbor_overflow", f"{d_nbr} neighbour-list entries dropped by t = {t_now:.6g} s")
@@ -316,3 +315,19 @@ class HealthGuard:
                 "warnings": list(self.warnings), "violations": list(self.violations), "checks": self.checks,
                 "energy_initial": self.energy0, "work_in": self.work_in, "keep_going": self.keep_going,
                 "sim_time": self.sim.sim_time}
+
+
+def _overflow_words(sim) -> tuple[str, str]:
+    """What an element-element contact "without room" (counter C_SLOT_OVERFLOW) was, and what to
+    change, for the evaluator the run uses: the pair list's touch list (brush_sim.dem.contacts
+    FilamentContacts: such a contact gets no force that step) or the slot table it replaced."""
+    fc = getattr(sim, "filament_contacts", None)
+    room = getattr(fc, "touch_pair", None)
+    if room is not None:
+        return (f"found no room in the touch list ({room.shape[0]} pairs touching at once) and got no force",
+                "the filaments press together more densely than the list was sized for (every pinned pair "
+                "plus a quarter of the elements): lower process.infeed, or model.initial_overlaps=exclude "
+                "for a tool whose clamped filaments overlap")
+    return (f"found no history slot ({sim.contact.slots} slots)",
+            f"raise model.contact_slots (now {sim.contact.slots}, at most 31)")
+

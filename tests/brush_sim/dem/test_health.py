@@ -183,3 +183,24 @@ def test_free_rotation_at_100_m_s_is_in_bounds():
     r = sim.guard.reduce()
     assert r["elastic"] > 10 * h["bounds"]["energy_margin"]  # the filaments did stretch
     assert r["energy"] <= h["maxima"]["energy_allowed"]
+
+
+def test_a_full_touch_list_is_reported_with_what_the_pair_list_needs():
+    """The pair list's touch list (one force thread per touching pair) made to hold 2 pairs: the cup
+    brush with its tufts pinned, pressed at seed 2's 1 mm, has more element pairs touching at once;
+    the guard counts the contacts without room and says what they were (no force) and what to
+    change; it no longer points at the slot table's model.contact_slots."""
+    import warp as wp
+
+    sim = _sim("process.start_gap=0", "process.feed_rate=0.2", "process.infeed=0.001", "model.initial_overlaps=pin",
+               scene="seed2_cup_brush", keep_going=True)
+    fc = sim.filament_contacts
+    assert fc.pinned > 2
+    fc.touch_pair = wp.zeros(2, dtype=wp.int32, device=fc.device)  # before the first step: graphs capture it
+    sim.driver.set_keyframes(sim.program.times, sim.program.positions)
+    for _ in range(4):
+        sim.advance(sim.steps_for(2.5e-5))
+    assert sim.sensors.counters()["slot_overflow"] > 0
+    lines = sim.health["warnings"] + sim.health["violations"]
+    hit = [line for line in lines if "touch list (2 pairs" in line]
+    assert hit and "no force" in hit[0] and "contact_slots" not in " ".join(lines)
