@@ -424,6 +424,7 @@ class FilamentContacts:
         self.pinned = 0
         self.capacity = 0
         self.launched: dict[str, int] = {}
+        self._touch_stale = False  # touching() after a rebuild between replays: indexes the list before
         #: the rod kernels run the rebuild check (on the state they write) and advance the clock
         #: (fold_into); the clock then holds the number of the coming step, one ahead
         self.folded = False
@@ -566,6 +567,10 @@ class FilamentContacts:
         """Indices into the list of the pairs that touched in the last step done (host read, e.g.
         from a ``post_step`` hook; folded, the rod kernel has emptied the touch list by then and
         kept its length in ``touch_last``)."""
+        if self._touch_stale:
+            raise RuntimeError("FilamentContacts.touching(): the list was rebuilt between graph replays after the "
+                               "last step, so the touch list indexes the list before; read it after a step (graphs "
+                               "off, or a post_step hook)")
         count = self.touch_last if self.folded else self.touch_count
         n = min(int(count.numpy()[0]), self.touch_pair.shape[0])
         return self.touch_pair.numpy()[:n].copy()
@@ -707,6 +712,7 @@ class FilamentContacts:
         if int(self.flag.numpy()[0]):
             self._rebuild(model, state)
             self.flag.zero_()
+            self._touch_stale = True  # the next step's narrow phase fills the touch list for the new list
 
     def fold_into(self, terms, model) -> bool:
         """Hand the rebuild check and the contact clock to the rod kernels (kernels_terms): the
@@ -746,6 +752,7 @@ class FilamentContacts:
         # Folded (fold_into): the rod kernels of the step before checked this state and set the flag
         # (and advanced the clock); a rebuild clears it.
         deferred = self._defers() and wp.get_device(self.device).is_capturing
+        self._touch_stale = False
         if not self.folded:
             if not deferred:
                 self.flag.zero_()

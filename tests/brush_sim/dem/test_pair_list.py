@@ -367,3 +367,11 @@ def test_the_deferred_rebuild_of_cuda_graphs_run_on_cpu_graphs():
     assert not any(flags)  # every flagged rebuild was done between replays
     assert abs(c["element_contact_steps"] - ref.sensors.counters()["element_contact_steps"]) <= \
         0.01 * ref.sensors.counters()["element_contact_steps"]
+    # a rebuild between replays re-orders the list: touching() refuses to index the old one until a step ran
+    fd.flag.fill_(1)
+    fd.after_graph(now.model, now.state)
+    with pytest.raises(RuntimeError, match="rebuilt between graph replays"):
+        fd.touching()
+    now.advance_steps(1)
+    pi, pj = fd.pairs()
+    assert all(pi[k] < pj[k] for k in fd.touching())
