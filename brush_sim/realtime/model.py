@@ -148,6 +148,10 @@ class RealtimeBrush:
             self.table0 = cached_plate_table(replace(rod, mu=0.0), omegas=(0.0,), **kw)
         # pattern: neighbour counts and the net push, projected on the tool axis (z)
         cnt, push = _neighbours(layout.positions, cal.neighbour_radius * tool.filament_diameter)
+        if not self.analysis.effects["inter_filament_contact"].on:
+            # filaments that never touch each other: no neighbour shares the load, pushes or damps (as in
+            # the DEM, where the switch drops the element-element contacts)
+            cnt, push = np.zeros_like(cnt), np.zeros_like(push)
         # packing of each filament: clamp neighbours within neighbour_radius d_f over the 6 of a close packing
         self.packing = cnt / 6.0
         self._w_cache = (None, None)

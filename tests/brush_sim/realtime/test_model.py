@@ -128,3 +128,18 @@ def test_cup_brush_general_path_pushes_on_the_plate():
     # friction of sliding tips: the in-plane force never exceeds mu F_n
     assert np.all(ft <= b.mu * fn * (1 + 1e-9))
     assert b.maxima["filaments_in_contact"] == 36
+
+
+@pytest.mark.parametrize("tool", ["seed1_round_brush", "seed2_cup_brush"])
+def test_inter_filament_contact_off_leaves_every_filament_unpacked(tool):
+    """The switch reaches the realtime level on both tools: with inter-filament contact off no
+    neighbour shares the load (packing 0, no push); on, the clamp neighbours count; the stiffening
+    of a calibration then changes the force only with the switch on."""
+    from dataclasses import replace
+
+    extra = ["tool.filament_count=500"] if tool == "seed1_round_brush" else []
+    cal = replace(CAL, stiffening=0.5)
+    on = RealtimeBrush(load_scene(tool, overrides=extra + ["effects.inter_filament_contact=on"]), calibration=cal)
+    off = RealtimeBrush(load_scene(tool, overrides=extra + ["effects.inter_filament_contact=off"]), calibration=cal)
+    assert on.packing.max() > 0 and np.all(off.packing == 0) and np.all(off._push_z == 0)
+    assert np.all(off._stiff == 1.0) and on._stiff.max() > 1.0
