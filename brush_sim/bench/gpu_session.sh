@@ -55,18 +55,25 @@ for stage in "$@"; do
       # 0.633 s of sim time in all) at the five speeds, dt = 0.45 dt_crit = 1.115e-7 s: 5.7 M steps each,
       # so all five fit in 4.7 min at 10 us/step and 7.1 min at 15 (110 s each: up to 19 us/step). The
       # scene stays inside the health bounds on the CPU (no pair-list rebuild in its first 30 ms);
-      # --keep-going so that the holes' edges, which the CPU runs did not reach, are recorded, not stopped.
+      # --keep-going records a bound crossed later instead of stopping.
       # Seed 2's own 1 mm / mu 0.44 jams and snaps through (docs/stability.md): not run here.
-      # the seed's bumpy part: three 4 mm holes, 1 mm deep, along pass 1 (plate z = -15 mm + tip radius)
-      HOLES='[{kind: hole, center: [-0.0175, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0175, -0.01034], width: 0.004, depth: 0.001}]'
-      # RPMS="300 900": a subset; CUP_DEVICE=cpu runs them on the CPU (about 120 us/step, 11 min per speed, one core
-      # each: RPMS=300 ... & RPMS=900 ... in parallel), CUP_S the per-speed limit
+      # the plate is flat on both passes: seed 2's bumpy part (three 4 mm holes, 1 mm deep, along pass 1:
+      # HOLES=1) jams the rods. A tip over a hole relaxes a few um below the rim (5 um measured at 300 rpm)
+      # and can leave only by compressing its rod, a stiff column at this tilt (9.6 MN/m), by as much:
+      # the tip is caught at the rim, moves with the part, and the root stress climbs past the brass
+      # yield within 0.1 ms of reaching the first hole (639 -> 1477 MPa over 1.25 ms at 300 rpm; the
+      # same mesh without holes stays at 76-86 MPa). docs/stability.md, "The cup brush (seed 2)".
+      HOLE_SET='[{kind: hole, center: [-0.0175, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0, -0.01034], width: 0.004, depth: 0.001}, {kind: hole, center: [0.0175, -0.01034], width: 0.004, depth: 0.001}]'
+      WP=()
+      [ -n "${HOLES:-}" ] && WP=(--set workpiece.kind=heightfield --set workpiece.heightfield.pitch=0.00025 \
+        --set "workpiece.heightfield.features=$HOLE_SET")
+      # RPMS="300 900": a subset; CUP_DEVICE=cpu runs them on the CPU (about 120 us/step, 12 min per speed on
+      # one core: one process per speed in parallel), CUP_S the per-speed limit
       for rpm in ${RPMS:-300 450 600 750 900}; do
         log "cup brush, seed 2 process, $rpm rpm"
         w=$($PY -c "import math; print($rpm * 2 * math.pi / 60)")
         timeout ${CUP_S:-110} $PY -m brush_sim.cli run seed2_cup_brush --device ${CUP_DEVICE:-cuda} --keep-going --no-plots \
-          --set process.spindle_speed=$w --set workpiece.kind=heightfield --set workpiece.heightfield.pitch=0.00025 \
-          --set "workpiece.heightfield.features=$HOLES" --out "$OUT/cup_$rpm"
+          --set process.spindle_speed=$w "${WP[@]}" --out "$OUT/cup_$rpm"
         cp "$OUT/cup_$rpm/summary.json" "$OUT/cup_${rpm}_summary.json" 2>/dev/null || echo "cup $rpm rpm: no summary (timeout?)"
       done
       ls "$OUT"/cup_*_summary.json >/dev/null 2>&1 && timeout 60 $PY -m brush_sim.cli bench seed2 "$OUT"/cup_*_summary.json \
