@@ -325,19 +325,23 @@ REFRESH_SLOTS_DIVISOR = 16
 
 #: margin on the kinematic hub-frame speed (omega r_tip + workpiece speed) in `lag_graph_steps`: a tip
 #: held on the workpiece moves at that speed in the hub frame; measured on the seed-1 tool at 30 m/s,
-#: 57.6 um per 32-substep graph (30.2 m/s), so 1.25 leaves a quarter for tips thrown off faster; the
-#: refresh rebuild counts any element it finds past skin / 2 (``pair_list_late``, a health warning)
+#: 57.6 um per 32-substep graph (30.2 m/s), so 1.25 leaves a quarter for tips thrown off faster. The
+#: filaments that leave the zone add their free vibration (the health guard's release speed,
+#: brush_sim.dem.health): the largest hub-frame speed on the full seed-1 tool at 30 m/s, 1 mm over
+#: 0.114 s was 49.5 m/s (H100), 30.5 kinematic + 18.6 release = 49.1. The refresh rebuild counts any
+#: element it finds past skin / 2 (``pair_list_late``, a health warning)
 LAG_SPEED_FACTOR = 1.25
 
 
-def lag_graph_steps(trigger: float, speed: float, dt: float, *, most: int = 32) -> int:
+def lag_graph_steps(trigger: float, speed: float, dt: float, *, release: float = 0.0, most: int = 32) -> int:
     """Substeps per CUDA graph for a pair list whose rebuild waits for the graph's end: the largest
-    even count n <= ``most`` (at least 2) such that an element at ``LAG_SPEED_FACTOR * speed`` [m/s]
-    moves at most ``trigger`` [m] (the quarter of the skin kept for that lag) in n + 1 substeps (the
-    separate sequence checks the state a substep reads, so a graph's last state is checked one
-    substep later), so that no element is more than skin / 2 from its reference when the list is
-    rebuilt."""
-    v = LAG_SPEED_FACTOR * max(float(speed), 0.0)
+    even count n <= ``most`` (at least 2) such that an element at ``LAG_SPEED_FACTOR * speed +
+    release`` [m/s] (``speed`` the kinematic hub-frame speed, ``release`` the free vibration of
+    released filaments) moves at most ``trigger`` [m] (the quarter of the skin kept for that lag) in
+    n + 1 substeps (the separate sequence checks the state a substep reads, so a graph's last state
+    is checked one substep later), so that no element is more than skin / 2 from its reference when
+    the list is rebuilt."""
+    v = LAG_SPEED_FACTOR * max(float(speed), 0.0) + max(float(release), 0.0)
     if v <= 0.0:
         return int(most)
     n = int(trigger / (v * dt)) - 1

@@ -153,7 +153,7 @@ class Simulation:
             b = self.guard.bounds
             self.solver.graph_steps = lag_graph_steps(getattr(fc, "trigger", 0.25 * fc.skin),
                                                       b.tip_speed + b.workpiece_speed, self.dt,
-                                                      most=self.solver.graph_steps)
+                                                      release=b.release_speed, most=self.solver.graph_steps)
 
     def _filament_contacts(self, cls):
         """Element-element contacts with the initial overlaps pinned.

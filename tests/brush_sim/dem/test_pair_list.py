@@ -299,19 +299,38 @@ def test_a_rebuild_counts_elements_past_half_the_skin():
 
 
 def test_graph_steps_bound_the_rebuild_lag():
-    """Substeps per graph: an element at 1.25x the kinematic hub-frame speed moves at most the trigger
-    in one graph and one substep more; at the seed-1 tool's 30 m/s and dt 59.65 ns that is 20 (32
-    until ~23 m/s)."""
+    """Substeps per graph: an element at 1.25x the kinematic hub-frame speed plus the release
+    vibration moves at most the trigger in one graph and one substep more; at the seed-1 tool's
+    30 m/s and dt 59.65 ns that is 20 without the release (32 until ~23 m/s) and 12 with the 18.6 m/s
+    of 1 mm (the health guard's release speed); a full-tool run gets the guard's figures."""
     from brush_sim.dem.contacts import LAG_SPEED_FACTOR, lag_graph_steps
 
     dt, trig = 59.65e-9, 5.0e-5
     for v in (1.0, 10.0, 24.0, 30.0, 60.0, 1e4):
-        n = lag_graph_steps(trig, v, dt)
-        assert n % 2 == 0 and 2 <= n <= 32
-        assert n == 2 or (n + 1) * dt * LAG_SPEED_FACTOR * v <= trig
-        assert n == 32 or (n + 3) * dt * LAG_SPEED_FACTOR * v > trig
+        for rel in (0.0, 18.6):
+            n = lag_graph_steps(trig, v, dt, release=rel)
+            u = LAG_SPEED_FACTOR * v + rel
+            assert n % 2 == 0 and 2 <= n <= 32
+            assert n == 2 or (n + 1) * dt * u <= trig
+            assert n == 32 or (n + 3) * dt * u > trig
     assert lag_graph_steps(trig, 30.0, dt) == 20
+    assert lag_graph_steps(trig, 30.5, dt, release=18.64) == 12
     assert lag_graph_steps(trig, 0.0, dt) == 32
+
+
+def test_a_simulation_bounds_the_lag_with_the_guards_speeds():
+    from brush_sim.dem.contacts import lag_graph_steps
+    from brush_sim.dem.run import Simulation
+    from brush_sim.scene import load_scene
+
+    sim = Simulation(load_scene("seed1_round_brush", overrides=["tool.filament_count=300", "model.elements_per_filament=4",
+                                                                "effects.inter_filament_contact=on"]))
+    b = sim.guard.bounds
+    assert b.release_speed > 0 and sim.filament_contacts is not None
+    assert sim.solver.graph_steps == lag_graph_steps(sim.filament_contacts.trigger, b.tip_speed + b.workpiece_speed,
+                                                     sim.dt, release=b.release_speed)
+    assert sim.solver.graph_steps < lag_graph_steps(sim.filament_contacts.trigger, b.tip_speed + b.workpiece_speed,
+                                                    sim.dt)
 
 
 def test_pairs_dropped_for_room_are_found_again_once_there_is_room():
