@@ -2,7 +2,7 @@
 # One GPU session (see docs/gpu.md): checks the machine, then runs the GPU benchmarks and
 # full-size scenes, writing everything under $OUT (default ./out/gpu). Usage, on the GPU machine:
 #   export PYTHONPATH=$PWD/.gpu/site:$PWD && bash brush_sim/bench/gpu_session.sh STAGE...
-# Stages: check, mechanics, run-short, fidelity, sweep2, cup, cup-time, contacts, grid, grid-patterns, peak. Each is time-limited so
+# Stages: check, mechanics, run-short, fidelity, sweep2, cup, cup-time, contacts, grid, grid-patterns, peak, tb, rev2. Each is time-limited so
 # one hang cannot eat the lease. grid / grid-patterns: the seed-1 grid on the full tool, one revolution of dwell
 # after the approach (MEASURED=clamps.csv for the measured-like pattern).
 set -u
@@ -130,6 +130,24 @@ for stage in "$@"; do
       # is the striking case's p_n peak an averaging-time effect? v_b 30 m/s, a_e 1 mm over the seed's
       # brushing time t_b = 0.114 s (7.3 revolutions) instead of one revolution (the grid point)
       DWELL=0.114 grid_point "rsa_v30_a0.001_tb" 200 --set process.brushing_velocity=30 --set process.infeed=0.001
+      ;;
+    tb)
+      # grid points over the seed's brushing time t_b = 0.114 s instead of one revolution: the force
+      # settles only from the second revolution (30 m/s, 1 mm: 87-93 N in the first, 153 N after);
+      # TB="10 0.003,10 0.001" (v_b a_e pairs) picks the points, 150 s each
+      IFS=, read -ra pts <<< "${TB:-10 0.003,10 0.001,20 0.001}"
+      for va in "${pts[@]}"; do
+        set -- $va
+        DWELL=0.114 grid_point "rsa_v$1_a$2_tb" ${TB_S:-150} --set process.brushing_velocity=$1 --set process.infeed=$2
+      done
+      ;;
+    rev2)
+      # what raises the force after the first revolution (30 m/s, 1 mm, two revolutions of dwell): the
+      # same run without inter-filament contact, and with it but frictionless between filaments
+      DWELL=0.0314159 grid_point "rev2_inter_off" 60 --set process.brushing_velocity=30 --set process.infeed=0.001 \
+        --set effects.inter_filament_contact=off
+      DWELL=0.0314159 grid_point "rev2_mu_f0" 90 --set process.brushing_velocity=30 --set process.infeed=0.001 \
+        --set model.friction_filament=0
       ;;
     grid-patterns)
       [ -n "${MEASURED:-}" ] && for va in "10 0.003" "30 0.001"; do set -- $va
