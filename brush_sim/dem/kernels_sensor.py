@@ -61,9 +61,10 @@ class SensorArrays:
     cf_on: int
     cf_map: wp.array(dtype=float, ndim=2)  # (rows, cols) contact onsets per node (count)
     area_on: int
-    area_acc: wp.array(dtype=float)  # (1,) cumulative sum of patch areas at sample steps [m^2]
+    area_acc: wp.array(dtype=wp.float64)  # (1,) cumulative sum of patch areas at sample steps [m^2]
     slip_on: int
-    slip_acc: wp.array(dtype=float)  # (1,) cumulative slipped length [m]
+    slip_acc: wp.array(dtype=wp.float64)  # (1,) cumulative slipped length [m]; float64: a step adds ~1e-8 m per tip
+    # to metres in all, below float32's resolution there (the sum stalled at 4.0 m at 900 rpm)
     tip_on: int
     tip_force: wp.array(dtype=wp.vec2)  # (filament_count,) tip element normal, tangential force [N]
     work_speed: wp.array(dtype=float)  # (1,) omega r_tip [m/s] of the health guard's work estimate (host-set)

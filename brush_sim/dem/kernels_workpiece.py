@@ -192,7 +192,7 @@ def workpiece_response(i: int, hit: bool, delta: float, n_l: wp.vec3, c_l: wp.ve
     if par.friction != 0:
         h_xi[i] = xi
         if sens.slip_on != 0:
-            wp.atomic_add(sens.slip_acc, 0, slip)
+            wp.atomic_add(sens.slip_acc, 0, wp.float64(slip))
     h_active[i] = 1
     h_delta0[i] = delta0
     o = wp.transform_point(X, sens.dyn_origin_local)
@@ -204,7 +204,7 @@ def workpiece_response(i: int, hit: bool, delta: float, n_l: wp.vec3, c_l: wp.ve
             deposit_bilinear(sens.force_map, sens.map_origin, sens.map_pitch, c_l[0], c_l[2], fn)
     if sens.area_on != 0:
         if sens.sample_flag[0] != 0:
-            wp.atomic_add(sens.area_acc, 0, wp.pi * (2.0 * r * delta - delta * delta))
+            wp.atomic_add(sens.area_acc, 0, wp.float64(wp.pi * (2.0 * r * delta - delta * delta)))
     if sens.tip_on != 0 and is_tip:
         sens.tip_force[fil] = wp.vec2(fn, ft_mag)
     return True, force, wp.cross(c - x, force)

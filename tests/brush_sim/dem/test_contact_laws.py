@@ -104,6 +104,21 @@ def test_stick_below_and_slide_above_coulomb_limit():
             assert sens.slipped_length() > 0.5 * expected
 
 
+def test_slipped_length_keeps_adding_once_it_is_metres():
+    """A step's slip (~1e-8 m a tip) into a sum of metres: below float32's resolution there (at 4 m
+    the half ulp is 2.4e-7 m), so the sum is kept in float64; a float32 sum stayed at 4.0 m (seed 2's
+    900 rpm run). An element slid at 1 m/s for 400 steps of 10 ns after the sum was set to 4 m."""
+    b, ev, fn, sens = _loaded_element(mu=0.3)
+    dt, v = 1.0e-8, 1.0
+    b.set(v=[(v, 0.0, 0.0)])
+    for _ in range(300):  # the tangential spring reaches mu F_n / K_t = 1.2 um in 120 steps, then slides at v
+        b.forces([ev], dt)
+    sens.arrays.slip_acc.assign(np.array([4.0]))
+    for _ in range(400):
+        b.forces([ev], dt)
+    assert sens.slipped_length() - 4.0 == pytest.approx(400 * v * dt, rel=0.02)
+
+
 def test_friction_off_keeps_no_tangential_history():
     from brush_sim.dem.contacts import WorkpieceContacts
 
