@@ -377,7 +377,7 @@ def test_the_deferred_rebuild_of_cuda_graphs_run_on_cpu_graphs():
     flags = []
     for _ in range(4):
         for sim in sims.values():
-            sim.advance_steps(4 * sim.solver.graph_steps)
+            sim.advance_steps(sim.solver.graph_steps * max(4, -(-80 // sim.solver.graph_steps)))  # >= 80 substeps in whole graphs
         flags.append(int(fd.flag.numpy()[0]))
         a, b = now.state.numpy(), ref.state.numpy()
         assert np.abs(a["x"] - b["x"]).max() < 16 * np.spacing(np.float32(0.08))
