@@ -36,7 +36,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["ReliefConfig", "fill_nearest", "lower_side_sigma", "epoxy_surface", "relative_binarize",
+__all__ = ["ReliefConfig", "clamp_model", "residual_pass", "fill_nearest", "lower_side_sigma", "epoxy_surface", "relative_binarize",
            "Evidence", "candidate_evidence", "disc_contrast", "rim_fit", "RimFit", "prepare_relief",
            "relief_images", "low_clamp_pass", "detect_relief", "disc_fraction"]
 
@@ -114,6 +114,11 @@ class ReliefConfig:
         ringed by tall clamps, into which the refit sank, shows none there;
     low_from_deferred: the candidates whose rim was too weak start there too;
     low_data_coverage: share of the disc that must lie on data.
+    Residual pass (:func:`residual_pass`):
+    residual_pass: run it after the low pass; residual_k: lower-side robust sigmas of the
+    residual's matched contrast (disc low_disc_rel, annulus low_annulus_rel) a maximum needs;
+    residual_margin_rel: the found clamps' discs, widened by this, take no part;
+    residual_rounds: model, subtract and search this many times (the clamps found join the model).
     """
 
     opening_radius_rel: float = 0.75
@@ -175,6 +180,14 @@ class ReliefConfig:
     low_min_rel: float = 0.8
     rim_power: float = 2.0
     low_first_share: float = 0.3
+    residual_pass: bool = True
+    residual_k: float = 6.0
+    residual_margin_rel: float = 0.1
+    residual_rounds: int = 1
+    residual_sigma: str = "mad"
+    residual_sectors: int = 0
+    residual_local_k: float = 0.0
+    residual_local_rel: float = 2.0
 
 
 def disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
@@ -768,6 +781,36 @@ def _ray_profile(relief: np.ndarray, weight: np.ndarray, cx: np.ndarray, cy: np.
     return _remap(relief, x, y), _remap(weight, x, y) * inside
 
 
+def _disc_profile(relief: np.ndarray, weight: np.ndarray, cx: np.ndarray, cy: np.ndarray,
+                  r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Radial profile of discs at (cx, cy) of radius r [px] on the weighted ``relief`` ->
+    (centre (0-0.45 r), ring (0.6-0.8 r), outside (1.2-1.45 r) levels [m], sectors of 6 with
+    a rim step: 0.6-0.8 r inside above 1.2-1.45 r outside by a quarter of centre - outside)."""
+    fr = np.array([0.0, 0.25, 0.45, 0.6, 0.7, 0.8, 1.2, 1.3, 1.45])
+    val, wt = _ray_profile(relief, weight, cx, cy, r, fr)
+
+    def band(sel):
+        ww = wt[:, sel, :]
+        return (val[:, sel, :] * ww).sum((1, 2)) / np.maximum(ww.sum((1, 2)), 1e-6)
+
+    centre, ring, outside = band(slice(0, 3)), band(slice(3, 6)), band(slice(6, 9))
+    n_rays = val.shape[2]
+    sec = np.arange(n_rays) * 6 // n_rays
+    steps = np.zeros((len(cx), 6))
+
+    def sector_mean(rings: slice, m: np.ndarray) -> np.ndarray:
+        v, w = val[:, rings][:, :, m], wt[:, rings][:, :, m]
+        return (v * w).sum((1, 2)) / np.maximum(w.sum((1, 2)), 1e-6)
+
+    for k in range(6):
+        m = sec == k
+        inn, out = sector_mean(slice(3, 6), m), sector_mean(slice(6, 9), m)
+        seen = (wt[:, 3:9][:, :, m] > 0.5).mean((1, 2)) > 0.5
+        steps[:, k] = np.where(seen, inn - out, 0.0)
+    sectors = (steps > 0.25 * np.maximum(centre - outside, 0)[:, None]).sum(1)
+    return centre, ring, outside, sectors
+
+
 def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
                    trace: dict | None = None,
                    starts: np.ndarray | None = None,
@@ -854,29 +897,8 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
         if z_first is not None:
             z_first = z_first[far]
     r = np.full(len(cx), 0.5 * d_px)
-    fr = np.array([0.0, 0.25, 0.45, 0.6, 0.7, 0.8, 1.2, 1.3, 1.45])
-    val, wt = _ray_profile(work.relief, wf, cx, cy, r, fr)
-
-    def band(sel):
-        ww = wt[:, sel, :]
-        return (val[:, sel, :] * ww).sum((1, 2)) / np.maximum(ww.sum((1, 2)), 1e-6)
-
-    centre, ring, outside = band(slice(0, 3)), band(slice(3, 6)), band(slice(6, 9))
+    centre, ring, outside, sectors = _disc_profile(work.relief, wf, cx, cy, r)
     shaped = (centre - outside > 0) & (ring - outside >= 0.5 * (centre - outside))
-    # rim step per sector: 0.6-0.8 r inside against 1.2-1.45 r outside
-    n_rays = val.shape[2]
-    sec = np.arange(n_rays) * 6 // n_rays
-    steps = np.zeros((len(cx), 6))
-    def sector_mean(rings: slice, m: np.ndarray) -> np.ndarray:
-        v, w = val[:, rings][:, :, m], wt[:, rings][:, :, m]
-        return (v * w).sum((1, 2)) / np.maximum(w.sum((1, 2)), 1e-6)
-
-    for k in range(6):
-        m = sec == k
-        inn, out = sector_mean(slice(3, 6), m), sector_mean(slice(6, 9), m)
-        seen = (wt[:, 3:9][:, :, m] > 0.5).mean((1, 2)) > 0.5
-        steps[:, k] = np.where(seen, inn - out, 0.0)
-    sectors = (steps > 0.25 * np.maximum(centre - outside, 0)[:, None]).sum(1)
     # one sector short of low_sectors (a neighbour's skirt or a dropout on one side) needs
     # the contrast low_k_short sigmas up
     if z_first is not None:
@@ -1099,6 +1121,13 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
         low = low[disc_fraction(on_data, low) >= rc.low_data_coverage] if len(low) else low
         rejected["off data or border"] += n0 - len(low)
         c = np.vstack([c, low])
+    if rc.residual_pass:
+        more, n_more = residual_pass(work, c, d_px, rc, first_relief=first_relief, trace=trace)
+        rejected["weak relief"] += n_more
+        n0 = len(more)
+        more = more[disc_fraction(on_data, more) >= rc.low_data_coverage] if len(more) else more
+        rejected["off data or border"] += n0 - len(more)
+        c = np.vstack([c, more])
     rejected["suppressed"] = suppressed
     _stage(trace, "final", c)
     return c, rejected, work
@@ -1235,3 +1264,114 @@ def rim_fit(relief: np.ndarray, ok: np.ndarray, circles: np.ndarray, d_px: float
     med = np.array([np.median(s[m]) if m.any() else 0.0 for s, m in zip(step, inl)])
     good = (n_in >= 6) & (np.hypot(cx - circles[:, 0], cy - circles[:, 1]) < 0.6 * r_nom)
     return RimFit(x=cx, y=cy, r=r, inliers=n_in.astype(float), one_sided=res, step=med, ok=good)
+
+
+def clamp_model(relief: np.ndarray, circles: np.ndarray, smooth_px: float, *,
+                top_rel: float = 0.6) -> np.ndarray:
+    """The found clamps as the relief image renders them -> float32 image like ``relief`` [m].
+
+    Each circle (N, >=3) (x, y, r) [px] is a flat disc of radius r (its rim anti-aliased over
+    one pixel, the working pixel's own area average) at its top plateau's level, the median
+    of ``relief`` inside ``top_rel`` r (0 if that is below 0); pressed discs keep the higher one
+    where they overlap; the whole is smoothed by the relief image's Gaussian (``smooth_px``),
+    so the skirt of every clamp's edge is modelled as the relief shows it.
+    """
+    h, w = relief.shape
+    model = np.zeros((h, w), np.float32)
+    for x, y, r in np.asarray(circles, float)[:, :3]:
+        e = int(math.ceil(r + 1.5))
+        x0, x1 = max(int(math.floor(x)) - e, 0), min(int(math.ceil(x)) + e + 1, w)
+        y0, y1 = max(int(math.floor(y)) - e, 0), min(int(math.ceil(y)) + e + 1, h)
+        if x1 <= x0 or y1 <= y0:
+            continue
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        dist = np.hypot(xx - x, yy - y)
+        top = relief[y0:y1, x0:x1][dist <= top_rel * r]
+        level = max(float(np.median(top)), 0.0) if top.size else 0.0
+        cov = np.clip(r - dist + 0.5, 0.0, 1.0).astype(np.float32)
+        np.maximum(model[y0:y1, x0:x1], level * cov, out=model[y0:y1, x0:x1])
+    if smooth_px > 0:
+        model = cv2.GaussianBlur(model, (0, 0), smooth_px)
+    return model
+
+
+def residual_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
+                  first_relief: np.ndarray | None = None,
+                  trace: dict | None = None) -> tuple[np.ndarray, int]:
+    """Low clamps beside taller ones, found on the relief with the found clamps taken out.
+
+    The found clamps (N, >=3) (x, y, r) [px] are modelled (:func:`clamp_model`: their tops,
+    footprints and skirts as the relief renders them) and subtracted; on the residual, outside
+    their discs widened by ``residual_margin_rel`` d_f, the matched disc-vs-annulus contrast
+    (:func:`disc_contrast`, disc ``low_disc_rel``, annulus ``low_annulus_rel``, both over every
+    remaining pixel: the neighbours' skirts are gone, so the annulus need not be epoxy) is
+    searched for maxima ``residual_k`` robust sigmas up (the lower-side sigma of the contrast
+    itself, :func:`_negative_sigma`), placed by the maximum (sub-pixel parabola), at least
+    ``low_min_rel`` d_f from the found clamps and at least ``min_contrast`` high. With
+    ``first_relief`` (the relief of the first epoxy surface) the same contrast there must be
+    ``low_first_share`` of it (a gap ringed by tall clamps, into which the refit sank, has none).
+    ``residual_rounds`` times, the clamps found joining the model. -> (circles (M, 4)
+    (x, y, r, metric = contrast sigmas / 4) [px], maxima rejected).
+    """
+    from scipy.spatial import cKDTree
+
+    shape = work.relief.shape
+    h, w = shape
+    low = replace(rc, disc_radius_rel=rc.low_disc_rel, annulus_rel=rc.low_annulus_rel)
+    out = np.zeros((0, 4))
+    rejected = 0
+    for _ in range(max(rc.residual_rounds, 1)):
+        allc = np.vstack([found[:, :3], out[:, :3]]) if len(out) else found[:, :3]
+        model = clamp_model(work.relief, allc, rc.smooth_px)
+        resid = work.relief - model
+        weight = ~work.nodata
+        far = np.ones(shape, bool)
+        if len(allc):
+            weight &= ~cover_discs(shape, allc, allc[:, 2] + rc.residual_margin_rel * d_px)
+            far = ~cover_discs(shape, allc, np.full(len(allc), rc.low_min_rel * d_px))
+        wf = weight.astype(np.float32)
+        c, valid = disc_contrast(resid, wf, d_px, low)
+        if rc.residual_sigma == "mad":
+            sig = _negative_sigma(c, valid & weight & far)
+        else:
+            sig = contrast_sigma(work.sigma_px, d_px, low)
+        if sig is None:
+            break
+        peaks = contrast_peaks(np.where(far, c, -1.0).astype(np.float32), rc.residual_k * sig, d_px,
+                               valid & far)
+        _stage(trace, "residual_peaks", peaks, sigma=np.array([sig]))
+        if len(peaks) == 0:
+            break
+        ix = np.clip(peaks[:, 0].astype(np.int64), 1, w - 2)
+        iy = np.clip(peaks[:, 1].astype(np.int64), 1, h - 2)
+        cx = ix + _parabola(c[iy, ix - 1], c[iy, ix], c[iy, ix + 1])
+        cy = iy + _parabola(c[iy - 1, ix], c[iy, ix], c[iy + 1, ix])
+        z = c[iy, ix] / sig
+        good = c[iy, ix] >= rc.min_contrast
+        if rc.residual_local_k > 0:
+            # the contrast's own spread around the place (lower side): model errors of tall
+            # neighbours and unfound low clamps make it larger than the epoxy's noise
+            neg = np.where(valid & far & (c < 0), c, 0.0).astype(np.float32)
+            cnt = np.where(valid & far & (c < 0), 1.0, 0.0).astype(np.float32)
+            ksz = max(int(round(rc.residual_local_rel * d_px)) | 1, 3)
+            s2 = cv2.boxFilter(neg * neg, -1, (ksz, ksz), normalize=False)
+            n2 = cv2.boxFilter(cnt, -1, (ksz, ksz), normalize=False)
+            loc = np.sqrt(s2 / np.maximum(n2, 1.0))
+            good &= c[iy, ix] >= rc.residual_local_k * np.maximum(loc[iy, ix], sig)
+        if rc.residual_sectors > 0:
+            centre, ring, outside, sectors = _disc_profile(resid, wf, cx, cy, np.full(len(cx), 0.5 * d_px))
+            good &= (sectors >= rc.residual_sectors) & (centre - outside > 0) \
+                & (ring - outside >= 0.5 * (centre - outside))
+        if len(allc):
+            good &= cKDTree(allc[:, :2]).query(np.column_stack([cx, cy]))[0] >= rc.low_min_rel * d_px
+        if first_relief is not None and rc.low_first_share > 0:
+            z_first = _contrast_at(first_relief - model, wf, wf, ix, iy, d_px, low) / sig
+            good &= z_first >= rc.low_first_share * z
+        new = np.column_stack([cx, cy, np.full(len(cx), 0.5 * d_px), np.minimum(z, 50.0) / 4])[good]
+        keep = _keep(new[:, :2], new[:, 3], rc.low_min_rel * d_px)
+        rejected += len(peaks) - len(keep)
+        if len(keep) == 0:
+            break
+        out = np.vstack([out, new[keep]])
+    _stage(trace, "residual", out)
+    return out, rejected
