@@ -165,3 +165,62 @@ def test_noise_floor_bench_counts_fewer_maxima_at_higher_thresholds(capsys):
     assert 0.05 < sigma < 1.5
     assert all(a >= b for a, b in zip(fp, fp[1:])) and fp[0] > fp[-1]
     assert all(a >= b for a, b in zip(rec, rec[1:]))
+
+
+def _discs_image(shape, circles, heights):
+    yy, xx = np.mgrid[0:shape[0], 0:shape[1]].astype(np.float64)
+    img = np.zeros(shape)
+    for (cx, cy, r), h in zip(circles, heights):
+        img = np.maximum(img, h * ((yy - cy) ** 2 + (xx - cx) ** 2 <= r * r))
+    return img
+
+
+def test_clamp_model_renders_tops_and_skirts_as_the_relief_shows_them():
+    """Analytic relief: blurred discs of 80 and 20 um; the model of the same circles matches
+    their tops and, outside the rims, most of their skirts (the pixel discs drawn in the relief
+    and the model's anti-aliased ones differ by a pixel's area along the rim)."""
+    import cv2
+
+    from brush_sim.vision.relief import clamp_model
+
+    circles = np.array([[50.0, 50.0, 10.0], [72.0, 55.0, 10.0], [40.0, 80.0, 9.5]])
+    relief = cv2.GaussianBlur(_discs_image((120, 120), circles, [80e-6, 80e-6, 20e-6]).astype(np.float32),
+                              (0, 0), 1.5)
+    model = clamp_model(relief, circles, 1.5)
+    for (cx, cy, _), h in zip(circles, [80e-6, 80e-6, 20e-6]):
+        assert model[int(cy), int(cx)] == pytest.approx(h, rel=0.02)
+    yy, xx = np.mgrid[0:120, 0:120]
+    dist = np.min([np.hypot(xx - cx, yy - cy) - r for cx, cy, r in circles], axis=0)
+    skirt = (dist > 2.5) & (dist < 6)
+    assert relief[skirt].mean() > 0.5e-6  # there is a skirt to model
+    assert np.abs(relief - model)[skirt].mean() < 0.25 * relief[skirt].mean()
+    assert np.abs(relief - model)[skirt].max() < 0.3 * relief[skirt].max()
+    assert np.abs(model[dist > 8]).max() < 0.05e-6
+
+
+def test_residual_pass_finds_a_low_clamp_beside_tall_ones_and_nothing_on_bare_epoxy():
+    """A 4 um clamp 1.0 d_f from three 80 um ones (found), white noise 0.3 um: found on the
+    residual near its center; without it, nothing is found."""
+    import cv2
+    from types import SimpleNamespace
+
+    from brush_sim.vision.relief import ReliefConfig, residual_pass
+
+    d_px = 20.0
+    low = (100.0, 100.0, 10.0)
+    tall = np.array([[100.0 + d_px * math.cos(a), 100.0 + d_px * math.sin(a), 10.0]
+                     for a in (0.3, 2.4, 4.3)])
+    rc = ReliefConfig()
+    rng = np.random.default_rng(3)
+    for with_low in (True, False):
+        circles = np.vstack([tall, [low]]) if with_low else tall
+        heights = [80e-6] * 3 + ([4e-6] if with_low else [])
+        raw = _discs_image((200, 200), circles, heights) + rng.normal(0, 0.3e-6, (200, 200))
+        relief = cv2.GaussianBlur(raw.astype(np.float32), (0, 0), rc.smooth_px)
+        work = SimpleNamespace(relief=relief, nodata=np.zeros(relief.shape, bool), sigma_px=0.3e-6)
+        out, _ = residual_pass(work, tall, d_px, rc)
+        if with_low:
+            assert len(out) == 1, out
+            assert math.hypot(out[0, 0] - low[0], out[0, 1] - low[1]) < 0.15 * d_px
+        else:
+            assert len(out) == 0, out
