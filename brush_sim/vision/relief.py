@@ -115,9 +115,10 @@ class ReliefConfig:
     low_from_deferred: the candidates whose rim was too weak start there too;
     low_data_coverage: share of the disc that must lie on data.
     Residual pass (:func:`residual_pass`):
-    residual_pass: run it after the low pass; residual_k: lower-side robust sigmas of the
-    residual's matched contrast (disc low_disc_rel, annulus low_annulus_rel) a maximum needs;
+    residual_pass: run it after the low pass; residual_k: sigmas (:func:`contrast_sigma` of the
+    low pass's disc and annulus) of the residual's matched contrast a maximum needs;
     residual_margin_rel: the found clamps' discs, widened by this, take no part;
+    residual_sectors: sectors (of 6) with a rim step on the residual (0: no profile test);
     residual_rounds: model, subtract and search this many times (the clamps found join the model).
     """
 
@@ -181,13 +182,14 @@ class ReliefConfig:
     rim_power: float = 2.0
     low_first_share: float = 0.3
     residual_pass: bool = True
-    residual_k: float = 6.0
+    residual_k: float = 12.0
     residual_margin_rel: float = 0.1
     residual_rounds: int = 1
-    residual_sigma: str = "mad"
-    residual_sectors: int = 0
-    residual_local_k: float = 0.0
-    residual_local_rel: float = 2.0
+    residual_sectors: int = 3
+    residual_skirt: float = 0.0
+    residual_protrude: float = 0.15
+    residual_lobe_min: float = 15e-6
+    residual_first_share: float = 0.3
 
 
 def disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
@@ -1305,9 +1307,11 @@ def residual_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     their discs widened by ``residual_margin_rel`` d_f, the matched disc-vs-annulus contrast
     (:func:`disc_contrast`, disc ``low_disc_rel``, annulus ``low_annulus_rel``, both over every
     remaining pixel: the neighbours' skirts are gone, so the annulus need not be epoxy) is
-    searched for maxima ``residual_k`` robust sigmas up (the lower-side sigma of the contrast
-    itself, :func:`_negative_sigma`), placed by the maximum (sub-pixel parabola), at least
-    ``low_min_rel`` d_f from the found clamps and at least ``min_contrast`` high. With
+    searched for maxima ``residual_k`` sigmas up (:func:`contrast_sigma`, the epoxy's pixel
+    noise through the filter), placed by the maximum (sub-pixel parabola), at least
+    ``low_min_rel`` d_f from the found clamps and at least ``min_contrast`` high, whose radial
+    profile on the residual is a disc's with a rim step in ``residual_sectors`` of 6 sectors
+    (:func:`_disc_profile`). With
     ``first_relief`` (the relief of the first epoxy surface) the same contrast there must be
     ``low_first_share`` of it (a gap ringed by tall clamps, into which the refit sank, has none).
     ``residual_rounds`` times, the clamps found joining the model. -> (circles (M, 4)
@@ -1328,15 +1332,23 @@ def residual_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
         far = np.ones(shape, bool)
         if len(allc):
             weight &= ~cover_discs(shape, allc, allc[:, 2] + rc.residual_margin_rel * d_px)
+            if rc.residual_skirt > 0:
+                # a tall clamp's skirt is steep: a rim a fraction of a pixel off the model
+                # leaves um there; pixels where the modelled skirt stands this high take no part
+                weight &= model <= rc.residual_skirt
             far = ~cover_discs(shape, allc, np.full(len(allc), rc.low_min_rel * d_px))
+        if rc.residual_protrude > 0 and len(allc):
+            # a found clamp's own parts beyond its circle (an elliptical stub's ends, an
+            # out-of-round lobe) stand near its top in the residual, a low clamp beside it
+            # does not: those pixels and their skirts take no part
+            level = cv2.dilate(clamp_model(work.relief, allc, 0.0), _disc(0.35 * d_px))
+            lobe = (resid > np.maximum(rc.residual_protrude * level, rc.residual_lobe_min)) & (level > 0)
+            weight &= cv2.dilate(lobe.astype(np.uint8), _disc(0.1 * d_px)) == 0
         wf = weight.astype(np.float32)
         c, valid = disc_contrast(resid, wf, d_px, low)
-        if rc.residual_sigma == "mad":
-            sig = _negative_sigma(c, valid & weight & far)
-        else:
-            sig = contrast_sigma(work.sigma_px, d_px, low)
-        if sig is None:
-            break
+        # the epoxy's noise through the matched filter: the contrast's own spread is no
+        # measure here, the unfound low clamps' rings of negative contrast widen it 5-10x
+        sig = contrast_sigma(work.sigma_px, d_px, low)
         peaks = contrast_peaks(np.where(far, c, -1.0).astype(np.float32), rc.residual_k * sig, d_px,
                                valid & far)
         _stage(trace, "residual_peaks", peaks, sigma=np.array([sig]))
@@ -1348,25 +1360,15 @@ def residual_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
         cy = iy + _parabola(c[iy - 1, ix], c[iy, ix], c[iy + 1, ix])
         z = c[iy, ix] / sig
         good = c[iy, ix] >= rc.min_contrast
-        if rc.residual_local_k > 0:
-            # the contrast's own spread around the place (lower side): model errors of tall
-            # neighbours and unfound low clamps make it larger than the epoxy's noise
-            neg = np.where(valid & far & (c < 0), c, 0.0).astype(np.float32)
-            cnt = np.where(valid & far & (c < 0), 1.0, 0.0).astype(np.float32)
-            ksz = max(int(round(rc.residual_local_rel * d_px)) | 1, 3)
-            s2 = cv2.boxFilter(neg * neg, -1, (ksz, ksz), normalize=False)
-            n2 = cv2.boxFilter(cnt, -1, (ksz, ksz), normalize=False)
-            loc = np.sqrt(s2 / np.maximum(n2, 1.0))
-            good &= c[iy, ix] >= rc.residual_local_k * np.maximum(loc[iy, ix], sig)
         if rc.residual_sectors > 0:
             centre, ring, outside, sectors = _disc_profile(resid, wf, cx, cy, np.full(len(cx), 0.5 * d_px))
             good &= (sectors >= rc.residual_sectors) & (centre - outside > 0) \
                 & (ring - outside >= 0.5 * (centre - outside))
         if len(allc):
             good &= cKDTree(allc[:, :2]).query(np.column_stack([cx, cy]))[0] >= rc.low_min_rel * d_px
-        if first_relief is not None and rc.low_first_share > 0:
+        if first_relief is not None and rc.residual_first_share > 0:
             z_first = _contrast_at(first_relief - model, wf, wf, ix, iy, d_px, low) / sig
-            good &= z_first >= rc.low_first_share * z
+            good &= z_first >= rc.residual_first_share * z
         new = np.column_stack([cx, cy, np.full(len(cx), 0.5 * d_px), np.minimum(z, 50.0) / 4])[good]
         keep = _keep(new[:, :2], new[:, 3], rc.low_min_rel * d_px)
         rejected += len(peaks) - len(keep)
