@@ -24,6 +24,8 @@ Pixel units at the working resolution unless a name says otherwise; images are
   support, so a disc cut by the border needs the same evidence as a whole one.
 - :func:`low_clamp_pass`: clamps too low for their rim, from the matched contrast outside
   the clamps found.
+- :func:`residual_pass`: low clamps beside taller ones, on the relief less a model of the
+  clamps found (:func:`clamp_model`: tops, footprints and skirts).
 - :func:`detect_relief`: the steps in order.
 """
 
@@ -75,7 +77,8 @@ class ReliefConfig:
     merge_rel: candidates closer than this x d_f are merged (the strongest vote), before and
         after the rim fit.
     refit / refit_min_rays: refit the epoxy surface with the discs of candidates whose rim fit
-        has this many rays out.
+        has this many rays out; refit_max_drop: the refit lies at most this much [m] below the
+        first surface (0: no limit; a gap ringed by tall clamps loses its epoxy in the refit).
     min_contrast_sigma: a candidate's inner disc must stand this many sigmas above its ring.
     min_contrast: and at least this much [m] (sub-micrometre steps are not clamps).
     min_disc_sigma: a candidate's disc average must stand this many disc-noise sigmas above
@@ -119,6 +122,12 @@ class ReliefConfig:
     low pass's disc and annulus) of the residual's matched contrast a maximum needs;
     residual_margin_rel: the found clamps' discs, widened by this, take no part;
     residual_sectors: sectors (of 6) with a rim step on the residual (0: no profile test);
+    residual_protrude / residual_lobe_min: pixels whose residual stands above this share of the
+        found clamps' level within 0.35 d_f and above residual_lobe_min [m] (a stub's parts
+        beyond its fitted circle) take no part (0 disables);
+    residual_min_rel: a clamp of this pass lies at least this far from the clamps found;
+    residual_first_share: its contrast on the first surface's relief is at least this share
+        of that on the final one (0 disables);
     residual_rounds: model, subtract and search this many times (the clamps found join the model).
     """
 
@@ -181,15 +190,16 @@ class ReliefConfig:
     low_min_rel: float = 0.8
     rim_power: float = 2.0
     low_first_share: float = 0.3
+    refit_max_drop: float = 5e-6
     residual_pass: bool = True
     residual_k: float = 12.0
     residual_margin_rel: float = 0.1
     residual_rounds: int = 1
     residual_sectors: int = 3
-    residual_skirt: float = 0.0
     residual_protrude: float = 0.15
     residual_lobe_min: float = 15e-6
-    residual_first_share: float = 0.3
+    residual_first_share: float = 0.6
+    residual_min_rel: float = 0.9
 
 
 def disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
@@ -1050,6 +1060,8 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
         surface, mask, sigma_px = epoxy_surface(work.height, d_px, rc, nodata=work.nodata,
                                                 exclude=exclude,
                                                 initial=(work.surface, work.epoxy, work.sigma_px))
+        if rc.refit_max_drop > 0:
+            surface = np.maximum(surface, work.surface - rc.refit_max_drop).astype(np.float32)
         first_relief = work.relief
         work = relief_images(work, surface, mask, sigma_px, d_px, rc)
     keep = _keep(c[:, :2], c[:, 3], rc.merge_rel * d_px)  # candidates of one clamp meet at its center
@@ -1309,11 +1321,13 @@ def residual_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     remaining pixel: the neighbours' skirts are gone, so the annulus need not be epoxy) is
     searched for maxima ``residual_k`` sigmas up (:func:`contrast_sigma`, the epoxy's pixel
     noise through the filter), placed by the maximum (sub-pixel parabola), at least
-    ``low_min_rel`` d_f from the found clamps and at least ``min_contrast`` high, whose radial
+    ``residual_min_rel`` d_f from the found clamps and at least ``min_contrast`` high, whose radial
     profile on the residual is a disc's with a rim step in ``residual_sectors`` of 6 sectors
     (:func:`_disc_profile`). With
     ``first_relief`` (the relief of the first epoxy surface) the same contrast there must be
-    ``low_first_share`` of it (a gap ringed by tall clamps, into which the refit sank, has none).
+    ``residual_first_share`` of it (a gap ringed by tall clamps, into which the refit sank, has
+    less). Pixels of the found clamps' lobes beyond their circles (``residual_protrude``) take
+    no part.
     ``residual_rounds`` times, the clamps found joining the model. -> (circles (M, 4)
     (x, y, r, metric = contrast sigmas / 4) [px], maxima rejected).
     """
@@ -1326,22 +1340,19 @@ def residual_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     rejected = 0
     for _ in range(max(rc.residual_rounds, 1)):
         allc = np.vstack([found[:, :3], out[:, :3]]) if len(out) else found[:, :3]
-        model = clamp_model(work.relief, allc, rc.smooth_px)
+        flat = clamp_model(work.relief, allc, 0.0)
+        model = cv2.GaussianBlur(flat, (0, 0), rc.smooth_px) if rc.smooth_px > 0 else flat
         resid = work.relief - model
         weight = ~work.nodata
         far = np.ones(shape, bool)
         if len(allc):
             weight &= ~cover_discs(shape, allc, allc[:, 2] + rc.residual_margin_rel * d_px)
-            if rc.residual_skirt > 0:
-                # a tall clamp's skirt is steep: a rim a fraction of a pixel off the model
-                # leaves um there; pixels where the modelled skirt stands this high take no part
-                weight &= model <= rc.residual_skirt
-            far = ~cover_discs(shape, allc, np.full(len(allc), rc.low_min_rel * d_px))
+            far = ~cover_discs(shape, allc, np.full(len(allc), rc.residual_min_rel * d_px))
         if rc.residual_protrude > 0 and len(allc):
             # a found clamp's own parts beyond its circle (an elliptical stub's ends, an
             # out-of-round lobe) stand near its top in the residual, a low clamp beside it
             # does not: those pixels and their skirts take no part
-            level = cv2.dilate(clamp_model(work.relief, allc, 0.0), _disc(0.35 * d_px))
+            level = cv2.dilate(flat, _disc(0.35 * d_px))
             lobe = (resid > np.maximum(rc.residual_protrude * level, rc.residual_lobe_min)) & (level > 0)
             weight &= cv2.dilate(lobe.astype(np.uint8), _disc(0.1 * d_px)) == 0
         wf = weight.astype(np.float32)
@@ -1365,7 +1376,7 @@ def residual_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
             good &= (sectors >= rc.residual_sectors) & (centre - outside > 0) \
                 & (ring - outside >= 0.5 * (centre - outside))
         if len(allc):
-            good &= cKDTree(allc[:, :2]).query(np.column_stack([cx, cy]))[0] >= rc.low_min_rel * d_px
+            good &= cKDTree(allc[:, :2]).query(np.column_stack([cx, cy]))[0] >= rc.residual_min_rel * d_px
         if first_relief is not None and rc.residual_first_share > 0:
             z_first = _contrast_at(first_relief - model, wf, wf, ix, iy, d_px, low) / sig
             good &= z_first >= rc.residual_first_share * z

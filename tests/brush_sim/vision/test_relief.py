@@ -224,3 +224,20 @@ def test_residual_pass_finds_a_low_clamp_beside_tall_ones_and_nothing_on_bare_ep
             assert math.hypot(out[0, 0] - low[0], out[0, 1] - low[1]) < 0.15 * d_px
         else:
             assert len(out) == 0, out
+
+
+def test_disc_profile_counts_the_rim_sectors_of_a_disc_not_of_a_slope():
+    """A 5 um disc shows its rim step in all 6 sectors; a plane sloping 5 um per d_f through the
+    same place has no disc profile (centre and outside level) and a step on one side at most."""
+    from brush_sim.vision.relief import _disc_profile
+
+    d_px = 20.0
+    disc = _discs_image((100, 100), [(50.0, 50.0, 10.0)], [5e-6]).astype(np.float32)
+    xx = np.mgrid[0:100, 0:100][1].astype(np.float32)
+    slope = (5e-6 * (xx - 50) / d_px).astype(np.float32)
+    one = np.ones((100, 100), np.float32)
+    at = (np.array([50.0]), np.array([50.0]), np.array([10.0]))
+    centre, ring, outside, sectors = _disc_profile(disc, one, *at)
+    assert sectors[0] == 6 and centre[0] - outside[0] == pytest.approx(5e-6, rel=0.05)
+    centre, ring, outside, sectors = _disc_profile(slope, one, *at)
+    assert abs(centre[0] - outside[0]) < 0.2e-6 and sectors[0] <= 3
