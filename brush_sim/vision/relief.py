@@ -77,8 +77,7 @@ class ReliefConfig:
     merge_rel: candidates closer than this x d_f are merged (the strongest vote), before and
         after the rim fit.
     refit / refit_min_rays: refit the epoxy surface with the discs of candidates whose rim fit
-        has this many rays out; refit_max_drop: the refit lies at most this much [m] below the
-        first surface (0: no limit; a gap ringed by tall clamps loses its epoxy in the refit).
+        has this many rays out.
     min_contrast_sigma: a candidate's inner disc must stand this many sigmas above its ring.
     min_contrast: and at least this much [m] (sub-micrometre steps are not clamps).
     min_disc_sigma: a candidate's disc average must stand this many disc-noise sigmas above
@@ -190,7 +189,6 @@ class ReliefConfig:
     low_min_rel: float = 0.8
     rim_power: float = 2.0
     low_first_share: float = 0.3
-    refit_max_drop: float = 5e-6
     residual_pass: bool = True
     residual_k: float = 12.0
     residual_margin_rel: float = 0.1
@@ -1060,8 +1058,6 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
         surface, mask, sigma_px = epoxy_surface(work.height, d_px, rc, nodata=work.nodata,
                                                 exclude=exclude,
                                                 initial=(work.surface, work.epoxy, work.sigma_px))
-        if rc.refit_max_drop > 0:
-            surface = np.maximum(surface, work.surface - rc.refit_max_drop).astype(np.float32)
         first_relief = work.relief
         work = relief_images(work, surface, mask, sigma_px, d_px, rc)
     keep = _keep(c[:, :2], c[:, 3], rc.merge_rel * d_px)  # candidates of one clamp meet at its center
