@@ -192,7 +192,7 @@ class ReliefConfig:
     residual_pass: bool = True
     residual_k: float = 12.0
     residual_margin_rel: float = 0.1
-    residual_rounds: int = 1
+    residual_rounds: int = 2
     residual_sectors: int = 3
     residual_protrude: float = 0.15
     residual_lobe_min: float = 15e-6
