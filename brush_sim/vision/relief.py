@@ -125,6 +125,8 @@ class ReliefConfig:
         found clamps' level within 0.35 d_f and above residual_lobe_min [m] (a stub's parts
         beyond its fitted circle) take no part (0 disables);
     residual_min_rel: a clamp of this pass lies at least this far from the clamps found;
+    residual_annulus_min: share of its annulus that must be left (in a cluster the found
+        discs cover most of it);
     residual_first_share: its contrast on the first surface's relief is at least this share
         of that on the final one (0 disables);
     residual_rounds: model, subtract and search this many times (the clamps found join the model).
@@ -198,6 +200,7 @@ class ReliefConfig:
     residual_lobe_min: float = 15e-6
     residual_first_share: float = 0.6
     residual_min_rel: float = 0.9
+    residual_annulus_min: float = 0.1
 
 
 def disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
@@ -336,13 +339,15 @@ def _annulus(r_in: float, r_out: float) -> np.ndarray:
 
 def disc_contrast(resid: np.ndarray, weight: np.ndarray, d_px: float,
                   cfg: ReliefConfig, *,
-                  annulus_weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                  annulus_weight: np.ndarray | None = None,
+                  annulus_min: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
     """Matched disc-vs-annulus contrast of a residual image [m] over the weighted pixels.
 
     Mean over a disc of ``disc_radius_rel`` d_f minus the mean over the annulus
     ``annulus_rel`` (both normalized convolutions: pixels of weight 0, e.g. tall clamps
     or no data, take no part), so a clamp a few um proud shows whatever smooth bias the
-    surface below it has. Returns (contrast [m], valid: enough weight in both).
+    surface below it has. Returns (contrast [m], valid: enough weight in both: 0.3 of the
+    disc and ``annulus_min`` of the annulus, or 0.05 of it over ``annulus_weight``).
     """
     kd = _disc(cfg.disc_radius_rel * d_px).astype(np.float32)
     ka = _annulus(cfg.annulus_rel[0] * d_px, cfg.annulus_rel[1] * d_px).astype(np.float32)
@@ -354,7 +359,7 @@ def disc_contrast(resid: np.ndarray, weight: np.ndarray, d_px: float,
     dn, dd = conv(rw, kd), conv(weight, kd)
     an, ad = conv(rw, ka), conv(weight, ka)
     ann = an / np.maximum(ad, 1e-9)
-    valid = (dd > 0.3 * kd.sum()) & (ad > 0.2 * ka.sum())
+    valid = (dd > 0.3 * kd.sum()) & (ad > annulus_min * ka.sum())
     if annulus_weight is not None:  # the annulus over these pixels only
         an, ad = conv(resid * annulus_weight, ka), conv(annulus_weight, ka)
         ann = an / np.maximum(ad, 1e-9)
@@ -1314,7 +1319,8 @@ def residual_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
     footprints and skirts as the relief renders them) and subtracted; on the residual, outside
     their discs widened by ``residual_margin_rel`` d_f, the matched disc-vs-annulus contrast
     (:func:`disc_contrast`, disc ``low_disc_rel``, annulus ``low_annulus_rel``, both over every
-    remaining pixel: the neighbours' skirts are gone, so the annulus need not be epoxy) is
+    remaining pixel: the neighbours' skirts are gone, so the annulus need not be epoxy, and a
+    ``residual_annulus_min`` share of it suffices) is
     searched for maxima ``residual_k`` sigmas up (:func:`contrast_sigma`, the epoxy's pixel
     noise through the filter), placed by the maximum (sub-pixel parabola), at least
     ``residual_min_rel`` d_f from the found clamps and at least ``min_contrast`` high, whose radial
@@ -1352,7 +1358,7 @@ def residual_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
             lobe = (resid > np.maximum(rc.residual_protrude * level, rc.residual_lobe_min)) & (level > 0)
             weight &= cv2.dilate(lobe.astype(np.uint8), _disc(0.1 * d_px)) == 0
         wf = weight.astype(np.float32)
-        c, valid = disc_contrast(resid, wf, d_px, low)
+        c, valid = disc_contrast(resid, wf, d_px, low, annulus_min=rc.residual_annulus_min)
         # the epoxy's noise through the matched filter: the contrast's own spread is no
         # measure here, the unfound low clamps' rings of negative contrast widen it 5-10x
         sig = contrast_sigma(work.sigma_px, d_px, low)
