@@ -24,6 +24,8 @@ Pixel units at the working resolution unless a name says otherwise; images are
   support, so a disc cut by the border needs the same evidence as a whole one.
 - :func:`low_clamp_pass`: clamps too low for their rim, from the matched contrast outside
   the clamps found.
+- :func:`residual_pass`: low clamps beside taller ones, on the relief less a model of the
+  clamps found (:func:`clamp_model`: tops, footprints and skirts).
 - :func:`detect_relief`: the steps in order.
 """
 
@@ -36,7 +38,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["ReliefConfig", "fill_nearest", "lower_side_sigma", "epoxy_surface", "relative_binarize",
+__all__ = ["ReliefConfig", "clamp_model", "residual_pass", "fill_nearest", "lower_side_sigma", "epoxy_surface", "relative_binarize",
            "Evidence", "candidate_evidence", "disc_contrast", "rim_fit", "RimFit", "prepare_relief",
            "relief_images", "low_clamp_pass", "detect_relief", "disc_fraction"]
 
@@ -114,6 +116,20 @@ class ReliefConfig:
         ringed by tall clamps, into which the refit sank, shows none there;
     low_from_deferred: the candidates whose rim was too weak start there too;
     low_data_coverage: share of the disc that must lie on data.
+    Residual pass (:func:`residual_pass`):
+    residual_pass: run it after the low pass; residual_k: sigmas (:func:`contrast_sigma` of the
+    low pass's disc and annulus) of the residual's matched contrast a maximum needs;
+    residual_margin_rel: the found clamps' discs, widened by this, take no part;
+    residual_sectors: sectors (of 6) with a rim step on the residual (0: no profile test);
+    residual_protrude / residual_lobe_min: pixels whose residual stands above this share of the
+        found clamps' level within 0.35 d_f and above residual_lobe_min [m] (a stub's parts
+        beyond its fitted circle) take no part (0 disables);
+    residual_min_rel: a clamp of this pass lies at least this far from the clamps found;
+    residual_annulus_min: share of its annulus that must be left (in a cluster the found
+        discs cover most of it);
+    residual_first_share: its contrast on the first surface's relief is at least this share
+        of that on the final one (0 disables);
+    residual_rounds: model, subtract and search this many times (the clamps found join the model).
     """
 
     opening_radius_rel: float = 0.75
@@ -175,6 +191,16 @@ class ReliefConfig:
     low_min_rel: float = 0.8
     rim_power: float = 2.0
     low_first_share: float = 0.3
+    residual_pass: bool = True
+    residual_k: float = 12.0
+    residual_margin_rel: float = 0.1
+    residual_rounds: int = 2
+    residual_sectors: int = 3
+    residual_protrude: float = 0.15
+    residual_lobe_min: float = 15e-6
+    residual_first_share: float = 0.6
+    residual_min_rel: float = 0.9
+    residual_annulus_min: float = 0.1
 
 
 def disc_fraction(mask: np.ndarray, circles: np.ndarray, inner: float = 0.95) -> np.ndarray:
@@ -313,13 +339,15 @@ def _annulus(r_in: float, r_out: float) -> np.ndarray:
 
 def disc_contrast(resid: np.ndarray, weight: np.ndarray, d_px: float,
                   cfg: ReliefConfig, *,
-                  annulus_weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                  annulus_weight: np.ndarray | None = None,
+                  annulus_min: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
     """Matched disc-vs-annulus contrast of a residual image [m] over the weighted pixels.
 
     Mean over a disc of ``disc_radius_rel`` d_f minus the mean over the annulus
     ``annulus_rel`` (both normalized convolutions: pixels of weight 0, e.g. tall clamps
     or no data, take no part), so a clamp a few um proud shows whatever smooth bias the
-    surface below it has. Returns (contrast [m], valid: enough weight in both).
+    surface below it has. Returns (contrast [m], valid: enough weight in both: 0.3 of the
+    disc and ``annulus_min`` of the annulus, or 0.05 of it over ``annulus_weight``).
     """
     kd = _disc(cfg.disc_radius_rel * d_px).astype(np.float32)
     ka = _annulus(cfg.annulus_rel[0] * d_px, cfg.annulus_rel[1] * d_px).astype(np.float32)
@@ -331,7 +359,7 @@ def disc_contrast(resid: np.ndarray, weight: np.ndarray, d_px: float,
     dn, dd = conv(rw, kd), conv(weight, kd)
     an, ad = conv(rw, ka), conv(weight, ka)
     ann = an / np.maximum(ad, 1e-9)
-    valid = (dd > 0.3 * kd.sum()) & (ad > 0.2 * ka.sum())
+    valid = (dd > 0.3 * kd.sum()) & (ad > annulus_min * ka.sum())
     if annulus_weight is not None:  # the annulus over these pixels only
         an, ad = conv(resid * annulus_weight, ka), conv(annulus_weight, ka)
         ann = an / np.maximum(ad, 1e-9)
@@ -768,6 +796,36 @@ def _ray_profile(relief: np.ndarray, weight: np.ndarray, cx: np.ndarray, cy: np.
     return _remap(relief, x, y), _remap(weight, x, y) * inside
 
 
+def _disc_profile(relief: np.ndarray, weight: np.ndarray, cx: np.ndarray, cy: np.ndarray,
+                  r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Radial profile of discs at (cx, cy) of radius r [px] on the weighted ``relief`` ->
+    (centre (0-0.45 r), ring (0.6-0.8 r), outside (1.2-1.45 r) levels [m], sectors of 6 with
+    a rim step: 0.6-0.8 r inside above 1.2-1.45 r outside by a quarter of centre - outside)."""
+    fr = np.array([0.0, 0.25, 0.45, 0.6, 0.7, 0.8, 1.2, 1.3, 1.45])
+    val, wt = _ray_profile(relief, weight, cx, cy, r, fr)
+
+    def band(sel):
+        ww = wt[:, sel, :]
+        return (val[:, sel, :] * ww).sum((1, 2)) / np.maximum(ww.sum((1, 2)), 1e-6)
+
+    centre, ring, outside = band(slice(0, 3)), band(slice(3, 6)), band(slice(6, 9))
+    n_rays = val.shape[2]
+    sec = np.arange(n_rays) * 6 // n_rays
+    steps = np.zeros((len(cx), 6))
+
+    def sector_mean(rings: slice, m: np.ndarray) -> np.ndarray:
+        v, w = val[:, rings][:, :, m], wt[:, rings][:, :, m]
+        return (v * w).sum((1, 2)) / np.maximum(w.sum((1, 2)), 1e-6)
+
+    for k in range(6):
+        m = sec == k
+        inn, out = sector_mean(slice(3, 6), m), sector_mean(slice(6, 9), m)
+        seen = (wt[:, 3:9][:, :, m] > 0.5).mean((1, 2)) > 0.5
+        steps[:, k] = np.where(seen, inn - out, 0.0)
+    sectors = (steps > 0.25 * np.maximum(centre - outside, 0)[:, None]).sum(1)
+    return centre, ring, outside, sectors
+
+
 def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
                    trace: dict | None = None,
                    starts: np.ndarray | None = None,
@@ -854,29 +912,8 @@ def low_clamp_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
         if z_first is not None:
             z_first = z_first[far]
     r = np.full(len(cx), 0.5 * d_px)
-    fr = np.array([0.0, 0.25, 0.45, 0.6, 0.7, 0.8, 1.2, 1.3, 1.45])
-    val, wt = _ray_profile(work.relief, wf, cx, cy, r, fr)
-
-    def band(sel):
-        ww = wt[:, sel, :]
-        return (val[:, sel, :] * ww).sum((1, 2)) / np.maximum(ww.sum((1, 2)), 1e-6)
-
-    centre, ring, outside = band(slice(0, 3)), band(slice(3, 6)), band(slice(6, 9))
+    centre, ring, outside, sectors = _disc_profile(work.relief, wf, cx, cy, r)
     shaped = (centre - outside > 0) & (ring - outside >= 0.5 * (centre - outside))
-    # rim step per sector: 0.6-0.8 r inside against 1.2-1.45 r outside
-    n_rays = val.shape[2]
-    sec = np.arange(n_rays) * 6 // n_rays
-    steps = np.zeros((len(cx), 6))
-    def sector_mean(rings: slice, m: np.ndarray) -> np.ndarray:
-        v, w = val[:, rings][:, :, m], wt[:, rings][:, :, m]
-        return (v * w).sum((1, 2)) / np.maximum(w.sum((1, 2)), 1e-6)
-
-    for k in range(6):
-        m = sec == k
-        inn, out = sector_mean(slice(3, 6), m), sector_mean(slice(6, 9), m)
-        seen = (wt[:, 3:9][:, :, m] > 0.5).mean((1, 2)) > 0.5
-        steps[:, k] = np.where(seen, inn - out, 0.0)
-    sectors = (steps > 0.25 * np.maximum(centre - outside, 0)[:, None]).sum(1)
     # one sector short of low_sectors (a neighbour's skirt or a dropout on one side) needs
     # the contrast low_k_short sigmas up
     if z_first is not None:
@@ -1099,6 +1136,13 @@ def detect_relief(work, d_px: float, radius_px: tuple[float, float], cfg, sensit
         low = low[disc_fraction(on_data, low) >= rc.low_data_coverage] if len(low) else low
         rejected["off data or border"] += n0 - len(low)
         c = np.vstack([c, low])
+    if rc.residual_pass:
+        more, n_more = residual_pass(work, c, d_px, rc, first_relief=first_relief, trace=trace)
+        rejected["weak relief"] += n_more
+        n0 = len(more)
+        more = more[disc_fraction(on_data, more) >= rc.low_data_coverage] if len(more) else more
+        rejected["off data or border"] += n0 - len(more)
+        c = np.vstack([c, more])
     rejected["suppressed"] = suppressed
     _stage(trace, "final", c)
     return c, rejected, work
@@ -1235,3 +1279,114 @@ def rim_fit(relief: np.ndarray, ok: np.ndarray, circles: np.ndarray, d_px: float
     med = np.array([np.median(s[m]) if m.any() else 0.0 for s, m in zip(step, inl)])
     good = (n_in >= 6) & (np.hypot(cx - circles[:, 0], cy - circles[:, 1]) < 0.6 * r_nom)
     return RimFit(x=cx, y=cy, r=r, inliers=n_in.astype(float), one_sided=res, step=med, ok=good)
+
+
+def clamp_model(relief: np.ndarray, circles: np.ndarray, smooth_px: float, *,
+                top_rel: float = 0.6) -> np.ndarray:
+    """The found clamps as the relief image renders them -> float32 image like ``relief`` [m].
+
+    Each circle (N, >=3) (x, y, r) [px] is a flat disc of radius r (its rim anti-aliased over
+    one pixel, the working pixel's own area average) at its top plateau's level, the median
+    of ``relief`` inside ``top_rel`` r (0 if that is below 0); pressed discs keep the higher one
+    where they overlap; the whole is smoothed by the relief image's Gaussian (``smooth_px``),
+    so the skirt of every clamp's edge is modelled as the relief shows it.
+    """
+    h, w = relief.shape
+    model = np.zeros((h, w), np.float32)
+    for x, y, r in np.asarray(circles, float)[:, :3]:
+        e = int(math.ceil(r + 1.5))
+        x0, x1 = max(int(math.floor(x)) - e, 0), min(int(math.ceil(x)) + e + 1, w)
+        y0, y1 = max(int(math.floor(y)) - e, 0), min(int(math.ceil(y)) + e + 1, h)
+        if x1 <= x0 or y1 <= y0:
+            continue
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        dist = np.hypot(xx - x, yy - y)
+        top = relief[y0:y1, x0:x1][dist <= top_rel * r]
+        level = max(float(np.median(top)), 0.0) if top.size else 0.0
+        cov = np.clip(r - dist + 0.5, 0.0, 1.0).astype(np.float32)
+        np.maximum(model[y0:y1, x0:x1], level * cov, out=model[y0:y1, x0:x1])
+    if smooth_px > 0:
+        model = cv2.GaussianBlur(model, (0, 0), smooth_px)
+    return model
+
+
+def residual_pass(work, found: np.ndarray, d_px: float, rc: "ReliefConfig",
+                  first_relief: np.ndarray | None = None,
+                  trace: dict | None = None) -> tuple[np.ndarray, int]:
+    """Low clamps beside taller ones, found on the relief with the found clamps taken out.
+
+    The found clamps (N, >=3) (x, y, r) [px] are modelled (:func:`clamp_model`: their tops,
+    footprints and skirts as the relief renders them) and subtracted; on the residual, outside
+    their discs widened by ``residual_margin_rel`` d_f, the matched disc-vs-annulus contrast
+    (:func:`disc_contrast`, disc ``low_disc_rel``, annulus ``low_annulus_rel``, both over every
+    remaining pixel: the neighbours' skirts are gone, so the annulus need not be epoxy, and a
+    ``residual_annulus_min`` share of it suffices) is
+    searched for maxima ``residual_k`` sigmas up (:func:`contrast_sigma`, the epoxy's pixel
+    noise through the filter), placed by the maximum (sub-pixel parabola), at least
+    ``residual_min_rel`` d_f from the found clamps and at least ``min_contrast`` high, whose radial
+    profile on the residual is a disc's with a rim step in ``residual_sectors`` of 6 sectors
+    (:func:`_disc_profile`). With
+    ``first_relief`` (the relief of the first epoxy surface) the same contrast there must be
+    ``residual_first_share`` of it (a gap ringed by tall clamps, into which the refit sank, has
+    less). Pixels of the found clamps' lobes beyond their circles (``residual_protrude``) take
+    no part.
+    ``residual_rounds`` times, the clamps found joining the model. -> (circles (M, 4)
+    (x, y, r, metric = contrast sigmas / 4) [px], maxima rejected).
+    """
+    from scipy.spatial import cKDTree
+
+    shape = work.relief.shape
+    h, w = shape
+    low = replace(rc, disc_radius_rel=rc.low_disc_rel, annulus_rel=rc.low_annulus_rel)
+    out = np.zeros((0, 4))
+    rejected = 0
+    for _ in range(max(rc.residual_rounds, 1)):
+        allc = np.vstack([found[:, :3], out[:, :3]]) if len(out) else found[:, :3]
+        flat = clamp_model(work.relief, allc, 0.0)
+        model = cv2.GaussianBlur(flat, (0, 0), rc.smooth_px) if rc.smooth_px > 0 else flat
+        resid = work.relief - model
+        weight = ~work.nodata
+        far = np.ones(shape, bool)
+        if len(allc):
+            weight &= ~cover_discs(shape, allc, allc[:, 2] + rc.residual_margin_rel * d_px)
+            far = ~cover_discs(shape, allc, np.full(len(allc), rc.residual_min_rel * d_px))
+        if rc.residual_protrude > 0 and len(allc):
+            # a found clamp's own parts beyond its circle (an elliptical stub's ends, an
+            # out-of-round lobe) stand near its top in the residual, a low clamp beside it
+            # does not: those pixels and their skirts take no part
+            level = cv2.dilate(flat, _disc(0.35 * d_px))
+            lobe = (resid > np.maximum(rc.residual_protrude * level, rc.residual_lobe_min)) & (level > 0)
+            weight &= cv2.dilate(lobe.astype(np.uint8), _disc(0.1 * d_px)) == 0
+        wf = weight.astype(np.float32)
+        c, valid = disc_contrast(resid, wf, d_px, low, annulus_min=rc.residual_annulus_min)
+        # the epoxy's noise through the matched filter: the contrast's own spread is no
+        # measure here, the unfound low clamps' rings of negative contrast widen it 5-10x
+        sig = contrast_sigma(work.sigma_px, d_px, low)
+        peaks = contrast_peaks(np.where(far, c, -1.0).astype(np.float32), rc.residual_k * sig, d_px,
+                               valid & far)
+        _stage(trace, "residual_peaks", peaks, sigma=np.array([sig]))
+        if len(peaks) == 0:
+            break
+        ix = np.clip(peaks[:, 0].astype(np.int64), 1, w - 2)
+        iy = np.clip(peaks[:, 1].astype(np.int64), 1, h - 2)
+        cx = ix + _parabola(c[iy, ix - 1], c[iy, ix], c[iy, ix + 1])
+        cy = iy + _parabola(c[iy - 1, ix], c[iy, ix], c[iy + 1, ix])
+        z = c[iy, ix] / sig
+        good = c[iy, ix] >= rc.min_contrast
+        if rc.residual_sectors > 0:
+            centre, ring, outside, sectors = _disc_profile(resid, wf, cx, cy, np.full(len(cx), 0.5 * d_px))
+            good &= (sectors >= rc.residual_sectors) & (centre - outside > 0) \
+                & (ring - outside >= 0.5 * (centre - outside))
+        if len(allc):
+            good &= cKDTree(allc[:, :2]).query(np.column_stack([cx, cy]))[0] >= rc.residual_min_rel * d_px
+        if first_relief is not None and rc.residual_first_share > 0:
+            z_first = _contrast_at(first_relief - model, wf, wf, ix, iy, d_px, low) / sig
+            good &= z_first >= rc.residual_first_share * z
+        new = np.column_stack([cx, cy, np.full(len(cx), 0.5 * d_px), np.minimum(z, 50.0) / 4])[good]
+        keep = _keep(new[:, :2], new[:, 3], rc.low_min_rel * d_px)
+        rejected += len(peaks) - len(keep)
+        if len(keep) == 0:
+            break
+        out = np.vstack([out, new[keep]])
+    _stage(trace, "residual", out)
+    return out, rejected
