@@ -95,7 +95,9 @@ def run(args) -> int:
     if args.plot:
         _plot(rows, Path(args.plot))
         print(f"wrote {args.plot}")
-        body += f"\n\nPlot: `{args.plot}`"
+        from brush_sim.bench._results import portable_command
+
+        body += f"\n\nPlot: `{portable_command(str(Path(args.plot).resolve()))}`"
     devices = sorted({r["device"] for r in rows})
     path = append_section(args.title, body, command="brush-sim bench seed2 " + " ".join(args.summaries),
                           device=devices[0] if devices else "cpu", path=args.results, area="Seed 2 (cup brush)")

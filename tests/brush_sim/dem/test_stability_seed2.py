@@ -27,7 +27,9 @@ def test_seed2_comparison_table_ratios_and_plot(tmp_path, capsys):
     assert "| slipped length 300/900 rpm, end of pass 1 | 0.627 | 0.5 |" in out
     assert "| slipped length 300/900 rpm, end | 0.637 | 0.5 |" in out
     assert "| rpm of the smallest total contact area | 450 | 450 |" in out
-    assert (tmp_path / "p.png").stat().st_size > 0 and "Seed 2 (cup brush)" in (tmp_path / "r.md").read_text()
+    page = (tmp_path / "r.md").read_text()
+    assert (tmp_path / "p.png").stat().st_size > 0 and "Seed 2 (cup brush)" in page
+    assert "Plot: `RUNS/p.png`" in page and str(tmp_path) not in page  # no scratch path on a results page
 
 
 def test_seed2_refuses_a_file_that_is_not_a_summary(tmp_path, capsys):
