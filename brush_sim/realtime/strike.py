@@ -64,8 +64,13 @@ class TableSlice:
 
 
 def contact_masks(force, phi: np.ndarray, e: np.ndarray, omega: float, reach: float, mass: float,
-                  restitution: np.ndarray, entry: np.ndarray | float = 1.0) -> np.ndarray:
+                  restitution: np.ndarray, entry: np.ndarray | float = 1.0, *, engine: str = "auto") -> np.ndarray:
     """Where the tip touches, per oscillator and phase point: bool (n, P).
+
+    ``engine``: "numpy" steps all oscillators together in numpy (the reference); "warp" runs one
+    CPU thread per oscillator through the same steps in a compiled Warp kernel (float64; about a
+    hundred times faster, which a spindle-speed ramp needs: every 0.5 % of speed integrates the
+    masks again); "auto" takes "warp" for a :class:`TableSlice` force and "numpy" otherwise.
 
     ``phi`` (n, P) [rad]: each oscillator's phase grid (signed lean angle, entry side negative, evenly
     spaced), ``e`` (n, P) [m]: the straight tip's infeed there (``reach cos phi + r - h``), ``omega``
@@ -75,6 +80,12 @@ def contact_masks(force, phi: np.ndarray, e: np.ndarray, omega: float, reach: fl
     (1: the tip comes to the zone at rest on the straight filament; the scatter of the tips' residual
     vibration, brush_sim.realtime.model, makes it differ per filament). The step is the phase step
     over |omega| (symplectic Euler). A point is a touch when the tip is on the surface there."""
+    if engine == "auto":
+        engine = "warp" if isinstance(force, TableSlice) else "numpy"
+    if engine == "warp":
+        return _contact_masks_warp(force, phi, e, omega, reach, mass, restitution, entry)
+    if engine != "numpy":
+        raise ValueError(f"contact_masks engine {engine!r}: expected auto, numpy or warp")
     phi = np.atleast_2d(np.asarray(phi, float))
     e = np.atleast_2d(np.asarray(e, float))
     n, P = phi.shape
@@ -167,6 +178,139 @@ def contact_masks(force, phi: np.ndarray, e: np.ndarray, omega: float, reach: fl
         left[gone] = 0.0
         k += 1
     return touch
+
+
+_KERNEL = None
+
+
+def _masks_kernel():
+    """The Warp kernel of `contact_masks` (built on first use): one thread per oscillator walks its
+    phase points through the steps of the numpy loop, in float64."""
+    global _KERNEL
+    if _KERNEL is not None:
+        return _KERNEL
+    import warp as wp
+
+    f64 = wp.float64
+
+    @wp.func
+    def table_force(F: wp.array2d(dtype=f64), beta0: f64, db: f64, de: f64, bi_max: f64, beta: f64, ee: f64) -> f64:
+        # TableSlice.__call__: bilinear in (beta, e), clipped to the table, 0 at e <= 0
+        if ee <= f64(0.0):
+            return f64(0.0)
+        ne = F.shape[1]
+        bi = wp.clamp((beta - beta0) / db, f64(0.0), bi_max)
+        ej = wp.max(ee / de, f64(0.0))
+        i0 = int(bi)
+        j0 = wp.min(int(ej), ne - 2)
+        fb = bi - f64(float(i0))
+        fe = ej - f64(float(j0))
+        v0 = F[i0, j0] + fe * (F[i0, j0 + 1] - F[i0, j0])
+        v1 = F[i0 + 1, j0] + fe * (F[i0 + 1, j0 + 1] - F[i0 + 1, j0])
+        return wp.max(v0 + fb * (v1 - v0), f64(0.0))
+
+    @wp.kernel
+    def contact_masks_kernel(phi: wp.array2d(dtype=f64), e: wp.array2d(dtype=f64), ED: wp.array2d(dtype=f64),
+                             EDD: wp.array2d(dtype=f64), FE: wp.array2d(dtype=f64), TC: wp.array2d(dtype=f64),
+                             F: wp.array2d(dtype=f64), beta0: f64, db: f64, de: f64, bi_max: f64,
+                             a_min: f64, mass: f64,
+                             rest: wp.array(dtype=f64), entry: wp.array(dtype=f64), dt: wp.array(dtype=f64),
+                             touch: wp.array2d(dtype=wp.int8)):
+        i = wp.tid()
+        P = phi.shape[1]
+        w = f64(0.0)
+        wd = f64(0.0)
+        left = f64(0.0)
+        v_out = f64(0.0)
+        started = int(0)
+        on = int(0)
+        h = dt[i]
+        for k in range(P):
+            ek = e[i, k]
+            ed = ED[i, k]
+            edd = EDD[i, k]
+            inside = int(0)
+            if ek > f64(0.0):
+                inside = 1
+            if inside == 1 and started == 0:  # entry: the tip strikes with the approach speed
+                started = 1
+                left = TC[i, k]
+                v_out = rest[i] * ed * entry[i]
+            live = int(0)
+            if started == 1 and inside == 1:
+                live = 1
+            hit = int(0)
+            ends = int(0)
+            if live == 1 and left > f64(0.0):  # a strike: on the surface for its duration
+                hit = 1
+                w = ek
+                wd = ed
+                left = left - h
+                if left <= f64(0.0):
+                    ends = 1
+                    a = wp.max(FE[i, k] / mass + edd, a_min)
+                    if f64(2.0) * v_out / a <= h:  # its rebound lands within one step
+                        on = 1
+                    else:
+                        wd = ed + v_out
+            if live == 1 and hit == 0:
+                if on == 1 and FE[i, k] + mass * edd >= f64(0.0):  # resting, held by the surface
+                    hit = 1
+                    w = ek
+                    wd = ed
+                else:  # in flight under the beam's restoring force
+                    on = 0
+                    fw = table_force(F, beta0, db, de, bi_max, phi[i, k], wp.max(w, f64(0.0)))
+                    wd = wd - fw / mass * h
+                    w = w + wd * h
+                    if w <= ek:  # lands: a new strike with the landing speed
+                        left = TC[i, k]
+                        v_out = rest[i] * wp.max(ed - wd, f64(0.0))
+                        w = ek
+                        wd = ed
+                        hit = 1
+            if started == 1 and inside == 0:  # out of the zone
+                on = 0
+                left = f64(0.0)
+            touch[i, k] = wp.int8(hit)
+
+    _KERNEL = contact_masks_kernel
+    return _KERNEL
+
+
+def _contact_masks_warp(force, phi, e, omega, reach, mass, restitution, entry) -> np.ndarray:
+    import warp as wp
+
+    from brush_sim.dem.model import warp_device
+
+    warp_device("cpu")  # Warp initialized without its banner
+
+    phi = np.atleast_2d(np.asarray(phi, float))
+    e = np.atleast_2d(np.asarray(e, float))
+    n, P = phi.shape
+    om = abs(float(omega))
+    if mass <= 0 or om == 0:
+        return e > 0
+    rest = np.ascontiguousarray(np.broadcast_to(np.asarray(restitution, float), (n,)))
+    ent = np.ascontiguousarray(np.broadcast_to(np.asarray(entry, float), (n,)))
+    dt = (phi[:, 1] - phi[:, 0]) / om
+    e1 = float(force.e[1])
+    ED = -reach * np.sin(phi) * om
+    EDD = -reach * np.cos(phi) * om * om
+    FE = force(phi, np.maximum(e, 0.0))
+    TC = math.pi * np.sqrt(mass * e1 / np.maximum(force(phi, np.full_like(phi, e1)), 1e-12))
+    kern = _masks_kernel()
+
+    def arr(a, dtype=wp.float64):
+        return wp.array(np.ascontiguousarray(a), dtype=dtype, device="cpu")
+
+    touch = wp.zeros((n, P), dtype=wp.int8, device="cpu")
+    wp.launch(kern, dim=n, inputs=[arr(phi), arr(e), arr(ED), arr(EDD), arr(FE), arr(TC), arr(force.F),
+                                   wp.float64(force.beta[0]), wp.float64(force._db), wp.float64(force._de),
+                                   wp.float64(force.F.shape[0] - 1.000001), wp.float64(1e-9), wp.float64(mass),
+                                   arr(rest), arr(ent), arr(dt)],
+              outputs=[touch], device="cpu")
+    return touch.numpy().astype(bool)
 
 
 def strike_number(v_tip: float, infeed: float, tip_radius: float, first_period: float) -> float:

@@ -133,3 +133,32 @@ def test_full_tool_with_the_stored_calibration_strikes_and_is_faster_than_real_t
     cpu = time.process_time() - c0
     assert n == 500 and np.all(-f[:, 1] > 0)
     assert 0.05 / cpu > 2.0
+
+
+def test_compiled_masks_equal_the_numpy_steps_on_the_model_tables():
+    """contact_masks' Warp kernel (one thread per oscillator, float64) against the numpy loop, on
+    the full tool's own elastica table and levels at 30 m/s, 1 mm: the same touch masks point for
+    point; "auto" takes the kernel for a table slice."""
+    from brush_sim.realtime.strike import TableSlice
+
+    sc = load_scene("seed1_round_brush", overrides=["process.brushing_velocity=30", "process.infeed=0.001"])
+    b = RealtimeBrush(sc)
+    y = -(0.5 * sc.tool.outer_diameter - 0.001)
+    b.set_segment(0.0, 0.0, (0.0, y, 0.0), (0.0, y, 0.0))
+    b.advance(0.001)
+    wq = b._mask_omega()
+    fs = TableSlice(b.table, wq)
+    levels = [j for (j, _), m in b._masks.items() if m is not None][:6]
+    assert levels
+    touched = 0
+    for j in levels:
+        ph, r = b._level_phase(j), b.strike_restitution(j)
+        args = (fs, np.broadcast_to(ph[0], (len(r), b.N_PHI)), np.broadcast_to(ph[1], (len(r), b.N_PHI)), wq,
+                b._Rc + b.s_load, b.tip_mass, r, b._cls_entry)
+        ref = contact_masks(*args, engine="numpy")
+        np.testing.assert_array_equal(contact_masks(*args, engine="warp"), ref)
+        np.testing.assert_array_equal(contact_masks(*args), ref)
+        touched += int(ref.sum())
+        assert 0 < ref.sum() < (ph[1] > 0).sum() * len(r)  # the tips strike: touch only part of the zone
+    with pytest.raises(ValueError, match="engine"):
+        contact_masks(*args, engine="fortran")
