@@ -330,4 +330,3 @@ def _overflow_words(sim) -> tuple[str, str]:
                 "for a tool whose clamped filaments overlap")
     return (f"found no history slot ({sim.contact.slots} slots)",
             f"raise model.contact_slots (now {sim.contact.slots}, at most 31)")
-
