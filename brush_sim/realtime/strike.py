@@ -82,9 +82,7 @@ def contact_masks(force, phi: np.ndarray, e: np.ndarray, omega: float, reach: fl
     over |omega| (symplectic Euler). A point is a touch when the tip is on the surface there."""
     if engine == "auto":
         engine = "warp" if isinstance(force, TableSlice) else "numpy"
-    if engine == "warp":
-        return _contact_masks_warp(force, phi, e, omega, reach, mass, restitution, entry)
-    if engine != "numpy":
+    if engine not in ("numpy", "warp"):
         raise ValueError(f"contact_masks engine {engine!r}: expected auto, numpy or warp")
     phi = np.atleast_2d(np.asarray(phi, float))
     e = np.atleast_2d(np.asarray(e, float))
@@ -110,6 +108,8 @@ def contact_masks(force, phi: np.ndarray, e: np.ndarray, omega: float, reach: fl
     EDD = -reach * np.cos(phi) * om * om
     FE = force(phi, np.maximum(e, 0.0))
     TC = math.pi * np.sqrt(mass * e1 / np.maximum(force(phi, np.full_like(phi, e1)), 1e-12))
+    if engine == "warp":
+        return _contact_masks_warp(force, phi, e, ED, EDD, FE, TC, mass, rest, entry, dt)
     A = np.maximum(FE / mass + EDD, 1e-9)  # the tip's acceleration back towards the surface
     INSIDE = e > 0
     HOLDS = FE + mass * EDD >= 0.0
@@ -278,27 +278,14 @@ def _masks_kernel():
     return _KERNEL
 
 
-def _contact_masks_warp(force, phi, e, omega, reach, mass, restitution, entry) -> np.ndarray:
+def _contact_masks_warp(force, phi, e, ED, EDD, FE, TC, mass, rest, entry, dt) -> np.ndarray:
+    """`contact_masks`' steps in the compiled kernel, on the arrays `contact_masks` prepared."""
     import warp as wp
 
     from brush_sim.dem.model import warp_device
 
     warp_device("cpu")  # Warp initialized without its banner
-
-    phi = np.atleast_2d(np.asarray(phi, float))
-    e = np.atleast_2d(np.asarray(e, float))
     n, P = phi.shape
-    om = abs(float(omega))
-    if mass <= 0 or om == 0:
-        return e > 0
-    rest = np.ascontiguousarray(np.broadcast_to(np.asarray(restitution, float), (n,)))
-    ent = np.ascontiguousarray(np.broadcast_to(np.asarray(entry, float), (n,)))
-    dt = (phi[:, 1] - phi[:, 0]) / om
-    e1 = float(force.e[1])
-    ED = -reach * np.sin(phi) * om
-    EDD = -reach * np.cos(phi) * om * om
-    FE = force(phi, np.maximum(e, 0.0))
-    TC = math.pi * np.sqrt(mass * e1 / np.maximum(force(phi, np.full_like(phi, e1)), 1e-12))
     kern = _masks_kernel()
 
     def arr(a, dtype=wp.float64):
@@ -308,7 +295,7 @@ def _contact_masks_warp(force, phi, e, omega, reach, mass, restitution, entry) -
     wp.launch(kern, dim=n, inputs=[arr(phi), arr(e), arr(ED), arr(EDD), arr(FE), arr(TC), arr(force.F),
                                    wp.float64(force.beta[0]), wp.float64(force._db), wp.float64(force._de),
                                    wp.float64(force.F.shape[0] - 1.000001), wp.float64(1e-9), wp.float64(mass),
-                                   arr(rest), arr(ent), arr(dt)],
+                                   arr(rest), arr(entry), arr(dt)],
               outputs=[touch], device="cpu")
     return touch.numpy().astype(bool)
 
